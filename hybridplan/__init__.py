@@ -1,0 +1,50 @@
+"""hybridplan: smooth, provably safe piece-wise Bezier paths for mobile robots.
+
+The public API is imported lazily so that ``import hybridplan`` (and the CLI's ``--help``)
+stays fast: heavy dependencies (OMPL, FCL, ProxSuite, TOPPRA) load on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "load_world": "hybridplan.world",
+    "world_from_dict": "hybridplan.world",
+    "World": "hybridplan.world",
+    "Robot": "hybridplan.world",
+    "Pose": "hybridplan.world",
+    "decompose": "hybridplan.decomposition",
+    "Decomposition": "hybridplan.decomposition",
+    "Cell": "hybridplan.decomposition",
+    "BezierCurve": "hybridplan.curves",
+    "Polyline": "hybridplan.curves",
+    "solve": "hybridplan.pipeline",
+    "smooth": "hybridplan.pipeline",
+    "Result": "hybridplan.result",
+    "HybridPlanError": "hybridplan.errors",
+    "WorldError": "hybridplan.errors",
+    "DecompositionError": "hybridplan.errors",
+    "RoutingError": "hybridplan.errors",
+    "SmoothingError": "hybridplan.errors",
+    "TimingError": "hybridplan.errors",
+    "TrackingError": "hybridplan.errors",
+}
+
+__all__ = sorted(_LAZY) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'hybridplan' has no attribute {name!r}")
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -1,0 +1,253 @@
+"""Convex cell decomposition of free space and its adjacency graph.
+
+Two kinds: ``"triangular"`` (constrained Delaunay triangles, the paper's) and ``"merged"``
+(Hertel-Mehlhorn: neighbouring triangles joined while the union stays convex, fewer and fatter
+cells). Either kind can decompose the exact free space (``clearance=0``) or the free space
+eroded by a clearance r, computed conservatively so that every point of every cell keeps at
+least r from every obstacle and from the boundary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from shapely.geometry import Polygon, box
+from shapely.ops import unary_union
+
+from .errors import DecompositionError
+from .geometry import halfspaces, inflate_convex, merge_convex, triangulate
+from .world import World
+
+__all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
+
+KINDS = ("triangular", "merged")
+
+
+@dataclass(frozen=True, eq=False)
+class Cell:
+    """A convex cell ``{x : H x <= b}``.
+
+    Attributes
+    ----------
+    index : int
+        Position in :attr:`Decomposition.cells`.
+    vertices : numpy.ndarray
+        ``(K, 2)`` CCW vertices [m]; edge ``k`` runs from vertex ``k`` to ``k + 1``.
+    H, b : numpy.ndarray
+        ``(K, 2)`` unit outward normals and ``(K,)`` offsets [m], row ``k`` for edge ``k``.
+    neighbors : tuple of int
+        Per edge, the index of the cell across it, or -1 for an obstacle or boundary edge.
+    """
+
+    index: int
+    vertices: np.ndarray
+    H: np.ndarray
+    b: np.ndarray
+    neighbors: tuple[int, ...]
+
+    def edge(self, k: int) -> np.ndarray:
+        """End points ``(2, 2)`` of edge ``k``."""
+        return np.array([self.vertices[k], self.vertices[(k + 1) % len(self.vertices)]])
+
+    def edge_to(self, j: int) -> int:
+        """Index of the edge shared with cell ``j`` (the longest, if several)."""
+        ks = [k for k, n in enumerate(self.neighbors) if n == j]
+        if not ks:
+            raise KeyError(f"cell {self.index} is not adjacent to cell {j}")
+        return max(ks, key=lambda k: float(np.linalg.norm(np.diff(self.edge(k), axis=0))))
+
+    @property
+    def area(self) -> float:
+        """Area [m^2]."""
+        return float(Polygon(self.vertices).area)
+
+    @property
+    def centroid(self) -> np.ndarray:
+        """Centroid ``(2,)`` [m]."""
+        c = Polygon(self.vertices).centroid
+        return np.array([c.x, c.y])
+
+    def contains(self, p: np.ndarray, tol: float = 1e-9) -> bool:
+        """True when ``p`` satisfies ``H p <= b + tol``."""
+        return bool(np.all(self.H @ np.asarray(p, dtype=float) <= self.b + tol))
+
+
+@dataclass(frozen=True, eq=False)
+class Decomposition:
+    """An exact convex partition of a free-space region, with adjacency.
+
+    Attributes
+    ----------
+    cells : tuple of Cell
+    kind : str
+        ``"triangular"`` or ``"merged"``.
+    clearance : float
+        Erosion radius r [m] of the decomposed region (0: the exact free space).
+    region : shapely geometry
+        The region that the cells partition.
+    """
+
+    cells: tuple[Cell, ...]
+    kind: str
+    clearance: float
+    region: object
+
+    @cached_property
+    def adjacency(self) -> list[tuple[int, int]]:
+        """Pairs ``(i, j)``, ``i < j``, of cells sharing an edge."""
+        pairs = {(min(c.index, n), max(c.index, n)) for c in self.cells for n in c.neighbors if n >= 0}
+        return sorted(pairs)
+
+    def shared_edge(self, i: int, j: int) -> np.ndarray:
+        """The segment ``(2, 2)`` shared by cells ``i`` and ``j``."""
+        return self.cells[i].edge(self.cells[i].edge_to(j))
+
+    @cached_property
+    def _stack(self):
+        H = np.concatenate([c.H for c in self.cells])
+        b = np.concatenate([c.b for c in self.cells])
+        starts = np.cumsum([0] + [len(c.b) for c in self.cells[:-1]])
+        return H, b, starts
+
+    def slack(self, p: np.ndarray) -> np.ndarray:
+        """Per cell, ``max(H p - b)`` [m]: <= 0 inside, the violation outside."""
+        H, b, starts = self._stack
+        return np.maximum.reduceat(H @ np.asarray(p, dtype=float) - b, starts)
+
+    def locate(self, p: np.ndarray, tol: float = 1e-7) -> int | None:
+        """Index of the cell holding ``p`` (the most interior one), or None."""
+        s = self.slack(p)
+        i = int(np.argmin(s))
+        return i if s[i] <= tol else None
+
+    def to_dict(self) -> dict:
+        """``{"cells", "adjacency", "kind", "clearance"}``, JSON-ready."""
+        return {
+            "cells": [c.vertices.tolist() for c in self.cells],
+            "adjacency": [list(p) for p in self.adjacency],
+            "kind": self.kind,
+            "clearance": self.clearance,
+        }
+
+
+def _tangent_patch(world: World, p: np.ndarray, r: float):
+    """A convex region around ``p`` whose points all keep >= r from obstacles and bounds.
+
+    Used when ``p`` (a start or goal, validated at exactly >= r) falls in the small bulge by
+    which the conservative erosion over-approximates the true r-offset.
+    """
+    xmin, ymin, xmax, ymax = world.bounds
+    h = 2.0 * r + 1e-3
+    rows = [
+        (np.array([1.0, 0.0]), min(xmax - r, p[0] + h)),
+        (np.array([-1.0, 0.0]), -max(xmin + r, p[0] - h)),
+        (np.array([0.0, 1.0]), min(ymax - r, p[1] + h)),
+        (np.array([0.0, -1.0]), -max(ymin + r, p[1] - h)),
+    ]
+    for o in world.obstacles:
+        poly = Polygon(o)
+        d = poly.distance(_pt(p))
+        if d > 3 * r + 2 * h:
+            continue
+        q = _nearest_on(poly, p)
+        n = p - q
+        nn = np.linalg.norm(n)
+        if nn < 1e-12:
+            continue
+        n /= nn
+        rows.append((-n, -(float(n @ q) + r)))
+    H = np.array([row[0] for row in rows])
+    b = np.array([row[1] for row in rows])
+    from .geometry import clip_convex
+
+    big = np.array([[p[0] - h, p[1] - h], [p[0] + h, p[1] - h], [p[0] + h, p[1] + h], [p[0] - h, p[1] + h]])
+    v = clip_convex(big, H, b)
+    return Polygon(v) if len(v) else Polygon()
+
+
+def _pt(p):
+    from shapely.geometry import Point
+
+    return Point(float(p[0]), float(p[1]))
+
+
+def _nearest_on(poly: Polygon, p: np.ndarray) -> np.ndarray:
+    from shapely.ops import nearest_points
+
+    q = nearest_points(poly, _pt(p))[0]
+    return np.array([q.x, q.y])
+
+
+def eroded_free_space(world: World, r: float, sides: int = 32):
+    """Free space whose every point keeps >= r from obstacles and bounds (conservative).
+
+    Obstacles are inflated by the circumscribed ``sides``-gon of the disc (not by chords of
+    arcs, which would cut into the margin); the bounds are shrunk exactly. The start and goal,
+    validated at >= r, are always covered.
+    """
+    xmin, ymin, xmax, ymax = world.bounds
+    if r <= 0:
+        return world.free_space
+    if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
+        return Polygon()
+    inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
+    grown = unary_union([Polygon(inflate_convex(o, r, sides)) for o in world.obstacles])
+    region = inner.difference(grown) if world.obstacles else inner
+    patches = []
+    for pose in (world.start, world.goal):
+        p = pose.xy
+        if region.is_empty or region.distance(_pt(p)) > 1e-9:
+            patch = _tangent_patch(world, p, r)
+            if not patch.is_empty:
+                patches.append(patch)
+    if patches:
+        region = unary_union([region, *patches])
+    return region
+
+
+def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
+    key = lambda q: (int(round(q[0] * 1e9)), int(round(q[1] * 1e9)))  # noqa: E731
+    owner: dict[tuple, int] = {}
+    for i, v in enumerate(polys):
+        for k in range(len(v)):
+            owner[(key(v[k]), key(v[(k + 1) % len(v)]))] = i
+    cells = []
+    for i, v in enumerate(polys):
+        H, b = halfspaces(v)
+        nb = tuple(
+            owner.get((key(v[(k + 1) % len(v)]), key(v[k])), -1) for k in range(len(v))
+        )
+        cells.append(Cell(index=i, vertices=v, H=H, b=b, neighbors=nb))
+    return tuple(cells)
+
+
+def decompose(world: World, kind: str = "merged", clearance: float = 0.0) -> Decomposition:
+    """Decompose the free space of ``world`` (eroded by ``clearance`` [m]) into convex cells.
+
+    Parameters
+    ----------
+    world : World
+    kind : {"triangular", "merged"}
+        Constrained Delaunay triangles, or triangles merged into larger convex cells.
+    clearance : float
+        Erosion radius r [m]; 0 decomposes the exact free space.
+
+    Raises
+    ------
+    DecompositionError
+        For an unknown kind, or when the (eroded) free space is empty.
+    """
+    if kind not in KINDS:
+        raise DecompositionError(f"unknown decomposition kind {kind!r}; valid: {', '.join(KINDS)}")
+    region = eroded_free_space(world, clearance) if clearance > 0 else world.free_space
+    if region.is_empty or region.area <= 0:
+        raise DecompositionError(
+            f"no free space is left after keeping {clearance:.3f} m from obstacles and bounds"
+        )
+    tris = triangulate(region)
+    if not tris:
+        raise DecompositionError("triangulation of free space produced no cells")
+    polys = merge_convex(tris) if kind == "merged" else tris
+    return Decomposition(cells=_build_cells(polys), kind=kind, clearance=clearance, region=region)

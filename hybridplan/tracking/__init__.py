@@ -1,0 +1,1 @@
+"""Driving a path: Ackermann (bicycle) model and pure-pursuit controller."""

@@ -1,0 +1,434 @@
+"""The world model: bounds, obstacles, robot, start and goal, loaded from YAML and validated once.
+
+Every problem in a world file raises :class:`~hybridplan.errors.WorldError` with a message that
+names the file, the key and the offending value.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import yaml
+from shapely.geometry import Point, Polygon, box
+from shapely.ops import unary_union
+
+from .errors import WorldError
+from .geometry import convex_pieces, orient_ccw, polygons_of
+
+__all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
+
+#: Largest world file accepted [bytes]; larger inputs are refused before parsing.
+MAX_FILE_BYTES = 20_000_000
+#: Largest number of obstacles and of vertices per obstacle accepted.
+MAX_OBSTACLES = 50_000
+MAX_VERTICES = 10_000
+
+_TOP_KEYS = {"name", "bounds", "obstacles", "start", "goal", "robot", "safety_margin", "smoother"}
+_ROBOT_KEYS = {
+    "radius",
+    "footprint",
+    "wheelbase",
+    "max_speed",
+    "max_steering_deg",
+    "max_accel",
+    "max_lat_accel",
+    "max_steering_rate_deg",
+}
+_SMOOTHER_KEYS = {"lambda"}
+
+
+@dataclass(frozen=True)
+class Robot:
+    """An Ackermann (bicycle-model) robot; the reference point is the rear axle centre.
+
+    Attributes
+    ----------
+    radius : float
+        Radius of a disc robot [m] (0 for a point robot); ignored when ``footprint`` is given.
+    footprint : numpy.ndarray or None
+        Convex polygon ``(K, 2)`` [m] in the body frame (x forward), about the reference point.
+    wheelbase : float
+        Distance rear to front axle L [m].
+    max_speed : float
+        Speed limit [m/s].
+    max_steering : float
+        Steering-angle limit delta_max [rad].
+    max_accel, max_lat_accel : float or None
+        Longitudinal and lateral acceleration limits [m/s^2], when given.
+    max_steering_rate : float or None
+        Steering-rate limit [rad/s], when given.
+    """
+
+    radius: float = 0.0
+    footprint: np.ndarray | None = None
+    wheelbase: float = 0.35
+    max_speed: float = 1.0
+    max_steering: float = math.radians(35.0)
+    max_accel: float | None = None
+    max_lat_accel: float | None = None
+    max_steering_rate: float | None = None
+
+    @property
+    def circumradius(self) -> float:
+        """Radius [m] of the smallest disc about the reference point holding the robot."""
+        if self.footprint is not None:
+            return float(np.max(np.linalg.norm(self.footprint, axis=1)))
+        return float(self.radius)
+
+    @property
+    def kappa_max(self) -> float:
+        """Curvature limit tan(delta_max) / L [1/m] of the bicycle model."""
+        return math.tan(self.max_steering) / self.wheelbase
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description."""
+        d: dict[str, Any] = {
+            "wheelbase": self.wheelbase,
+            "max_speed": self.max_speed,
+            "max_steering_deg": math.degrees(self.max_steering),
+        }
+        if self.footprint is not None:
+            d["footprint"] = self.footprint.tolist()
+        else:
+            d["radius"] = self.radius
+        for k in ("max_accel", "max_lat_accel"):
+            if getattr(self, k) is not None:
+                d[k] = getattr(self, k)
+        if self.max_steering_rate is not None:
+            d["max_steering_rate_deg"] = math.degrees(self.max_steering_rate)
+        return d
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A planar pose: position [m] and optional heading ``yaw`` [rad] (None: free heading)."""
+
+    x: float
+    y: float
+    yaw: float | None = None
+
+    @property
+    def xy(self) -> np.ndarray:
+        """Position as a ``(2,)`` array [m]."""
+        return np.array([self.x, self.y])
+
+    def to_list(self) -> list[float]:
+        """``[x, y]`` or ``[x, y, yaw]``."""
+        return [self.x, self.y] if self.yaw is None else [self.x, self.y, self.yaw]
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """A validated planning problem.
+
+    Attributes
+    ----------
+    bounds : tuple
+        ``(xmin, ymin, xmax, ymax)`` [m].
+    obstacles : tuple of numpy.ndarray
+        Convex obstacle pieces, CCW ``(K, 2)`` arrays: the input polygons clipped to the
+        bounds, merged where they overlap and split into convex parts.
+    start, goal : Pose
+    robot : Robot
+    safety_margin : float
+        The paper's epsilon [m].
+    lam : float
+        Weight lambda of the PWB objective.
+    name : str
+    source : str
+        File the world came from ("<dict>" when built in memory).
+    """
+
+    bounds: tuple[float, float, float, float]
+    obstacles: tuple[np.ndarray, ...]
+    start: Pose
+    goal: Pose
+    robot: Robot = field(default_factory=Robot)
+    safety_margin: float = 0.2
+    lam: float = 10.0
+    name: str = "world"
+    source: str = "<dict>"
+
+    @property
+    def clearance(self) -> float:
+        """Effective margin r = safety_margin + robot circumradius [m] kept by every path point."""
+        return self.safety_margin + self.robot.circumradius
+
+    @cached_property
+    def obstacle_region(self):
+        """Union of the obstacles (shapely geometry)."""
+        return unary_union([Polygon(o) for o in self.obstacles]) if self.obstacles else Polygon()
+
+    @cached_property
+    def free_space(self):
+        """Free space: the bounds minus the obstacles (shapely geometry)."""
+        return box(*self.bounds).difference(self.obstacle_region)
+
+    def distance_to_obstacles(self, points: np.ndarray) -> np.ndarray:
+        """Distance [m] from each point ``(N, 2)`` to the nearest obstacle or bound (shapely).
+
+        Points inside an obstacle or outside the bounds get a negative distance.
+        """
+        pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
+        bnd = box(*self.bounds)
+        d_bound = shapely.distance(pts, bnd.exterior)
+        inside_b = shapely.contains_xy(bnd, np.asarray(points).reshape(-1, 2))
+        d_bound = np.where(inside_b, d_bound, -d_bound)
+        if self.obstacles:
+            reg = self.obstacle_region
+            d_obs = shapely.distance(pts, reg)
+            inside = shapely.intersects(pts, reg)
+            d_obs = np.where(inside, -shapely.distance(pts, reg.boundary), d_obs)
+            return np.minimum(d_bound, d_obs)
+        return d_bound
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON/YAML-ready description (obstacles as the processed convex pieces)."""
+        return {
+            "name": self.name,
+            "bounds": list(self.bounds),
+            "obstacles": [o.tolist() for o in self.obstacles],
+            "start": self.start.to_list(),
+            "goal": self.goal.to_list(),
+            "robot": self.robot.to_dict(),
+            "safety_margin": self.safety_margin,
+            "smoother": {"lambda": self.lam},
+        }
+
+
+# --------------------------------------------------------------------------- validation
+
+
+class _Ctx:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key: str, value: Any, problem: str) -> WorldError:
+        v = repr(value)
+        if len(v) > 80:
+            v = v[:77] + "..."
+        return WorldError(f"{self.source}: key '{key}': {problem} (got {v})")
+
+
+def _number(ctx: _Ctx, key: str, value: Any, *, positive=False, nonneg=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ctx.fail(key, value, "expected a number")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ctx.fail(key, value, "must be finite (NaN and infinity are not allowed)")
+    if positive and x <= 0:
+        raise ctx.fail(key, value, "must be > 0")
+    if nonneg and x < 0:
+        raise ctx.fail(key, value, "must be >= 0")
+    return x
+
+
+def _point_list(ctx: _Ctx, key: str, value: Any, lengths=(2,)) -> list[list[float]]:
+    if not isinstance(value, (list, tuple)):
+        raise ctx.fail(key, value, "expected a list")
+    if len(value) not in lengths:
+        want = " or ".join(str(n) for n in lengths)
+        raise ctx.fail(key, value, f"expected a list of {want} numbers")
+    return [_number(ctx, f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+
+def _polygon(ctx: _Ctx, key: str, value: Any) -> np.ndarray:
+    if not isinstance(value, (list, tuple)):
+        raise ctx.fail(key, value, "expected a list of [x, y] vertices")
+    if len(value) > MAX_VERTICES:
+        raise ctx.fail(key, f"<{len(value)} vertices>", f"at most {MAX_VERTICES} vertices allowed")
+    pts = np.array([_point_list(ctx, f"{key}[{i}]", p) for i, p in enumerate(value)]).reshape(
+        -1, 2
+    )
+    # Drop a repeated closing vertex and consecutive duplicates.
+    keep = [i for i in range(len(pts)) if not np.allclose(pts[i], pts[i - 1], atol=1e-12)]
+    pts = pts[keep] if len(pts) > 1 else pts
+    if len(np.unique(np.round(pts, 12), axis=0)) < 3:
+        raise ctx.fail(key, value, "a polygon needs at least 3 distinct vertices")
+    poly = Polygon(pts)
+    if abs(poly.area) < 1e-12:
+        raise ctx.fail(key, value, "polygon has zero area")
+    if not poly.is_valid:
+        reason = shapely.is_valid_reason(poly)
+        raise ctx.fail(key, value, f"polygon is not simple ({reason})")
+    return orient_ccw(pts)
+
+
+def _check_keys(ctx: _Ctx, where: str, d: dict, allowed: set[str]) -> None:
+    for k in d:
+        if k not in allowed:
+            name = f"{where}.{k}" if where else str(k)
+            raise ctx.fail(name, d[k], f"unknown key; valid keys: {', '.join(sorted(allowed))}")
+
+
+def _robot(ctx: _Ctx, d: Any) -> Robot:
+    if d is None:
+        return Robot()
+    if not isinstance(d, dict):
+        raise ctx.fail("robot", d, "expected a mapping")
+    _check_keys(ctx, "robot", d, _ROBOT_KEYS)
+    kw: dict[str, Any] = {}
+    if "radius" in d and "footprint" in d:
+        raise ctx.fail("robot", d, "give either 'radius' or 'footprint', not both")
+    if "radius" in d:
+        kw["radius"] = _number(ctx, "robot.radius", d["radius"], nonneg=True)
+    if "footprint" in d:
+        fp = _polygon(ctx, "robot.footprint", d["footprint"])
+        from .geometry import is_convex
+
+        if not is_convex(fp):
+            raise ctx.fail("robot.footprint", d["footprint"], "footprint must be convex")
+        kw["footprint"] = fp
+    if "wheelbase" in d:
+        kw["wheelbase"] = _number(ctx, "robot.wheelbase", d["wheelbase"], positive=True)
+    if "max_speed" in d:
+        kw["max_speed"] = _number(ctx, "robot.max_speed", d["max_speed"], positive=True)
+    if "max_steering_deg" in d:
+        s = _number(ctx, "robot.max_steering_deg", d["max_steering_deg"], positive=True)
+        if s >= 90:
+            raise ctx.fail("robot.max_steering_deg", s, "must be in (0, 90)")
+        kw["max_steering"] = math.radians(s)
+    for k in ("max_accel", "max_lat_accel"):
+        if k in d and d[k] is not None:
+            kw[k] = _number(ctx, f"robot.{k}", d[k], positive=True)
+    if d.get("max_steering_rate_deg") is not None:
+        kw["max_steering_rate"] = math.radians(
+            _number(ctx, "robot.max_steering_rate_deg", d["max_steering_rate_deg"], positive=True)
+        )
+    return Robot(**kw)
+
+
+def world_from_dict(data: Any, source: str = "<dict>") -> World:
+    """Validate a parsed world description and build a :class:`World`.
+
+    Parameters
+    ----------
+    data : dict
+        The mapping read from YAML (see the README for the format).
+    source : str
+        Name used in error messages (usually the file path).
+
+    Raises
+    ------
+    WorldError
+        On any invalid key, type or value.
+    """
+    ctx = _Ctx(source)
+    if data is None:
+        raise WorldError(f"{source}: the file is empty")
+    if not isinstance(data, dict):
+        raise WorldError(f"{source}: expected a mapping of keys at top level, got {type(data).__name__}")
+    _check_keys(ctx, "", data, _TOP_KEYS)
+    for req in ("bounds", "start", "goal"):
+        if req not in data:
+            raise WorldError(f"{source}: key '{req}' is missing (required keys: bounds, start, goal)")
+    name = data.get("name", Path(source).stem if source != "<dict>" else "world")
+    if not isinstance(name, str):
+        raise ctx.fail("name", name, "expected a string")
+    bounds = _point_list(ctx, "bounds", data["bounds"], lengths=(4,))
+    xmin, ymin, xmax, ymax = bounds
+    if not (xmin < xmax and ymin < ymax):
+        raise ctx.fail("bounds", data["bounds"], "need xmin < xmax and ymin < ymax")
+    margin = _number(ctx, "safety_margin", data.get("safety_margin", 0.2), nonneg=True)
+    sm = data.get("smoother") or {}
+    if not isinstance(sm, dict):
+        raise ctx.fail("smoother", sm, "expected a mapping")
+    _check_keys(ctx, "smoother", sm, _SMOOTHER_KEYS)
+    lam = _number(ctx, "smoother.lambda", sm.get("lambda", 10.0), nonneg=True)
+    robot = _robot(ctx, data.get("robot"))
+
+    raw = data.get("obstacles") or []
+    if not isinstance(raw, list):
+        raise ctx.fail("obstacles", raw, "expected a list of polygons")
+    if len(raw) > MAX_OBSTACLES:
+        raise ctx.fail("obstacles", f"<{len(raw)} polygons>", f"at most {MAX_OBSTACLES} allowed")
+    polys = [Polygon(_polygon(ctx, f"obstacles[{i}]", p)) for i, p in enumerate(raw)]
+    bound_box = box(*bounds)
+    region = unary_union(polys).intersection(bound_box) if polys else Polygon()
+    pieces: list[np.ndarray] = []
+    for p in polygons_of(region):
+        p = shapely.set_precision(p, 1e-9) if not p.is_valid else p
+        for q in polygons_of(p):
+            pieces.extend(convex_pieces(q))
+
+    poses = {}
+    for key in ("start", "goal"):
+        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
+        yaw = None
+        if len(vals) == 3:
+            yaw = math.remainder(vals[2], 2 * math.pi)
+        poses[key] = Pose(vals[0], vals[1], yaw)
+    world = World(
+        bounds=(xmin, ymin, xmax, ymax),
+        obstacles=tuple(pieces),
+        start=poses["start"],
+        goal=poses["goal"],
+        robot=robot,
+        safety_margin=margin,
+        lam=lam,
+        name=name,
+        source=source,
+    )
+    r = world.clearance
+    for key in ("start", "goal"):
+        pose = poses[key]
+        pt = Point(pose.x, pose.y)
+        if not bound_box.covers(pt):
+            raise ctx.fail(key, data[key], f"lies outside the bounds {bounds}")
+        if polys and world.obstacle_region.covers(pt):
+            raise ctx.fail(key, data[key], "lies inside an obstacle")
+        d = float(world.distance_to_obstacles(pose.xy[None])[0])
+        if d < r - 1e-9:
+            raise ctx.fail(
+                key,
+                data[key],
+                f"is {d:.3f} m from an obstacle or the boundary, closer than "
+                f"safety_margin + robot size = {r:.3f} m",
+            )
+    return world
+
+
+def load_world(path: str | Path) -> World:
+    """Load and validate a world from a YAML file (``yaml.safe_load`` only).
+
+    Raises
+    ------
+    WorldError
+        When the file is missing, unreadable, binary, too large, malformed or invalid.
+    """
+    p = Path(path)
+    src = str(path)
+    try:
+        size = p.stat().st_size
+    except OSError as e:
+        raise WorldError(f"{src}: cannot read the file ({e.strerror})") from e
+    if not p.is_file():
+        raise WorldError(f"{src}: not a regular file")
+    if size > MAX_FILE_BYTES:
+        raise WorldError(f"{src}: file is {size} bytes, larger than the limit of {MAX_FILE_BYTES}")
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise WorldError(f"{src}: cannot read the file ({e.strerror})") from e
+    if b"\x00" in raw:
+        raise WorldError(f"{src}: binary file, expected YAML text")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise WorldError(f"{src}: not UTF-8 text, expected YAML ({e.reason} at byte {e.start})") from e
+    if not text.strip():
+        raise WorldError(f"{src}: the file is empty")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise WorldError(f"{src}: malformed YAML{where}: {problem}") from e
+    return world_from_dict(data, source=src)
