@@ -180,7 +180,7 @@ def _nearest_on(poly: Polygon, p: np.ndarray) -> np.ndarray:
     return np.array([q.x, q.y])
 
 
-def eroded_free_space(world: World, r: float, sides: int = 32):
+def eroded_free_space(world: World, r: float, sides: int = 12):
     """Free space whose every point keeps >= r from obstacles and bounds (conservative).
 
     Obstacles are inflated by the circumscribed ``sides``-gon of the disc (not by chords of

@@ -184,7 +184,7 @@ def convex_pieces(poly: Polygon) -> list[np.ndarray]:
     return merge_convex(triangulate(poly))
 
 
-def inflate_convex(vertices: np.ndarray, r: float, sides: int = 32) -> np.ndarray:
+def inflate_convex(vertices: np.ndarray, r: float, sides: int = 12) -> np.ndarray:
     """A convex polygon that *contains* the Minkowski sum of ``vertices`` with a disc of radius r.
 
     The disc is replaced by the regular ``sides``-gon circumscribed about it (apothem ``r``),

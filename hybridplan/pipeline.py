@@ -1,0 +1,376 @@
+"""The whole pipeline: decompose, route, smooth, verify, time and drive.
+
+:func:`solve` plans from a world; :func:`smooth` post-smooths a user's own route (an OMPL
+``PathGeometric`` or an array of waypoints). Both return a :class:`~hybridplan.result.Result`.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from .decomposition import Decomposition, decompose
+from .errors import DecompositionError, HybridPlanError, RoutingError
+from .result import Result
+from .world import World
+
+__all__ = ["solve", "smooth", "METHODS", "ROUTES"]
+
+METHODS = ("pwb", "pwl", "pwb-nl", "pwl-nl")
+ROUTES = ("ompl", "graph")
+
+
+class _Clock:
+    def __init__(self) -> None:
+        self.t: dict[str, float] = {}
+        self._t0 = time.perf_counter()
+
+    def lap(self, name: str, since: float) -> float:
+        now = time.perf_counter()
+        self.t[name] = self.t.get(name, 0.0) + now - since
+        return now
+
+    def total(self) -> dict[str, float]:
+        self.t["total"] = time.perf_counter() - self._t0
+        return self.t
+
+
+def _check_options(method: str, route: str, lam: float | None) -> None:
+    if method not in METHODS:
+        raise HybridPlanError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+    if route not in ROUTES:
+        raise HybridPlanError(f"unknown route {route!r}; valid: {', '.join(ROUTES)}")
+    if lam is not None and not (np.isfinite(lam) and lam >= 0):
+        raise HybridPlanError(f"lambda must be a finite number >= 0 (got {lam})")
+
+
+def _blocking_place(world: World, kind: str) -> str:
+    """Where the exact free space route gets narrower than the required clearance."""
+    from .routing.graph import cell_components, graph_route
+
+    r = world.clearance
+    try:
+        dec0 = decompose(world, kind, 0.0)
+    except DecompositionError:
+        return "the free space is empty"
+    s, g = dec0.locate(world.start.xy), dec0.locate(world.goal.xy)
+    if s is None or g is None:
+        return "start or goal is not in free space"
+    comp = cell_components(dec0)
+    if comp[s] != comp[g]:
+        return "start and goal lie in disconnected parts of the free space (no gap at all)"
+    _, pts = graph_route(dec0, world.start.xy, world.goal.xy, s, g, spacing=0.25)
+    dense = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.02)))
+                            for a, b in zip(pts[:-1], pts[1:], strict=True)])
+    d = world.distance_to_obstacles(dense)
+    k = int(np.argmin(d))
+    p = dense[k]
+    c = dec0.locate(p)
+    widest = d[k]
+    if c is not None:  # the most room any point of that cell has
+        from shapely.geometry import Polygon
+
+        cell = Polygon(dec0.cells[c].vertices)
+        xs = np.linspace(*cell.bounds[0::2], 25)
+        ys = np.linspace(*cell.bounds[1::2], 25)
+        X, Y = np.meshgrid(xs, ys)
+        grid = np.column_stack([X.ravel(), Y.ravel()])
+        inside = np.array([dec0.cells[c].contains(q) for q in grid])
+        if inside.any():
+            widest = float(world.distance_to_obstacles(grid[inside]).max())
+    return (f"the free space narrows near ({p[0]:.2f}, {p[1]:.2f}) m to a gap of about "
+            f"{2 * widest:.2f} m, narrower than 2 x (safety_margin + robot size) = {2 * r:.2f} m")
+
+
+def _prepare(world: World, kind: str, clock: _Clock):
+    t = time.perf_counter()
+    try:
+        dec = decompose(world, kind, world.clearance)
+    except DecompositionError as e:
+        clock.lap("decompose", t)
+        return None, f"no path keeps {world.clearance:.3f} m from obstacles: {e}"
+    clock.lap("decompose", t)
+    from .routing.graph import cell_components
+
+    s, g = dec.locate(world.start.xy), dec.locate(world.goal.xy)
+    if s is None or g is None:
+        which = "start" if s is None else "goal"
+        return None, f"the {which} is not inside the eroded free space (a bug: please report)"
+    if cell_components(dec)[s] != cell_components(dec)[g]:
+        return None, f"no path keeps {world.clearance:.3f} m from obstacles: " + _blocking_place(world, kind)
+    return (dec, s, g), ""
+
+
+def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: str, lam: float,
+                  curvature_limit: bool, clock: _Clock, metrics: dict):
+    """Run the chosen smoother in the corridor; returns (curve or None, message)."""
+    from .smoothing.corridor import make_corridor
+
+    t = time.perf_counter()
+    corridor = make_corridor(dec, cells)
+    start, goal = world.start.xy, world.goal.xy
+    if method in ("pwl", "pwl-nl"):
+        from .smoothing.pwl import solve_pwl
+
+        sol, curve, qp = solve_pwl(corridor, start, goal)
+        metrics.update(n_variables=qp.n, n_constraints=qp.n_eq + qp.n_in, n_equalities=qp.n_eq,
+                       n_inequalities=qp.n_in, qp_solver=sol.solver,
+                       qp_build_time=qp.build_time, qp_solve_time=sol.solve_time)
+        if method == "pwl-nl" and curve is not None:
+            from .smoothing.nonlinear import solve_pwl_nl
+
+            curve, info = solve_pwl_nl(corridor, start, goal, curve)
+            metrics.update(info)
+        clock.lap("smooth", t)
+        if curve is None:
+            return None, f"the PWL QP is {sol.status} in the chosen cells"
+        return curve, "ok"
+    from .smoothing.pwb import build_pwb, solve_pwb
+
+    curve = None
+    for per_cell in (1, 2, 3):
+        prob = build_pwb(corridor, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw)
+        sol, curve = solve_pwb(prob)
+        if curve is not None:
+            break
+    if curve is None:
+        clock.lap("smooth", t)
+        where = _infeasible_cell(corridor, dec)
+        return None, (f"the PWB QP is {sol.status} (confirmed by an LP) with up to 3 segments per "
+                      f"cell; {where}")
+    qp = prob.qp
+    metrics.update(n_variables=qp.n, n_constraints=qp.n_eq + qp.n_in, n_equalities=qp.n_eq,
+                   n_inequalities=qp.n_in, qp_solver=sol.solver, segments_per_cell=per_cell,
+                   qp_build_time=qp.build_time, qp_solve_time=sol.solve_time,
+                   plain_max_curvature=curve.max_curvature)
+    kmax = world.robot.kappa_max
+    if method == "pwb-nl":
+        from .smoothing.nonlinear import solve_pwb_nl
+
+        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0)
+        metrics.update(info)
+    elif curvature_limit and curve.max_curvature > kmax:
+        from .smoothing.curvature import limit_curvature
+
+        t1 = time.perf_counter()
+        out = limit_curvature(corridor, start, goal, lam, per_cell, world.start.yaw,
+                              world.goal.yaw, kmax, curve.control_points)
+        metrics["curvature_iterations"] = out.iterations
+        metrics["curvature_time"] = time.perf_counter() - t1
+        if out.curve is not None:
+            curve = out.curve
+            metrics["curvature_limited"] = True
+        else:
+            metrics["curvature_limited"] = False
+    clock.lap("smooth", t)
+    return curve, "ok"
+
+
+def _infeasible_cell(corridor, dec: Decomposition) -> str:
+    c = corridor.cells
+    if len(c) <= 1:
+        return "the start/goal cell cannot hold a segment with the required headings"
+    areas = [dec.cells[i].area for i in c]
+    k = int(np.argmin(areas))
+    p = dec.cells[c[k]].centroid
+    return (f"the tightest cell of the sequence is cell {c[k]} near ({p[0]:.2f}, {p[1]:.2f}) m "
+            f"({areas[k]:.3f} m^2)")
+
+
+def _finish(world: World, method: str, curve, dec, cells, route, clock: _Clock, metrics: dict,
+            track: bool, options: dict) -> Result:
+    from .verify import check_path
+
+    t = time.perf_counter()
+    chk = check_path(world, curve)
+    clock.lap("verify", t)
+    metrics.update(
+        path_length=curve.length,
+        max_curvature=curve.max_curvature,
+        kappa_limit=world.robot.kappa_max,
+        min_clearance=chk["min_clearance"],
+        required_clearance=world.clearance,
+        c0_residual=chk["c0"],
+        c1_residual=chk["c1"],
+        start_error=chk["start_error"],
+        goal_error=chk["goal_error"],
+        start_heading_error=chk["start_heading_error"],
+        goal_heading_error=chk["goal_heading_error"],
+        n_segments=curve.n_segments,
+        n_cells=len(dec.cells),
+    )
+    polys = [dec.cells[c].vertices for c in cells]
+    if not chk["clearance_ok"]:
+        return Result("error", f"independent check failed: clearance {chk['min_clearance']:.4f} m "
+                      f"< {world.clearance:.4f} m (a bug: please report)", method, None, cells,
+                      polys, route, metrics, options=options, world=world.name)
+    res = Result("ok", "verified path", method, curve, cells, polys, route, metrics,
+                 options=options, world=world.name)
+    if track:
+        _drive(world, res, clock)
+    metrics["timings"] = clock.total()
+    return res
+
+
+def _drive(world: World, res: Result, clock: _Clock) -> None:
+    from .collision import FootprintChecker
+    from .metrics import tracking_metrics
+    from .timing import time_parameterize
+    from .tracking.pure_pursuit import track as pp_track
+
+    t = time.perf_counter()
+    traj = time_parameterize(res.curve, world.robot)
+    t = clock.lap("timing", t)
+    tr = pp_track(res.curve, world.robot)
+    t = clock.lap("tracking", t)
+    checker = FootprintChecker(world)
+    res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))
+    res.metrics["trajectory_duration"] = traj.duration
+    res.metrics["curvature_violations"] = len(traj.curvature_violations)
+    clock.lap("metrics", t)
+    res.trajectory, res.tracking = traj, tr
+
+
+def solve(
+    world: World,
+    method: str = "pwb",
+    route: str = "ompl",
+    planner: str = "rrtconnect",
+    space: str = "se2",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    kind: str = "merged",
+    lam: float | None = None,
+    curvature_limit: bool = True,
+    track: bool = True,
+    verbose: bool = False,
+) -> Result:
+    """Plan a smooth, safe path in ``world``.
+
+    Parameters
+    ----------
+    world : World
+    method : {"pwb", "pwl", "pwb-nl", "pwl-nl"}
+        Piece-wise Bezier QP (the paper), piece-wise linear QP, or their nonlinear baselines.
+    route : {"ompl", "graph"}
+        Coarse route that selects the cells: an OMPL planner, or graph search over cells.
+    planner, space, time_limit, seed
+        OMPL planner name, state space (``se2``, ``reedsshepp``, ``dubins``), time limit [s]
+        and random seed (same seed, same world: same result).
+    kind : {"merged", "triangular"}
+        Cell decomposition.
+    lam : float, optional
+        Weight lambda of the PWB objective (default: the world's).
+    curvature_limit : bool
+        Enforce ``kappa <= tan(delta_max) / L`` on PWB paths (sequential convex restriction).
+    track : bool
+        Time-parameterise (TOPPRA) and drive the path (pure pursuit) and add the metrics.
+    verbose : bool
+        Show OMPL's log.
+
+    Returns
+    -------
+    Result
+        ``status`` is ``"ok"``, ``"infeasible"`` (message names where) or ``"no_route"``.
+    """
+    _check_options(method, route, lam)
+    lam = world.lam if lam is None else float(lam)
+    options = {"method": method, "route": route, "planner": planner, "space": space,
+               "time_limit": time_limit, "seed": seed, "kind": kind, "lambda": lam,
+               "curvature_limit": curvature_limit, "track": track}
+    clock = _Clock()
+    metrics: dict[str, Any] = {}
+    prep, msg = _prepare(world, kind, clock)
+    if prep is None:
+        metrics["timings"] = clock.total()
+        return Result("infeasible", msg, method, metrics=metrics, options=options, world=world.name)
+    dec, s, g = prep
+    t = time.perf_counter()
+    if route == "graph":
+        from .routing.graph import graph_route
+
+        cells, pts = graph_route(dec, world.start.xy, world.goal.xy, s, g)
+    else:
+        from .routing.cells import route_to_cells
+        from .routing.ompl_route import plan_route
+
+        try:
+            r = plan_route(world, planner=planner, time_limit=time_limit, seed=seed, space=space,
+                           verbose=verbose)
+        except RoutingError as e:
+            clock.lap("route", t)
+            metrics["timings"] = clock.total()
+            return Result("no_route", str(e), method, metrics=metrics, options=options,
+                          world=world.name)
+        pts = r.points
+        metrics["route_length"] = r.length
+        try:
+            cells = route_to_cells(dec, pts)
+        except RoutingError as e:
+            clock.lap("route", t)
+            metrics["timings"] = clock.total()
+            return Result("infeasible", str(e), method, route=pts, metrics=metrics,
+                          options=options, world=world.name)
+    clock.lap("route", t)
+    return _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit, track,
+                       clock, metrics, options)
+
+
+def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics,
+                options) -> Result:
+    curve, msg = _smooth_cells(world, dec, cells, method, lam, curvature_limit, clock, metrics)
+    if curve is None:
+        metrics["timings"] = clock.total()
+        return Result("infeasible", msg, method, None, cells, [dec.cells[c].vertices for c in cells],
+                      pts, metrics, options=options, world=world.name)
+    return _finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
+
+
+def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
+           lam: float | None = None, curvature_limit: bool = True, track: bool = True) -> Result:
+    """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
+
+    Parameters
+    ----------
+    path : ompl.geometric.PathGeometric or array-like
+        SE2 or 2-D real-vector path, or ``(N, 2)`` / ``(N, 3)`` waypoints [m, rad]. Its first and
+        last points should be the world's start and goal; the world's start/goal are used as the
+        curve's end points.
+    world : World
+    method, kind, lam, curvature_limit, track
+        As for :func:`solve`.
+
+    Returns
+    -------
+    Result
+        The same result object as :func:`solve` (``route`` holds the given waypoints).
+    """
+    from .routing.cells import route_to_cells
+    from .routing.ompl_route import path_to_array
+
+    _check_options(method, "graph", lam)
+    lam = world.lam if lam is None else float(lam)
+    options = {"method": method, "route": "user", "kind": kind, "lambda": lam,
+               "curvature_limit": curvature_limit, "track": track}
+    clock = _Clock()
+    metrics: dict[str, Any] = {}
+    pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
+    prep, msg = _prepare(world, kind, clock)
+    if prep is None:
+        metrics["timings"] = clock.total()
+        return Result("infeasible", msg, method, route=pts, metrics=metrics, options=options,
+                      world=world.name)
+    dec, _, _ = prep
+    t = time.perf_counter()
+    route_pts = np.vstack([world.start.xy, pts, world.goal.xy])
+    try:
+        cells = route_to_cells(dec, route_pts)
+    except RoutingError as e:
+        metrics["timings"] = clock.total()
+        return Result("infeasible", str(e), method, route=pts, metrics=metrics, options=options,
+                      world=world.name)
+    clock.lap("route", t)
+    return _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clock,
+                       metrics, options)

@@ -1,0 +1,151 @@
+"""World, decomposition and result figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["plot_world", "plot_decomposition", "plot_result", "new_axes", "save"]
+
+
+def new_axes(world, title: str = ""):
+    """A figure and equal-aspect axes framing ``world``'s bounds."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    xmin, ymin, xmax, ymax = world.bounds
+    w = 10.0
+    h = max(3.0, min(12.0, w * (ymax - ymin) / (xmax - xmin)))
+    fig, ax = plt.subplots(figsize=(w, h + 0.6))
+    ax.set_aspect("equal")
+    ax.set_xlim(xmin - 0.2, xmax + 0.2)
+    ax.set_ylim(ymin - 0.2, ymax + 0.2)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if title:
+        ax.set_title(title)
+    return fig, ax
+
+
+def save(fig, path: Path) -> None:
+    """Save ``fig`` atomically to ``path`` (PNG) and close it."""
+    import os
+
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix or '.png'}")
+    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def plot_world(ax, world) -> None:
+    """Draw bounds, obstacles, start and goal on ``ax``."""
+    xmin, ymin, xmax, ymax = world.bounds
+    ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], "k-", lw=1.5)
+    for o in world.obstacles:
+        ax.fill(o[:, 0], o[:, 1], color="0.35", zorder=3, lw=0)
+    for pose, c, lab in ((world.start, "tab:green", "start"), (world.goal, "tab:red", "goal")):
+        ax.plot(pose.x, pose.y, "o", color=c, ms=8, zorder=6, label=lab)
+        if pose.yaw is not None:
+            ax.arrow(pose.x, pose.y, 0.5 * np.cos(pose.yaw), 0.5 * np.sin(pose.yaw),
+                     color=c, width=0.03, zorder=6)
+
+
+def _cells(ax, cells, **kw) -> None:
+    for c in cells:
+        v = np.vstack([c.vertices, c.vertices[:1]])
+        ax.plot(v[:, 0], v[:, 1], **kw)
+
+
+def plot_decomposition(world, dec, path: Path) -> None:
+    """Obstacles, cells, adjacency graph (centroids joined through shared-edge midpoints) and
+    the paper's safe polytopes (margin shifted on every edge) of each cell."""
+    from ..polytopes import safe_polytope
+
+    fig, ax = new_axes(world, f"{world.name}: {len(dec.cells)} {dec.kind} cells"
+                       + (f" of the free space eroded by {dec.clearance:.2f} m"
+                          if dec.clearance else ""))
+    plot_world(ax, world)
+    _cells(ax, dec.cells, color="tab:blue", lw=0.6)
+    r = world.clearance if not dec.clearance else 0.0
+    n_empty = 0
+    for c in dec.cells:
+        if r > 0:
+            sp = safe_polytope(c, r)
+            if sp.is_empty:
+                n_empty += 1
+                ax.fill(c.vertices[:, 0], c.vertices[:, 1], color="tab:red", alpha=0.15, lw=0)
+            else:
+                ax.fill(sp.vertices[:, 0], sp.vertices[:, 1], color="tab:green", alpha=0.25, lw=0)
+    for i, j in dec.adjacency:
+        m = dec.shared_edge(i, j).mean(axis=0)
+        a, b = dec.cells[i].centroid, dec.cells[j].centroid
+        ax.plot([a[0], m[0], b[0]], [a[1], m[1], b[1]], color="tab:orange", lw=0.5, alpha=0.8)
+    if r > 0:
+        ax.plot([], [], color="tab:green", lw=6, alpha=0.3, label=f"safe polytopes (margin {r:.2f} m)")
+        if n_empty:
+            ax.plot([], [], color="tab:red", lw=6, alpha=0.2, label=f"{n_empty} cells with empty safe polytope")
+    ax.plot([], [], color="tab:orange", lw=1, label="adjacency graph")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    save(fig, path)
+
+
+def plot_result(world, result, path: Path) -> None:
+    """Obstacles, cells of the sequence, safe regions, route, control polygon and curve; with
+    tracking, the driven path and the speed/curvature profiles below."""
+    fig, ax = new_axes(world, f"{world.name}: {result.method} - {result.status}")
+    plot_world(ax, world)
+    if world.clearance > 0:
+        from shapely.geometry import box
+
+        from ..geometry import polygons_of
+
+        inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
+        zone = box(*world.bounds).difference(inner).union(
+            world.obstacle_region.buffer(world.clearance))
+        for p in polygons_of(zone):
+            x, y = p.exterior.xy
+            ax.fill(x, y, color="0.8", alpha=0.6, lw=0, zorder=2)
+        ax.plot([], [], color="0.8", lw=6, label=f"margin zone ({world.clearance:.2f} m)")
+    for k, c in enumerate(result.cell_polygons):
+        v = np.vstack([c, c[:1]])
+        ax.fill(v[:, 0], v[:, 1], color="tab:cyan", alpha=0.18, lw=0, zorder=1)
+        ax.plot(v[:, 0], v[:, 1], color="tab:blue", lw=0.5, zorder=1,
+                label="cell sequence" if k == 0 else None)
+    if result.route is not None and len(result.route):
+        r = np.asarray(result.route)
+        ax.plot(r[:, 0], r[:, 1], "--", color="tab:purple", lw=1, label="coarse route")
+    curve = result.curve
+    if curve is not None:
+        if hasattr(curve, "control_points"):
+            P = curve.control_points
+            poly = np.vstack([P[:, 0], P[-1:, 2]]) if len(P) else P
+            cp = np.concatenate([P[:, :2].reshape(-1, 2), P[-1:, 2]])
+            ax.plot(cp[:, 0], cp[:, 1], ":", color="tab:orange", lw=0.8, label="control polygon")
+            ax.plot(poly[:, 0], poly[:, 1], ".", color="tab:orange", ms=4)
+        pts = curve.sample(40)
+        ax.plot(pts[:, 0], pts[:, 1], color="tab:red", lw=2, zorder=5, label=f"{result.method} path")
+    if result.tracking is not None:
+        tr = result.tracking
+        ax.plot(tr.x, tr.y, color="k", lw=1, zorder=5, label="driven (pure pursuit)")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    m = result.metrics
+    txt = []
+    if "path_length" in m:
+        txt.append(f"length {m['path_length']:.2f} m")
+    if m.get("max_curvature") is not None:
+        txt.append(f"peak curvature {m['max_curvature']:.2f} 1/m (limit {world.robot.kappa_max:.2f})")
+    if m.get("min_clearance") is not None:
+        txt.append(f"min clearance {m['min_clearance']:.3f} m")
+    if m.get("max_deviation") is not None:
+        txt.append(f"max deviation {m['max_deviation']:.3f} m")
+    if txt:
+        ax.text(0.99, 0.01, ", ".join(txt), transform=ax.transAxes, ha="right", va="bottom",
+                fontsize=8, bbox={"fc": "white", "alpha": 0.8, "lw": 0}, zorder=10)
+    save(fig, path)

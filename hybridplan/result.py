@@ -1,0 +1,131 @@
+"""The result of a plan: status, curve, cells, route, metrics, timings; serialises to JSON."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .curves import BezierCurve, Polyline
+
+__all__ = ["Result", "STATUSES"]
+
+#: ``ok``: a verified path; ``infeasible``: no path keeps the margin (message names where);
+#: ``no_route``: the route planner found none; ``error``: a stage failed (see message).
+STATUSES = ("ok", "infeasible", "no_route", "error")
+
+#: Keys of ``metrics`` that hold wall-clock times (excluded from determinism comparisons).
+TIMING_KEYS = ("timings",)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if np.isfinite(v) else (None if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+@dataclass(eq=False)
+class Result:
+    """Outcome of :func:`hybridplan.solve` / :func:`hybridplan.smooth`.
+
+    Attributes
+    ----------
+    status : str
+        One of :data:`STATUSES`.
+    message : str
+        Human-readable explanation (names the blocking place when infeasible).
+    method : str
+        ``pwb``, ``pwl``, ``pwb-nl`` or ``pwl-nl``.
+    curve : BezierCurve or Polyline or None
+        The path; None unless ``status == "ok"``.
+    cells : list of int
+        Indices of the cell sequence in the decomposition.
+    cell_polygons : list of numpy.ndarray
+        The cells of the sequence, in order.
+    route : numpy.ndarray or None
+        ``(N, 2)`` coarse route that chose the cells [m].
+    metrics : dict
+        ``path_length``, ``max_curvature``, ``min_clearance``, ``n_variables``,
+        ``n_constraints``, ``timings`` and, with tracking, the tracking metrics.
+    trajectory, tracking : objects with ``to_dict()``, or None
+    options : dict
+        The options that produced the result.
+    """
+
+    status: str
+    message: str
+    method: str
+    curve: BezierCurve | Polyline | None = None
+    cells: list[int] = field(default_factory=list)
+    cell_polygons: list[np.ndarray] = field(default_factory=list)
+    route: np.ndarray | None = None
+    metrics: dict = field(default_factory=dict)
+    trajectory: Any = None
+    tracking: Any = None
+    options: dict = field(default_factory=dict)
+    world: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """True when a verified path was found."""
+        return self.status == "ok"
+
+    def to_dict(self) -> dict:
+        """The content of ``result.json`` (schema in the README)."""
+        d: dict[str, Any] = {
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+            "world": self.world,
+            "options": self.options,
+            "curve": self.curve.to_dict() if self.curve is not None else None,
+            "cells": [c.tolist() for c in self.cell_polygons],
+            "cell_indices": list(self.cells),
+            "route": self.route.tolist() if self.route is not None else [],
+            "metrics": self.metrics,
+        }
+        if self.trajectory is not None:
+            d["trajectory"] = self.trajectory.to_dict()
+        if self.tracking is not None:
+            d["tracking"] = self.tracking.to_dict()
+        return _jsonable(d)
+
+    def summary(self) -> str:
+        """A few lines for the CLI."""
+        m = self.metrics
+        lines = [f"{self.world}: {self.method}: {self.status}: {self.message}"]
+        if self.ok:
+            kmax = m.get("kappa_limit")
+            lines.append(
+                f"  length {m['path_length']:.3f} m, {m['n_segments']} segments over "
+                f"{len(self.cells)} cells, min clearance {m['min_clearance']:.3f} m "
+                f"(required {m['required_clearance']:.3f} m)"
+            )
+            lines.append(
+                f"  peak curvature {m['max_curvature']:.3f} 1/m"
+                + (f" (limit {kmax:.3f} 1/m: {'within' if m['max_curvature'] <= kmax * (1 + 1e-6) else 'EXCEEDED'})" if kmax else "")
+                + f"; QP {m['n_variables']} variables, {m['n_constraints']} constraints"
+            )
+            if "execution_time" in m:
+                lines.append(
+                    f"  driven: {m['execution_time']:.2f} s, max deviation {m['max_deviation']:.3f} m, "
+                    f"mean {m['mean_deviation']:.3f} m, steering saturated {100 * m['steering_saturation']:.1f}% "
+                    f"of the time, final error {m['final_position_error']:.3f} m"
+                    + ("" if m.get("reached_goal", True) else " (goal NOT reached: time-out)")
+                )
+        t = m.get("timings", {})
+        if t:
+            lines.append("  timings [ms]: " + ", ".join(f"{k} {1e3 * v:.1f}" for k, v in t.items()))
+        return "\n".join(lines)

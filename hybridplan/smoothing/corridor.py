@@ -1,0 +1,122 @@
+"""The corridor a smoother works in: per curve piece, the cell and its safe inequalities.
+
+With ``polytopes="eroded"`` (the default) the cells partition the free space eroded by the
+clearance, so each cell *is* its safe polytope and the entry/exit release is exact. With
+``polytopes="paper"`` the cells partition the exact free space and the rows are shifted by
+the margin as the paper states (``b_safe_in`` / ``b_safe_out``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..decomposition import Decomposition
+
+__all__ = ["Corridor", "make_corridor", "hull_corridor"]
+
+
+@dataclass(frozen=True, eq=False)
+class Corridor:
+    """Cell sequence with safe inequalities.
+
+    Attributes
+    ----------
+    cells : tuple of int
+        Cell indices in route order.
+    H : tuple of numpy.ndarray
+        Per cell, unit outward normals ``(K, 2)``.
+    b_in, b_out : tuple of numpy.ndarray
+        Per cell, offsets [m] of ``P_safe_in`` (entry edge released) and ``P_safe_out``.
+    portals : tuple of numpy.ndarray
+        Per consecutive pair, the shared edge ``(2, 2)`` (shifted end points in paper mode).
+    """
+
+    cells: tuple[int, ...]
+    H: tuple[np.ndarray, ...]
+    b_in: tuple[np.ndarray, ...]
+    b_out: tuple[np.ndarray, ...]
+    portals: tuple[np.ndarray, ...]
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+
+def make_corridor(dec: Decomposition, cells: list[int], margin: float = 0.0) -> Corridor:
+    """Corridor of ``cells`` in ``dec``; ``margin`` > 0 shifts rows as the paper does.
+
+    Parameters
+    ----------
+    dec : Decomposition
+    cells : list of int
+        Consecutive cells must be adjacent.
+    margin : float
+        0 when ``dec`` already decomposes the eroded free space; otherwise the paper's
+        effective margin r [m].
+    """
+    H, b_in, b_out, portals = [], [], [], []
+    for k, c in enumerate(cells):
+        cell = dec.cells[c]
+        prev = cells[k - 1] if k > 0 else None
+        nxt = cells[k + 1] if k + 1 < len(cells) else None
+        bi = cell.b - margin
+        bo = cell.b - margin
+        if margin > 0:
+            for e, n in enumerate(cell.neighbors):
+                if prev is not None and n == prev:
+                    bi[e] = cell.b[e]
+                if nxt is not None and n == nxt:
+                    bo[e] = cell.b[e]
+        H.append(cell.H)
+        b_in.append(bi)
+        b_out.append(bo)
+        if nxt is not None:
+            portals.append(dec.shared_edge(c, nxt))
+    return Corridor(tuple(cells), tuple(H), tuple(b_in), tuple(b_out), tuple(portals))
+
+
+def hull_corridor(dec: Decomposition, cells: list[int]) -> Corridor:
+    """Merge runs of consecutive route cells into larger convex safe regions that overlap.
+
+    Greedy along the route: a run ``cells[a..b]`` grows while the convex hull of its cells stays
+    inside the decomposed (safe) region; the next run starts at the run's last cell, so
+    consecutive regions overlap in a whole cell and joints need not sit on a shared edge. Every
+    region is a convex subset of the safe region, so the clearance guarantee is unchanged, while
+    the chain of Bezier segments gets far more room to turn than one thin cell each gives.
+    """
+    import shapely
+    from shapely.geometry import MultiPoint
+
+    from ..geometry import halfspaces, orient_ccw
+
+    region = dec.region.buffer(1e-9)
+    shapely.prepare(region)
+    verts = [dec.cells[c].vertices for c in cells]
+
+    def hull_of(a: int, b: int):
+        return MultiPoint(np.concatenate(verts[a : b + 1])).convex_hull
+
+    runs: list[tuple[int, int]] = []
+    a = 0
+    n = len(cells)
+    while True:
+        b = a
+        while b + 1 < n and region.contains(hull_of(a, b + 1)):
+            b += 1
+        runs.append((a, b))
+        if b >= n - 1:
+            break
+        a = b if b > a else a + 1
+    H, bb, portals, ids = [], [], [], []
+    for a, b in runs:
+        h = hull_of(a, b)
+        v = orient_ccw(np.asarray(h.exterior.coords)[:-1])
+        Hr, br = halfspaces(v)
+        keep = np.any(Hr != 0, axis=1)
+        H.append(Hr[keep])
+        bb.append(br[keep])
+        ids.append(cells[b])
+    for (a1, b1), (a2, _) in zip(runs[:-1], runs[1:], strict=True):
+        portals.append(dec.cells[cells[b1]].vertices if a2 == b1 else dec.shared_edge(cells[b1], cells[a2]))
+    return Corridor(tuple(ids), tuple(H), tuple(bb), tuple(bb), tuple(portals))

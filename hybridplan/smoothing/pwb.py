@@ -1,0 +1,280 @@
+"""The paper's piece-wise quadratic Bezier (PWB) QP, solved with ProxSuite.
+
+Decision variables: the joints ``J_1 .. J_{S-1}`` (``J_0`` = start and ``J_S`` = goal are
+fixed, so C0 and the end-point equalities hold by construction) and the middle control points
+``Q_0 .. Q_{S-1}``; segment ``i`` is ``(P0, P1, P2) = (J_i, Q_i, J_{i+1})``. Constraints:
+``H P0, H P1 <= b_safe_in`` and ``H P1, H P2 <= b_safe_out`` of the segment's cell; C1 at
+every inner joint, ``2 J_{i+1} - Q_i - Q_{i+1} = 0`` (the paper's
+``P2^i - P1^i = P1^{i+1} - P0^{i+1}``); with a start/goal heading, the first/last leg
+along it with a length ``>= 0`` (an extra variable). Objective (the paper's):
+``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``.
+
+Optional, for the curvature-limited variant: fixed leg directions ``d`` at chosen joints make
+both legs there ``>= l_min`` long and collinear with ``d`` (linear in the unknowns).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..curves import BezierCurve
+from .corridor import Corridor
+from .qp import QProblem, QSolution, solve_qp
+
+__all__ = ["PWBProblem", "build_pwb", "solve_pwb", "segment_cells"]
+
+
+def segment_cells(corridor: Corridor, per_cell: int | np.ndarray) -> np.ndarray:
+    """Position in the corridor of each curve segment (``per_cell`` segments per cell)."""
+    k = np.broadcast_to(np.asarray(per_cell, dtype=int), (len(corridor),))
+    return np.repeat(np.arange(len(corridor)), k)
+
+
+@dataclass(frozen=True, eq=False)
+class PWBProblem:
+    """The assembled QP with its variable layout.
+
+    Attributes
+    ----------
+    qp : QProblem
+    seg : numpy.ndarray
+        ``(S,)`` corridor position of each segment.
+    start, goal : numpy.ndarray
+    n_joint : int
+        Number of free joints ``S - 1``.
+    heading : tuple of bool
+        Whether the start / goal heading variables exist.
+    """
+
+    qp: QProblem
+    seg: np.ndarray
+    start: np.ndarray
+    goal: np.ndarray
+    n_joint: int
+    heading: tuple[bool, bool]
+
+    @property
+    def n_segments(self) -> int:
+        """Number of Bezier segments S."""
+        return len(self.seg)
+
+    def control_points(self, x: np.ndarray) -> np.ndarray:
+        """``(S, 3, 2)`` control points from a solution vector ``x``."""
+        S = self.n_segments
+        J = np.vstack([self.start, x[: 2 * self.n_joint].reshape(-1, 2), self.goal])
+        Q = x[2 * self.n_joint : 2 * self.n_joint + 2 * S].reshape(S, 2)
+        return np.stack([J[:-1], Q, J[1:]], axis=1)
+
+    def vector(self, P: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`control_points` (heading lengths recovered from the legs)."""
+        x = [P[1:, 0].reshape(-1), P[:, 1].reshape(-1)]
+        if self.heading[0]:
+            x.append([np.linalg.norm(P[0, 1] - P[0, 0])])
+        if self.heading[1]:
+            x.append([np.linalg.norm(P[-1, 2] - P[-1, 1])])
+        return np.concatenate(x)
+
+
+def _unit(yaw: float) -> np.ndarray:
+    return np.array([np.cos(yaw), np.sin(yaw)])
+
+
+def build_pwb(
+    corridor: Corridor,
+    start: np.ndarray,
+    goal: np.ndarray,
+    lam: float,
+    per_cell: int | np.ndarray = 1,
+    start_yaw: float | None = None,
+    goal_yaw: float | None = None,
+    legs: dict | None = None,
+) -> PWBProblem:
+    """Assemble the PWB QP for ``corridor`` (sparse, vectorised).
+
+    Parameters
+    ----------
+    corridor : Corridor
+    start, goal : numpy.ndarray
+        ``(2,)`` fixed end points [m].
+    lam : float
+        Weight lambda of ``||P2 - P0||^2``.
+    per_cell : int or array of int
+        Segments per corridor cell.
+    start_yaw, goal_yaw : float, optional
+        Headings [rad] the first/last leg must follow.
+    legs : dict, optional
+        Curvature restriction: ``{"dir": (S+1, 2) unit tangents at the joints (a zero row
+        leaves that joint free), "lmin": (S+1,) minimum length [m] of the leg leaving each
+        joint (the last: the leg entering the goal), "ratio": (S,) bound rho on the ratio of
+        the two leg lengths of each segment (0: none)}``.
+    """
+    t0 = time.perf_counter()
+    seg = segment_cells(corridor, per_cell)
+    S = len(seg)
+    nJ = S - 1
+    nQ = S
+    hs, hg = start_yaw is not None, goal_yaw is not None
+    n = 2 * nJ + 2 * nQ + hs + hg
+    iJ = lambda j: 2 * (j - 1)  # noqa: E731  (joint j = 1..S-1)
+    iQ = lambda i: 2 * nJ + 2 * i  # noqa: E731
+    i_hs = 2 * nJ + 2 * nQ
+    i_hg = i_hs + hs
+
+    # ---- objective: per segment and coordinate, x' W x over (P0, P1, P2)
+    W = np.array([[1 + lam, -1, -lam], [-1, 2, -1], [-lam, -1, 1 + lam]], dtype=float)
+    # variable index of (P0, P1, P2) per segment and coordinate; -1 = fixed
+    idx = np.full((S, 3), -1, dtype=int)
+    idx[1:, 0] = 2 * np.arange(nJ)
+    idx[:, 1] = 2 * nJ + 2 * np.arange(S)
+    idx[:-1, 2] = 2 * np.arange(nJ)
+    fixed = np.zeros((S, 3, 2))
+    fixed[0, 0] = start
+    fixed[-1, 2] = goal
+    rows, cols, vals = [], [], []
+    q = np.zeros(n)
+    for a in range(3):
+        for b in range(3):
+            for d in range(2):
+                ia, ib = idx[:, a], idx[:, b]
+                both = (ia >= 0) & (ib >= 0)
+                rows.append(ia[both] + d)
+                cols.append(ib[both] + d)
+                vals.append(np.full(both.sum(), 2.0 * W[a, b]))
+                lin = (ia >= 0) & (ib < 0)
+                np.add.at(q, ia[lin] + d, 2.0 * W[a, b] * fixed[lin, b, d])
+    P = sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
+    )
+    if hs or hg:  # tiny regularisation keeps heading lengths determined
+        P = P + sp.diags(np.r_[np.zeros(n - hs - hg), np.full(hs + hg, 1e-9)])
+
+    # ---- equalities: C1 at inner joints, headings
+    er, ec, ev, eb = [], [], [], []
+    row = 0
+    for i in range(S - 1):
+        j = i + 1
+        for d in range(2):
+            er += [row, row, row]
+            ec += [iJ(j) + d, iQ(i) + d, iQ(i + 1) + d]
+            ev += [2.0, -1.0, -1.0]
+            eb.append(0.0)
+            row += 1
+    if hs:
+        u = _unit(start_yaw)
+        for d in range(2):  # Q_0 - s u = start
+            er += [row, row]
+            ec += [iQ(0) + d, i_hs]
+            ev += [1.0, -u[d]]
+            eb.append(start[d])
+            row += 1
+    if hg:
+        w = _unit(goal_yaw)
+        for d in range(2):  # Q_{S-1} + s w = goal
+            er += [row, row]
+            ec += [iQ(S - 1) + d, i_hg]
+            ev += [1.0, w[d]]
+            eb.append(goal[d])
+            row += 1
+
+    # ---- inequalities: cell rows for every free control point
+    blocks_H, blocks_var, blocks_b = [], [], []
+    for i in range(S):
+        c = seg[i]
+        H, bi, bo = corridor.H[c], corridor.b_in[c], corridor.b_out[c]
+        blocks_H.append(H)
+        blocks_var.append(np.full(len(H), iQ(i)))
+        blocks_b.append(np.minimum(bi, bo))
+        if i < S - 1:  # P2 of segment i = joint i+1, in P_safe_out of its cell
+            blocks_H.append(H)
+            blocks_var.append(np.full(len(H), iJ(i + 1)))
+            blocks_b.append(bo)
+        if i > 0:  # P0 of segment i = joint i, in P_safe_in (skip exact duplicates)
+            cp = seg[i - 1]
+            if not (cp == c and np.array_equal(corridor.b_out[cp], bi)):
+                blocks_H.append(H)
+                blocks_var.append(np.full(len(H), iJ(i)))
+                blocks_b.append(bi)
+    Hs = np.concatenate(blocks_H)
+    vs = np.concatenate(blocks_var)
+    m = len(Hs)
+    r_idx = np.repeat(np.arange(m), 2)
+    c_idx = np.stack([vs, vs + 1], axis=1).reshape(-1)
+    C = sp.csc_matrix((Hs.reshape(-1), (r_idx, c_idx)), shape=(m, n))
+    u_in = np.concatenate(blocks_b)
+    l_in = np.full(m, -np.inf)
+    extra_C, extra_l, extra_u = [], [], []
+    for flag, col in ((hs, i_hs), (hg, i_hg)):
+        if flag:
+            extra_C.append(sp.csc_matrix(([1.0], ([0], [col])), shape=(1, n)))
+            extra_l.append(0.0)
+            extra_u.append(np.inf)
+
+    if legs is not None:  # curvature restriction: legs along fixed directions, min lengths
+        D = np.asarray(legs["dir"], dtype=float)
+        Lmin = np.asarray(legs["lmin"], dtype=float)
+        ratio = np.asarray(legs.get("ratio", np.zeros(S)), dtype=float)
+
+        def leg(j: int) -> tuple[list[int], list[float], np.ndarray]:
+            """Leg leaving joint j (j < S: a_j = Q_j - J_j; j = S: b = goal - Q_{S-1})
+            as columns, signs and a constant vector."""
+            if j < S:
+                if j > 0:
+                    return [iQ(j), iJ(j)], [1.0, -1.0], np.zeros(2)
+                return [iQ(0)], [1.0], -np.asarray(start, float)
+            return [iQ(S - 1)], [-1.0], np.asarray(goal, float)
+
+        def row_of(j: int, v: np.ndarray, scale: float = 1.0):
+            cols_, sg, const = leg(j)
+            cc, vv = [], []
+            for col, s_ in zip(cols_, sg, strict=True):
+                cc += [col, col + 1]
+                vv += [scale * s_ * v[0], scale * s_ * v[1]]
+            return cc, vv, scale * float(v @ const)
+
+        for j in range(S + 1):
+            d = D[j]
+            if not np.any(d):
+                continue
+            cc, vv, k0 = row_of(j, np.array([-d[1], d[0]]))  # no normal component
+            er += [row] * len(cc)
+            ec += cc
+            ev += vv
+            eb.append(-k0)
+            row += 1
+            if Lmin[j] > 0:  # tangential length >= Lmin
+                cc, vv, k0 = row_of(j, d)
+                extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
+                extra_l.append(Lmin[j] - k0)
+                extra_u.append(np.inf)
+        for i in range(S):  # leg-length ratio: p_i <= rho q_i and q_i <= rho p_i
+            rho = ratio[i]
+            if rho <= 0 or not (np.any(D[i]) and np.any(D[i + 1])):
+                continue
+            for j1, j2 in ((i, i + 1), (i + 1, i)):
+                c1, v1, k1 = row_of(j1, D[j1])
+                c2, v2, k2 = row_of(j2, D[j2], -rho)
+                extra_C.append(sp.csc_matrix((v1 + v2, ([0] * (len(c1) + len(c2)), c1 + c2)),
+                                             shape=(1, n)))
+                extra_l.append(-np.inf)
+                extra_u.append(-(k1 + k2))
+    A = sp.csc_matrix((ev, (er, ec)), shape=(row, n))
+    if extra_C:
+        C = sp.vstack([C, *extra_C]).tocsc()
+        l_in = np.concatenate([l_in, extra_l])
+        u_in = np.concatenate([u_in, extra_u])
+    qp = QProblem(P=P, q=q, A=A, b=np.asarray(eb, dtype=float), C=C, l=l_in, u=u_in,
+                  build_time=time.perf_counter() - t0)
+    return PWBProblem(qp=qp, seg=seg, start=np.asarray(start, float), goal=np.asarray(goal, float),
+                      n_joint=nJ, heading=(hs, hg))
+
+
+def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:
+    """Solve an assembled PWB problem; returns the solution and the curve (None unless found)."""
+    sol = solve_qp(prob.qp, x0=x0, **kw)
+    if not sol.found:
+        return sol, None
+    return sol, BezierCurve(prob.control_points(sol.x))

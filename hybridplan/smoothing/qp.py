@@ -1,0 +1,217 @@
+"""A small QP layer: problem/solution values and a trusted ProxSuite solve.
+
+Problems are ``min 1/2 x^T P x + q^T x  s.t.  A x = b,  l <= C x <= u`` with sparse matrices
+(named as in the maths). ProxSuite's verdict is never trusted alone: a solution is accepted
+only when its residuals are checked here, and an infeasible verdict is confirmed by an LP
+(HiGHS) before it is reported. When ProxSuite fails on a problem the LP shows feasible, the
+interior-point solver Clarabel is tried.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SmoothingError
+
+__all__ = ["QProblem", "QSolution", "solve_qp", "lp_feasible", "DENSE_MAX_VARIABLES"]
+
+#: Up to this many variables the dense ProxSuite backend is used (faster for small problems).
+DENSE_MAX_VARIABLES = 400
+
+
+@dataclass(frozen=True, eq=False)
+class QProblem:
+    """``min 1/2 x'Px + q'x`` s.t. ``A x = b`` and ``l <= C x <= u`` (sparse CSC matrices)."""
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    C: sp.csc_matrix
+    l: np.ndarray  # noqa: E741
+    u: np.ndarray
+    build_time: float = 0.0
+
+    @property
+    def n(self) -> int:
+        """Number of decision variables."""
+        return self.P.shape[0]
+
+    @property
+    def n_eq(self) -> int:
+        """Number of equality rows."""
+        return self.A.shape[0]
+
+    @property
+    def n_in(self) -> int:
+        """Number of inequality rows."""
+        return self.C.shape[0]
+
+    def residuals(self, x: np.ndarray) -> tuple[float, float]:
+        """Largest equality and inequality violations at ``x``."""
+        req = float(np.max(np.abs(self.A @ x - self.b))) if self.n_eq else 0.0
+        Cx = self.C @ x
+        rin = float(np.max(np.maximum(Cx - self.u, self.l - Cx), initial=0.0)) if self.n_in else 0.0
+        return req, rin
+
+    def objective(self, x: np.ndarray) -> float:
+        """Value of ``1/2 x'Px + q'x``."""
+        return float(0.5 * x @ (self.P @ x) + self.q @ x)
+
+
+@dataclass(frozen=True, eq=False)
+class QSolution:
+    """Outcome of :func:`solve_qp`.
+
+    Attributes
+    ----------
+    found : bool
+        True when ``x`` is a verified optimum (residuals within tolerance).
+    status : str
+        ``"solved"``, ``"infeasible"`` (confirmed by the LP) or ``"failed"``.
+    solver : str
+        The backend that produced ``x`` (``"proxsuite-dense"``, ``"proxsuite-sparse"``,
+        ``"clarabel"``).
+    solve_time : float
+        Wall time of the solve [s].
+    """
+
+    found: bool
+    status: str
+    x: np.ndarray | None
+    solver: str
+    solve_time: float
+    iterations: int = 0
+    info: dict = field(default_factory=dict)
+
+
+def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
+    import proxsuite
+
+    n, n_eq, n_in = prob.n, prob.n_eq, prob.n_in
+    if dense:
+        qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
+        args = [prob.P.toarray(), prob.q]
+        A = prob.A.toarray() if n_eq else None
+        C = prob.C.toarray() if n_in else None
+    else:
+        qp = proxsuite.proxqp.sparse.QP(n, n_eq, n_in)
+        args = [sp.csc_matrix(prob.P), prob.q]
+        A = sp.csc_matrix(prob.A) if n_eq else None
+        C = sp.csc_matrix(prob.C) if n_in else None
+    qp.settings.eps_abs = eps
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = 20_000
+    qp.settings.verbose = False
+    if x0 is not None:
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
+    qp.init(*args, A, prob.b if n_eq else None, C, prob.l if n_in else None,
+            prob.u if n_in else None)
+    if x0 is not None:
+        qp.solve(x0, None, None)
+    else:
+        qp.solve()
+    st = qp.results.info.status
+    ok = st == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+    return ok, np.array(qp.results.x), int(qp.results.info.iter), str(st).split(".")[-1]
+
+
+def _clarabel(prob: QProblem):
+    import clarabel
+
+    n = prob.n
+    fin_u = np.isfinite(prob.u)
+    fin_l = np.isfinite(prob.l)
+    blocks = [prob.A, prob.C[fin_u], -prob.C[fin_l]]
+    rhs = [prob.b, prob.u[fin_u], -prob.l[fin_l]]
+    Aall = sp.vstack(blocks).tocsc()
+    ball = np.concatenate(rhs)
+    cones = []
+    if prob.n_eq:
+        cones.append(clarabel.ZeroConeT(prob.n_eq))
+    n_nn = int(fin_u.sum() + fin_l.sum())
+    if n_nn:
+        cones.append(clarabel.NonnegativeConeT(n_nn))
+    s = clarabel.DefaultSettings()
+    s.verbose = False
+    s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = 1e-10
+    solver = clarabel.DefaultSolver(sp.triu(prob.P).tocsc(), prob.q, Aall, ball, cones, s)
+    sol = solver.solve()
+    ok = str(sol.status) in ("Solved", "AlmostSolved", "SolverStatus.Solved")
+    return ok, np.array(sol.x) if ok else None, int(sol.iterations), str(sol.status)
+
+
+def lp_feasible(prob: QProblem, tol: float = 1e-9) -> bool:
+    """True when the constraints of ``prob`` admit a point (LP with HiGHS, zero objective)."""
+    from scipy.optimize import linprog
+
+    fin_u, fin_l = np.isfinite(prob.u), np.isfinite(prob.l)
+    A_ub = sp.vstack([prob.C[fin_u], -prob.C[fin_l]]).tocsr()
+    b_ub = np.concatenate([prob.u[fin_u], -prob.l[fin_l]]) + tol
+    res = linprog(np.zeros(prob.n), A_ub=A_ub if A_ub.shape[0] else None,
+                  b_ub=b_ub if A_ub.shape[0] else None,
+                  A_eq=prob.A if prob.n_eq else None, b_eq=prob.b if prob.n_eq else None,
+                  bounds=[(None, None)] * prob.n, method="highs")
+    return res.status == 0
+
+
+def _set_threads() -> None:
+    # Small QPs run several times faster on one thread than on two competing ones.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
+             tol: float = 1e-7, backend: str = "auto") -> QSolution:
+    """Solve ``prob`` with ProxSuite and verify the answer.
+
+    Parameters
+    ----------
+    prob : QProblem
+    eps : float
+        ProxSuite ``eps_abs`` (its default 1e-5 is lax).
+    x0 : numpy.ndarray, optional
+        Warm start.
+    tol : float
+        Largest residual accepted in the independent check.
+    backend : {"auto", "dense", "sparse", "clarabel"}
+        "auto" picks dense ProxSuite up to :data:`DENSE_MAX_VARIABLES` variables.
+    """
+    _set_threads()
+    t0 = time.perf_counter()
+    tried: dict[str, str] = {}
+    order = {
+        "auto": ["dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"],
+        "dense": ["dense"],
+        "sparse": ["sparse"],
+        "clarabel": [],
+    }
+    if backend not in order:
+        raise SmoothingError(f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel")
+    for which in order[backend]:
+        try:
+            ok, x, it, st = _proxsuite(prob, eps, x0, dense=which == "dense")
+        except Exception as e:  # noqa: BLE001 - ProxSuite raises plain RuntimeError/ValueError
+            raise SmoothingError(f"ProxSuite failed: {e}") from e
+        tried[f"proxsuite-{which}"] = st
+        if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
+            return QSolution(True, "solved", x, f"proxsuite-{which}", time.perf_counter() - t0,
+                             it, {"tried": tried})
+    # ProxSuite did not deliver a verified optimum: ask an LP whether any point exists.
+    if backend != "clarabel" and not lp_feasible(prob):
+        return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0,
+                         0, {"tried": tried})
+    try:
+        ok, x, it, st = _clarabel(prob)
+    except Exception as e:  # noqa: BLE001
+        raise SmoothingError(f"Clarabel failed: {e}") from e
+    tried["clarabel"] = st
+    if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
+        return QSolution(True, "solved", x, "clarabel", time.perf_counter() - t0, it,
+                         {"tried": tried})
+    status = "failed" if backend != "clarabel" or lp_feasible(prob) else "infeasible"
+    return QSolution(False, status, None, "none", time.perf_counter() - t0, 0, {"tried": tried})

@@ -1,0 +1,51 @@
+"""Independent checks of a returned path, using shapely (not the code that built the path).
+
+Clearance is measured by sampling the curve densely and taking exact point-to-polygon
+distances; C0/C1 residuals and end points are checked from the control points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .world import World
+
+__all__ = ["check_path", "sample_density"]
+
+
+def sample_density(curve, spacing: float = 0.01) -> int:
+    """Samples per segment so that consecutive samples are about ``spacing`` [m] apart."""
+    per = curve.length / max(curve.n_segments, 1) / spacing
+    return int(np.clip(np.ceil(per), 8, 400))
+
+
+def check_path(world: World, curve, spacing: float = 0.01) -> dict:
+    """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
+
+    Returns
+    -------
+    dict
+        ``min_clearance`` [m] (sampled, shapely), ``clearance_ok`` (>= the world's effective
+        margin minus 1e-6), ``c0``/``c1`` residuals [m], ``start_error``/``goal_error`` [m],
+        ``start_heading_error``/``goal_heading_error`` [rad] (None without a yaw).
+    """
+    pts = curve.sample(sample_density(curve, spacing))
+    d = world.distance_to_obstacles(pts)
+    out: dict = {"min_clearance": float(d.min()), "required_clearance": world.clearance}
+    out["clearance_ok"] = bool(d.min() >= world.clearance - 1e-6)
+    if hasattr(curve, "continuity_residuals"):
+        out["c0"], out["c1"] = curve.continuity_residuals()
+    else:
+        out["c0"], out["c1"] = 0.0, None
+    out["start_error"] = float(np.linalg.norm(pts[0] - world.start.xy))
+    out["goal_error"] = float(np.linalg.norm(pts[-1] - world.goal.xy))
+    for key, pose, s in (("start", world.start, 0.0), ("goal", world.goal, curve.s_max)):
+        if pose.yaw is None:
+            out[f"{key}_heading_error"] = None
+            continue
+        t = curve(np.array([s]), 1)[0]
+        if np.linalg.norm(t) < 1e-12:  # zero-length leg: the heading of the next sample
+            t = pts[1] - pts[0] if key == "start" else pts[-1] - pts[-2]
+        ang = np.arctan2(t[1], t[0])
+        out[f"{key}_heading_error"] = float(abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi))
+    return out
