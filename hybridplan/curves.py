@@ -45,13 +45,26 @@ def quad_bezier_max_curvature(P: np.ndarray) -> np.ndarray:
 
 
 def quad_bezier_length(P: np.ndarray) -> np.ndarray:
-    """Arc length [m] of each quadratic Bezier segment ``(M, 3, 2)`` (16-point Gauss rule)."""
+    """Arc length [m] of each quadratic Bezier segment ``(M, 3, 2)``.
+
+    Gauss-Legendre (16 points) on each side of the hodograph's minimum, where the speed
+    ``|B'(t)|`` has its only kink, so the rule stays accurate near cusps.
+    """
     P = np.asarray(P, dtype=float).reshape(-1, 3, 2)
-    t = 0.5 * (_GL_X + 1.0)
     a = P[:, 1] - P[:, 0]
     b = P[:, 2] - P[:, 1]
-    v = 2.0 * ((1 - t)[None, :, None] * a[:, None, :] + t[None, :, None] * b[:, None, :])
-    return 0.5 * np.linalg.norm(v, axis=2) @ _GL_W
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ts = np.where(dd > 1e-300, -np.einsum("ij,ij->i", a, d) / dd, 0.5)
+    ts = np.clip(ts, 0.0, 1.0)
+    x = 0.5 * (_GL_X + 1.0)
+    total = np.zeros(len(P))
+    for lo, hi in ((np.zeros_like(ts), ts), (ts, np.ones_like(ts))):
+        t = lo[:, None] + (hi - lo)[:, None] * x[None, :]
+        v = 2.0 * ((1 - t)[..., None] * a[:, None, :] + t[..., None] * b[:, None, :])
+        total += 0.5 * (hi - lo) * (np.linalg.norm(v, axis=2) @ _GL_W)
+    return total
 
 
 @dataclass(frozen=True, eq=False)

@@ -243,7 +243,7 @@ def solve(
     seed: int = 0,
     kind: str = "merged",
     lam: float | None = None,
-    curvature_limit: bool = True,
+    curvature_limit: bool = False,
     track: bool = True,
     verbose: bool = False,
 ) -> Result:
@@ -264,7 +264,8 @@ def solve(
     lam : float, optional
         Weight lambda of the PWB objective (default: the world's).
     curvature_limit : bool
-        Enforce ``kappa <= tan(delta_max) / L`` on PWB paths (sequential convex restriction).
+        Experimental: try to enforce ``kappa <= tan(delta_max) / L`` on PWB paths by sequential
+        convex restriction (see the README: it rarely reaches an admissible iterate yet).
     track : bool
         Time-parameterise (TOPPRA) and drive the path (pure pursuit) and add the metrics.
     verbose : bool
@@ -329,7 +330,7 @@ def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clo
 
 
 def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
-           lam: float | None = None, curvature_limit: bool = True, track: bool = True) -> Result:
+           lam: float | None = None, curvature_limit: bool = False, track: bool = True) -> Result:
     """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
 
     Parameters

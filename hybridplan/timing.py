@@ -217,7 +217,8 @@ class PolylinePath:
         s = np.clip(np.asarray(s, dtype=float), 0.0, self._cum[-1])
         seg = self.segment_of(s)
         frac = (s - self._cum[seg]) / self._len[seg]
-        return self._index[seg] + frac * (self._index[seg + 1] - self._index[seg])
+        # dropped points repeat the previous kept one: the moving piece ends at a kept vertex
+        return self._index[seg + 1] - 1.0 + frac
 
 
 def toppra_path(curve: BezierCurve | Polyline) -> BezierPath | PolylinePath:
@@ -287,8 +288,10 @@ class Trajectory:
     duration : float
         Total time [s].
     curvature_violations : list of (float, float)
-        ``(s, kappa)``: where the path's curvature exceeds ``robot.kappa_max`` (the peak of each
-        offending Bezier segment; each polyline corner, with ``kappa = +-inf``).
+        ``(s, kappa)``: where the path's curvature exceeds ``robot.kappa_max``, sorted by
+        ``s``: the peak of each offending Bezier segment, and with ``kappa = +-inf`` each
+        polyline corner and each Bezier joint where the tangent direction jumps (not C1;
+        the timing does not slow down there).
     limit_ratios : dict
         Largest value / limit on the TOPPRA grid for ``"speed"``, ``"lat_accel"``, ``"accel"``,
         ``"steering_rate"`` (within segments) and ``"steering_jump"`` (joint blends); only the
@@ -355,15 +358,18 @@ def _x_limits(path, grid, seg, robot: Robot, corners: str, blend: float) -> _Lim
     c = _cross(d1, d2)
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = np.where(n > 0, robot.max_speed**2 / n**2, _BIG)
+        # c = 0: straight (or a zero-length segment): no bound; n = 0 with c != 0: a cusp,
+        # where the curvature is infinite and the robot must stop
         if robot.max_lat_accel is not None:
             lat = np.where(np.abs(c) > 0, robot.max_lat_accel * n / np.abs(c), _BIG)
-            bound = np.minimum(bound, np.where(n > 0, lat, 0.0))
+            bound = np.minimum(bound, lat)
         if robot.max_steering_rate is not None and isinstance(path, BezierPath):
             kap = c / n**3
             dk = -3.0 * c * np.einsum("...i,...i->...", d1, d2) / n**5
             dd = L * dk / (1.0 + (L * kap) ** 2)
             sr = np.where(np.abs(dd) > 0, robot.max_steering_rate**2 / dd**2, _BIG)
-            bound = np.minimum(bound, np.where(n > 0, sr, 0.0))
+            sr = np.where(np.abs(c) > 0, np.where(n > 0, sr, 0.0), _BIG)
+            bound = np.minimum(bound, sr)
     g = np.nan_to_num(bound, nan=0.0, posinf=_BIG)  # (N, 5) bound on x at sub-samples
     lengths = _interval_lengths(path, grid, seg)
     arc = np.concatenate([[0.0], np.cumsum(lengths)])
@@ -545,7 +551,8 @@ def time_parameterize(
             solver_wrapper="seidel",
             parametrizer="ParametrizeConstAccel",
         )
-        out = instance.compute_trajectory(0.0, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = instance.compute_trajectory(0.0, 0.0)
     except TimingError:
         raise
     except Exception as e:  # toppra raises assorted types; none may leak
@@ -602,6 +609,27 @@ def _limit_ratios(path, grid, seg, sd, robot: Robot, lim: _Limits, accel) -> dic
     return ratios
 
 
+def _heading_jumps(P: np.ndarray) -> list[tuple[float, float]]:
+    """Joints where the tangent direction jumps (a curve that is not C1): ``(s, +-inf)``."""
+    scale = max(float(np.abs(P).max()), 1.0) * 1e-12
+
+    def first(*vs: np.ndarray) -> np.ndarray | None:
+        return next((v for v in vs if np.linalg.norm(v) > scale), None)
+
+    out = []
+    prev = None  # end tangent of the last segment of non-zero length
+    for i, (P0, P1, P2) in enumerate(P):
+        start, end = first(P1 - P0, P2 - P0), first(P2 - P1, P2 - P0)
+        if start is None or end is None:
+            continue
+        if prev is not None:
+            ang = math.atan2(float(_cross(prev, start)), float(np.dot(prev, start)))
+            if abs(ang) > 1e-6:
+                out.append((float(i), math.copysign(math.inf, ang)))
+        prev = end
+    return out
+
+
 def _curvature_violations(path, curve, robot: Robot) -> list[tuple[float, float]]:
     kmax = robot.kappa_max
     out: list[tuple[float, float]] = []
@@ -622,6 +650,8 @@ def _curvature_violations(path, curve, robot: Robot) -> list[tuple[float, float]
         for s, k in zip(s_pk, k_pk, strict=True):
             if abs(k) > kmax * (1 + 1e-9):
                 out.append((float(s), float(k)))
+        out.extend(_heading_jumps(P))
+        out.sort()
     else:
         idx = path._index[1:-1]
         for s, th in zip(idx, path.turn_angles, strict=True):
@@ -652,7 +682,13 @@ def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
     n = np.linalg.norm(d1, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
-    yaw = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+    yaw = np.arctan2(d1[:, 1], d1[:, 0])
+    still = n <= 1e-12 * max(float(n.max()), 1.0)  # zero-length piece: keep the last heading
+    if still.any() and not still.all():
+        last = np.maximum.accumulate(np.where(still, 0, np.arange(len(n))))
+        first = int(np.flatnonzero(~still)[0])
+        yaw = yaw[np.where(still & (np.arange(len(n)) < first), first, last)]
+    yaw = np.unwrap(yaw)
     return Trajectory(
         t=t,
         x=p[:, 0].copy(),

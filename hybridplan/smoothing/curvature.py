@@ -64,18 +64,27 @@ def joint_directions(P: np.ndarray, start_yaw: float | None, goal_yaw: float | N
     return D
 
 
-def _leg_bounds(D: np.ndarray, kappa: float, rho: float) -> tuple[np.ndarray, np.ndarray]:
+def _leg_bounds(D: np.ndarray, kappa: float, rho: float, cone: float):
+    """Minimum leg lengths ``(S + 1,)`` and ratio bounds ``(S,)`` that guarantee
+    ``kappa <= kappa`` for legs within ``cone`` of the directions ``D`` (see module doc)."""
     cosang = np.clip(np.einsum("ij,ij->i", D[:-1], D[1:]), -1.0, 1.0)
-    theta = np.arccos(cosang)
+    theta = np.arccos(cosang) + 2.0 * cone  # worst angle between the two legs
+    theta = np.minimum(theta, np.pi - 1e-3)
     with np.errstate(divide="ignore"):
-        ell = rho * np.sin(theta) / (2.0 * kappa * np.cos(theta / 2) ** 3)
-    ell = np.where(theta < 1e-9, 0.0, ell)
+        ell = (rho / np.cos(cone)) * np.sin(np.minimum(theta, np.pi / 2)) / (
+            2.0 * kappa * np.cos(theta / 2) ** 3
+        )
     S = len(ell)
     lmin = np.zeros(S + 1)
     lmin[:-1] = np.maximum(lmin[:-1], ell)  # leg leaving joint i belongs to segment i
-    lmin[1:] = np.maximum(lmin[1:], ell)  # and enters segment i+1's joint (C1: same length)
-    ratio = np.where(theta < 1e-9, 0.0, rho)
-    return lmin, ratio
+    lmin[1:] = np.maximum(lmin[1:], ell)  # the leg entering joint i+1 has the same length (C1)
+    return lmin, np.full(S, rho)
+
+
+def _tangents(P: np.ndarray) -> np.ndarray:
+    """Actual unit tangents at the joints of ``P`` (zero where a leg has collapsed)."""
+    legs = np.vstack([P[:, 1] - P[:, 0], P[-1:, 2] - P[-1:, 1]])
+    return _unit_rows(legs)
 
 
 def limit_curvature(
@@ -88,53 +97,61 @@ def limit_curvature(
     goal_yaw: float | None,
     kappa_max: float,
     P_init: np.ndarray,
-    iterations: int = 6,
+    iterations: int = 12,
     rho: float = 2.0,
+    cone: float = np.radians(12.0),
     **solve_kw,
 ) -> CurvatureOutcome:
     """Sequential convex restriction: QPs whose solutions keep every segment's curvature
     ``<= kappa_max`` [1/m], started from the control points ``P_init`` (e.g. the plain QP's).
 
-    Returns the feasible iterate of lowest objective, or ``curve=None`` when none was feasible.
+    Each iteration fixes a direction per joint (first: chords of the neighbouring joints;
+    then the tangents of the last solution), lets each leg turn by at most ``cone`` about it,
+    bounds the leg-length ratio by ``rho`` and asks for the minimum leg lengths that make the
+    curvature bound hold. The minimum lengths are softened by penalised slacks so that the
+    iteration can start from an infeasible guess; an iterate counts only when every slack is
+    zero and its exact peak curvature (closed form) is within the limit.
+
+    Returns the admissible iterate of lowest objective, or ``curve=None`` when none was found.
     """
     P = np.asarray(P_init, dtype=float)
+    T = _tangents(P)
+    legs0 = np.linalg.norm(np.vstack([P[:, 1] - P[:, 0], P[-1:, 2] - P[-1:, 1]]), axis=1)
+    # actual tangents where the legs are not collapsed (the start point is then feasible)
+    D = np.where((legs0 > 1e-6)[:, None], T, joint_directions(P, start_yaw, goal_yaw))
     best: tuple | None = None
-    n_feasible = 0
-    x0 = None
+    n_ok = 0
     it = 0
+    scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     for it in range(1, iterations + 1):  # noqa: B007
-        D = joint_directions(P, start_yaw, goal_yaw)
         if np.any(np.all(D == 0, axis=1)):
-            break
-        lmin, ratio = _leg_bounds(D, kappa_max, rho)
+            D = joint_directions(P, start_yaw, goal_yaw)
+        lmin, ratio = _leg_bounds(D, kappa_max, rho, cone)
+        lmin = np.minimum(lmin, scale)  # a hairpin for these directions: the slack takes it
         prob = build_pwb(corridor, start, goal, lam, per_cell, start_yaw, goal_yaw,
-                         legs={"dir": D, "lmin": lmin, "ratio": ratio})
-        sol, curve = solve_pwb(prob, x0=None, **solve_kw)
+                         legs={"dir": D, "lmin": lmin, "ratio": ratio, "cone": cone,
+                               "penalty": 100.0 * scale})
+        sol, curve = solve_pwb(prob, **solve_kw)
         if curve is None:
-            if best is None and it >= 2:
-                break
-            # infeasible with these directions: smooth them a little and retry
-            P = _relax(P)
-            continue
-        n_feasible += 1
-        obj = prob.qp.objective(sol.x)
-        if best is None or obj < best[0] - 1e-9:
-            best = (obj, curve, sol, prob)
-        elif best is not None and abs(obj - best[0]) <= 1e-6 * max(1.0, abs(best[0])):
             break
+        slack = sol.x[prob.qp.n - prob.n_slack :] if prob.n_slack else np.zeros(0)
+        k = curve.max_curvature
+        if (slack.size == 0 or slack.max() <= 1e-7) and k <= kappa_max * (1 + 1e-9):
+            n_ok += 1
+            obj = prob.qp.objective(sol.x)
+            if best is not None and obj >= best[0] - 1e-6 * max(1.0, abs(best[0])):
+                if obj < best[0]:
+                    best = (obj, curve, sol, prob)
+                break
+            best = (obj, curve, sol, prob)
         P = curve.control_points
-        x0 = sol.x
-    del x0
+        T = _tangents(P)
+        D = np.where(np.any(T != 0, axis=1, keepdims=True), T, D)
+        if start_yaw is not None:
+            D[0] = [np.cos(start_yaw), np.sin(start_yaw)]
+        if goal_yaw is not None:
+            D[-1] = [np.cos(goal_yaw), np.sin(goal_yaw)]
     if best is None:
         return CurvatureOutcome(None, None, None, it, 0, float("inf"))
     _, curve, sol, prob = best
-    return CurvatureOutcome(curve, sol, prob, it, n_feasible, curve.max_curvature)
-
-
-def _relax(P: np.ndarray) -> np.ndarray:
-    """Smooth the joints of ``P`` (a moving average) to get gentler direction estimates."""
-    J = np.vstack([P[:, 0], P[-1:, 2]])
-    if len(J) > 2:
-        J[1:-1] = 0.25 * J[:-2] + 0.5 * J[1:-1] + 0.25 * J[2:]
-    Q = 0.5 * (J[:-1] + J[1:])
-    return np.stack([J[:-1], Q, J[1:]], axis=1)
+    return CurvatureOutcome(curve, sol, prob, it, n_ok, curve.max_curvature)

@@ -56,6 +56,7 @@ class PWBProblem:
     goal: np.ndarray
     n_joint: int
     heading: tuple[bool, bool]
+    n_slack: int = 0
 
     @property
     def n_segments(self) -> int:
@@ -110,7 +111,9 @@ def build_pwb(
         Curvature restriction: ``{"dir": (S+1, 2) unit tangents at the joints (a zero row
         leaves that joint free), "lmin": (S+1,) minimum length [m] of the leg leaving each
         joint (the last: the leg entering the goal), "ratio": (S,) bound rho on the ratio of
-        the two leg lengths of each segment (0: none)}``.
+        the two leg lengths of each segment (0: none), "cone": half-angle [rad] of the cone
+        about each direction that the leg may take (0: exactly along it), "penalty": weight of
+        slack variables that soften the minimum lengths (0 or absent: hard)}``.
     """
     t0 = time.perf_counter()
     seg = segment_cells(corridor, per_cell)
@@ -118,7 +121,14 @@ def build_pwb(
     nJ = S - 1
     nQ = S
     hs, hg = start_yaw is not None, goal_yaw is not None
-    n = 2 * nJ + 2 * nQ + hs + hg
+    n_sl = 0
+    if legs is not None and legs.get("penalty"):
+        Dl, Ll = np.asarray(legs["dir"]), np.asarray(legs["lmin"])
+        has = np.any(Dl != 0, axis=1)
+        rl = np.asarray(legs.get("ratio", np.zeros(S)))
+        n_sl = int(np.sum(has & (Ll > 0)) + 2 * np.sum(has[:-1] & has[1:] & (rl > 0)))
+    n = 2 * nJ + 2 * nQ + hs + hg + n_sl
+    i_sl = n - n_sl
     iJ = lambda j: 2 * (j - 1)  # noqa: E731  (joint j = 1..S-1)
     iQ = lambda i: 2 * nJ + 2 * i  # noqa: E731
     i_hs = 2 * nJ + 2 * nQ
@@ -149,8 +159,10 @@ def build_pwb(
     P = sp.csc_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
     )
-    if hs or hg:  # tiny regularisation keeps heading lengths determined
-        P = P + sp.diags(np.r_[np.zeros(n - hs - hg), np.full(hs + hg, 1e-9)])
+    if hs or hg or n_sl:  # tiny regularisation keeps heading lengths and slacks determined
+        P = P + sp.diags(np.r_[np.zeros(n - hs - hg - n_sl), np.full(hs + hg + n_sl, 1e-9)])
+    if n_sl:
+        q[i_sl:] = float(legs["penalty"])
 
     # ---- equalities: C1 at inner joints, headings
     er, ec, ev, eb = [], [], [], []
@@ -217,6 +229,8 @@ def build_pwb(
         D = np.asarray(legs["dir"], dtype=float)
         Lmin = np.asarray(legs["lmin"], dtype=float)
         ratio = np.asarray(legs.get("ratio", np.zeros(S)), dtype=float)
+        tan_cone = float(np.tan(legs.get("cone", 0.0)))
+        k_sl = i_sl
 
         def leg(j: int) -> tuple[list[int], list[float], np.ndarray]:
             """Leg leaving joint j (j < S: a_j = Q_j - J_j; j = S: b = goal - Q_{S-1})
@@ -239,14 +253,27 @@ def build_pwb(
             d = D[j]
             if not np.any(d):
                 continue
-            cc, vv, k0 = row_of(j, np.array([-d[1], d[0]]))  # no normal component
-            er += [row] * len(cc)
-            ec += cc
-            ev += vv
-            eb.append(-k0)
-            row += 1
-            if Lmin[j] > 0:  # tangential length >= Lmin
+            nrm = np.array([-d[1], d[0]])
+            if tan_cone <= 0:  # leg exactly along d
+                cc, vv, k0 = row_of(j, nrm)
+                er += [row] * len(cc)
+                ec += cc
+                ev += vv
+                eb.append(-k0)
+                row += 1
+            else:  # leg inside the cone of half-angle `cone` about d: |n.leg| <= tan * d.leg
+                for sgn in (1.0, -1.0):
+                    c1, v1, k1 = row_of(j, sgn * nrm)
+                    c2, v2, k2 = row_of(j, d, -tan_cone)
+                    extra_C.append(sp.csc_matrix((v1 + v2, ([0] * (len(c1) + len(c2)), c1 + c2)),
+                                                 shape=(1, n)))
+                    extra_l.append(-np.inf)
+                    extra_u.append(-(k1 + k2))
+            if Lmin[j] > 0:  # tangential length >= Lmin (minus a penalised slack)
                 cc, vv, k0 = row_of(j, d)
+                if n_sl:
+                    cc, vv = cc + [k_sl], vv + [1.0]
+                    k_sl += 1
                 extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
                 extra_l.append(Lmin[j] - k0)
                 extra_u.append(np.inf)
@@ -257,10 +284,17 @@ def build_pwb(
             for j1, j2 in ((i, i + 1), (i + 1, i)):
                 c1, v1, k1 = row_of(j1, D[j1])
                 c2, v2, k2 = row_of(j2, D[j2], -rho)
-                extra_C.append(sp.csc_matrix((v1 + v2, ([0] * (len(c1) + len(c2)), c1 + c2)),
-                                             shape=(1, n)))
+                cc, vv = c1 + c2, v1 + v2
+                if n_sl:
+                    cc, vv = cc + [k_sl], vv + [-1.0]
+                    k_sl += 1
+                extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
                 extra_l.append(-np.inf)
                 extra_u.append(-(k1 + k2))
+    for k in range(n_sl):
+        extra_C.append(sp.csc_matrix(([1.0], ([0], [i_sl + k])), shape=(1, n)))
+        extra_l.append(0.0)
+        extra_u.append(np.inf)
     A = sp.csc_matrix((ev, (er, ec)), shape=(row, n))
     if extra_C:
         C = sp.vstack([C, *extra_C]).tocsc()
@@ -269,7 +303,7 @@ def build_pwb(
     qp = QProblem(P=P, q=q, A=A, b=np.asarray(eb, dtype=float), C=C, l=l_in, u=u_in,
                   build_time=time.perf_counter() - t0)
     return PWBProblem(qp=qp, seg=seg, start=np.asarray(start, float), goal=np.asarray(goal, float),
-                      n_joint=nJ, heading=(hs, hg))
+                      n_joint=nJ, heading=(hs, hg), n_slack=n_sl)
 
 
 def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:

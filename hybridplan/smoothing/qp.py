@@ -106,7 +106,7 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
         C = sp.csc_matrix(prob.C) if n_in else None
     qp.settings.eps_abs = eps
     qp.settings.eps_rel = 0.0
-    qp.settings.max_iter = 20_000
+    qp.settings.max_iter = 4_000
     qp.settings.verbose = False
     if x0 is not None:
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START

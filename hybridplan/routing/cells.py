@@ -1,0 +1,251 @@
+"""The sequence of decomposition cells that a route polyline passes through.
+
+Each route segment is clipped exactly against every convex cell ``{x : H x <= b}``
+(Cyrus-Beck), which gives the cells in the order the segment crosses them. Stretches of the
+route outside every cell (the decomposed region is eroded by the circumscribed radius, while
+the route is checked with the real footprint) are sampled and mapped to the nearest cell by
+slack. Consecutive cells that are not adjacent (the route crossed a vertex, or a gap) are
+joined by the shortest path in the adjacency graph, and loops are cut, so that the result is
+a simple chain of adjacent cells from the start's cell to the goal's cell.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import deque
+
+import numpy as np
+
+from ..decomposition import Decomposition
+from ..errors import RoutingError
+
+__all__ = ["route_to_cells"]
+
+_LOCATE_TOL = 1e-7  # [m], as Decomposition.locate
+_MAX_GAP_SAMPLES = 100_000
+
+
+def _as_points(points) -> np.ndarray:
+    try:
+        P = np.array(points, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise RoutingError(f"route points must be an (N, 2) array of numbers: {e}") from e
+    if P.ndim != 2 or P.shape[1] not in (2, 3) or len(P) == 0:
+        raise RoutingError(f"route points must be an (N >= 1, 2) array; got shape {P.shape}")
+    P = P[:, :2]
+    if not np.all(np.isfinite(P)):
+        raise RoutingError("route points contain NaN or infinite values")
+    return P
+
+
+def _nearest_cell(dec: Decomposition, p: np.ndarray) -> int:
+    """The cell holding ``p``, else the one whose half-planes ``p`` violates least."""
+    return int(np.argmin(dec.slack(p)))
+
+
+def _stack(dec: Decomposition):
+    """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell."""
+    H = np.concatenate([c.H for c in dec.cells])
+    b = np.concatenate([c.b for c in dec.cells])
+    starts = np.cumsum([0] + [len(c.b) for c in dec.cells[:-1]])
+    return H, b, starts
+
+
+def _segment_intervals(stack, p0: np.ndarray, p1: np.ndarray):
+    """Per cell, the parameter interval ``[t_in, t_out]`` of ``p0 + t (p1 - p0)`` inside it.
+
+    Returns arrays ``(t_in, t_out)`` of shape ``(n_cells,)``; empty cells have
+    ``t_in > t_out``.
+    """
+    H, b, starts = stack
+    d = p1 - p0
+    num = b - H @ p0  # row k: t * (H_k . d) <= num_k
+    den = H @ d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = num / den
+    lower = np.where(den < 0, ratio, -np.inf)
+    upper = np.where(den > 0, ratio, np.inf)
+    # Rows parallel to the segment: all or nothing.
+    upper = np.where((den == 0) & (num < 0), -np.inf, upper)
+    t_in = np.maximum(np.maximum.reduceat(lower, starts), 0.0)
+    t_out = np.minimum(np.minimum.reduceat(upper, starts), 1.0)
+    return t_in, t_out
+
+
+def _crossings(dec: Decomposition, P: np.ndarray, gap_step: float):
+    """Cells visited by the polyline, in order: a list of ``(cell, exit point or None)``.
+
+    The exit point is where the route leaves that cell along the current stretch (used to
+    name the place where the route leaves a connected component); None for a sample outside
+    every cell, mapped to its nearest cell.
+    """
+    events: list[tuple[int, float, int, np.ndarray | None]] = []  # (segment, t, cell, exit)
+    budget = _MAX_GAP_SAMPLES
+    stack = _stack(dec)
+    for k in range(len(P) - 1):
+        p0, p1 = P[k], P[k + 1]
+        seg_len = float(np.linalg.norm(p1 - p0))
+        if seg_len == 0.0:
+            continue
+        t_in, t_out = _segment_intervals(stack, p0, p1)
+        eps = 1e-12 / seg_len
+        hit = np.flatnonzero(t_out - t_in > eps)
+        hit = hit[np.lexsort((t_out[hit], t_in[hit]))]
+        covered = 0.0  # the segment is covered by cells on [0, covered]
+        for c in hit.tolist():
+            if t_in[c] > covered + eps:
+                budget = _sample_gap(dec, P, k, covered, t_in[c], gap_step, events, budget)
+            events.append((k, float(t_in[c]), c, p0 + t_out[c] * (p1 - p0)))
+            covered = max(covered, float(t_out[c]))
+        if covered < 1.0 - eps:
+            budget = _sample_gap(dec, P, k, covered, 1.0, gap_step, events, budget)
+    events.sort(key=lambda e: (e[0], e[1]))
+    return [(c, q) for _, _, c, q in events]
+
+
+def _sample_gap(dec, P, k, t0, t1, step, events, budget) -> int:
+    """Map samples of segment ``k`` on ``(t0, t1)``, outside every cell, to nearest cells."""
+    p0, p1 = P[k], P[k + 1]
+    length = (t1 - t0) * float(np.linalg.norm(p1 - p0))
+    n = max(1, min(budget, math.ceil(length / step)))
+    for t in t0 + (np.arange(n) + 0.5) / n * (t1 - t0):
+        q = p0 + t * (p1 - p0)
+        events.append((k, float(t), _nearest_cell(dec, q), None))
+    return max(budget - n, 1)
+
+
+def _components(n: int, nbrs: list[list[int]]) -> np.ndarray:
+    label = np.full(n, -1, dtype=int)
+    for s in range(n):
+        if label[s] >= 0:
+            continue
+        label[s] = s
+        queue = deque([s])
+        while queue:
+            u = queue.popleft()
+            for v in nbrs[u]:
+                if label[v] < 0:
+                    label[v] = s
+                    queue.append(v)
+    return label
+
+
+def _shortest_path(a: int, b: int, nbrs: list[list[int]], centroids: np.ndarray) -> list[int]:
+    """Dijkstra on centroid distances: cells from ``a`` to ``b`` inclusive ([] if none)."""
+    dist = {a: 0.0}
+    prev: dict[int, int] = {}
+    heap = [(0.0, a)]
+    while heap:
+        du, u = heapq.heappop(heap)
+        if u == b:
+            path = [b]
+            while path[-1] != a:
+                path.append(prev[path[-1]])
+            return path[::-1]
+        if du > dist[u]:
+            continue
+        for v in nbrs[u]:
+            dv = du + float(np.linalg.norm(centroids[u] - centroids[v]))
+            if dv < dist.get(v, math.inf):
+                dist[v] = dv
+                prev[v] = u
+                heapq.heappush(heap, (dv, v))
+    return []
+
+
+def _remove_loops(seq: list[int]) -> list[int]:
+    out: list[int] = []
+    where: dict[int, int] = {}
+    for c in seq:
+        if c in where:
+            cut = where[c] + 1
+            for d in out[cut:]:
+                del where[d]
+            del out[cut:]
+        else:
+            where[c] = len(out)
+            out.append(c)
+    return out
+
+
+def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int]:
+    """The cells a route polyline passes through, in order, each once, adjacent in sequence.
+
+    Parameters
+    ----------
+    decomposition : Decomposition
+        The convex cells and their adjacency.
+    points : numpy.ndarray
+        ``(N, 2)`` route vertices [m] (``(N, 3)`` poses are accepted; yaw is ignored), start
+        first and goal last; the route is the polyline through them.
+
+    Returns
+    -------
+    list of int
+        Cell indices: the first is the start's cell, the last the goal's cell (each
+        :meth:`Decomposition.locate`, or the nearest cell by slack for a point outside every
+        cell); consecutive cells share an edge; no cell repeats.
+
+    Raises
+    ------
+    RoutingError
+        For bad ``points``, or when the start's and goal's cells are not connected in the
+        cell graph (the message names where the route leaves the start's component, e.g.
+        through a gap too narrow for the circumscribed disc).
+
+    Notes
+    -----
+    Stretches of the route outside every cell are sampled every half of the smallest cell's
+    size (at most 100 000 samples in all). Cells outside the start's connected component that
+    the route visits are skipped when the goal is still reachable.
+    """
+    P = _as_points(points)
+    dec = decomposition
+    n = len(dec.cells)
+    if n == 0:
+        raise RoutingError("the decomposition has no cells")
+    nbrs: list[list[int]] = [[] for _ in range(n)]
+    for i, j in dec.adjacency:
+        nbrs[i].append(j)
+        nbrs[j].append(i)
+    centroids = np.array([c.centroid for c in dec.cells])
+    label = _components(n, nbrs)
+
+    start_cell = dec.locate(P[0], _LOCATE_TOL)
+    start_cell = _nearest_cell(dec, P[0]) if start_cell is None else start_cell
+    goal_cell = dec.locate(P[-1], _LOCATE_TOL)
+    goal_cell = _nearest_cell(dec, P[-1]) if goal_cell is None else goal_cell
+    if len(P) == 1:
+        return [start_cell]
+
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    sizes = [math.sqrt(max(c.area, 0.0)) for c in dec.cells]
+    gap_step = max(0.5 * min(sizes), 1e-4 * float(np.linalg.norm(hi - lo)), 1e-9)
+    visits = [(start_cell, P[0]), *_crossings(dec, P, gap_step), (goal_cell, P[-1])]
+
+    if label[goal_cell] != label[start_cell]:
+        # The exit point: where the route last leaves a cell of the start's component before
+        # it first comes nearest to a cell outside it.
+        exit_point = P[0]
+        for c, q in visits:
+            if label[c] != label[start_cell]:
+                break
+            if q is not None:
+                exit_point = q
+        raise RoutingError(
+            f"the cell graph does not connect the start's cell {start_cell} to the goal's "
+            f"cell {goal_cell}: the route leaves the start's connected component at "
+            f"({exit_point[0]:.3f}, {exit_point[1]:.3f}) m (the decomposed free space is "
+            "disconnected there, e.g. a gap narrower than the clearance of the decomposition)"
+        )
+
+    seq: list[int] = []
+    for c, _ in visits:
+        if label[c] != label[start_cell] or (seq and seq[-1] == c):
+            continue
+        if seq and c not in nbrs[seq[-1]]:
+            seq.extend(_shortest_path(seq[-1], c, nbrs, centroids)[1:])
+        else:
+            seq.append(c)
+    return _remove_loops(seq)

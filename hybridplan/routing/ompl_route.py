@@ -1,0 +1,432 @@
+"""A coarse, collision-free route from start to goal with OMPL (sampling-based planning).
+
+The robot's real footprint is checked with :class:`~hybridplan.collision.FootprintChecker`
+(python-fcl) at ``world.safety_margin``. OMPL is imported only when a route is planned, and
+every OMPL object lives inside one function call, so that none is alive at interpreter exit
+(nanobind would print "leaked" warnings then).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..collision import FootprintChecker
+from ..errors import HybridPlanError, RoutingError
+from ..world import World
+
+__all__ = ["Route", "plan_route", "path_to_array", "PLANNERS", "SPACES"]
+
+#: Planner names accepted by :func:`plan_route` and the OMPL classes they select.
+PLANNERS = {
+    "rrtconnect": "RRTConnect",
+    "rrtstar": "RRTstar",
+    "bitstar": "BITstar",
+    "prmstar": "PRMstar",
+}
+#: State spaces accepted by :func:`plan_route`.
+SPACES = ("se2", "reedsshepp", "dubins")
+#: Planners that optimise path length and use the whole time limit.
+OPTIMISING = frozenset({"rrtstar", "bitstar", "prmstar"})
+#: Planners that handle a state space with asymmetric distance (Dubins: no reversing).
+#: RRTstar warns that it needs a symmetric space, and PRMstar's undirected roadmap returned
+#: Dubins routes with invalid states.
+ASYMMETRIC_OK = frozenset({"rrtconnect"})
+
+_MAX_SEED = 2**31 - 2
+_MAX_ROUTE_STATES = 5000
+
+
+@dataclass(frozen=True)
+class Route:
+    """A collision-free route found by OMPL.
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        ``(N, 2)`` positions of the reference point [m], start first, goal last.
+    states : numpy.ndarray
+        ``(N, 3)`` poses ``(x [m], y [m], yaw [rad])``.
+    planner : str
+        Planner name, as in :data:`PLANNERS` (lower case).
+    space : str
+        State space, one of :data:`SPACES`.
+    plan_time : float
+        Wall-clock time of ``solve`` [s] (setup included, simplification excluded).
+    length : float
+        Route length [m]: the polyline length of ``points`` in SE(2), the curve length of
+        the Reeds-Shepp or Dubins path otherwise.
+    simplify_time : float
+        Wall-clock time of OMPL's path simplification [s] (0 when not simplified).
+    checks : int
+        Number of state validity checks (FCL footprint queries) made while planning and
+        simplifying.
+    seed : int
+        The seed given to :func:`plan_route`.
+    """
+
+    points: np.ndarray
+    states: np.ndarray
+    planner: str
+    space: str
+    plan_time: float
+    length: float
+    simplify_time: float = 0.0
+    checks: int = 0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        pts = np.array(self.points, dtype=float)
+        sts = np.array(self.states, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 2:
+            raise RoutingError(f"route points must be an (N >= 2, 2) array; got shape {pts.shape}")
+        if sts.shape != (len(pts), 3):
+            raise RoutingError(
+                f"route states must be an ({len(pts)}, 3) array matching points; got {sts.shape}"
+            )
+        if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(sts))):
+            raise RoutingError("route points and states must be finite")
+        pts.setflags(write=False)
+        sts.setflags(write=False)
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "states", sts)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready description."""
+        return {
+            "planner": self.planner,
+            "space": self.space,
+            "plan_time": self.plan_time,
+            "simplify_time": self.simplify_time,
+            "length": self.length,
+            "checks": self.checks,
+            "seed": self.seed,
+            "states": self.states.tolist(),
+        }
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _wrap_yaw(yaw: float) -> float:
+    """``yaw`` [rad] wrapped into [-pi, pi), the range OMPL's SO(2) accepts."""
+    w = math.remainder(float(yaw), 2.0 * math.pi)
+    return -math.pi if w >= math.pi else w
+
+
+def _choose_yaw(checker: FootprintChecker, x: float, y: float, given, toward: float, name: str):
+    """The pose's yaw if given, else ``toward``, else the valid yaw closest to ``toward``."""
+    if given is not None:
+        yaw = _wrap_yaw(given)
+        if not checker.is_valid(x, y, yaw):
+            d = checker.distance(x, y, yaw)
+            raise RoutingError(
+                f"the {name} pose ({x:.3f}, {y:.3f}, yaw {yaw:.3f} rad) has footprint clearance "
+                f"{d:.3f} m, less than safety_margin = {checker.inflate:.3f} m"
+            )
+        return yaw
+    # Free heading: the direction of travel, or the nearest valid one (a long footprint may
+    # not fit pointing that way next to a wall).
+    for k in range(33):
+        yaw = _wrap_yaw(toward + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 16)
+        if checker.is_valid(x, y, yaw):
+            return yaw
+    d = max(checker.distance(x, y, k * math.pi / 16) for k in range(32))
+    raise RoutingError(
+        f"the {name} position ({x:.3f}, {y:.3f}) has no heading with footprint clearance "
+        f">= safety_margin = {checker.inflate:.3f} m (best clearance {d:.3f} m)"
+    )
+
+
+def _step_length(world: World, space: str) -> float:
+    """Longest motion step [m of the space metric] between two checked states.
+
+    Between two states ``s`` apart, any footprint point moves by at most ``f * s`` (``f`` =
+    max(1, 2 R) in SE(2), whose metric is |dxy| + 0.5 |dyaw|; 1 + R kappa along Reeds-Shepp
+    or Dubins curves), so a state in between is within ``f * s / 2`` of a checked one. With
+    ``s = margin / f`` the motion keeps at least half the safety margin.
+    """
+    R = world.robot.circumradius
+    f = max(1.0, 2.0 * R) if space == "se2" else 1.0 + R * world.robot.kappa_max
+    margin = world.safety_margin if world.safety_margin > 0 else 0.05 * max(R, 0.1)
+    return margin / f
+
+
+def _normalise_name(value: Any, valid, what: str) -> str:
+    if not isinstance(value, str) or value.strip().lower() not in valid:
+        raise RoutingError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+    return value.strip().lower()
+
+
+def _checker_class(ob):
+    """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker."""
+
+    class FootprintValidity(ob.StateValidityChecker):
+        def __init__(self, si, checker: FootprintChecker):
+            super().__init__(si)
+            self._is_valid = checker.is_valid
+            self.calls = 0
+
+        def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
+            self.calls += 1
+            return self._is_valid(state.getX(), state.getY(), state.getYaw())
+
+    return FootprintValidity
+
+
+def _solve(world, checker, start, goal, planner, space, time_limit, seed, simplify, level):
+    """Seed OMPL and run it, logging at ``level``; every OMPL object is local and dies on return.
+
+    Returns ``None`` when no exact solution was found, else a tuple ``(states, length,
+    plan_time, simplify_time, checks)``. No exception holding these frames is raised for the
+    no-solution case, so no OMPL object outlives the call.
+    """
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    xmin, ymin, xmax, ymax = world.bounds
+    rho = 1.0 / world.robot.kappa_max  # turning radius L / tan(delta_max) [m]
+    # OMPL logs an error when re-seeding once sampling has started, although re-seeding works
+    # (its seed generator is reset, and the generators are created in the same order): seed
+    # silently, then log at the chosen level. OMPL refuses seed 0, hence seed + 1.
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
+    ou.setLogLevel(level)
+    if space == "se2":
+        sp = ob.SE2StateSpace()
+    elif space == "reedsshepp":
+        sp = ob.ReedsSheppStateSpace(rho)
+    else:
+        sp = ob.DubinsStateSpace(rho)
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, xmin)
+    bounds.setHigh(0, xmax)
+    bounds.setLow(1, ymin)
+    bounds.setHigh(1, ymax)
+    sp.setBounds(bounds)
+    ss = og.SimpleSetup(sp)
+    si = ss.getSpaceInformation()
+    validity = _checker_class(ob)(si, checker)
+    ss.setStateValidityChecker(validity)
+    step = _step_length(world, space)
+    si.setStateValidityCheckingResolution(min(0.01, step / sp.getMaximumExtent()))
+    s0 = sp.allocState()
+    s1 = sp.allocState()
+    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+    ss.setStartAndGoalStates(s0, s1)
+    if planner in OPTIMISING:
+        ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
+    ss.setPlanner(getattr(og, PLANNERS[planner])(si))
+    t0 = time.perf_counter()
+    ss.setup()
+    ss.solve(time_limit)
+    plan_time = time.perf_counter() - t0
+    if not ss.haveExactSolutionPath():
+        return None
+    simplify_time = 0.0
+    if simplify:
+        t0 = time.perf_counter()
+        ss.simplifySolution()  # no time limit: simplify to convergence, deterministic
+        simplify_time = time.perf_counter() - t0
+    path = ss.getSolutionPath()
+    if space == "se2":
+        states = path_to_array(path)
+        length = float(np.sum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)))
+    else:
+        # Curves between the states: sample them so that the polyline follows the motion.
+        length = float(path.length())
+        count = int(min(_MAX_ROUTE_STATES, max(path.getStateCount(), math.ceil(length / step) + 1)))
+        path.interpolate(count)
+        states = path_to_array(path)
+    return states, length, plan_time, simplify_time, validity.calls
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def plan_route(
+    world: World,
+    planner: str = "rrtconnect",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    space: str = "se2",
+    simplify: bool = True,
+    verbose: bool = False,
+) -> Route:
+    """Plan a collision-free route for the robot's footprint from start to goal with OMPL.
+
+    Parameters
+    ----------
+    world : World
+        Bounds (the planning space's bounds), obstacles, robot, start and goal. Every state
+        keeps the footprint at least ``world.safety_margin`` [m] from obstacles and bounds;
+        motions are checked at a resolution that keeps at least half of it in between.
+    planner : {"rrtconnect", "rrtstar", "bitstar", "prmstar"}
+        Case-insensitive. RRTConnect returns at its first solution; the others minimise path
+        length and use the whole ``time_limit``.
+    time_limit : float
+        Planning time limit [s].
+    seed : int
+        Seed in [0, 2**31 - 2] of OMPL's random generator (OMPL receives ``seed + 1``, as it
+        refuses 0). The same seed and world give the same route for RRTConnect; the
+        optimising planners' result also depends on how many iterations fit in the time.
+    space : {"se2", "reedsshepp", "dubins"}
+        SE(2) with straight motions, or Reeds-Shepp / Dubins curves of turning radius
+        ``robot.wheelbase / tan(robot.max_steering)`` [m].
+    simplify : bool
+        Apply OMPL's path simplification (shortcutting and smoothing, run to convergence).
+    verbose : bool
+        Let OMPL log at Info level (default: warnings and errors only).
+
+    Returns
+    -------
+    Route
+        For SE(2), the planner's waypoints (motions between them are straight in x, y and
+        linear in yaw); for Reeds-Shepp and Dubins, the curves sampled every few centimetres.
+
+    Raises
+    ------
+    RoutingError
+        For an unknown planner or space, a bad time limit or seed, a start or goal pose
+        whose footprint is too close to an obstacle, or when OMPL finds no exact route
+        within the time limit.
+    """
+    planner = _normalise_name(planner, tuple(PLANNERS), "planner")
+    space = _normalise_name(space, SPACES, "state space")
+    if space == "dubins" and planner not in ASYMMETRIC_OK:
+        raise RoutingError(
+            f"planner {planner!r} needs a state space with symmetric distance; with the "
+            f"'dubins' space use: {', '.join(sorted(ASYMMETRIC_OK))}"
+        )
+    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)):
+        raise RoutingError(f"time_limit must be a number of seconds > 0 (got {time_limit!r})")
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        raise RoutingError(f"time_limit must be finite and > 0 [s] (got {time_limit!r})")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise RoutingError(f"seed must be an integer in [0, {_MAX_SEED}] (got {seed!r})")
+    seed = int(seed)
+    if not 0 <= seed <= _MAX_SEED:
+        raise RoutingError(f"seed must be an integer in [0, {_MAX_SEED}] (got {seed})")
+
+    checker = FootprintChecker(world, inflate=world.safety_margin)
+    sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
+    toward = math.atan2(gy - sy, gx - sx)
+    start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
+    goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
+
+    try:
+        from ompl import util as ou
+    except ImportError as e:
+        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
+    previous = ou.getLogLevel()
+    try:
+        level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+        result = _solve(
+            world, checker, start, goal, planner, space, float(time_limit), seed, simplify, level
+        )
+    except HybridPlanError:
+        raise
+    except Exception as e:  # OMPL/nanobind errors must not leak as their own types
+        raise RoutingError(f"OMPL {PLANNERS[planner]} failed: {e}") from e
+    finally:
+        ou.setLogLevel(previous)
+    if result is None:
+        raise RoutingError(
+            f"OMPL {PLANNERS[planner]} found no route in {float(time_limit):g} s "
+            f"(space {space}, from ({sx:.3f}, {sy:.3f}) to ({gx:.3f}, {gy:.3f}))"
+        )
+    states, length, plan_time, simplify_time, checks = result
+    # OMPL validated these states already; a failure here is a planner/space mismatch.
+    for i, (x, y, yaw) in enumerate(states.tolist()):
+        if not checker.is_valid(x, y, yaw):
+            raise RoutingError(
+                f"OMPL {PLANNERS[planner]} returned a route whose state {i} "
+                f"({x:.3f}, {y:.3f}, {yaw:.3f}) violates the safety margin (space {space})"
+            )
+    return Route(
+        points=states[:, :2],
+        states=states,
+        planner=planner,
+        space=space,
+        plan_time=plan_time,
+        length=length,
+        simplify_time=simplify_time,
+        checks=checks,
+        seed=seed,
+    )
+
+
+def path_to_array(path: Any) -> np.ndarray:
+    """States of an OMPL path, or an array of points or poses, as a validated NumPy array.
+
+    Parameters
+    ----------
+    path : ompl.geometric.PathGeometric or array_like
+        A ``PathGeometric`` whose states are SE(2)-like (``getX``, ``getY``, ``getYaw``:
+        SE(2), Reeds-Shepp, Dubins) or 2-D ``RealVector``; or an ``(N, 2)`` / ``(N, 3)``
+        array-like of positions [m] or poses ``(x [m], y [m], yaw [rad])``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(N, 3)`` for SE(2)-like states and 3-column input, ``(N, 2)`` for RealVector
+        states and 2-column input (a copy, float64).
+
+    Raises
+    ------
+    RoutingError
+        For an unsupported state type, a RealVector path that is not 2-D, a wrong shape,
+        an empty path, or NaN / infinite values.
+
+    Notes
+    -----
+    The nanobind bindings expose neither a RealVector state's dimension nor the path's space
+    information, and ``state[i]`` is not bounds-checked. Only indices 0 and 1 are read; a
+    path of more dimensions is detected when its length differs from that of its x, y
+    polyline, and refused.
+    """
+    if hasattr(path, "getStates") and hasattr(path, "getStateCount"):
+        states = list(path.getStates())
+        if not states:
+            raise RoutingError("the OMPL path has no states")
+        first = states[0]
+        if all(hasattr(first, a) for a in ("getX", "getY", "getYaw")):
+            arr = np.array([(s.getX(), s.getY(), s.getYaw()) for s in states], dtype=float)
+        elif type(first).__name__ == "RealVectorStateType":
+            arr = np.array([(s[0], s[1]) for s in states], dtype=float)
+            xy_length = float(np.sum(np.linalg.norm(np.diff(arr, axis=0), axis=1)))
+            if np.all(np.isfinite(arr)) and not math.isclose(
+                xy_length, float(path.length()), rel_tol=1e-9, abs_tol=1e-9
+            ):
+                raise RoutingError(
+                    "the OMPL path's RealVector states are not 2-D (its length "
+                    f"{path.length():.6g} differs from that of its x, y polyline {xy_length:.6g})"
+                )
+        else:
+            raise RoutingError(
+                f"unsupported OMPL state type {type(first).__name__}; supported: SE2, "
+                "ReedsShepp and Dubins states (getX/getY/getYaw) and 2-D RealVector states"
+            )
+    else:
+        try:
+            arr = np.array(path, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise RoutingError(
+                f"expected an OMPL PathGeometric or an (N, 2) / (N, 3) array of numbers, "
+                f"got {type(path).__name__}: {e}"
+            ) from e
+        if arr.ndim != 2 or arr.shape[1] not in (2, 3):
+            raise RoutingError(f"expected an (N, 2) or (N, 3) array; got shape {arr.shape}")
+        if len(arr) == 0:
+            raise RoutingError("the path has no points")
+    if not np.all(np.isfinite(arr)):
+        raise RoutingError("the path contains NaN or infinite values")
+    return arr
