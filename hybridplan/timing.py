@@ -55,6 +55,7 @@ __all__ = [
 
 _SUB = np.linspace(0.0, 1.0, 5)  # sub-samples of a grid interval for the x bounds
 _BIG = 1e8  # "no bound" on x = sdot^2
+_CAP = 4.0  # largest ratio of x bounds within one grid interval
 _GL3_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
 _GL3_W = np.array([5.0, 8.0, 5.0]) / 9.0
 
@@ -409,6 +410,11 @@ def _x_limits(path, grid, seg, robot: Robot, corners: str, blend: float) -> _Lim
                 mask_r = in_zone(a_k - h - 0.5 * blend, a_k + h + 0.5 * blend)
                 g[mask_r] = np.minimum(g[mask_r], (rate * blend / robot.max_steering) ** 2)
                 zones.append((mask_r, robot.max_steering, blend))
+    # Near a zero-length leg (|p'| -> 0) g grows without bound; cap it on each interval at
+    # _CAP x its smallest positive value there (only lowers bounds), so that the chord test
+    # below is not ruined by one huge end value.
+    pos = np.where(g > 0, g, np.inf).min(axis=1, keepdims=True)
+    g = np.where(g > 0, np.minimum(g, _CAP * pos), 0.0)
     # x is linear in s on each interval (constant sddot): scale both end bounds of an interval
     # by r so that the chord r * (g0 (1 - tau) + g4 tau) stays below g at every sub-sample.
     chord = g[:, :1] * (1.0 - _SUB) + g[:, -1:] * _SUB
@@ -660,6 +666,31 @@ def _curvature_violations(path, curve, robot: Robot) -> list[tuple[float, float]
     return out
 
 
+def _heading(path, s, seg, d1, n) -> np.ndarray:
+    """Tangent angle [rad]; where ``|p'|`` (nearly) vanishes, the direction of a short chord
+    inside the segment (the limit direction); on a zero-length piece, the previous heading."""
+    yaw = np.arctan2(d1[:, 1], d1[:, 0])
+    small = n <= 1e-7 * max(float(n.max()), 1e-300)
+    if not small.any():
+        return yaw
+    if isinstance(path, BezierPath):
+        lo = np.maximum(s[small] - 1e-4, seg[small])
+        hi = np.minimum(s[small] + 1e-4, seg[small] + 1)
+        ch = path.eval_in_segment(hi, seg[small], 0) - path.eval_in_segment(lo, seg[small], 0)
+        yaw[small] = np.arctan2(ch[:, 1], ch[:, 0])
+        nc = np.linalg.norm(ch, axis=1)
+        still = np.zeros(len(n), dtype=bool)
+        still[np.flatnonzero(small)[nc <= 1e-12 * max(float(n.max()), 1e-300)]] = True
+    else:
+        still = small
+    if still.any() and not still.all():
+        idx = np.arange(len(n))
+        last = np.maximum.accumulate(np.where(still, 0, idx))
+        first = int(np.flatnonzero(~still)[0])
+        yaw = yaw[np.where(still & (idx < first), first, last)]
+    return yaw
+
+
 def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
     x = sd**2
     d = np.diff(grid)
@@ -682,13 +713,7 @@ def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
     n = np.linalg.norm(d1, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
-    yaw = np.arctan2(d1[:, 1], d1[:, 0])
-    still = n <= 1e-12 * max(float(n.max()), 1.0)  # zero-length piece: keep the last heading
-    if still.any() and not still.all():
-        last = np.maximum.accumulate(np.where(still, 0, np.arange(len(n))))
-        first = int(np.flatnonzero(~still)[0])
-        yaw = yaw[np.where(still & (np.arange(len(n)) < first), first, last)]
-    yaw = np.unwrap(yaw)
+    yaw = np.unwrap(_heading(path, s, seg, d1, n))
     return Trajectory(
         t=t,
         x=p[:, 0].copy(),
