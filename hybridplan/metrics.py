@@ -17,6 +17,7 @@ import numpy as np
 
 from .curves import BezierCurve, Polyline
 from .errors import HybridPlanError
+from .tracking.pure_pursuit import path_heading
 from .world import Robot
 
 if TYPE_CHECKING:
@@ -132,15 +133,6 @@ def distance_to_curve(curve: BezierCurve | Polyline, points: np.ndarray) -> np.n
     raise HybridPlanError(f"expected a BezierCurve or Polyline, got {type(curve).__name__}")
 
 
-def _end_tangent_angle(curve: BezierCurve | Polyline) -> float:
-    d = curve(curve.s_max, 1)
-    if np.linalg.norm(d) < 1e-12:
-        pts = curve.sample(8)
-        far = np.flatnonzero(np.linalg.norm(pts - pts[-1], axis=1) > 1e-12)
-        d = pts[-1] - pts[far[-1]] if len(far) else np.array([1.0, 0.0])
-    return math.atan2(d[1], d[0])
-
-
 def tracking_metrics(
     curve: BezierCurve | Polyline,
     tracking: Tracking,
@@ -184,7 +176,9 @@ def tracking_metrics(
     else:
         saturation = 0.0
     end = curve(curve.s_max)
-    heading_err = abs(math.remainder(float(tracking.yaw[-1]) - _end_tangent_angle(curve), math.tau))
+    heading_err = abs(
+        math.remainder(float(tracking.yaw[-1]) - path_heading(curve, curve.s_max), math.tau)
+    )
     clearance = None
     if clearance_fn is not None:
         clearance = float(np.min(clearance_fn(tracking.poses)))

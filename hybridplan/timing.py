@@ -12,10 +12,13 @@ interface (``path(s, order)``, ``path_interval``, ``dof``, ``waypoints``; see
 * longitudinal (tangential) acceleration ``|dv/dt| = | |p'| u + (p'.p''/|p'|) x | <= a_max``,
   imposed at both ends of every grid interval (TOPPRA's interpolation scheme).
 
-The three ``x`` bounds are evaluated at 5 points of every grid interval and the smallest value
-of the two intervals next to a gridpoint is used there. With the constant-acceleration output
-(``x`` linear in ``s`` between gridpoints) the limits then hold between gridpoints as well, not
-only at them.
+The three ``x`` bounds are evaluated at 5 points of every grid interval. The output is
+constant-acceleration (``x`` linear in ``s`` between gridpoints), so both end bounds of an
+interval are scaled down until the straight line between them stays below the bound at the 5
+points: the limits then hold between gridpoints too, not only at them (to ~1e-5 relative near
+extreme curvature peaks). Intervals across which the bound varies by more than 1.5x (short
+legs, sharp peaks, as in QP output) are bisected first, up to 6 times; the joints always stay
+gridpoints.
 
 A C1 quadratic spline has a curvature jump at every joint, which no finite steering rate can
 follow. With a steering-rate limit the jump ``J`` is assumed to be spread over
@@ -56,6 +59,8 @@ __all__ = [
 _SUB = np.linspace(0.0, 1.0, 5)  # sub-samples of a grid interval for the x bounds
 _BIG = 1e8  # "no bound" on x = sdot^2
 _CAP = 4.0  # largest ratio of x bounds within one grid interval
+_REFINE_RATIO = 1.5  # grid intervals where the x bound varies more are bisected ...
+_REFINE_LEVELS = 6  # ... at most this many times
 _GL3_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
 _GL3_W = np.array([5.0, 8.0, 5.0]) / 9.0
 
@@ -298,7 +303,8 @@ class Trajectory:
         ``"steering_rate"`` (within segments) and ``"steering_jump"`` (joint blends); only the
         limits the robot gives. Values up to 1 (plus round-off) mean the limit holds.
     solve_time : float
-        Wall time of TOPPRA, constraint set-up included [s].
+        Wall time [s] of grid refinement, constraint set-up and TOPPRA (not the import of
+        toppra, ~0.5 to 1 s on first use, nor the sampling of the arrays).
     n_gridpoints : int
         Number of TOPPRA gridpoints.
     """
@@ -349,10 +355,11 @@ class _Limits:
     corner_kappa: np.ndarray | None  # (N,) curvature used for lateral accel (polyline arcs)
 
 
-def _x_limits(path, grid, seg, robot: Robot, corners: str, blend: float) -> _Limits:
-    """Upper bounds on ``x = sdot^2`` at the gridpoints from speed, lateral accel, steering rate."""
+def _pointwise_bounds(path, grid, seg, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Bound on ``x = sdot^2`` from speed, lateral accel and steering rate at 5 sub-samples of
+    every grid interval, and ``|p'|`` there: two ``(N, 5)`` arrays."""
     L = robot.wheelbase
-    s = grid[:-1, None] + np.diff(grid)[:, None] * _SUB[None, :]  # (N, 5)
+    s = grid[:-1, None] + np.diff(grid)[:, None] * _SUB[None, :]
     d1 = path.eval_in_segment(s, seg[:, None], 1)
     d2 = path.eval_in_segment(s, seg[:, None], 2)
     n = np.linalg.norm(d1, axis=-1)
@@ -371,7 +378,29 @@ def _x_limits(path, grid, seg, robot: Robot, corners: str, blend: float) -> _Lim
             sr = np.where(np.abs(dd) > 0, robot.max_steering_rate**2 / dd**2, _BIG)
             sr = np.where(np.abs(c) > 0, np.where(n > 0, sr, 0.0), _BIG)
             bound = np.minimum(bound, sr)
-    g = np.nan_to_num(bound, nan=0.0, posinf=_BIG)  # (N, 5) bound on x at sub-samples
+    return np.clip(np.nan_to_num(bound, nan=0.0, posinf=_BIG), 0.0, _BIG), n
+
+
+def _refine(path, grid: np.ndarray, robot: Robot) -> np.ndarray:
+    """Bisect the grid intervals (joints stay gridpoints) where the pointwise bound varies by
+    more than ``_REFINE_RATIO`` (near short legs, sharp curvature peaks), up to
+    ``_REFINE_LEVELS`` times."""
+    if isinstance(path, PolylinePath):
+        return grid
+    for _ in range(_REFINE_LEVELS):
+        g, _ = _pointwise_bounds(path, grid, _interval_segments(path, grid), robot)
+        g = np.maximum(g, 1e-12)
+        bad = g.max(axis=1) > _REFINE_RATIO * g.min(axis=1)
+        if not bad.any():
+            break
+        grid = np.sort(np.concatenate([grid, 0.5 * (grid[:-1] + grid[1:])[bad]]))
+    return grid
+
+
+def _x_limits(path, grid, seg, robot: Robot, corners: str, blend: float) -> _Limits:
+    """Upper bounds on ``x = sdot^2`` at the gridpoints from speed, lateral accel, steering rate."""
+    L = robot.wheelbase
+    g, n = _pointwise_bounds(path, grid, seg, robot)
     lengths = _interval_lengths(path, grid, seg)
     arc = np.concatenate([[0.0], np.cumsum(lengths)])
     zones: list[tuple[np.ndarray, float, float]] = []
@@ -539,14 +568,16 @@ def time_parameterize(
     if not blend > 0:
         raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
     path = toppra_path(curve)
-    grid = gridpoints(path, n_per_segment)
+    try:
+        import toppra.algorithm as ta
+    except ImportError as e:  # pragma: no cover - toppra is a dependency
+        raise TimingError(f"toppra is not importable: {e}") from e
     t0 = time.perf_counter()
+    grid = _refine(path, gridpoints(path, n_per_segment), robot)
     seg = _interval_segments(path, grid)
     lim = _x_limits(path, grid, seg, robot, corners, blend)
     accel = _accel_coefficients(path, grid, seg)
     try:
-        import toppra.algorithm as ta
-
         constraints = _toppra_constraints(
             lim.x_upper, accel if robot.max_accel is not None else None, robot.max_accel
         )

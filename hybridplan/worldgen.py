@@ -137,8 +137,7 @@ def _candidates(rng, bounds, obstacles, band, r: float, tries: int = 400) -> np.
     return pts[_clearance_of(pts, bounds, obstacles) >= r]
 
 
-def _lead_clear(p: np.ndarray, direction: np.ndarray, lead: float, r: float, bounds,
-                union) -> bool:
+def _lead_clear(p: np.ndarray, direction: np.ndarray, lead: float, r: float, bounds, union) -> bool:
     """True when the segment from ``p`` over ``lead`` [m] along ``direction`` keeps >= r."""
     q = p + lead * direction
     xmin, ymin, xmax, ymax = bounds
@@ -254,8 +253,12 @@ def random_world(
         raise WorldError(f"random_world: n_obstacles must be >= 0 (got {n_obstacles})")
     if not (0 < size[0] <= size[1]):
         raise WorldError(f"random_world: need 0 < size[0] <= size[1] (got {size})")
-    for key, v in (("margin", margin), ("robot_radius", robot_radius), ("extra", extra),
-                   ("lead", lead)):
+    for key, v in (
+        ("margin", margin),
+        ("robot_radius", robot_radius),
+        ("extra", extra),
+        ("lead", lead),
+    ):
         if not (math.isfinite(v) and v >= 0):
             raise WorldError(f"random_world: {key} must be a finite number >= 0 (got {v})")
     r = margin + robot_radius
@@ -272,20 +275,28 @@ def random_world(
             poly = random_convex_polygon(rng, c, s)
             if separation is not None:
                 p = Polygon(poly)
-                inner = box(xmin + separation, ymin + separation, xmax - separation,
-                            ymax - separation)
+                inner = box(
+                    xmin + separation, ymin + separation, xmax - separation, ymax - separation
+                )
                 if not inner.contains(p) or any(
                     p.distance(Polygon(o)) < separation for o in obstacles
                 ):
                     continue
             obstacles.append(poly)
-        start, goal = _start_goal(rng, (xmin, ymin, xmax, ymax), obstacles, band, r, extra,
-                                  lead)
+        start, goal = _start_goal(rng, (xmin, ymin, xmax, ymax), obstacles, band, r, extra, lead)
         if start is None or goal is None:
             continue
         yaw = round(math.atan2(goal[1] - start[1], goal[0] - start[0]), DECIMALS)
-        data = _base(name, (xmin, ymin, xmax, ymax), obstacles, [*start, yaw], [*goal, yaw],
-                     margin, robot_radius, lam)
+        data = _base(
+            name,
+            (xmin, ymin, xmax, ymax),
+            obstacles,
+            [*start, yaw],
+            [*goal, yaw],
+            margin,
+            robot_radius,
+            lam,
+        )
         if start_goal_connected(world_from_dict(data)):
             return data
     raise WorldError(
@@ -312,8 +323,9 @@ def field_world(
     has about ``2 + 7.5 n`` cells.
     """
     if n_obstacles < 0 or rows < 1:
-        raise WorldError(f"field_world: need n_obstacles >= 0 and rows >= 1 "
-                         f"(got {n_obstacles}, {rows})")
+        raise WorldError(
+            f"field_world: need n_obstacles >= 0 and rows >= 1 (got {n_obstacles}, {rows})"
+        )
     rng = np.random.default_rng(seed)
     cols = max(1, math.ceil(n_obstacles / rows))
     obstacles = []
@@ -324,8 +336,16 @@ def field_world(
         obstacles.append(random_convex_polygon(rng, c, rng.uniform(0.15, 0.3) * pitch))
     width, height = (cols + 1.0) * pitch, rows * pitch
     y = round(0.5 * height, DECIMALS)
-    return _base(f"field-{n_obstacles}", (0.0, 0.0, width, height), obstacles,
-                 [0.3 * pitch, y, 0.0], [width - 0.3 * pitch, y, 0.0], margin, robot_radius, 10.0)
+    return _base(
+        f"field-{n_obstacles}",
+        (0.0, 0.0, width, height),
+        obstacles,
+        [0.3 * pitch, y, 0.0],
+        [width - 0.3 * pitch, y, 0.0],
+        margin,
+        robot_radius,
+        10.0,
+    )
 
 
 def corridor_world(
@@ -358,14 +378,24 @@ def corridor_world(
         y0, y1 = (0.0, h) if i % 2 == 0 else (width - h, width)
         obstacles.append(np.round([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], DECIMALS))
     y = round(0.5 * width, DECIMALS)
-    return _base(f"corridor-{n_cells}", (0.0, 0.0, length, width), obstacles,
-                 [0.5 * spacing, y, 0.0], [length - 0.5 * spacing, y, 0.0],
-                 margin, robot_radius, 10.0)
+    return _base(
+        f"corridor-{n_cells}",
+        (0.0, 0.0, length, width),
+        obstacles,
+        [0.5 * spacing, y, 0.0],
+        [length - 0.5 * spacing, y, 0.0],
+        margin,
+        robot_radius,
+        10.0,
+    )
 
 
 def _num(x: Any) -> str:
-    return repr(float(x)) if isinstance(x, float) and not float(x).is_integer() else str(
-        int(x) if isinstance(x, float) else x)
+    return (
+        repr(float(x))
+        if isinstance(x, float) and not float(x).is_integer()
+        else str(int(x) if isinstance(x, float) else x)
+    )
 
 
 def world_to_yaml(data: dict[str, Any], header: str = "") -> str:

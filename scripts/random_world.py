@@ -20,25 +20,57 @@ from hybridplan.worldgen import random_world, world_to_yaml
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Write a random world of convex obstacles (YAML).")
     ap.add_argument("seed", type=int, help="seed of numpy.random.default_rng")
-    ap.add_argument("--obstacles", type=int, default=12, metavar="N",
-                    help="number of obstacles (default: %(default)s)")
-    ap.add_argument("--bounds", type=float, nargs=4, default=[0.0, 0.0, 20.0, 14.0],
-                    metavar=("XMIN", "YMIN", "XMAX", "YMAX"), help="workspace [m]")
-    ap.add_argument("--size", type=float, nargs=2, default=[0.4, 1.5], metavar=("MIN", "MAX"),
-                    help="range of obstacle circumradii [m] (default: 0.4 1.5)")
-    ap.add_argument("--separation", type=float, default=None, metavar="M",
-                    help="keep obstacles this far [m] apart and from the bounds (default: "
-                         "obstacles may overlap)")
+    ap.add_argument(
+        "--obstacles",
+        type=int,
+        default=12,
+        metavar="N",
+        help="number of obstacles (default: %(default)s)",
+    )
+    ap.add_argument(
+        "--bounds",
+        type=float,
+        nargs=4,
+        default=[0.0, 0.0, 20.0, 14.0],
+        metavar=("XMIN", "YMIN", "XMAX", "YMAX"),
+        help="workspace [m]",
+    )
+    ap.add_argument(
+        "--size",
+        type=float,
+        nargs=2,
+        default=[0.4, 1.5],
+        metavar=("MIN", "MAX"),
+        help="range of obstacle circumradii [m] (default: 0.4 1.5)",
+    )
+    ap.add_argument(
+        "--separation",
+        type=float,
+        default=None,
+        metavar="M",
+        help="keep obstacles this far [m] apart and from the bounds (default: "
+        "obstacles may overlap)",
+    )
     ap.add_argument("--margin", type=float, default=0.2, help="safety margin [m] (default: 0.2)")
-    ap.add_argument("--robot-radius", type=float, default=0.0,
-                    help="disc robot radius [m] (default: 0)")
+    ap.add_argument(
+        "--robot-radius", type=float, default=0.0, help="disc robot radius [m] (default: 0)"
+    )
     ap.add_argument("--name", default=None, help="world name (default: random-SEED)")
-    ap.add_argument("--out", metavar="FILE.yaml", default=None, help="output file (default: stdout)")
+    ap.add_argument(
+        "--out", metavar="FILE.yaml", default=None, help="output file (default: stdout)"
+    )
     args = ap.parse_args(argv)
     try:
-        data = random_world(args.seed, n_obstacles=args.obstacles, bounds=args.bounds,
-                            margin=args.margin, robot_radius=args.robot_radius,
-                            size=tuple(args.size), separation=args.separation, name=args.name)
+        data = random_world(
+            args.seed,
+            n_obstacles=args.obstacles,
+            bounds=args.bounds,
+            margin=args.margin,
+            robot_radius=args.robot_radius,
+            size=tuple(args.size),
+            separation=args.separation,
+            name=args.name,
+        )
     except HybridPlanError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

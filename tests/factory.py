@@ -78,8 +78,16 @@ def l_shape() -> dict[str, Any]:
 
 
 #: A U-shaped (non-convex) polygon, 8 vertices, CCW, opening upwards.
-U_POLYGON = [[4.0, 1.0], [7.0, 1.0], [7.0, 4.0], [6.2, 4.0], [6.2, 1.8], [4.8, 1.8],
-             [4.8, 4.0], [4.0, 4.0]]
+U_POLYGON = [
+    [4.0, 1.0],
+    [7.0, 1.0],
+    [7.0, 4.0],
+    [6.2, 4.0],
+    [6.2, 1.8],
+    [4.8, 1.8],
+    [4.8, 4.0],
+    [4.0, 4.0],
+]
 
 
 def non_convex() -> dict[str, Any]:
@@ -107,8 +115,15 @@ def footprint_robot() -> dict[str, Any]:
 #: Every canonical world, by name.
 ALL = {
     f.__name__: f
-    for f in (empty_box, one_square, two_squares_gap, l_shape, non_convex, past_bounds,
-              footprint_robot)
+    for f in (
+        empty_box,
+        one_square,
+        two_squares_gap,
+        l_shape,
+        non_convex,
+        past_bounds,
+        footprint_robot,
+    )
 }
 
 

@@ -149,8 +149,10 @@ def check_clearance(world, dec, samples: int = 12) -> None:
         lam = rng.dirichlet(np.ones(len(v)), samples)  # interior points (convex combinations)
         pts.append(lam @ v)
     pts = np.concatenate(pts)
-    d_bound = np.min(np.column_stack([pts[:, 0] - xmin, xmax - pts[:, 0],
-                                      pts[:, 1] - ymin, ymax - pts[:, 1]]), axis=1)
+    d_bound = np.min(
+        np.column_stack([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]]),
+        axis=1,
+    )
     assert d_bound.min() >= r - 1e-9
     if obstacles is not None:
         d = shapely.distance(shapely.points(pts), obstacles)
@@ -170,7 +172,8 @@ def check_world(world, clearances=None) -> None:
                 check_clearance(world, dec)
             else:
                 assert dec.region.symmetric_difference(world.free_space).area <= REL * max(
-                    1.0, world.free_space.area)
+                    1.0, world.free_space.area
+                )
             decs[kind] = dec
         assert len(decs["merged"].cells) <= len(decs["triangular"].cells)
         assert decs["merged"].region.equals(decs["triangular"].region)
@@ -179,8 +182,9 @@ def check_world(world, clearances=None) -> None:
 # --------------------------------------------------------------------------- worlds
 
 
-@pytest.mark.parametrize("path", factory.BUNDLED + [factory.DATA_DIR / "infeasible_gap.yaml"],
-                         ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", factory.BUNDLED + [factory.DATA_DIR / "infeasible_gap.yaml"], ids=lambda p: p.stem
+)
 def test_bundled_world_partition(path):
     check_world(load_world(path))
 
@@ -191,12 +195,20 @@ def test_factory_world_partition(name):
     check_world(w, (0.0, w.clearance, 0.5))
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=30, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 10), radius=st.sampled_from([0.0, 0.15]))
 def test_random_world_partition(seed, n, radius):
     # Obstacles may overlap and stick out of the bounds: merged, clipped, non-convex unions.
-    d = random_world(seed, n_obstacles=n, bounds=(0.0, 0.0, 8.0, 6.0), size=(0.3, 1.2),
-                     robot_radius=radius, lead=0.5)
+    d = random_world(
+        seed,
+        n_obstacles=n,
+        bounds=(0.0, 0.0, 8.0, 6.0),
+        size=(0.3, 1.2),
+        robot_radius=radius,
+        lead=0.5,
+    )
     check_world(world_from_dict(d))
 
 
@@ -238,8 +250,9 @@ def test_safe_polytope_shifts_every_row_by_r(r):
         on = np.flatnonzero(np.abs(sp.H[k] @ sp.vertices.T - sp.b[k]) < 1e-9)
         assert len(on) >= 2
         for i in on:
-            assert math.isclose(_dist_point_line(sp.vertices[i], v[k], v[(k + 1) % 4]), r,
-                                abs_tol=1e-9)
+            assert math.isclose(
+                _dist_point_line(sp.vertices[i], v[k], v[(k + 1) % 4]), r, abs_tol=1e-9
+            )
 
 
 def test_safe_polytope_of_a_square_is_the_inset_square():
@@ -302,8 +315,9 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([*_cli(), *args], capture_output=True, text=True, timeout=120, env=env)
 
 
-@pytest.mark.parametrize("extra", [[], ["--kind", "merged"], ["--eroded"]],
-                         ids=["triangular", "merged", "eroded"])
+@pytest.mark.parametrize(
+    "extra", [[], ["--kind", "merged"], ["--eroded"]], ids=["triangular", "merged", "eroded"]
+)
 def test_cli_decompose_json(extra):
     path = factory.WORLDS_DIR / "narrow_passage.yaml"
     r = run_cli("decompose", str(path), "--json", *extra)
@@ -314,8 +328,7 @@ def test_cli_decompose_json(extra):
     cells, adjacency = out["cells"], out["adjacency"]
     assert isinstance(cells, list) and cells
     for c in cells:
-        assert len(c) >= 3 and all(len(p) == 2 and all(isinstance(x, float) for x in p)
-                                   for p in c)
+        assert len(c) >= 3 and all(len(p) == 2 and all(isinstance(x, float) for x in p) for p in c)
     assert all(len(p) == 2 and 0 <= p[0] < p[1] < len(cells) for p in adjacency)
     # The JSON matches the library's decomposition.
     w = load_world(path)
@@ -327,8 +340,9 @@ def test_cli_decompose_json(extra):
 def test_cli_decompose_plot(tmp_path):
     for extra in ([], ["--eroded"]):
         png = tmp_path / f"np{len(extra)}.png"
-        r = run_cli("decompose", str(factory.WORLDS_DIR / "narrow_passage.yaml"), "--plot",
-                    str(png), *extra)
+        r = run_cli(
+            "decompose", str(factory.WORLDS_DIR / "narrow_passage.yaml"), "--plot", str(png), *extra
+        )
         assert r.returncode == 0, r.stderr
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
         assert str(png) in r.stdout

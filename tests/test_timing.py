@@ -205,6 +205,31 @@ def test_non_c1_joint_and_zero_length_segment():
     assert tr.x[-1] == pytest.approx(3.0) and tr.y[-1] == pytest.approx(2.0)
 
 
+def test_short_legs_refine_the_grid_and_keep_the_limits():
+    """Like QP output: a 1 cm leg before a sharp turn, and a zero-length final leg."""
+    P = np.array(
+        [
+            [[0.0, 0.0], [1.0, 0.0], [1.01, 0.0]],
+            [[1.01, 0.0], [1.02, 0.0], [1.02, 1.0]],  # C1, curvature peak ~100 1/m near t = 0
+            [[1.02, 1.0], [1.02, 2.0], [1.02, 2.0]],  # P1 == P2: |p'| -> 0 at the end
+        ]
+    )
+    c = BezierCurve(P)
+    assert c.continuity_residuals()[1] < 1e-12
+    for robot in (Robot(), FULL):
+        tr = time_parameterize(c, robot, n_per_segment=10, dt=0.0005)
+        assert tr.n_gridpoints > 3 * 10 + 1  # refined near the short legs
+        assert fd_speed(tr).max() <= robot.max_speed * (1 + 1e-4)  # 1e-5 seen: sampled bound
+        assert np.all(np.isfinite(tr.yaw))
+        assert tr.yaw[-1] == pytest.approx(math.pi / 2, abs=1e-6)
+        assert [round(s) for s, _ in tr.curvature_violations] == [1]
+    assert np.max(tr.v**2 * np.abs(tr.kappa)) <= FULL.max_lat_accel * (1 + 1e-3)
+    delta = np.arctan(FULL.wheelbase * tr.kappa)
+    same = np.floor(tr.s[1:]) == np.floor(tr.s[:-1])
+    rate = np.abs(np.diff(delta)) / np.diff(tr.t)
+    assert rate[same].max() <= FULL.max_steering_rate * (1 + 1e-2)
+
+
 def test_plot_profiles_smoke(tmp_path):
     from hybridplan.plotting.profiles import plot_profiles
 

@@ -182,3 +182,15 @@ def test_plot_tracking_smoke(tmp_path):
     assert len(ax.lines) >= 4
     fig.savefig(tmp_path / "tracking.png")
     plt.close(fig)
+
+
+def test_heading_at_zero_length_legs():
+    from hybridplan.tracking.pure_pursuit import path_heading
+
+    # P0 == P1 at the start; at the end P2 - P1 = (0, 3e-11), round-off noise from a solver:
+    # the heading is the limit direction of the last leg, not the noise's direction
+    P = np.array([[[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]], [[1.0, 1.0], [2.0, 2.0], [2.0, 2 + 3e-11]]])
+    c = BezierCurve(P)
+    assert path_heading(c, 0.0) == pytest.approx(math.pi / 4)
+    assert path_heading(c, c.s_max) == pytest.approx(math.pi / 4, abs=1e-6)
+    assert start_pose(c)[2] == pytest.approx(math.pi / 4)

@@ -51,8 +51,9 @@ CLI = _cli()
 
 def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != "HYBRIDPLAN_DEBUG"}
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=60, cwd=cwd,
-                          env=env)
+    return subprocess.run(
+        [*CLI, *args], capture_output=True, text=True, timeout=60, cwd=cwd, env=env
+    )
 
 
 def region_of(obstacles) -> object:
@@ -236,8 +237,9 @@ MISSING, DIRECTORY, OVERSIZED = "<missing>", "<directory>", "<oversized>"
 SENTINEL = "PWNED_SENTINEL"
 
 BAD = [
-    Bad("malformed_yaml", "bounds: [0, 0, 10, 6\nstart: [1, 3]\n", None, ("malformed YAML",
-                                                                           "line")),
+    Bad(
+        "malformed_yaml", "bounds: [0, 0, 10, 6\nstart: [1, 3]\n", None, ("malformed YAML", "line")
+    ),
     Bad("malformed_indent", "bounds: [0, 0, 10, 6]\n  start: [1, 3]\n", None, ("malformed",)),
     Bad("empty_file", b"", None, ("empty",)),
     Bad("whitespace_only", b"  \n\t\n   \n", None, ("empty",)),
@@ -248,54 +250,96 @@ BAD = [
     Bad("missing_bounds", world_text(bounds=None), "bounds", ("missing",)),
     Bad("missing_start", world_text(start=None), "start", ("missing",)),
     Bad("missing_goal", world_text(goal=None), "goal", ("missing",)),
-    Bad("unknown_top_key", world_text(obstacels="[]"), "obstacels", ("unknown key",
-                                                                     "obstacles")),
-    Bad("unknown_robot_key", world_text(robot="{radius: 0, wheel_base: 0.35}"),
-        "robot.wheel_base", ("unknown key", "wheelbase")),
+    Bad("unknown_top_key", world_text(obstacels="[]"), "obstacels", ("unknown key", "obstacles")),
+    Bad(
+        "unknown_robot_key",
+        world_text(robot="{radius: 0, wheel_base: 0.35}"),
+        "robot.wheel_base",
+        ("unknown key", "wheelbase"),
+    ),
     Bad("robot_not_mapping", world_text(robot="[1, 2]"), "robot", ("mapping",)),
-    Bad("string_for_number", world_text(bounds="[0, 0, ten, 6]"), "bounds[2]",
-        ("expected a number",)),
-    Bad("bool_for_number", world_text(safety_margin="true"), "safety_margin",
-        ("expected a number",)),
+    Bad(
+        "string_for_number",
+        world_text(bounds="[0, 0, ten, 6]"),
+        "bounds[2]",
+        ("expected a number",),
+    ),
+    Bad(
+        "bool_for_number", world_text(safety_margin="true"), "safety_margin", ("expected a number",)
+    ),
     Bad("mapping_for_list", world_text(start="{x: 1, y: 3}"), "start", ("expected a list",)),
     Bad("wrong_length_list", world_text(goal="[9, 3, 0, 1]"), "goal", ("2 or 3",)),
     Bad("nan", world_text(safety_margin=".nan"), "safety_margin", ("finite",)),
     Bad("inf", world_text(bounds="[0, 0, .inf, 6]"), "bounds[2]", ("finite",)),
     Bad("negative_inf_start", world_text(start="[-.inf, 3]"), "start[0]", ("finite",)),
     Bad("inverted_bounds", world_text(bounds="[10, 0, 0, 6]"), "bounds", ("xmin < xmax",)),
-    Bad("too_few_vertices", world_text(obstacles="[[[1, 1], [2, 2], [1, 1]]]"), "obstacles[0]",
-        ("3 distinct",)),
-    Bad("two_vertices", world_text(obstacles="[[[1, 1], [2, 2]]]"), "obstacles[0]",
-        ("3 distinct",)),
-    Bad("zero_area", world_text(obstacles="[[[1, 1], [2, 2], [3, 3]]]"), "obstacles[0]",
-        ("zero area",)),
-    Bad("bow_tie", world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 2]]]"), "obstacles[0]",
-        ("not simple", "self-intersection")),
+    Bad(
+        "too_few_vertices",
+        world_text(obstacles="[[[1, 1], [2, 2], [1, 1]]]"),
+        "obstacles[0]",
+        ("3 distinct",),
+    ),
+    Bad(
+        "two_vertices", world_text(obstacles="[[[1, 1], [2, 2]]]"), "obstacles[0]", ("3 distinct",)
+    ),
+    Bad(
+        "zero_area",
+        world_text(obstacles="[[[1, 1], [2, 2], [3, 3]]]"),
+        "obstacles[0]",
+        ("zero area",),
+    ),
+    Bad(
+        "bow_tie",
+        world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 2]]]"),
+        "obstacles[0]",
+        ("not simple", "self-intersection"),
+    ),
     # A symmetric bow-tie: its shoelace area is 0, and world.py reports "zero area" instead of
     # self-intersection (still refused, with the right key; see the report on world.py).
     pytest.param(
-        Bad("bow_tie_symmetric", world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 3]]]"),
-            "obstacles[0]", ("not simple", "self-intersection")),
-        marks=pytest.mark.xfail(reason="world._polygon checks the area before simplicity",
-                                strict=True),
+        Bad(
+            "bow_tie_symmetric",
+            world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 3]]]"),
+            "obstacles[0]",
+            ("not simple", "self-intersection"),
+        ),
+        marks=pytest.mark.xfail(
+            reason="world._polygon checks the area before simplicity", strict=True
+        ),
         id="bow_tie_symmetric",
     ),
-    Bad("vertex_not_a_pair", world_text(obstacles="[[[1, 1], [2, 2, 3], [1, 2]]]"),
-        "obstacles[0][1]", ("expected a list of 2",)),
+    Bad(
+        "vertex_not_a_pair",
+        world_text(obstacles="[[[1, 1], [2, 2, 3], [1, 2]]]"),
+        "obstacles[0][1]",
+        ("expected a list of 2",),
+    ),
     Bad("start_outside_bounds", world_text(start="[-1, 3]"), "start", ("outside the bounds",)),
     Bad("goal_outside_bounds", world_text(goal="[11, 3]"), "goal", ("outside the bounds",)),
     Bad("start_in_obstacle", world_text(start="[5, 3]"), "start", ("inside an obstacle",)),
     Bad("goal_in_obstacle", world_text(goal="[5.5, 2.5]"), "goal", ("inside an obstacle",)),
     Bad("start_in_margin_zone", world_text(start="[3.9, 3]"), "start", ("closer than",)),
     Bad("goal_in_margin_zone_of_bounds", world_text(goal="[9.9, 3]"), "goal", ("closer than",)),
-    Bad("start_in_margin_zone_of_robot", world_text(start="[3.6, 3]", robot="{radius: 0.3}"),
-        "start", ("closer than", "0.500")),
+    Bad(
+        "start_in_margin_zone_of_robot",
+        world_text(start="[3.6, 3]", robot="{radius: 0.3}"),
+        "start",
+        ("closer than", "0.500"),
+    ),
     Bad("negative_margin", world_text(safety_margin="-0.1"), "safety_margin", (">= 0",)),
     Bad("negative_lambda", world_text(smoother="{lambda: -1}"), "smoother.lambda", (">= 0",)),
-    Bad("python_tag", world_text(name=f'!!python/object/apply:os.system ["echo hi > {SENTINEL}"]'),
-        None, ("malformed YAML", "python/object")),
-    Bad("python_tag_top_level", f'!!python/object/apply:os.system ["echo hi > {SENTINEL}"]\n',
-        None, ("malformed YAML", "python/object")),
+    Bad(
+        "python_tag",
+        world_text(name=f'!!python/object/apply:os.system ["echo hi > {SENTINEL}"]'),
+        None,
+        ("malformed YAML", "python/object"),
+    ),
+    Bad(
+        "python_tag_top_level",
+        f'!!python/object/apply:os.system ["echo hi > {SENTINEL}"]\n',
+        None,
+        ("malformed YAML", "python/object"),
+    ),
     Bad("file_does_not_exist", MISSING, None, ("cannot read", "No such file")),
     Bad("directory", DIRECTORY, None, ("not a regular file",)),
     Bad("oversized_file", OVERSIZED, None, ("larger than the limit",)),
@@ -421,12 +465,20 @@ def test_benchmark_generators_scale(n):
 def test_random_world_script(tmp_path):
     out = tmp_path / "w.yaml"
     script = ROOT / "scripts" / "random_world.py"
-    r = subprocess.run([sys.executable, str(script), "5", "--obstacles", "7", "--out", str(out)],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, str(script), "5", "--obstacles", "7", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 0, r.stderr
     assert out.read_text().startswith("# ")
     assert yaml.safe_load(out.read_text()) == random_world(5, n_obstacles=7)
     assert run_cli("validate", str(out)).returncode == 0
-    r = subprocess.run([sys.executable, str(script), "5", "--margin", "-1"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, str(script), "5", "--margin", "-1"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and "Traceback" not in r.stderr

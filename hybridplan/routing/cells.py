@@ -26,7 +26,7 @@ _LOCATE_TOL = 1e-7  # [m], as Decomposition.locate
 _MAX_GAP_SAMPLES = 100_000
 
 
-def _as_points(points) -> np.ndarray:
+def _as_points(points: object) -> np.ndarray:
     try:
         P = np.array(points, dtype=float)
     except (TypeError, ValueError) as e:
@@ -44,7 +44,7 @@ def _nearest_cell(dec: Decomposition, p: np.ndarray) -> int:
     return int(np.argmin(dec.slack(p)))
 
 
-def _stack(dec: Decomposition):
+def _stack(dec: Decomposition) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell."""
     H = np.concatenate([c.H for c in dec.cells])
     b = np.concatenate([c.b for c in dec.cells])
@@ -52,7 +52,9 @@ def _stack(dec: Decomposition):
     return H, b, starts
 
 
-def _segment_intervals(stack, p0: np.ndarray, p1: np.ndarray):
+def _segment_intervals(
+    stack: tuple[np.ndarray, np.ndarray, np.ndarray], p0: np.ndarray, p1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the parameter interval ``[t_in, t_out]`` of ``p0 + t (p1 - p0)`` inside it.
 
     Returns arrays ``(t_in, t_out)`` of shape ``(n_cells,)``; empty cells have
@@ -73,7 +75,9 @@ def _segment_intervals(stack, p0: np.ndarray, p1: np.ndarray):
     return t_in, t_out
 
 
-def _crossings(dec: Decomposition, P: np.ndarray, gap_step: float):
+def _crossings(
+    dec: Decomposition, P: np.ndarray, gap_step: float
+) -> list[tuple[int, np.ndarray | None]]:
     """Cells visited by the polyline, in order: a list of ``(cell, exit point or None)``.
 
     The exit point is where the route leaves that cell along the current stretch (used to
@@ -104,7 +108,16 @@ def _crossings(dec: Decomposition, P: np.ndarray, gap_step: float):
     return [(c, q) for _, _, c, q in events]
 
 
-def _sample_gap(dec, P, k, t0, t1, step, events, budget) -> int:
+def _sample_gap(
+    dec: Decomposition,
+    P: np.ndarray,
+    k: int,
+    t0: float,
+    t1: float,
+    step: float,
+    events: list,
+    budget: int,
+) -> int:
     """Map samples of segment ``k`` on ``(t0, t1)``, outside every cell, to nearest cells."""
     p0, p1 = P[k], P[k + 1]
     length = (t1 - t0) * float(np.linalg.norm(p1 - p0))

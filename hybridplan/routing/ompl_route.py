@@ -9,6 +9,7 @@ every OMPL object lives inside one function call, so that none is alive at inter
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -118,7 +119,9 @@ def _wrap_yaw(yaw: float) -> float:
     return -math.pi if w >= math.pi else w
 
 
-def _choose_yaw(checker: FootprintChecker, x: float, y: float, given, toward: float, name: str):
+def _choose_yaw(
+    checker: FootprintChecker, x: float, y: float, given: float | None, toward: float, name: str
+) -> float:
     """The pose's yaw if given, else ``toward``, else the valid yaw closest to ``toward``."""
     if given is not None:
         yaw = _wrap_yaw(given)
@@ -156,29 +159,48 @@ def _step_length(world: World, space: str) -> float:
     return margin / f
 
 
-def _normalise_name(value: Any, valid, what: str) -> str:
+def _normalise_name(value: Any, valid: tuple[str, ...], what: str) -> str:
     if not isinstance(value, str) or value.strip().lower() not in valid:
         raise RoutingError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
     return value.strip().lower()
 
 
 def _checker_class(ob):
-    """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker."""
+    """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker.
+
+    A lock serialises the calls: PRMstar runs a second, solution-checking thread that may add
+    goal milestones (and check them), while every query of one :class:`FootprintChecker`
+    moves its FCL objects in place. (Measured: all calls came from one thread; the
+    uncontended lock costs ~0.1 us per call.)
+    """
 
     class FootprintValidity(ob.StateValidityChecker):
         def __init__(self, si, checker: FootprintChecker):
             super().__init__(si)
             self._is_valid = checker.is_valid
+            self._lock = threading.Lock()
             self.calls = 0
 
         def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
-            self.calls += 1
-            return self._is_valid(state.getX(), state.getY(), state.getYaw())
+            with self._lock:
+                self.calls += 1
+                return self._is_valid(state.getX(), state.getY(), state.getYaw())
 
     return FootprintValidity
 
 
-def _solve(world, checker, start, goal, planner, space, time_limit, seed, simplify, level):
+def _solve(
+    world: World,
+    checker: FootprintChecker,
+    start: tuple[float, float, float],
+    goal: tuple[float, float, float],
+    planner: str,
+    space: str,
+    time_limit: float,
+    seed: int,
+    simplify: bool,
+    level: Any,
+) -> tuple[np.ndarray, float, float, float, int] | None:
     """Seed OMPL and run it, logging at ``level``; every OMPL object is local and dies on return.
 
     Returns ``None`` when no exact solution was found, else a tuple ``(states, length,
@@ -290,7 +312,9 @@ def plan_route(
     -------
     Route
         For SE(2), the planner's waypoints (motions between them are straight in x, y and
-        linear in yaw); for Reeds-Shepp and Dubins, the curves sampled every few centimetres.
+        linear in yaw); for Reeds-Shepp and Dubins, the curves sampled at the motion-check
+        step ``margin / (1 + R kappa_max)`` [m] (R the circumradius), so that the polyline
+        of ``points`` follows the curves.
 
     Raises
     ------
@@ -298,6 +322,11 @@ def plan_route(
         For an unknown planner or space, a bad time limit or seed, a start or goal pose
         whose footprint is too close to an obstacle, or when OMPL finds no exact route
         within the time limit.
+
+    Notes
+    -----
+    Not thread-safe: OMPL's random seed and log level are process-wide. The log level in
+    force before the call is restored after it.
     """
     planner = _normalise_name(planner, tuple(PLANNERS), "planner")
     space = _normalise_name(space, SPACES, "state space")

@@ -30,7 +30,7 @@ from .vehicle import BicycleModel
 if TYPE_CHECKING:
     from ..timing import Trajectory
 
-__all__ = ["Tracking", "track", "resample_by_arc_length", "start_pose"]
+__all__ = ["Tracking", "track", "resample_by_arc_length", "start_pose", "path_heading"]
 
 #: Speed used after the end of a followed speed profile, while the goal is not reached yet,
 #: as a fraction of ``robot.max_speed``.
@@ -120,17 +120,34 @@ def resample_by_arc_length(curve: BezierCurve | Polyline, spacing: float) -> np.
     return curve(np.interp(a, arc[keep], s[keep]))
 
 
+def path_heading(curve: BezierCurve | Polyline, s: float) -> float:
+    """Tangent angle [rad] of ``curve`` at parameter ``s``, in the direction of travel.
+
+    Where the derivative (nearly) vanishes, as at a zero-length Bezier leg, the direction of
+    a short chord into the path is used (the limit direction), then of the nearest distinct
+    sample.
+    """
+    scale = max(curve.length / max(curve.n_segments, 1), 1e-300)
+    d = curve(s, 1)
+    if np.linalg.norm(d) > 1e-7 * scale:
+        return math.atan2(d[1], d[0])
+    h = 1e-4
+    a, b = (s, s + h) if s + h <= curve.s_max else (s - h, s)
+    d = curve(b) - curve(a)
+    if np.linalg.norm(d) <= 1e-12 * scale:
+        pts = curve.sample(8)
+        p = curve(s)
+        far = np.flatnonzero(np.linalg.norm(pts - p, axis=1) > 1e-12 * scale)
+        if len(far) == 0:
+            raise TrackingError("the path has zero length")
+        d = pts[far[0]] - p if s < 0.5 * curve.s_max else p - pts[far[-1]]
+    return math.atan2(d[1], d[0])
+
+
 def start_pose(curve: BezierCurve | Polyline) -> np.ndarray:
     """``(x, y, yaw)`` at the start of ``curve``, yaw along its initial tangent [m, m, rad]."""
     p0 = curve(0.0)
-    d = curve(0.0, 1)
-    if np.linalg.norm(d) < 1e-12:  # degenerate first leg: use the first distinct point
-        pts = curve.sample(8)
-        far = np.flatnonzero(np.linalg.norm(pts - p0, axis=1) > 1e-12)
-        if len(far) == 0:
-            raise TrackingError("the path has zero length")
-        d = pts[far[0]] - p0
-    return np.array([p0[0], p0[1], math.atan2(d[1], d[0])])
+    return np.array([p0[0], p0[1], path_heading(curve, 0.0)])
 
 
 def track(
