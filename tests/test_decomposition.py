@@ -186,7 +186,24 @@ def check_world(world, clearances=None) -> None:
     "path", factory.BUNDLED + [factory.DATA_DIR / "infeasible_gap.yaml"], ids=lambda p: p.stem
 )
 def test_bundled_world_partition(path):
-    check_world(load_world(path))
+    w = load_world(path)
+    check_world(w)
+    for kind in KINDS:  # start and goal lie in cells of the eroded decomposition
+        dec = decompose(w, kind, w.clearance)
+        assert dec.locate(w.start.xy) is not None and dec.locate(w.goal.xy) is not None
+
+
+@pytest.mark.parametrize("deg", [39.375, 45.0, 5.625])
+def test_start_in_the_erosion_bulge_is_covered(deg):
+    """A start at exactly r from an obstacle corner, in the direction of a vertex of the
+    circumscribed 32-gon (inside the conservative inflation), still lies in a safe cell."""
+    d = factory.one_square()  # square [4, 6] x [2, 4]
+    a = math.radians(deg)
+    d["start"] = [6 + 0.2 * math.cos(a) + 1e-9, 4 + 0.2 * math.sin(a) + 1e-9, 0.0]
+    w = world_from_dict(d)
+    check_world(w, (w.clearance,))
+    for kind in KINDS:
+        assert decompose(w, kind, w.clearance).locate(w.start.xy) is not None
 
 
 @pytest.mark.parametrize("name", sorted(factory.ALL))
