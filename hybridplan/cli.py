@@ -198,7 +198,7 @@ def _cmd_sweep(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hybridplan`` command; returns the exit status."""
     args = build_parser().parse_args(argv)
-    from .errors import HybridPlanError, WorldError
+    from .errors import DecompositionError, HybridPlanError, WorldError
 
     cmd = {"validate": _cmd_validate, "decompose": _cmd_decompose, "solve": _cmd_solve,
            "sweep": _cmd_sweep}[args.command]
@@ -207,6 +207,15 @@ def main(argv: list[str] | None = None) -> int:
     except WorldError as e:
         _err(str(e))
         return EXIT_INPUT
+    except DecompositionError as e:
+        _err(str(e))
+        return EXIT_INFEASIBLE
+    except BrokenPipeError:
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115
+        except OSError:
+            pass
+        return EXIT_OK
     except HybridPlanError as e:
         _err(str(e))
         return EXIT_INPUT if "suite" in type(e).__name__.lower() else EXIT_INTERNAL

@@ -219,7 +219,10 @@ class _Ctx:
 def _number(ctx: _Ctx, key: str, value: Any, *, positive=False, nonneg=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ctx.fail(key, value, "expected a number")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:
+        raise WorldError(f"{ctx.source}: key '{key}': number too large (not a finite float)") from None
     if not math.isfinite(x):
         raise ctx.fail(key, value, "must be finite (NaN and infinity are not allowed)")
     if positive and x <= 0:
@@ -252,11 +255,13 @@ def _polygon(ctx: _Ctx, key: str, value: Any) -> np.ndarray:
     if len(np.unique(np.round(pts, 12), axis=0)) < 3:
         raise ctx.fail(key, value, "a polygon needs at least 3 distinct vertices")
     poly = Polygon(pts)
-    if abs(poly.area) < 1e-12:
-        raise ctx.fail(key, value, "polygon has zero area")
     if not poly.is_valid:
+        if shapely.make_valid(poly).area < 1e-12:
+            raise ctx.fail(key, value, "polygon has zero area")
         reason = shapely.is_valid_reason(poly)
         raise ctx.fail(key, value, f"polygon is not simple ({reason})")
+    if abs(poly.area) < 1e-12:
+        raise ctx.fail(key, value, "polygon has zero area")
     return orient_ccw(pts)
 
 
@@ -336,14 +341,16 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     if not (xmin < xmax and ymin < ymax):
         raise ctx.fail("bounds", data["bounds"], "need xmin < xmax and ymin < ymax")
     margin = _number(ctx, "safety_margin", data.get("safety_margin", 0.2), nonneg=True)
-    sm = data.get("smoother") or {}
+    sm = data.get("smoother")
+    sm = {} if sm is None else sm
     if not isinstance(sm, dict):
         raise ctx.fail("smoother", sm, "expected a mapping")
     _check_keys(ctx, "smoother", sm, _SMOOTHER_KEYS)
     lam = _number(ctx, "smoother.lambda", sm.get("lambda", 10.0), nonneg=True)
     robot = _robot(ctx, data.get("robot"))
 
-    raw = data.get("obstacles") or []
+    raw = data.get("obstacles")
+    raw = [] if raw is None else raw
     if not isinstance(raw, list):
         raise ctx.fail("obstacles", raw, "expected a list of polygons")
     if len(raw) > MAX_OBSTACLES:
@@ -394,8 +401,30 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     return world
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys."""
+
+    def compose_node(self, parent, index):  # noqa: D102
+        if self.check_event(yaml.AliasEvent):
+            ev = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, "YAML aliases (*name) are not allowed in world files", ev.start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):  # noqa: D102
+        seen = set()
+        for key_node, _ in node.value:
+            k = self.construct_object(key_node, deep=deep)
+            if k in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {k!r}", key_node.start_mark)
+            seen.add(k)
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_world(path: str | Path) -> World:
-    """Load and validate a world from a YAML file (``yaml.safe_load`` only).
+    """Load and validate a world from a YAML file (safe loading only: a ``yaml.SafeLoader``
+    subclass that also refuses aliases and duplicate keys).
 
     Raises
     ------
@@ -425,7 +454,9 @@ def load_world(path: str | Path) -> World:
     if not text.strip():
         raise WorldError(f"{src}: the file is empty")
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    except (ValueError, OverflowError, RecursionError) as e:
+        raise WorldError(f"{src}: malformed YAML: {type(e).__name__}: {str(e)[:100]}") from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -294,19 +294,12 @@ BAD = [
         "obstacles[0]",
         ("not simple", "self-intersection"),
     ),
-    # A symmetric bow-tie: its shoelace area is 0, and world.py reports "zero area" instead of
-    # self-intersection (still refused, with the right key; see the report on world.py).
-    pytest.param(
-        Bad(
-            "bow_tie_symmetric",
-            world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 3]]]"),
-            "obstacles[0]",
-            ("not simple", "self-intersection"),
-        ),
-        marks=pytest.mark.xfail(
-            reason="world._polygon checks the area before simplicity", strict=True
-        ),
-        id="bow_tie_symmetric",
+    # A symmetric bow-tie: its shoelace area is 0, but it is self-intersecting, not degenerate.
+    Bad(
+        "bow_tie_symmetric",
+        world_text(obstacles="[[[4, 1], [6, 3], [6, 1], [4, 3]]]"),
+        "obstacles[0]",
+        ("not simple", "self-intersection"),
     ),
     Bad(
         "vertex_not_a_pair",
@@ -482,3 +475,29 @@ def test_random_world_script(tmp_path):
         timeout=60,
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ("bounds: [0, 0, 1" + "0" * 400 + ", 6]\nstart: [1, 1]\ngoal: [5, 5]\n", "too large"),
+        ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nsafety_margin: 2001-02-30\n",
+         "malformed"),
+        ("[" * 50000, "malformed"),
+        ("bounds: &b [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nobstacles: [*b]\n", "alias"),
+        ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\ngoal: [6, 5]\n", "duplicate"),
+        ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nobstacles: 0\n", "obstacles"),
+        ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nsmoother: []\n", "smoother"),
+    ],
+    ids=["huge_int", "bad_date", "deep_nesting", "alias", "duplicate_key", "obstacles_zero",
+         "smoother_list"],
+)
+def test_hostile_yaml_is_refused_cleanly(tmp_path, text, needle):
+    f = tmp_path / "w.yaml"
+    f.write_text(text)
+    with pytest.raises(WorldError) as e:
+        load_world(f)
+    assert needle in str(e.value).lower()
+    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "validate", str(f)],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and "Traceback" not in p.stderr

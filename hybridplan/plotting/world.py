@@ -66,8 +66,6 @@ def _cells(ax, cells, **kw) -> None:
 def plot_decomposition(world, dec, path: Path) -> None:
     """Obstacles, cells, adjacency graph (centroids joined through shared-edge midpoints) and
     the paper's safe polytopes (margin shifted on every edge) of each cell."""
-    from ..polytopes import safe_polytope
-
     fig, ax = new_axes(world, f"{world.name}: {len(dec.cells)} {dec.kind} cells"
                        + (f" of the free space eroded by {dec.clearance:.2f} m"
                           if dec.clearance else ""))
@@ -77,7 +75,13 @@ def plot_decomposition(world, dec, path: Path) -> None:
     n_empty = 0
     for c in dec.cells:
         if r > 0:
-            sp = safe_polytope(c, r)
+            # the paper's polytope with every shared edge released (the union of the safe_in /
+            # safe_out variants a route can use): the margin stays on obstacle/boundary edges
+            b = c.b - r
+            b[np.array(c.neighbors) >= 0] = c.b[np.array(c.neighbors) >= 0]
+            from ..polytopes import SafePolytope, polytope_vertices
+
+            sp = SafePolytope(c.H, b, polytope_vertices(c, b))
             if sp.is_empty:
                 n_empty += 1
                 ax.fill(c.vertices[:, 0], c.vertices[:, 1], color="tab:red", alpha=0.15, lw=0)
@@ -88,7 +92,7 @@ def plot_decomposition(world, dec, path: Path) -> None:
         a, b = dec.cells[i].centroid, dec.cells[j].centroid
         ax.plot([a[0], m[0], b[0]], [a[1], m[1], b[1]], color="tab:orange", lw=0.5, alpha=0.8)
     if r > 0:
-        ax.plot([], [], color="tab:green", lw=6, alpha=0.3, label=f"safe polytopes (margin {r:.2f} m)")
+        ax.plot([], [], color="tab:green", lw=6, alpha=0.3, label=f"safe polytopes, shared edges released (margin + robot {r:.2f} m)")
         if n_empty:
             ax.plot([], [], color="tab:red", lw=6, alpha=0.2, label=f"{n_empty} cells with empty safe polytope")
     ax.plot([], [], color="tab:orange", lw=1, label="adjacency graph")
