@@ -207,6 +207,8 @@ class Polyline:
     def max_curvature(self) -> float:
         """``inf`` when the polyline turns anywhere, else 0 [1/m]."""
         d = np.diff(self.points, axis=0)
+        if len(d) < 2:
+            return 0.0
         turn = np.abs(_cross(d[:-1], d[1:])) > 1e-12 * np.linalg.norm(d[:-1], axis=1).max() ** 2
         return float("inf") if np.any(turn) else 0.0
 

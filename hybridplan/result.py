@@ -28,7 +28,11 @@ def _jsonable(x: Any) -> Any:
         return _jsonable(x.tolist())
     if isinstance(x, (np.floating, float)):
         v = float(x)
-        return v if np.isfinite(v) else (None if np.isnan(v) else ("inf" if v > 0 else "-inf"))
+        if not np.isfinite(v):
+            return None if np.isnan(v) else ("inf" if v > 0 else "-inf")
+        # 12 significant digits: far below any physical meaning, and it hides the last-ulp
+        # noise of the QP solver so that result.json is byte-identical between runs.
+        return float(f"{v:.12g}")
     if isinstance(x, (np.integer,)):
         return int(x)
     if isinstance(x, np.bool_):

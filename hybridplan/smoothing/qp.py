@@ -160,6 +160,12 @@ def lp_feasible(prob: QProblem, tol: float = 1e-9) -> bool:
     return res.status == 0
 
 
+def _snap(x: np.ndarray) -> np.ndarray:
+    """Round to 1e-10: the solvers' last-ulp noise differs between runs; the snapped solution is
+    reproducible (same input, same bytes) and still checked against the residual tolerance."""
+    return np.round(x, 10)
+
+
 def _set_threads() -> None:
     # Small QPs run several times faster on one thread than on two competing ones.
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -198,6 +204,7 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
         except Exception as e:  # noqa: BLE001 - ProxSuite raises plain RuntimeError/ValueError
             raise SmoothingError(f"ProxSuite failed: {e}") from e
         tried[f"proxsuite-{which}"] = st
+        x = _snap(x)
         if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
             return QSolution(True, "solved", x, f"proxsuite-{which}", time.perf_counter() - t0,
                              it, {"tried": tried})
@@ -210,6 +217,7 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
     except Exception as e:  # noqa: BLE001
         raise SmoothingError(f"Clarabel failed: {e}") from e
     tried["clarabel"] = st
+    x = _snap(x) if x is not None else None
     if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
         return QSolution(True, "solved", x, "clarabel", time.perf_counter() - t0, it,
                          {"tried": tried})
