@@ -189,7 +189,11 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep
+    try:
+        from .sweep import run_sweep
+    except ImportError:
+        _err("sweeps are not implemented yet (see the open issue); run `hybridplan solve` per world")
+        return EXIT_INTERNAL
 
     return run_sweep(args.suite, args.out, workers=args.workers, dask_address=args.dask,
                      progress=not args.no_progress)
