@@ -124,7 +124,6 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
 def _clarabel(prob: QProblem):
     import clarabel
 
-    n = prob.n
     fin_u = np.isfinite(prob.u)
     fin_l = np.isfinite(prob.l)
     blocks = [prob.A, prob.C[fin_u], -prob.C[fin_l]]
