@@ -74,9 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cell decomposition (default: merged)")
     p.add_argument("--lambda", dest="lam", type=float, default=None,
                    help="weight lambda of the PWB objective (default: the world's)")
-    p.add_argument("--curvature-limit", action="store_true",
-                   help="experimental: try to enforce the Ackermann curvature limit by "
-                        "sequential convex restriction (off by default, see README)")
+    p.add_argument("--no-curvature-limit", action="store_true",
+                   help="skip the curvature restriction (the plain paper QP only)")
     p.add_argument("--out", metavar="DIR", default="out",
                    help="output folder for result.json and plot.png (default: ./out)")
     p.add_argument("--plot", metavar="FILE.png", help="where to save the plot "
@@ -165,7 +164,7 @@ def _cmd_solve(args) -> int:
         seed=args.seed,
         kind=args.kind,
         lam=args.lam,
-        curvature_limit=args.curvature_limit,
+        curvature_limit=not args.no_curvature_limit,
         track=not args.no_track,
         verbose=args.verbose,
     )

@@ -103,8 +103,16 @@ def _prepare(world: World, kind: str, clock: _Clock):
     return (dec, s, g), ""
 
 
+def _region_vertices(H: np.ndarray, b: np.ndarray) -> list:
+    from .geometry import clip_convex
+
+    big = 1e6 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return clip_convex(big, H, b).tolist()
+
+
 def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: str, lam: float,
-                  curvature_limit: bool, clock: _Clock, metrics: dict):
+                  curvature_limit: bool, clock: _Clock, metrics: dict,
+                  corridor_kind: str = "regions", segment_length: float = 1.0):
     """Run the chosen smoother in the corridor; returns (curve or None, message)."""
     from .smoothing.corridor import make_corridor
 
@@ -130,22 +138,54 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
     from .smoothing.pwb import build_pwb, solve_pwb
 
     curve = None
-    for per_cell in (1, 2, 3):
-        prob = build_pwb(corridor, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw)
-        sol, curve = solve_pwb(prob)
+    chain = None
+    if corridor_kind == "regions":
+        from .smoothing.pwl import solve_pwl
+        from .smoothing.regions import region_corridor
+
+        sol0, poly, _ = solve_pwl(corridor, start, goal)
+        rc = (region_corridor(world, poly.points, world.clearance,
+                              heading_length=1.0 / world.robot.kappa_max)
+              if poly is not None else None)
+        if rc is not None:
+            rcor, rroute = rc
+            lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
+            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
+            chain = (rcor, [base, 2 * base])
+            metrics["regions"] = [_region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in,
+                                                                        strict=True)]
+            metrics["n_regions"] = len(rcor)
+    if chain is None:  # the paper's corridor: the cells themselves, 1..3 segments each
+        chain = (corridor, [1, 2, 3])
+        corridor_kind = "cells"
+    used, tries = chain
+    kmax = world.robot.kappa_max
+    for per_cell in tries:
+        # heading legs at least a turning radius long when the corridor allows it
+        for hmin in (1.0 / kmax, 0.25 / kmax, 0.0):
+            prob = build_pwb(used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw,
+                             heading_min=hmin)
+            sol, curve = solve_pwb(prob)
+            if curve is not None:
+                break
+            if world.start.yaw is None and world.goal.yaw is None:
+                break
         if curve is not None:
             break
+    metrics["heading_min"] = hmin
+    metrics["corridor"] = corridor_kind
     if curve is None:
         clock.lap("smooth", t)
         where = _infeasible_cell(corridor, dec)
-        return None, (f"the PWB QP is {sol.status} (confirmed by an LP) with up to 3 segments per "
-                      f"cell; {where}")
+        return None, (f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
+                      f"corridor; {where}")
+    corridor = used
+    per_cell = np.asarray(per_cell).tolist()
     qp = prob.qp
     metrics.update(n_variables=qp.n, n_constraints=qp.n_eq + qp.n_in, n_equalities=qp.n_eq,
                    n_inequalities=qp.n_in, qp_solver=sol.solver, segments_per_cell=per_cell,
                    qp_build_time=qp.build_time, qp_solve_time=sol.solve_time,
                    plain_max_curvature=curve.max_curvature)
-    kmax = world.robot.kappa_max
     if method == "pwb-nl":
         from .smoothing.nonlinear import solve_pwb_nl
 
@@ -243,7 +283,7 @@ def solve(
     seed: int = 0,
     kind: str = "merged",
     lam: float | None = None,
-    curvature_limit: bool = False,
+    curvature_limit: bool = True,
     track: bool = True,
     verbose: bool = False,
 ) -> Result:
@@ -264,8 +304,9 @@ def solve(
     lam : float, optional
         Weight lambda of the PWB objective (default: the world's).
     curvature_limit : bool
-        Experimental: try to enforce ``kappa <= tan(delta_max) / L`` on PWB paths by sequential
-        convex restriction (see the README: it rarely reaches an admissible iterate yet).
+        When the PWB path exceeds ``kappa_max = tan(delta_max) / L``, try the sequential convex
+        restriction that bounds every segment's curvature (README: it does not always reach an
+        admissible iterate; then the plain path is returned and ``curvature_limited`` is False).
     track : bool
         Time-parameterise (TOPPRA) and drive the path (pure pursuit) and add the metrics.
     verbose : bool
@@ -330,7 +371,7 @@ def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clo
 
 
 def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
-           lam: float | None = None, curvature_limit: bool = False, track: bool = True) -> Result:
+           lam: float | None = None, curvature_limit: bool = True, track: bool = True) -> Result:
     """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
 
     Parameters

@@ -122,6 +122,12 @@ def plot_result(world, result, path: Path) -> None:
         ax.fill(v[:, 0], v[:, 1], color="tab:cyan", alpha=0.18, lw=0, zorder=1)
         ax.plot(v[:, 0], v[:, 1], color="tab:blue", lw=0.5, zorder=1,
                 label="cell sequence" if k == 0 else None)
+    for k, v in enumerate(result.metrics.get("regions", []) or []):
+        v = np.asarray(v)
+        if len(v) >= 3:
+            v = np.vstack([v, v[:1]])
+            ax.plot(v[:, 0], v[:, 1], color="tab:green", lw=0.8, alpha=0.7,
+                    label="safe convex regions" if k == 0 else None)
     if result.route is not None and len(result.route):
         r = np.asarray(result.route)
         ax.plot(r[:, 0], r[:, 1], "--", color="tab:purple", lw=1, label="coarse route")

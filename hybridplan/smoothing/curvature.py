@@ -87,6 +87,23 @@ def _tangents(P: np.ndarray) -> np.ndarray:
     return _unit_rows(legs)
 
 
+def _ccp_terms(P: np.ndarray, D: np.ndarray, kappa: float, cone: float):
+    """Per segment ``c`` with ``kappa(t) <= kappa`` whenever ``max(p,q) <= c min(p,q)^2``,
+    and the tangent points ``(p0, q0)`` taken from the current legs ``P``."""
+    legs = np.vstack([P[:, 1] - P[:, 0], P[-1:, 2] - P[-1:, 1]])
+    t = np.maximum(np.einsum("ij,ij->i", legs, D), 0.0)  # tangential leg lengths
+    p, q = t[:-1], t[1:]
+    cosang = np.clip(np.einsum("ij,ij->i", D[:-1], D[1:]), -1.0, 1.0)
+    theta = np.minimum(np.arccos(cosang) + 2.0 * cone, np.pi - 1e-3)
+    with np.errstate(divide="ignore"):
+        c = 2.0 * kappa * np.cos(cone) * np.cos(theta / 2) ** 3 / np.sin(np.minimum(theta, np.pi / 2))
+    c = np.where(np.arccos(cosang) < 1e-9, np.inf, c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p0 = np.maximum.reduce([p, np.sqrt(q / c), np.full_like(p, 1e-3)])
+        q0 = np.maximum.reduce([q, np.sqrt(p / c), np.full_like(q, 1e-3)])
+    return c, np.nan_to_num(p0, nan=1e-3), np.nan_to_num(q0, nan=1e-3)
+
+
 def limit_curvature(
     corridor: Corridor,
     start: np.ndarray,
@@ -97,40 +114,41 @@ def limit_curvature(
     goal_yaw: float | None,
     kappa_max: float,
     P_init: np.ndarray,
-    iterations: int = 12,
-    rho: float = 2.0,
-    cone: float = np.radians(12.0),
+    iterations: int = 8,
+    cone: float = np.radians(10.0),
+    penalty: float = 1e4,
     **solve_kw,
 ) -> CurvatureOutcome:
     """Sequential convex restriction: QPs whose solutions keep every segment's curvature
-    ``<= kappa_max`` [1/m], started from the control points ``P_init`` (e.g. the plain QP's).
+    ``<= kappa_max`` [1/m], started from the control points ``P_init`` (the plain QP's).
 
-    Each iteration fixes a direction per joint (first: chords of the neighbouring joints;
-    then the tangents of the last solution), lets each leg turn by at most ``cone`` about it,
-    bounds the leg-length ratio by ``rho`` and asks for the minimum leg lengths that make the
-    curvature bound hold. The minimum lengths are softened by penalised slacks so that the
-    iteration can start from an infeasible guess; an iterate counts only when every slack is
-    zero and its exact peak curvature (closed form) is within the limit.
+    Each iteration fixes a direction per joint (the tangents of the last solution; chords of
+    the neighbouring joints where a leg has collapsed) and lets each leg turn by at most
+    ``cone`` about it. With the legs' angle bounded by ``Theta = theta + 2 cone``, the curvature
+    of a segment is at most ``sin(Theta) max(p, q) / (2 cos(cone) cos^3(Theta / 2) min(p, q)^2)``
+    (``p``, ``q``: tangential leg lengths), so ``max(p, q) <= c min(p, q)^2`` suffices. That set
+    is not convex; its inner linearisation at the current lengths,
+    ``q <= c (2 p0 p - p0^2)`` and ``p <= c (2 q0 q - q0^2)``, is (a convex-concave procedure):
+    a feasible iterate stays feasible and the objective does not increase. Penalised slacks
+    let the iteration start from an inadmissible guess; an iterate counts only when every
+    slack is zero and its exact peak curvature (closed form) is within the limit.
 
     Returns the admissible iterate of lowest objective, or ``curve=None`` when none was found.
     """
     P = np.asarray(P_init, dtype=float)
     T = _tangents(P)
     legs0 = np.linalg.norm(np.vstack([P[:, 1] - P[:, 0], P[-1:, 2] - P[-1:, 1]]), axis=1)
-    # actual tangents where the legs are not collapsed (the start point is then feasible)
     D = np.where((legs0 > 1e-6)[:, None], T, joint_directions(P, start_yaw, goal_yaw))
     best: tuple | None = None
     n_ok = 0
     it = 0
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
+    S = len(P)
     for it in range(1, iterations + 1):  # noqa: B007
-        if np.any(np.all(D == 0, axis=1)):
-            D = joint_directions(P, start_yaw, goal_yaw)
-        lmin, ratio = _leg_bounds(D, kappa_max, rho, cone)
-        lmin = np.minimum(lmin, scale)  # a hairpin for these directions: the slack takes it
+        c, p0, q0 = _ccp_terms(P, D, kappa_max, cone)
         prob = build_pwb(corridor, start, goal, lam, per_cell, start_yaw, goal_yaw,
-                         legs={"dir": D, "lmin": lmin, "ratio": ratio, "cone": cone,
-                               "penalty": 100.0 * scale})
+                         legs={"dir": D, "lmin": np.zeros(S + 1), "cone": cone,
+                               "penalty": penalty * scale, "ccp": (c, p0, q0)})
         sol, curve = solve_pwb(prob, **solve_kw)
         if curve is None:
             break
@@ -139,14 +157,14 @@ def limit_curvature(
         if (slack.size == 0 or slack.max() <= 1e-7) and k <= kappa_max * (1 + 1e-9):
             n_ok += 1
             obj = prob.qp.objective(sol.x)
-            if best is not None and obj >= best[0] - 1e-6 * max(1.0, abs(best[0])):
-                if obj < best[0]:
-                    best = (obj, curve, sol, prob)
+            improved = best is None or obj < best[0] - 1e-4 * max(1.0, abs(best[0]))
+            if best is None or obj < best[0]:
+                best = (obj, curve, sol, prob)
+            if not improved:
                 break
-            best = (obj, curve, sol, prob)
         P = curve.control_points
-        T = _tangents(P)
-        D = np.where(np.any(T != 0, axis=1, keepdims=True), T, D)
+        Tn = _tangents(P)
+        D = np.where(np.any(Tn != 0, axis=1, keepdims=True), Tn, D)
         if start_yaw is not None:
             D[0] = [np.cos(start_yaw), np.sin(start_yaw)]
         if goal_yaw is not None:

@@ -93,6 +93,7 @@ def build_pwb(
     start_yaw: float | None = None,
     goal_yaw: float | None = None,
     legs: dict | None = None,
+    heading_min: float = 0.0,
 ) -> PWBProblem:
     """Assemble the PWB QP for ``corridor`` (sparse, vectorised).
 
@@ -113,7 +114,13 @@ def build_pwb(
         joint (the last: the leg entering the goal), "ratio": (S,) bound rho on the ratio of
         the two leg lengths of each segment (0: none), "cone": half-angle [rad] of the cone
         about each direction that the leg may take (0: exactly along it), "penalty": weight of
-        slack variables that soften the minimum lengths (0 or absent: hard)}``.
+        slack variables that soften the minimum lengths (0 or absent: hard), "ccp": arrays
+        ``(c, p0, q0)`` of shape (S,) for the convexified curvature bound
+        ``max(p, q) <= c min(p, q)^2`` linearised at the leg lengths ``(p0, q0)`` (c = inf:
+        none)}``.
+    heading_min : float
+        Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
+        bound keeps the first/last segment from collapsing into a cusp at the pose).
     """
     t0 = time.perf_counter()
     seg = segment_cells(corridor, per_cell)
@@ -127,6 +134,9 @@ def build_pwb(
         has = np.any(Dl != 0, axis=1)
         rl = np.asarray(legs.get("ratio", np.zeros(S)))
         n_sl = int(np.sum(has & (Ll > 0)) + 2 * np.sum(has[:-1] & has[1:] & (rl > 0)))
+        if "ccp" in legs:
+            cc_ = np.asarray(legs["ccp"][0])
+            n_sl += int(2 * np.sum(has[:-1] & has[1:] & np.isfinite(cc_)))
     n = 2 * nJ + 2 * nQ + hs + hg + n_sl
     i_sl = n - n_sl
     iJ = lambda j: 2 * (j - 1)  # noqa: E731  (joint j = 1..S-1)
@@ -222,7 +232,7 @@ def build_pwb(
     for flag, col in ((hs, i_hs), (hg, i_hg)):
         if flag:
             extra_C.append(sp.csc_matrix(([1.0], ([0], [col])), shape=(1, n)))
-            extra_l.append(0.0)
+            extra_l.append(heading_min)
             extra_u.append(np.inf)
 
     if legs is not None:  # curvature restriction: legs along fixed directions, min lengths
@@ -291,6 +301,25 @@ def build_pwb(
                 extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
                 extra_l.append(-np.inf)
                 extra_u.append(-(k1 + k2))
+    if legs is not None and "ccp" in legs:
+        # convexified curvature bound per segment: q <= c (2 p0 p - p0^2) and
+        # p <= c (2 q0 q - q0^2), with p, q the tangential leg lengths (tangents of c p^2)
+        c_arr, p0_arr, q0_arr = (np.asarray(v, dtype=float) for v in legs["ccp"])
+        for i in range(S):
+            c = c_arr[i]
+            if not np.isfinite(c) or not (np.any(D[i]) and np.any(D[i + 1])):
+                continue
+            for (ja, x0), jb in (((i, p0_arr[i]), i + 1), ((i + 1, q0_arr[i]), i)):
+                # leg jb length - c * 2 x0 * (leg ja length) <= -c x0^2 (+ slack)
+                c1, v1, k1 = row_of(jb, D[jb])
+                c2, v2, k2 = row_of(ja, D[ja], -2.0 * c * x0)
+                cols_, vals_ = c1 + c2, v1 + v2
+                if n_sl:
+                    cols_, vals_ = cols_ + [k_sl], vals_ + [-1.0]
+                    k_sl += 1
+                extra_C.append(sp.csc_matrix((vals_, ([0] * len(cols_), cols_)), shape=(1, n)))
+                extra_l.append(-np.inf)
+                extra_u.append(-c * x0 * x0 - (k1 + k2))
     for k in range(n_sl):
         extra_C.append(sp.csc_matrix(([1.0], ([0], [i_sl + k])), shape=(1, n)))
         extra_l.append(0.0)

@@ -1,0 +1,89 @@
+"""Figures of a sweep's ``results.csv``: per-method distributions and solve time vs size."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+__all__ = ["read_results", "plot_sweep"]
+
+
+def read_results(path: Path) -> list[dict[str, str]]:
+    """The rows of a sweep's ``results.csv`` (values as strings, as written)."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _values(rows, key: str, scale: float = 1.0) -> list[float]:
+    out = []
+    for r in rows:
+        try:
+            v = float(r.get(key, ""))
+        except ValueError:
+            continue
+        if math.isfinite(v):
+            out.append(scale * v)
+    return out
+
+
+def _box(ax, rows, methods, key: str, label: str) -> None:
+    data = [_values([r for r in rows if r["method"] == m], key) for m in methods]
+    if not any(data):
+        ax.text(0.5, 0.5, f"no '{key}' in the ok rows", ha="center", va="center",
+                transform=ax.transAxes, color="0.4")
+    else:
+        keep = [i for i, d in enumerate(data) if d]
+        ax.boxplot([data[i] for i in keep], tick_labels=[f"{methods[i]}\n(n={len(data[i])})"
+                                                         for i in keep],
+                   showmeans=True, meanprops={"marker": "^", "markersize": 5})
+    ax.set_ylabel(label)
+    ax.grid(axis="y", alpha=0.3)
+
+
+def plot_sweep(results_csv: Path, path: Path) -> bool:
+    """Draw path length and maximum tracking deviation per method (box plots, ok rows) and
+    smooth-stage time against the number of cells of the corridor (scatter, log scale).
+
+    Returns False (and draws nothing) when ``results_csv`` has no row with status ok.
+    """
+    rows = [r for r in read_results(Path(results_csv)) if r.get("status") == "ok"]
+    if not rows:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from .world import save
+
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    _box(axes[0], rows, methods, "path_length", "path length [m]")
+    axes[0].set_title("path length")
+    _box(axes[1], rows, methods, "max_deviation", "max deviation [m]")
+    axes[1].set_title("pure-pursuit tracking: max deviation")
+    margins = sorted(set(_values(rows, "margin")))
+    for mg in margins:
+        axes[1].axhline(mg, color="tab:red", lw=0.8, ls="--", alpha=0.6)
+    if margins:
+        axes[1].plot([], [], color="tab:red", lw=0.8, ls="--", label="safety margin(s)")
+        axes[1].legend(fontsize=8, loc="upper right")
+    ax = axes[2]
+    for m in methods:
+        rs = [r for r in rows if r["method"] == m and r.get("route_cells") and r.get("time_smooth")]
+        x, y = _values(rs, "route_cells"), _values(rs, "time_smooth", 1e3)
+        if len(x) == len(y) and x:
+            ax.scatter(x, y, s=12, alpha=0.6, label=m)
+    ax.set_yscale("log")
+    ax.set_xlabel("cells in the corridor (route)")
+    ax.set_ylabel("smooth stage [ms]")
+    ax.set_title("solve time vs problem size")
+    ax.grid(alpha=0.3, which="both")
+    if ax.collections:
+        ax.legend(fontsize=8)
+    n_all = len(read_results(Path(results_csv)))
+    fig.suptitle(f"{Path(results_csv).parent.name}: {len(rows)} ok rows of {n_all}")
+    fig.tight_layout()
+    save(fig, Path(path))
+    return True

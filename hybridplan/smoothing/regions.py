@@ -1,0 +1,142 @@
+"""Overlapping convex safe regions along a route (a "safe corridor").
+
+The cells of a partition are often thin (fans of triangles around the rounded corners of the
+eroded obstacles), and one Bezier segment per thin cell can only turn by collapsing its legs.
+Here the route through the cells is first straightened (greedy shortcuts that keep the
+clearance), then every straight piece gets its own convex region:
+
+    R_k = box_k  ∩  { x : n_O . x >= h_O(n_O) + r }  for every convex obstacle piece O near box_k
+
+where ``n_O`` points from the nearest point of ``O`` to the piece of route, and ``h_O`` is the
+support function of ``O``. Since ``O`` is convex and ``n_O . x - h_O(n_O)`` is at most the
+distance from ``x`` to ``O``, every point of ``R_k`` keeps at least ``r`` from ``O``: the
+guarantee is exact (no polygonised offset), and ``R_k`` contains its piece of route whenever
+that piece keeps ``r``. Consecutive regions share the route vertex between them, so they
+overlap, and a segment chain can turn inside the overlap.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon, box
+
+from ..geometry import clip_convex, halfspaces
+from ..world import World
+from .corridor import Corridor
+
+__all__ = ["shortcut", "safe_region", "region_corridor"]
+
+_TOL = 1e-9
+
+
+def _clearance_ok(world: World, lines, r: float) -> np.ndarray:
+    xmin, ymin, xmax, ymax = world.bounds
+    inner = box(xmin + r - _TOL, ymin + r - _TOL, xmax - r + _TOL, ymax - r + _TOL)
+    ok = shapely.covers(inner, lines)
+    if world.obstacles:
+        ok &= shapely.distance(lines, world.obstacle_region) >= r - _TOL
+    return ok
+
+
+def shortcut(world: World, points: np.ndarray, r: float) -> np.ndarray:
+    """Greedy shortcuts of a polyline that keep clearance ``r`` [m] (exact, shapely)."""
+    P = np.asarray(points, dtype=float)
+    keep = [0]
+    i = 0
+    n = len(P)
+    while i < n - 1:
+        cand = np.arange(n - 1, i, -1)
+        lines = shapely.linestrings(np.stack([np.broadcast_to(P[i], (len(cand), 2)), P[cand]], 1))
+        ok = _clearance_ok(world, lines, r)
+        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        keep.append(j)
+        i = j
+    return P[keep]
+
+
+def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None):
+    """Convex region ``(H, b, vertices)`` around the segment ``seg`` ``(2, 2)``, every point of
+    which keeps >= ``r`` from the obstacles and the bounds (see the module doc)."""
+    xmin, ymin, xmax, ymax = world.bounds
+    lo = np.maximum(seg.min(axis=0) - pad, [xmin + r, ymin + r])
+    hi = np.minimum(seg.max(axis=0) + pad, [xmax - r, ymax - r])
+    rect = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    rows_H, rows_b = [], []
+    if world.obstacles:
+        if tree is None:
+            tree = shapely.STRtree([Polygon(o) for o in world.obstacles])
+        near = tree.query(box(lo[0] - r, lo[1] - r, hi[0] + r, hi[1] + r))
+        if len(near):
+            line = LineString(seg)
+            polys = tree.geometries.take(near)
+            sl = shapely.get_coordinates(shapely.shortest_line(line, polys)).reshape(-1, 2, 2)
+            d = sl[:, 0] - sl[:, 1]
+            dist = np.linalg.norm(d, axis=1)
+            if np.any(dist < r - 1e-7) or np.any(dist < 1e-12):
+                return None
+            n = d / dist[:, None]
+            rows_H.append(-n)
+            rows_b.append(-(np.einsum("ij,ij->i", n, sl[:, 1]) + r))
+    if rows_H:
+        H = np.concatenate(rows_H)
+        b = np.concatenate(rows_b)
+        v = clip_convex(rect, H, b + 1e-12)
+    else:
+        v = rect
+    if len(v) < 3:
+        return None
+    Hv, bv = halfspaces(v)
+    keep = np.any(Hv != 0, axis=1)
+    return Hv[keep], bv[keep], v
+
+
+def _heading_piece(world: World, p: np.ndarray, yaw: float | None, sign: float, length: float,
+                   r: float) -> np.ndarray | None:
+    """The longest of a few straight pieces along the pose's heading that keeps ``r``."""
+    if yaw is None or length <= 0:
+        return None
+    u = sign * np.array([np.cos(yaw), np.sin(yaw)])
+    for f in (1.0, 0.5, 0.25, 0.1):
+        seg = np.array([p, p + f * length * u])
+        if _clearance_ok(world, shapely.linestrings(seg[None]), r)[0]:
+            return seg
+    return None
+
+
+def region_corridor(world: World, points: np.ndarray, r: float,
+                    heading_length: float = 0.0) -> tuple[Corridor, np.ndarray] | None:
+    """Safe convex regions along a route polyline that keeps clearance ``r``.
+
+    With ``heading_length`` > 0, a start (goal) yaw adds a region around a straight piece of up
+    to that length along the heading, so that the first (last) leg can follow it.
+
+    Returns the corridor (one region per straight piece) and the end points of the pieces, or
+    None when a region cannot be built (e.g. ``r == 0``: no direction to separate a
+    touching obstacle), in which case the caller keeps the cell corridor.
+    """
+    if r <= 0:
+        return None
+    route = shortcut(world, points, r)
+    tree = shapely.STRtree([Polygon(o) for o in world.obstacles]) if world.obstacles else None
+    H, b = [], []
+    pieces = [np.array([a, c]) for a, c in zip(route[:-1], route[1:], strict=True)]
+    # regions along the start/goal headings, so that the first/last leg can follow them
+    hs = _heading_piece(world, route[0], world.start.yaw, 1.0, heading_length, r)
+    hg = _heading_piece(world, route[-1], world.goal.yaw, -1.0, heading_length, r)
+    if hs is not None:
+        pieces.insert(0, hs)
+    if hg is not None:
+        pieces.append(hg[::-1])
+    for seg in pieces:
+        a, c = seg
+        pad = max(2.0 * r, 0.5 * float(np.linalg.norm(c - a)), 1.0)
+        reg = safe_region(world, seg, r, pad, tree)
+        if reg is None:
+            return None
+        H.append(reg[0])
+        b.append(reg[1])
+    ids = tuple(range(len(H)))
+    ends = np.array([seg[0] for seg in pieces] + [pieces[-1][1]])
+    portals = tuple(np.array([p, p]) for p in ends[1:-1])
+    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals), ends

@@ -1,0 +1,66 @@
+"""Safe convex regions along a route, and the curvature restriction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from factory import BUNDLED, ROOT
+from shapely.geometry import Polygon, box
+
+from hybridplan import load_world, solve
+from hybridplan.decomposition import decompose
+from hybridplan.geometry import clip_convex
+from hybridplan.routing.graph import graph_route
+from hybridplan.smoothing.corridor import make_corridor
+from hybridplan.smoothing.pwl import solve_pwl
+from hybridplan.smoothing.regions import region_corridor
+
+
+def _regions(world):
+    dec = decompose(world, "merged", world.clearance)
+    cells, _ = graph_route(dec, world.start.xy, world.goal.xy, dec.locate(world.start.xy),
+                           dec.locate(world.goal.xy))
+    _, poly, _ = solve_pwl(make_corridor(dec, cells), world.start.xy, world.goal.xy)
+    return region_corridor(world, poly.points, world.clearance, heading_length=0.5)
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_regions_are_safe_convex_and_chained(path):
+    w = load_world(path)
+    cor, ends = _regions(w)
+    big = 1e4 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    polys = []
+    for H, b in zip(cor.H, cor.b_in, strict=True):
+        v = clip_convex(big, H, b)
+        assert len(v) >= 3
+        P = Polygon(v)
+        polys.append(P)
+        # independent check: dense samples of the region's boundary and interior keep r
+        bnd = np.asarray(P.exterior.coords)
+        t = np.linspace(0, 1, 40)[:, None]
+        samples = np.concatenate([a + t * (c - a) for a, c in zip(bnd[:-1], bnd[1:], strict=True)])
+        inner = shapely.contains_xy(box(*w.bounds), samples)
+        assert inner.all()
+        d = shapely.distance(shapely.points(samples), w.obstacle_region)
+        d = np.minimum(d, shapely.distance(shapely.points(samples), box(*w.bounds).exterior))
+        assert d.min() >= w.clearance - 1e-7
+    for A, B in zip(polys[:-1], polys[1:], strict=True):
+        assert A.buffer(1e-9).intersects(B)
+    assert polys[0].buffer(1e-9).contains(shapely.Point(w.start.xy))
+    assert polys[-1].buffer(1e-9).contains(shapely.Point(w.goal.xy))
+
+
+def test_curvature_limit_holds_where_reported():
+    """Where the restriction reports success, dense sampling confirms kappa <= kappa_max."""
+    w = load_world(ROOT / "worlds" / "sparse.yaml")
+    res = solve(w, route="graph", track=False, curvature_limit=True)
+    assert res.status == "ok"
+    if not res.metrics.get("curvature_limited"):
+        pytest.skip("restriction did not reach an admissible iterate on this world")
+    s = np.linspace(0, res.curve.s_max, 200001)
+    k = np.abs(res.curve.curvature(s))
+    assert np.nanmax(k) <= w.robot.kappa_max * (1 + 1e-6)
+    c0, c1 = res.curve.continuity_residuals()
+    assert c0 < 1e-7 and c1 < 1e-6
+    assert res.metrics["min_clearance"] >= w.clearance - 1e-6
