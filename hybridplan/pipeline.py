@@ -112,7 +112,8 @@ def _region_vertices(H: np.ndarray, b: np.ndarray) -> list:
 
 def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: str, lam: float,
                   curvature_limit: bool, clock: _Clock, metrics: dict,
-                  corridor_kind: str = "regions", segment_length: float = 1.0):
+                  corridor_kind: str = "regions", segment_length: float = 1.0,
+                  curvature_factor: float = 1.0):
     """Run the chosen smoother in the corridor; returns (curve or None, message)."""
     from .smoothing.corridor import make_corridor
 
@@ -191,12 +192,13 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
 
         curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0)
         metrics.update(info)
-    elif curvature_limit and curve.max_curvature > kmax:
+    elif curvature_limit and curve.max_curvature > kmax * curvature_factor:
         from .smoothing.curvature import limit_curvature
 
         t1 = time.perf_counter()
         out = limit_curvature(corridor, start, goal, lam, per_cell, world.start.yaw,
-                              world.goal.yaw, kmax, curve.control_points)
+                              world.goal.yaw, kmax * curvature_factor, curve.control_points,
+                              heading_min=hmin)
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1
         if out.curve is not None:
@@ -204,6 +206,8 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
             metrics["curvature_limited"] = True
         else:
             metrics["curvature_limited"] = False
+            if out.where is not None:
+                metrics["curvature_blocked_at"] = list(out.where)
     clock.lap("smooth", t)
     return curve, "ok"
 

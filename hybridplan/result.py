@@ -122,6 +122,10 @@ class Result:
                 + (f" (limit {kmax:.3f} 1/m: {'within' if m['max_curvature'] <= kmax * (1 + 1e-6) else 'EXCEEDED'})" if kmax else "")
                 + f"; QP {m['n_variables']} variables, {m['n_constraints']} constraints"
             )
+            if m.get("curvature_limited") is False:
+                w = m.get("curvature_blocked_at")
+                lines.append("  curvature restriction found no admissible path in these cells"
+                             + (f" (tightest near ({w[0]:.2f}, {w[1]:.2f}) m)" if w else ""))
             if "execution_time" in m:
                 lines.append(
                     f"  driven: {m['execution_time']:.2f} s, max deviation {m['max_deviation']:.3f} m, "

@@ -9,8 +9,12 @@ every inner joint, ``2 J_{i+1} - Q_i - Q_{i+1} = 0`` (the paper's
 along it with a length ``>= 0`` (an extra variable). Objective (the paper's):
 ``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``.
 
-Optional, for the curvature-limited variant: fixed leg directions ``d`` at chosen joints make
-both legs there ``>= l_min`` long and collinear with ``d`` (linear in the unknowns).
+Optional, for the curvature-limited variant (:mod:`.curvature`): per segment a direction
+``d`` and a length variable ``l`` with ``d . a >= l``, ``d . b >= l`` (legs ``a = P1 - P0``,
+``b = P2 - P1``) and ``|b - a| <= 2 kappa (2 l0 l - l0^2)`` (an inscribed polygon of the norm
+ball), softened by penalised slacks. Since the hodograph ``2((1 - t) a + t b)`` then has length
+at least ``2 l`` and the second derivative is ``2 (b - a)``, the curvature is at most
+``|b - a| / (2 l^2) <= kappa``.
 """
 
 from __future__ import annotations
@@ -92,7 +96,7 @@ def build_pwb(
     per_cell: int | np.ndarray = 1,
     start_yaw: float | None = None,
     goal_yaw: float | None = None,
-    legs: dict | None = None,
+    curvature: dict | None = None,
     heading_min: float = 0.0,
 ) -> PWBProblem:
     """Assemble the PWB QP for ``corridor`` (sparse, vectorised).
@@ -108,16 +112,10 @@ def build_pwb(
         Segments per corridor cell.
     start_yaw, goal_yaw : float, optional
         Headings [rad] the first/last leg must follow.
-    legs : dict, optional
-        Curvature restriction: ``{"dir": (S+1, 2) unit tangents at the joints (a zero row
-        leaves that joint free), "lmin": (S+1,) minimum length [m] of the leg leaving each
-        joint (the last: the leg entering the goal), "ratio": (S,) bound rho on the ratio of
-        the two leg lengths of each segment (0: none), "cone": half-angle [rad] of the cone
-        about each direction that the leg may take (0: exactly along it), "penalty": weight of
-        slack variables that soften the minimum lengths (0 or absent: hard), "ccp": arrays
-        ``(c, p0, q0)`` of shape (S,) for the convexified curvature bound
-        ``max(p, q) <= c min(p, q)^2`` linearised at the leg lengths ``(p0, q0)`` (c = inf:
-        none)}``.
+    curvature : dict, optional
+        Curvature restriction: ``{"dir": (S, 2) unit directions, "ell0": (S,) linearisation
+        lengths [m], "kappa": bound [1/m], "sides": polygon sides (8), "penalty": slack weight}``
+        (see the module doc).
     heading_min : float
         Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
         bound keeps the first/last segment from collapsing into a cusp at the pose).
@@ -128,17 +126,10 @@ def build_pwb(
     nJ = S - 1
     nQ = S
     hs, hg = start_yaw is not None, goal_yaw is not None
-    n_sl = 0
-    if legs is not None and legs.get("penalty"):
-        Dl, Ll = np.asarray(legs["dir"]), np.asarray(legs["lmin"])
-        has = np.any(Dl != 0, axis=1)
-        rl = np.asarray(legs.get("ratio", np.zeros(S)))
-        n_sl = int(np.sum(has & (Ll > 0)) + 2 * np.sum(has[:-1] & has[1:] & (rl > 0)))
-        if "ccp" in legs:
-            cc_ = np.asarray(legs["ccp"][0])
-            n_sl += int(2 * np.sum(has[:-1] & has[1:] & np.isfinite(cc_)))
-    n = 2 * nJ + 2 * nQ + hs + hg + n_sl
-    i_sl = n - n_sl
+    n_cv = S if curvature is not None else 0  # one length and one slack per segment
+    n = 2 * nJ + 2 * nQ + hs + hg + 2 * n_cv
+    i_ell = 2 * nJ + 2 * nQ + hs + hg
+    i_sl = i_ell + n_cv
     iJ = lambda j: 2 * (j - 1)  # noqa: E731  (joint j = 1..S-1)
     iQ = lambda i: 2 * nJ + 2 * i  # noqa: E731
     i_hs = 2 * nJ + 2 * nQ
@@ -169,10 +160,11 @@ def build_pwb(
     P = sp.csc_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
     )
-    if hs or hg or n_sl:  # tiny regularisation keeps heading lengths and slacks determined
-        P = P + sp.diags(np.r_[np.zeros(n - hs - hg - n_sl), np.full(hs + hg + n_sl, 1e-9)])
-    if n_sl:
-        q[i_sl:] = float(legs["penalty"])
+    n_aux = hs + hg + 2 * n_cv
+    if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
+        P = P + sp.diags(np.r_[np.zeros(n - n_aux), np.full(n_aux, 1e-9)])
+    if n_cv:
+        q[i_sl:] = float(curvature.get("penalty", 1e4))
 
     # ---- equalities: C1 at inner joints, headings
     er, ec, ev, eb = [], [], [], []
@@ -235,95 +227,61 @@ def build_pwb(
             extra_l.append(heading_min)
             extra_u.append(np.inf)
 
-    if legs is not None:  # curvature restriction: legs along fixed directions, min lengths
-        D = np.asarray(legs["dir"], dtype=float)
-        Lmin = np.asarray(legs["lmin"], dtype=float)
-        ratio = np.asarray(legs.get("ratio", np.zeros(S)), dtype=float)
-        tan_cone = float(np.tan(legs.get("cone", 0.0)))
-        k_sl = i_sl
+    if curvature is not None:
+        D = np.asarray(curvature["dir"], dtype=float)
+        ell0 = np.asarray(curvature["ell0"], dtype=float)
+        kap = float(curvature["kappa"])
+        sides = int(curvature.get("sides", 8))
+        ang = 2 * np.pi * np.arange(sides) / sides
+        M = np.column_stack([np.cos(ang), np.sin(ang)])  # normals of the inscribed polygon
+        shrink = np.cos(np.pi / sides)
 
-        def leg(j: int) -> tuple[list[int], list[float], np.ndarray]:
-            """Leg leaving joint j (j < S: a_j = Q_j - J_j; j = S: b = goal - Q_{S-1})
-            as columns, signs and a constant vector."""
-            if j < S:
-                if j > 0:
-                    return [iQ(j), iJ(j)], [1.0, -1.0], np.zeros(2)
-                return [iQ(0)], [1.0], -np.asarray(start, float)
-            return [iQ(S - 1)], [-1.0], np.asarray(goal, float)
+        def point(j: int):
+            """Joint j as (columns, signs, constant)."""
+            if j == 0:
+                return [], np.asarray(start, float)
+            if j == S:
+                return [], np.asarray(goal, float)
+            return [iJ(j)], np.zeros(2)
 
-        def row_of(j: int, v: np.ndarray, scale: float = 1.0):
-            cols_, sg, const = leg(j)
-            cc, vv = [], []
-            for col, s_ in zip(cols_, sg, strict=True):
-                cc += [col, col + 1]
-                vv += [scale * s_ * v[0], scale * s_ * v[1]]
-            return cc, vv, scale * float(v @ const)
+        def expr(i: int, wa: float, wq: float, wb: float):
+            """Linear 2-vector wa J_i + wq Q_i + wb J_{i+1}: [(col, weight)], constant."""
+            terms, const = [(iQ(i), wq)], np.zeros(2)
+            for j, w in ((i, wa), (i + 1, wb)):
+                cols_, c0 = point(j)
+                terms += [(c, w) for c in cols_]
+                const = const + w * c0
+            return terms, const
 
-        for j in range(S + 1):
-            d = D[j]
-            if not np.any(d):
-                continue
-            nrm = np.array([-d[1], d[0]])
-            if tan_cone <= 0:  # leg exactly along d
-                cc, vv, k0 = row_of(j, nrm)
-                er += [row] * len(cc)
-                ec += cc
-                ev += vv
-                eb.append(-k0)
-                row += 1
-            else:  # leg inside the cone of half-angle `cone` about d: |n.leg| <= tan * d.leg
-                for sgn in (1.0, -1.0):
-                    c1, v1, k1 = row_of(j, sgn * nrm)
-                    c2, v2, k2 = row_of(j, d, -tan_cone)
-                    extra_C.append(sp.csc_matrix((v1 + v2, ([0] * (len(c1) + len(c2)), c1 + c2)),
-                                                 shape=(1, n)))
-                    extra_l.append(-np.inf)
-                    extra_u.append(-(k1 + k2))
-            if Lmin[j] > 0:  # tangential length >= Lmin (minus a penalised slack)
-                cc, vv, k0 = row_of(j, d)
-                if n_sl:
-                    cc, vv = cc + [k_sl], vv + [1.0]
-                    k_sl += 1
-                extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
-                extra_l.append(Lmin[j] - k0)
-                extra_u.append(np.inf)
-        for i in range(S):  # leg-length ratio: p_i <= rho q_i and q_i <= rho p_i
-            rho = ratio[i]
-            if rho <= 0 or not (np.any(D[i]) and np.any(D[i + 1])):
-                continue
-            for j1, j2 in ((i, i + 1), (i + 1, i)):
-                c1, v1, k1 = row_of(j1, D[j1])
-                c2, v2, k2 = row_of(j2, D[j2], -rho)
-                cc, vv = c1 + c2, v1 + v2
-                if n_sl:
-                    cc, vv = cc + [k_sl], vv + [-1.0]
-                    k_sl += 1
-                extra_C.append(sp.csc_matrix((vv, ([0] * len(cc), cc)), shape=(1, n)))
-                extra_l.append(-np.inf)
-                extra_u.append(-(k1 + k2))
-    if legs is not None and "ccp" in legs:
-        # convexified curvature bound per segment: q <= c (2 p0 p - p0^2) and
-        # p <= c (2 q0 q - q0^2), with p, q the tangential leg lengths (tangents of c p^2)
-        c_arr, p0_arr, q0_arr = (np.asarray(v, dtype=float) for v in legs["ccp"])
+        def lin_row(terms, const, v: np.ndarray, extra: list[tuple[int, float]]):
+            cols_, vals_ = [], []
+            for c, w in terms:
+                cols_ += [c, c + 1]
+                vals_ += [w * v[0], w * v[1]]
+            for c, w in extra:
+                cols_.append(c)
+                vals_.append(w)
+            return sp.csc_matrix((vals_, ([0] * len(cols_), cols_)), shape=(1, n)), float(v @ const)
+
         for i in range(S):
-            c = c_arr[i]
-            if not np.isfinite(c) or not (np.any(D[i]) and np.any(D[i + 1])):
-                continue
-            for (ja, x0), jb in (((i, p0_arr[i]), i + 1), ((i + 1, q0_arr[i]), i)):
-                # leg jb length - c * 2 x0 * (leg ja length) <= -c x0^2 (+ slack)
-                c1, v1, k1 = row_of(jb, D[jb])
-                c2, v2, k2 = row_of(ja, D[ja], -2.0 * c * x0)
-                cols_, vals_ = c1 + c2, v1 + v2
-                if n_sl:
-                    cols_, vals_ = cols_ + [k_sl], vals_ + [-1.0]
-                    k_sl += 1
-                extra_C.append(sp.csc_matrix((vals_, ([0] * len(cols_), cols_)), shape=(1, n)))
+            d = D[i]
+            for wa, wq, wb in ((-1.0, 1.0, 0.0), (0.0, -1.0, 1.0)):  # a_i, b_i
+                t_, c_ = expr(i, wa, wq, wb)
+                Crow, k0 = lin_row(t_, c_, d, [(i_ell + i, -1.0)])  # d.leg - l >= 0
+                extra_C.append(Crow)
+                extra_l.append(-k0)
+                extra_u.append(np.inf)
+            t_, c_ = expr(i, 1.0, -2.0, 1.0)  # b_i - a_i
+            lin = 2.0 * kap * shrink
+            for m_ in M:  # m.(b - a) - lin (2 l0 l - l0^2) - slack <= 0
+                Crow, k0 = lin_row(t_, c_, m_, [(i_ell + i, -lin * 2.0 * ell0[i]), (i_sl + i, -1.0)])
+                extra_C.append(Crow)
                 extra_l.append(-np.inf)
-                extra_u.append(-c * x0 * x0 - (k1 + k2))
-    for k in range(n_sl):
-        extra_C.append(sp.csc_matrix(([1.0], ([0], [i_sl + k])), shape=(1, n)))
-        extra_l.append(0.0)
-        extra_u.append(np.inf)
+                extra_u.append(-lin * ell0[i] ** 2 - k0)
+        for k in range(n_cv):
+            extra_C.append(sp.csc_matrix(([1.0], ([0], [i_sl + k])), shape=(1, n)))
+            extra_l.append(0.0)
+            extra_u.append(np.inf)
     A = sp.csc_matrix((ev, (er, ec)), shape=(row, n))
     if extra_C:
         C = sp.vstack([C, *extra_C]).tocsc()
@@ -332,7 +290,7 @@ def build_pwb(
     qp = QProblem(P=P, q=q, A=A, b=np.asarray(eb, dtype=float), C=C, l=l_in, u=u_in,
                   build_time=time.perf_counter() - t0)
     return PWBProblem(qp=qp, seg=seg, start=np.asarray(start, float), goal=np.asarray(goal, float),
-                      n_joint=nJ, heading=(hs, hg), n_slack=n_sl)
+                      n_joint=nJ, heading=(hs, hg), n_slack=n_cv)
 
 
 def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:
