@@ -19,6 +19,8 @@ from .world import World
 __all__ = ["solve", "smooth", "METHODS", "ROUTES"]
 
 METHODS = ("pwb", "pwl", "pwb-nl", "pwl-nl")
+REGION_ROUTE = "mid"
+REGION_EXTRA = 1.0
 ROUTES = ("ompl", "graph")
 
 
@@ -144,10 +146,16 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
         from .smoothing.pwl import solve_pwl
         from .smoothing.regions import region_corridor
 
-        sol0, poly, _ = solve_pwl(corridor, start, goal)
-        rc = (region_corridor(world, poly.points, world.clearance,
-                              heading_length=1.0 / world.robot.kappa_max)
-              if poly is not None else None)
+        if REGION_ROUTE == "mid":
+            # through the middles of the shared edges: away from the corners the PWL hugs
+            pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
+        else:
+            _, poly, _ = solve_pwl(corridor, start, goal)
+            pts_r = poly.points if poly is not None else None
+        rc = (region_corridor(world, pts_r, world.clearance,
+                              heading_length=1.0 / world.robot.kappa_max,
+                              extra=REGION_EXTRA / world.robot.kappa_max)
+              if pts_r is not None else None)
         if rc is not None:
             rcor, rroute = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
@@ -334,23 +342,41 @@ def solve(
         return Result("infeasible", msg, method, metrics=metrics, options=options, world=world.name)
     dec, s, g = prep
     t = time.perf_counter()
+    lead_out, lead_in = _lead_points(world, dec)
     if route == "graph":
+        from .routing.cells import route_to_cells
         from .routing.graph import graph_route
 
-        cells, pts = graph_route(dec, world.start.xy, world.goal.xy, s, g)
+        # route between the lead points, so that the cells let the robot leave the start and
+        # reach the goal along their headings (no hairpin at either end)
+        a, b = dec.locate(lead_out), dec.locate(lead_in)
+        cells, pts = graph_route(dec, lead_out, lead_in, a, b)
+        pts = np.vstack([world.start.xy, pts, world.goal.xy])
+        cells = route_to_cells(dec, pts)
     else:
+        from dataclasses import replace
+
         from .routing.cells import route_to_cells
         from .routing.ompl_route import plan_route
+        from .world import Pose
 
         try:
-            r = plan_route(world, planner=planner, time_limit=time_limit, seed=seed, space=space,
-                           verbose=verbose)
+            try:  # plan between the lead poses first (same reason as above)
+                leads = replace(world, start=Pose(*lead_out, world.start.yaw),
+                                goal=Pose(*lead_in, world.goal.yaw))
+                r = plan_route(leads, planner=planner, time_limit=time_limit, seed=seed,
+                               space=space, verbose=verbose)
+                r_pts = np.vstack([world.start.xy, r.points, world.goal.xy])
+            except RoutingError:
+                r = plan_route(world, planner=planner, time_limit=time_limit, seed=seed,
+                               space=space, verbose=verbose)
+                r_pts = r.points
         except RoutingError as e:
             clock.lap("route", t)
             metrics["timings"] = clock.total()
             return Result("no_route", str(e), method, metrics=metrics, options=options,
                           world=world.name)
-        pts = r.points
+        pts = r_pts
         metrics["route_length"] = r.length
         try:
             cells = route_to_cells(dec, pts)
@@ -360,8 +386,46 @@ def solve(
             return Result("infeasible", str(e), method, route=pts, metrics=metrics,
                           options=options, world=world.name)
     clock.lap("route", t)
-    return _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit, track,
-                       clock, metrics, options)
+    res = _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit, track,
+                      clock, metrics, options)
+    if route == "ompl" and res.ok and res.metrics.get("curvature_limited") is False:
+        # the OMPL route's cells admit no curvature-bounded path (e.g. a hairpin at a pose):
+        # try the graph route's cells between the lead points before giving up
+        from .routing.cells import route_to_cells
+        from .routing.graph import graph_route
+
+        _, gpts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in))
+        gpts = np.vstack([world.start.xy, gpts, world.goal.xy])
+        alt = _from_cells(world, dec, route_to_cells(dec, gpts), gpts, method, lam,
+                          curvature_limit, track, _Clock(), {}, options)
+        if alt.ok and alt.metrics.get("curvature_limited"):
+            alt.metrics["route_fallback"] = "graph: the OMPL route's cells admit no path within the curvature limit"
+            alt.metrics["timings"] = clock.total()
+            return alt
+    return res
+
+
+def _lead_points(world: World, dec: Decomposition) -> tuple[np.ndarray, np.ndarray]:
+    """Points one turning radius ahead of the start and behind the goal along their headings,
+    when that straight piece keeps the clearance (else the pose itself)."""
+    import shapely
+
+    from .smoothing.regions import _clearance_ok
+
+    h = 1.0 / world.robot.kappa_max
+    out = []
+    for pose, sign in ((world.start, 1.0), (world.goal, -1.0)):
+        p = pose.xy
+        if pose.yaw is not None:
+            u = sign * np.array([np.cos(pose.yaw), np.sin(pose.yaw)])
+            for f in (1.0, 0.5):
+                q = p + f * h * u
+                seg = shapely.linestrings(np.array([p, q])[None])
+                if _clearance_ok(world, seg, world.clearance)[0] and dec.locate(q) is not None:
+                    p = q
+                    break
+        out.append(p)
+    return out[0], out[1]
 
 
 def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics,

@@ -39,16 +39,27 @@ def _clearance_ok(world: World, lines, r: float) -> np.ndarray:
     return ok
 
 
-def shortcut(world: World, points: np.ndarray, r: float) -> np.ndarray:
-    """Greedy shortcuts of a polyline that keep clearance ``r`` [m] (exact, shapely)."""
+def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> np.ndarray:
+    """Greedy shortcuts of a polyline that keep clearance ``r`` [m] (exact, shapely).
+
+    With ``extra`` > 0 a shortcut between two points must also keep
+    ``r + min(extra, (c - r) / 2)``, ``c`` the smaller clearance of its two end points, so that
+    the straightened route stays away from the obstacles where there is room (consecutive
+    points are always accepted: the input polyline keeps ``r``).
+    """
     P = np.asarray(points, dtype=float)
     keep = [0]
     i = 0
     n = len(P)
+    c = world.distance_to_obstacles(P) if extra > 0 else np.full(n, r)
     while i < n - 1:
         cand = np.arange(n - 1, i, -1)
         lines = shapely.linestrings(np.stack([np.broadcast_to(P[i], (len(cand), 2)), P[cand]], 1))
+        need = r + np.minimum(extra, 0.5 * np.maximum(np.minimum(c[i], c[cand]) - r, 0.0))
         ok = _clearance_ok(world, lines, r)
+        if extra > 0 and world.obstacles:
+            ok &= shapely.distance(lines, world.obstacle_region) >= need - _TOL
+        ok[-1] = True  # the next point of the input
         j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
         keep.append(j)
         i = j
@@ -105,7 +116,7 @@ def _heading_piece(world: World, p: np.ndarray, yaw: float | None, sign: float, 
 
 
 def region_corridor(world: World, points: np.ndarray, r: float,
-                    heading_length: float = 0.0) -> tuple[Corridor, np.ndarray] | None:
+                    heading_length: float = 0.0, extra: float = 0.0) -> tuple[Corridor, np.ndarray] | None:
     """Safe convex regions along a route polyline that keeps clearance ``r``.
 
     With ``heading_length`` > 0, a start (goal) yaw adds a region around a straight piece of up
@@ -117,7 +128,7 @@ def region_corridor(world: World, points: np.ndarray, r: float,
     """
     if r <= 0:
         return None
-    route = shortcut(world, points, r)
+    route = shortcut(world, points, r, extra)
     tree = shapely.STRtree([Polygon(o) for o in world.obstacles]) if world.obstacles else None
     H, b = [], []
     pieces = [np.array([a, c]) for a, c in zip(route[:-1], route[1:], strict=True)]
