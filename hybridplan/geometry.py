@@ -26,10 +26,16 @@ __all__ = [
 _EPS = 1e-9
 
 
+def _next(v: np.ndarray) -> np.ndarray:
+    """Vertices shifted by one (``v[k + 1]``, cyclic); cheaper than ``np.roll``."""
+    return np.concatenate([v[1:], v[:1]])
+
+
 def signed_area(vertices: np.ndarray) -> float:
     """Signed area [m^2] of a polygon (positive when counter-clockwise)."""
-    x, y = vertices[:, 0], vertices[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    v = np.asarray(vertices, dtype=float)
+    w = _next(v)
+    return 0.5 * float(np.sum(v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]))
 
 
 def orient_ccw(vertices: np.ndarray) -> np.ndarray:
@@ -41,9 +47,10 @@ def orient_ccw(vertices: np.ndarray) -> np.ndarray:
 def is_convex(vertices: np.ndarray, tol: float = 1e-9) -> bool:
     """True when the counter-clockwise polygon has no reflex vertex (collinear allowed)."""
     v = np.asarray(vertices, dtype=float)
-    e = np.roll(v, -1, axis=0) - v
-    cross = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
-    scale = np.linalg.norm(e, axis=1) * np.linalg.norm(np.roll(e, -1, axis=0), axis=1)
+    e = _next(v) - v
+    en = _next(e)
+    cross = e[:, 0] * en[:, 1] - e[:, 1] * en[:, 0]
+    scale = np.linalg.norm(e, axis=1) * np.linalg.norm(en, axis=1)
     return bool(np.all(cross >= -tol * np.maximum(scale, 1e-300)))
 
 
@@ -54,7 +61,7 @@ def halfspaces(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     always corresponds to the edge from vertex ``k`` to vertex ``k + 1``.
     """
     v = np.asarray(vertices, dtype=float)
-    e = np.roll(v, -1, axis=0) - v
+    e = _next(v) - v
     n = np.column_stack([e[:, 1], -e[:, 0]])
     norm = np.linalg.norm(n, axis=1)
     ok = norm > _EPS
@@ -112,15 +119,35 @@ def triangulate(geom) -> list[np.ndarray]:
     """Constrained Delaunay triangles of a polygonal region, each CCW ``(3, 2)``."""
     tris = []
     for poly in polygons_of(geom):
-        for t in shapely.constrained_delaunay_triangles(poly).geoms:
-            v = np.asarray(t.exterior.coords)[:-1]
-            if len(v) == 3 and abs(signed_area(v)) > 1e-14:
-                tris.append(orient_ccw(v))
+        parts = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
+        if len(parts) == 0:
+            continue
+        T = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
+        a, b, c = T[:, 0], T[:, 1], T[:, 2]
+        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        T = np.where((area2 < 0)[:, None, None], T[:, ::-1], T)
+        tris.extend(T[np.abs(area2) > 2e-14])
     return tris
 
 
 def _key(p: np.ndarray, scale: float = 1e9) -> tuple[int, int]:
     return (int(round(p[0] * scale)), int(round(p[1] * scale)))
+
+
+def _convex_at(ks: list, coords: dict, idx: tuple[int, ...], tol: float = 1e-9) -> bool:
+    """True when the polygon ``ks`` turns left (or goes straight) at the vertices ``idx``.
+
+    Merging two convex polygons across a shared edge can only create reflex angles at the
+    edge's two end points, so checking those is enough (Hertel-Mehlhorn).
+    """
+    n = len(ks)
+    for i in idx:
+        p, q, r = coords[ks[i - 1]], coords[ks[i]], coords[ks[(i + 1) % n]]
+        e1, e2 = q - p, r - q
+        cross = e1[0] * e2[1] - e1[1] * e2[0]
+        if cross < -tol * np.hypot(*e1) * np.hypot(*e2):
+            return False
+    return True
 
 
 def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
@@ -165,7 +192,7 @@ def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
         jb = B.index(b)
         B_rot = B[jb + 1 :] + B[: jb + 1]  # ends with b, starts at a
         merged = A_rot + B_rot[1:-1]  # b ... a, then B's vertices strictly between a and b
-        if not is_convex(arr(merged)):
+        if not _convex_at(merged, coords, (0, len(A_rot) - 1)):
             continue
         cells[i] = merged
         del cells[j]

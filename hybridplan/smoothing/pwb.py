@@ -223,7 +223,7 @@ def build_pwb(
     extra_C, extra_l, extra_u = [], [], []
     for flag, col in ((hs, i_hs), (hg, i_hg)):
         if flag:
-            extra_C.append(sp.csc_matrix(([1.0], ([0], [col])), shape=(1, n)))
+            extra_C.append(([col], [1.0]))
             extra_l.append(heading_min)
             extra_u.append(np.inf)
 
@@ -261,7 +261,7 @@ def build_pwb(
             for c, w in extra:
                 cols_.append(c)
                 vals_.append(w)
-            return sp.csc_matrix((vals_, ([0] * len(cols_), cols_)), shape=(1, n)), float(v @ const)
+            return (cols_, vals_), float(v @ const)
 
         for i in range(S):
             d = D[i]
@@ -279,12 +279,16 @@ def build_pwb(
                 extra_l.append(-np.inf)
                 extra_u.append(-lin * ell0[i] ** 2 - k0)
         for k in range(n_cv):
-            extra_C.append(sp.csc_matrix(([1.0], ([0], [i_sl + k])), shape=(1, n)))
+            extra_C.append(([i_sl + k], [1.0]))
             extra_l.append(0.0)
             extra_u.append(np.inf)
     A = sp.csc_matrix((ev, (er, ec)), shape=(row, n))
-    if extra_C:
-        C = sp.vstack([C, *extra_C]).tocsc()
+    if extra_C:  # rows given as (columns, values): one sparse matrix for all of them
+        xr = np.concatenate([np.full(len(c_), k) for k, (c_, _) in enumerate(extra_C)])
+        xc = np.concatenate([np.asarray(c_, dtype=int) for c_, _ in extra_C])
+        xv = np.concatenate([np.asarray(v_, dtype=float) for _, v_ in extra_C])
+        X = sp.csc_matrix((xv, (xr, xc)), shape=(len(extra_C), n))
+        C = sp.vstack([C, X]).tocsc()
         l_in = np.concatenate([l_in, extra_l])
         u_in = np.concatenate([u_in, extra_u])
     qp = QProblem(P=P, q=q, A=A, b=np.asarray(eb, dtype=float), C=C, l=l_in, u=u_in,
