@@ -1,13 +1,20 @@
 """The paper's piece-wise quadratic Bezier (PWB) QP, solved with ProxSuite.
 
-Decision variables: the joints ``J_1 .. J_{S-1}`` (``J_0`` = start and ``J_S`` = goal are
-fixed, so C0 and the end-point equalities hold by construction) and the middle control points
-``Q_0 .. Q_{S-1}``; segment ``i`` is ``(P0, P1, P2) = (J_i, Q_i, J_{i+1})``. Constraints:
-``H P0, H P1 <= b_safe_in`` and ``H P1, H P2 <= b_safe_out`` of the segment's cell; C1 at
-every inner joint, ``2 J_{i+1} - Q_i - Q_{i+1} = 0`` (the paper's
-``P2^i - P1^i = P1^{i+1} - P0^{i+1}``); with a start/goal heading, the first/last leg
-along it with a length ``>= 0`` (an extra variable). Objective (the paper's):
-``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``.
+The paper's decision variables are the control points ``P0^i, P1^i, P2^i`` of every segment,
+tied by C0 (``P2^i = P0^{i+1}``), C1 (``P2^i - P1^i = P1^{i+1} - P0^{i+1}``) and the end
+points. Together these say that the joint is the midpoint of the neighbouring middle points,
+``J_{i+1} = (P1^i + P1^{i+1}) / 2``: the curve is a uniform quadratic B-spline whose control
+polygon is ``start, Q_0, ..., Q_{S-1}, goal`` (``Q_i = P1^i``). We therefore keep only the
+``Q_i`` as variables: C0, C1 and the end points hold *by construction*, there are no equality
+rows, and the problem has half the variables (the paper's counts are reported alongside).
+With a start (goal) yaw, ``Q_0 = start + s_a u`` (``Q_{S-1} = goal - s_b w``) with a length
+``s >= heading_min`` replaces the free point.
+
+Constraints are the paper's: ``H P0, H P1 <= b_safe_in`` and ``H P1, H P2 <= b_safe_out`` of
+each segment's cell. Objective (the paper's):
+``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``. Everything is assembled as sparse
+products of small maps (no Python loop per constraint row): ``p = T x + t0`` gives all
+control points.
 
 Optional, for the curvature-limited variant (:mod:`.curvature`): per segment a direction
 ``d`` and a length variable ``l`` with ``d . a >= l``, ``d . b >= l`` (legs ``a = P1 - P0``,
@@ -29,13 +36,25 @@ from ..curves import BezierCurve
 from .corridor import Corridor
 from .qp import QProblem, QSolution, solve_qp
 
-__all__ = ["PWBProblem", "build_pwb", "solve_pwb", "segment_cells"]
+__all__ = ["PWBProblem", "build_pwb", "solve_pwb", "segment_cells", "paper_counts"]
+
+#: The paper's objective per segment and coordinate, as a quadratic form over (P0, P1, P2).
+_W = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+_WL = np.array([[1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 1.0]])
 
 
 def segment_cells(corridor: Corridor, per_cell: int | np.ndarray) -> np.ndarray:
     """Position in the corridor of each curve segment (``per_cell`` segments per cell)."""
     k = np.broadcast_to(np.asarray(per_cell, dtype=int), (len(corridor),))
     return np.repeat(np.arange(len(corridor)), k)
+
+
+def paper_counts(corridor: Corridor, seg: np.ndarray) -> tuple[int, int, int]:
+    """Variables, equalities and inequalities of the paper's formulation of the same problem
+    (all control points as variables; C0, C1 and end points as equality rows)."""
+    S = len(seg)
+    K = np.array([len(corridor.H[c]) for c in seg])
+    return 6 * S, 4 * (S - 1) + 4, int(4 * K.sum())
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,20 +66,20 @@ class PWBProblem:
     qp : QProblem
     seg : numpy.ndarray
         ``(S,)`` corridor position of each segment.
-    start, goal : numpy.ndarray
-    n_joint : int
-        Number of free joints ``S - 1``.
+    T, t0 : scipy.sparse matrix, numpy.ndarray
+        All control points as ``p = T x + t0`` (``p`` is ``(S, 3, 2)`` flattened).
+    n_slack : int
+        Number of trailing slack variables (curvature variant).
     heading : tuple of bool
-        Whether the start / goal heading variables exist.
+        Whether the start / goal heading lengths are variables.
     """
 
     qp: QProblem
     seg: np.ndarray
-    start: np.ndarray
-    goal: np.ndarray
-    n_joint: int
-    heading: tuple[bool, bool]
+    T: sp.csr_matrix
+    t0: np.ndarray
     n_slack: int = 0
+    heading: tuple[bool, bool] = (False, False)
 
     @property
     def n_segments(self) -> int:
@@ -69,23 +88,74 @@ class PWBProblem:
 
     def control_points(self, x: np.ndarray) -> np.ndarray:
         """``(S, 3, 2)`` control points from a solution vector ``x``."""
-        S = self.n_segments
-        J = np.vstack([self.start, x[: 2 * self.n_joint].reshape(-1, 2), self.goal])
-        Q = x[2 * self.n_joint : 2 * self.n_joint + 2 * S].reshape(S, 2)
-        return np.stack([J[:-1], Q, J[1:]], axis=1)
+        return (self.T @ x + self.t0).reshape(-1, 3, 2)
 
     def vector(self, P: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`control_points` (heading lengths recovered from the legs)."""
-        x = [P[1:, 0].reshape(-1), P[:, 1].reshape(-1)]
-        if self.heading[0]:
-            x.append([np.linalg.norm(P[0, 1] - P[0, 0])])
-        if self.heading[1]:
-            x.append([np.linalg.norm(P[-1, 2] - P[-1, 1])])
-        return np.concatenate(x)
+        """A vector ``x`` whose control points are ``P`` (least squares; exact for a C1 ``P``)."""
+        from scipy.sparse.linalg import lsqr
+
+        return lsqr(self.T, np.asarray(P, float).reshape(-1) - self.t0, atol=1e-14, btol=1e-14)[0]
 
 
 def _unit(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw), np.sin(yaw)])
+
+
+def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: int):
+    """``T``, ``t0`` with all control points ``p = T x + t0`` (x: free Q's, then s_a, s_b)."""
+    # Q_i = MQ x + q0
+    free = np.ones(S, dtype=bool)
+    if hs:
+        free[0] = False
+    if hg:
+        free[S - 1] = False
+    col_of = -np.ones(S, dtype=int)
+    col_of[free] = 2 * np.arange(free.sum())
+    i_sa = 2 * int(free.sum())
+    i_sb = i_sa + int(hs)
+    r, c, v = [], [], []
+    q0 = np.zeros(2 * S)
+    for d in range(2):
+        idx = np.flatnonzero(free)
+        r.append(2 * idx + d)
+        c.append(col_of[idx] + d)
+        v.append(np.ones(len(idx)))
+    if hs:
+        u = _unit(start_yaw)
+        r.append(np.array([0, 1]))
+        c.append(np.array([i_sa, i_sa]))
+        v.append(u)
+        q0[0:2] = start
+    if hg:
+        w = _unit(goal_yaw)
+        r.append(np.array([2 * S - 2, 2 * S - 1]))
+        c.append(np.array([i_sb, i_sb]))
+        v.append(-w)
+        q0[2 * S - 2 :] = goal
+    MQ = sp.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(2 * S, n))
+    # control points from Q: P1^i = Q_i; P0^i = (Q_{i-1} + Q_i)/2, P2^i = (Q_i + Q_{i+1})/2
+    i = np.arange(S)
+    rows, cols, vals = [], [], []
+
+    def put(point_rows: np.ndarray, q_idx: np.ndarray, w: float) -> None:
+        for d in range(2):
+            rows.append(point_rows + d)
+            cols.append(2 * q_idx + d)
+            vals.append(np.full(len(q_idx), w))
+
+    put(6 * i + 2, i, 1.0)  # P1
+    inner = i[1:]
+    put(6 * inner, inner - 1, 0.5)  # P0 of segments 1..S-1
+    put(6 * inner, inner, 0.5)
+    first = i[:-1]
+    put(6 * first + 4, first, 0.5)  # P2 of segments 0..S-2
+    put(6 * first + 4, first + 1, 0.5)
+    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(6 * S, 2 * S))
+    t_fixed = np.zeros(6 * S)
+    t_fixed[0:2] = start
+    t_fixed[6 * S - 2 :] = goal
+    return (A @ MQ).tocsr(), A @ q0 + t_fixed, i_sa, i_sb
 
 
 def build_pwb(
@@ -109,7 +179,7 @@ def build_pwb(
     lam : float
         Weight lambda of ``||P2 - P0||^2``.
     per_cell : int or array of int
-        Segments per corridor cell.
+        Segments per corridor cell (at least 2 in all when both headings are given).
     start_yaw, goal_yaw : float, optional
         Headings [rad] the first/last leg must follow.
     curvature : dict, optional
@@ -120,112 +190,69 @@ def build_pwb(
         Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
         bound keeps the first/last segment from collapsing into a cusp at the pose).
     """
-    t0 = time.perf_counter()
+    t_start = time.perf_counter()
+    start = np.asarray(start, dtype=float)
+    goal = np.asarray(goal, dtype=float)
     seg = segment_cells(corridor, per_cell)
-    S = len(seg)
-    nJ = S - 1
-    nQ = S
     hs, hg = start_yaw is not None, goal_yaw is not None
-    n_cv = S if curvature is not None else 0  # one length and one slack per segment
-    n = 2 * nJ + 2 * nQ + hs + hg + 2 * n_cv
-    i_ell = 2 * nJ + 2 * nQ + hs + hg
+    if len(seg) == 1 and hs and hg:  # one segment cannot follow two headings: split it
+        seg = np.repeat(seg, 2)
+    S = len(seg)
+    n_free = 2 * (S - int(hs) - int(hg))
+    n_cv = S if curvature is not None else 0
+    n = n_free + int(hs) + int(hg) + 2 * n_cv
+    T, t0, i_sa, i_sb = _point_map(S, start, goal, hs, hg, start_yaw, goal_yaw, n)
+    i_ell = n_free + int(hs) + int(hg)
     i_sl = i_ell + n_cv
-    iJ = lambda j: 2 * (j - 1)  # noqa: E731  (joint j = 1..S-1)
-    iQ = lambda i: 2 * nJ + 2 * i  # noqa: E731
-    i_hs = 2 * nJ + 2 * nQ
-    i_hg = i_hs + hs
 
-    # ---- objective: per segment and coordinate, x' W x over (P0, P1, P2)
-    W = np.array([[1 + lam, -1, -lam], [-1, 2, -1], [-lam, -1, 1 + lam]], dtype=float)
-    # variable index of (P0, P1, P2) per segment and coordinate; -1 = fixed
-    idx = np.full((S, 3), -1, dtype=int)
-    idx[1:, 0] = 2 * np.arange(nJ)
-    idx[:, 1] = 2 * nJ + 2 * np.arange(S)
-    idx[:-1, 2] = 2 * np.arange(nJ)
-    fixed = np.zeros((S, 3, 2))
-    fixed[0, 0] = start
-    fixed[-1, 2] = goal
-    rows, cols, vals = [], [], []
-    q = np.zeros(n)
-    for a in range(3):
-        for b in range(3):
-            for d in range(2):
-                ia, ib = idx[:, a], idx[:, b]
-                both = (ia >= 0) & (ib >= 0)
-                rows.append(ia[both] + d)
-                cols.append(ib[both] + d)
-                vals.append(np.full(both.sum(), 2.0 * W[a, b]))
-                lin = (ia >= 0) & (ib < 0)
-                np.add.at(q, ia[lin] + d, 2.0 * W[a, b] * fixed[lin, b, d])
-    P = sp.csc_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-    )
-    n_aux = hs + hg + 2 * n_cv
+    # objective: p' Wbig p with Wbig = I_S (x) (W + lam WL) (x) I_2
+    Wseg = np.kron(_W + lam * _WL, np.eye(2))
+    Wbig = sp.kron(sp.identity(S, format="csr"), sp.csr_matrix(Wseg), format="csr")
+    TW = T.T @ Wbig
+    P = (2.0 * (TW @ T)).tocsc()
+    q = 2.0 * (TW @ t0)
+    n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
         P = P + sp.diags(np.r_[np.zeros(n - n_aux), np.full(n_aux, 1e-9)])
     if n_cv:
         q[i_sl:] = float(curvature.get("penalty", 1e4))
 
-    # ---- equalities: C1 at inner joints, headings
-    er, ec, ev, eb = [], [], [], []
-    row = 0
-    for i in range(S - 1):
-        j = i + 1
-        for d in range(2):
-            er += [row, row, row]
-            ec += [iJ(j) + d, iQ(i) + d, iQ(i + 1) + d]
-            ev += [2.0, -1.0, -1.0]
-            eb.append(0.0)
-            row += 1
-    if hs:
-        u = _unit(start_yaw)
-        for d in range(2):  # Q_0 - s u = start
-            er += [row, row]
-            ec += [iQ(0) + d, i_hs]
-            ev += [1.0, -u[d]]
-            eb.append(start[d])
-            row += 1
-    if hg:
-        w = _unit(goal_yaw)
-        for d in range(2):  # Q_{S-1} + s w = goal
-            er += [row, row]
-            ec += [iQ(S - 1) + d, i_hg]
-            ev += [1.0, w[d]]
-            eb.append(goal[d])
-            row += 1
-
-    # ---- inequalities: cell rows for every free control point
-    blocks_H, blocks_var, blocks_b = [], [], []
+    # safe-polytope rows: P1 always, P0 of segments > 0 (b_in), P2 of segments < S-1 (b_out);
+    # a joint between two segments of the same cell gets that cell's rows once
+    blocks_H, blocks_pt, blocks_b = [], [], []
     for i in range(S):
         c = seg[i]
         H, bi, bo = corridor.H[c], corridor.b_in[c], corridor.b_out[c]
         blocks_H.append(H)
-        blocks_var.append(np.full(len(H), iQ(i)))
+        blocks_pt.append(np.full(len(H), 3 * i + 1))
         blocks_b.append(np.minimum(bi, bo))
-        if i < S - 1:  # P2 of segment i = joint i+1, in P_safe_out of its cell
+        if i < S - 1:
             blocks_H.append(H)
-            blocks_var.append(np.full(len(H), iJ(i + 1)))
+            blocks_pt.append(np.full(len(H), 3 * i + 2))
             blocks_b.append(bo)
-        if i > 0:  # P0 of segment i = joint i, in P_safe_in (skip exact duplicates)
-            cp = seg[i - 1]
-            if not (cp == c and np.array_equal(corridor.b_out[cp], bi)):
-                blocks_H.append(H)
-                blocks_var.append(np.full(len(H), iJ(i)))
-                blocks_b.append(bi)
+        if i > 0 and not (seg[i - 1] == c and np.array_equal(corridor.b_out[c], bi)):
+            blocks_H.append(H)
+            blocks_pt.append(np.full(len(H), 3 * i))
+            blocks_b.append(bi)
     Hs = np.concatenate(blocks_H)
-    vs = np.concatenate(blocks_var)
+    pt = np.concatenate(blocks_pt)
     m = len(Hs)
-    r_idx = np.repeat(np.arange(m), 2)
-    c_idx = np.stack([vs, vs + 1], axis=1).reshape(-1)
-    C = sp.csc_matrix((Hs.reshape(-1), (r_idx, c_idx)), shape=(m, n))
-    u_in = np.concatenate(blocks_b)
-    l_in = np.full(m, -np.inf)
-    extra_C, extra_l, extra_u = [], [], []
-    for flag, col in ((hs, i_hs), (hg, i_hg)):
-        if flag:
-            extra_C.append(([col], [1.0]))
-            extra_l.append(heading_min)
-            extra_u.append(np.inf)
+    G = sp.csr_matrix((Hs.reshape(-1), (np.repeat(np.arange(m), 2),
+                                        np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1))),
+                      shape=(m, 6 * S))
+    C_blocks = [G @ T]
+    lo = [np.full(m, -np.inf)]
+    hi = [np.concatenate(blocks_b) - G @ t0]
+
+    e = sp.identity(n, format="csr")
+    if hs:
+        C_blocks.append(e[i_sa])
+        lo.append([heading_min])
+        hi.append([np.inf])
+    if hg:
+        C_blocks.append(e[i_sb])
+        lo.append([heading_min])
+        hi.append([np.inf])
 
     if curvature is not None:
         D = np.asarray(curvature["dir"], dtype=float)
@@ -233,68 +260,36 @@ def build_pwb(
         kap = float(curvature["kappa"])
         sides = int(curvature.get("sides", 8))
         ang = 2 * np.pi * np.arange(sides) / sides
-        M = np.column_stack([np.cos(ang), np.sin(ang)])  # normals of the inscribed polygon
-        shrink = np.cos(np.pi / sides)
+        M = np.column_stack([np.cos(ang), np.sin(ang)])
+        lin = 2.0 * kap * np.cos(np.pi / sides)  # inscribed polygon of the radius-R disc
+        # legs a = P1 - P0, b = P2 - P1 and b - a as maps of p
+        eye2 = sp.identity(2, format="csr")
+        La = sp.kron(sp.identity(S), sp.kron(sp.csr_matrix([[-1.0, 1.0, 0.0]]), eye2), format="csr")
+        Lb = sp.kron(sp.identity(S), sp.kron(sp.csr_matrix([[0.0, -1.0, 1.0]]), eye2), format="csr")
+        Dm = sp.block_diag([d[None, :] for d in D], format="csr")  # (S, 2S)
+        sel_ell = e[i_ell : i_ell + S]
+        sel_sl = e[i_sl : i_sl + S]
+        for L in (La, Lb):  # d . leg - l >= 0
+            DL = Dm @ L
+            C_blocks.append(DL @ T - sel_ell)
+            lo.append(-(DL @ t0))
+            hi.append(np.full(S, np.inf))
+        Mb = sp.kron(sp.identity(S), sp.csr_matrix(M), format="csr")  # (sides S, 2S)
+        MB = Mb @ (Lb - La)
+        rep = sp.kron(sp.identity(S), np.ones((sides, 1)), format="csr")  # segment of each row
+        C_blocks.append(MB @ T - rep @ sp.diags(lin * 2.0 * ell0) @ sel_ell - rep @ sel_sl)
+        lo.append(np.full(sides * S, -np.inf))
+        hi.append(-(rep @ (lin * ell0**2)) - MB @ t0)
+        C_blocks.append(sel_sl)  # slack >= 0
+        lo.append(np.zeros(S))
+        hi.append(np.full(S, np.inf))
 
-        def point(j: int):
-            """Joint j as (columns, signs, constant)."""
-            if j == 0:
-                return [], np.asarray(start, float)
-            if j == S:
-                return [], np.asarray(goal, float)
-            return [iJ(j)], np.zeros(2)
-
-        def expr(i: int, wa: float, wq: float, wb: float):
-            """Linear 2-vector wa J_i + wq Q_i + wb J_{i+1}: [(col, weight)], constant."""
-            terms, const = [(iQ(i), wq)], np.zeros(2)
-            for j, w in ((i, wa), (i + 1, wb)):
-                cols_, c0 = point(j)
-                terms += [(c, w) for c in cols_]
-                const = const + w * c0
-            return terms, const
-
-        def lin_row(terms, const, v: np.ndarray, extra: list[tuple[int, float]]):
-            cols_, vals_ = [], []
-            for c, w in terms:
-                cols_ += [c, c + 1]
-                vals_ += [w * v[0], w * v[1]]
-            for c, w in extra:
-                cols_.append(c)
-                vals_.append(w)
-            return (cols_, vals_), float(v @ const)
-
-        for i in range(S):
-            d = D[i]
-            for wa, wq, wb in ((-1.0, 1.0, 0.0), (0.0, -1.0, 1.0)):  # a_i, b_i
-                t_, c_ = expr(i, wa, wq, wb)
-                Crow, k0 = lin_row(t_, c_, d, [(i_ell + i, -1.0)])  # d.leg - l >= 0
-                extra_C.append(Crow)
-                extra_l.append(-k0)
-                extra_u.append(np.inf)
-            t_, c_ = expr(i, 1.0, -2.0, 1.0)  # b_i - a_i
-            lin = 2.0 * kap * shrink
-            for m_ in M:  # m.(b - a) - lin (2 l0 l - l0^2) - slack <= 0
-                Crow, k0 = lin_row(t_, c_, m_, [(i_ell + i, -lin * 2.0 * ell0[i]), (i_sl + i, -1.0)])
-                extra_C.append(Crow)
-                extra_l.append(-np.inf)
-                extra_u.append(-lin * ell0[i] ** 2 - k0)
-        for k in range(n_cv):
-            extra_C.append(([i_sl + k], [1.0]))
-            extra_l.append(0.0)
-            extra_u.append(np.inf)
-    A = sp.csc_matrix((ev, (er, ec)), shape=(row, n))
-    if extra_C:  # rows given as (columns, values): one sparse matrix for all of them
-        xr = np.concatenate([np.full(len(c_), k) for k, (c_, _) in enumerate(extra_C)])
-        xc = np.concatenate([np.asarray(c_, dtype=int) for c_, _ in extra_C])
-        xv = np.concatenate([np.asarray(v_, dtype=float) for _, v_ in extra_C])
-        X = sp.csc_matrix((xv, (xr, xc)), shape=(len(extra_C), n))
-        C = sp.vstack([C, X]).tocsc()
-        l_in = np.concatenate([l_in, extra_l])
-        u_in = np.concatenate([u_in, extra_u])
-    qp = QProblem(P=P, q=q, A=A, b=np.asarray(eb, dtype=float), C=C, l=l_in, u=u_in,
-                  build_time=time.perf_counter() - t0)
-    return PWBProblem(qp=qp, seg=seg, start=np.asarray(start, float), goal=np.asarray(goal, float),
-                      n_joint=nJ, heading=(hs, hg), n_slack=n_cv)
+    C = sp.vstack(C_blocks).tocsc()
+    qp = QProblem(P=P, q=q, A=sp.csc_matrix((0, n)), b=np.zeros(0), C=C,
+                  l=np.concatenate([np.asarray(v, float) for v in lo]),
+                  u=np.concatenate([np.asarray(v, float) for v in hi]),
+                  build_time=time.perf_counter() - t_start)
+    return PWBProblem(qp=qp, seg=seg, T=T, t0=t0, n_slack=n_cv, heading=(hs, hg))
 
 
 def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:

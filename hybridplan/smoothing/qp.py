@@ -20,8 +20,10 @@ from ..errors import SmoothingError
 
 __all__ = ["QProblem", "QSolution", "solve_qp", "lp_feasible", "DENSE_MAX_VARIABLES"]
 
-#: Up to this many variables the dense ProxSuite backend is used (faster for small problems).
-DENSE_MAX_VARIABLES = 400
+#: Up to this many variables the dense ProxSuite backend is used. Measured on the PWB QPs of the
+#: bundled worlds (48 to 72 variables, 195 to 334 rows, 2 cores, one thread): sparse 1.4 to
+#: 3.0 ms against dense 1.9 to 4.0 ms, so "auto" always picks sparse; "dense" stays available.
+DENSE_MAX_VARIABLES = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,7 +186,7 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
     tol : float
         Largest residual accepted in the independent check.
     backend : {"auto", "dense", "sparse", "clarabel"}
-        "auto" picks dense ProxSuite up to :data:`DENSE_MAX_VARIABLES` variables.
+        "auto" picks dense ProxSuite up to :data:`DENSE_MAX_VARIABLES` variables, else sparse.
     """
     _set_threads()
     t0 = time.perf_counter()
