@@ -141,7 +141,7 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
     from .smoothing.pwb import build_pwb, solve_pwb
 
     curve = None
-    chain = None
+    chain = None  # (corridor, segment counts to try)
     if corridor_kind == "regions":
         from .smoothing.pwl import solve_pwl
         from .smoothing.regions import region_corridor
@@ -195,6 +195,10 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
                    n_inequalities=qp.n_in, qp_solver=sol.solver, segments_per_cell=per_cell,
                    qp_build_time=qp.build_time, qp_solve_time=sol.solve_time,
                    plain_max_curvature=curve.max_curvature)
+    from .smoothing.pwb import paper_counts
+
+    pv, pe, pi = paper_counts(used, prob.seg)
+    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
     if method == "pwb-nl":
         from .smoothing.nonlinear import solve_pwb_nl
 

@@ -29,6 +29,7 @@ rows of the suite are exported to ``DIR/results.csv`` and drawn in ``DIR/sweep.p
 from __future__ import annotations
 
 import csv
+import functools
 import hashlib
 import inspect
 import io
@@ -57,12 +58,23 @@ __all__ = ["Case", "SuiteError", "load_suite", "run_case", "run_sweep", "export_
 #: Suite files larger than this [bytes] are refused; suites expanding to more cases too.
 MAX_SUITE_BYTES = 1_000_000
 MAX_CASES = 100_000
-#: Solve options a grid may set, with their defaults (those of :func:`hybridplan.solve`).
-DEFAULTS: dict[str, Any] = {"route": "ompl", "planner": "rrtconnect", "space": "se2",
-                            "time_limit": 1.0, "seed": 0, "kind": "merged", "lambda": None,
-                            "margin": None, "curvature_limit": False, "track": True}
+#: Parameters a grid may set: the options of :func:`hybridplan.solve` (``lambda`` is its
+#: ``lam``) and ``margin``, the world's ``safety_margin``. Unset ones take solve's defaults.
+PARAMS = ("route", "planner", "space", "time_limit", "seed", "kind", "lambda", "margin",
+          "curvature_limit", "track")
+
+
+def _defaults() -> dict[str, Any]:
+    """The defaults of the grid parameters, read from :func:`hybridplan.solve`'s signature."""
+    from .pipeline import solve
+
+    sig = inspect.signature(solve).parameters
+    return {k: None if k == "margin" else sig["lam" if k == "lambda" else k].default
+            for k in PARAMS}
+
+
 #: The leading columns of a row, in order; metrics follow.
-LEAD = ["case_id", "world", "world_source", "world_seed", "method", *DEFAULTS, "status",
+LEAD = ["case_id", "world", "world_source", "world_seed", "method", *PARAMS, "status",
         "message", "route_cells"]
 
 
@@ -78,7 +90,7 @@ class Case:
     world: str                      # world name
     world_source: str               # the suite's ``file`` entry, or the generator's name
     method: str
-    params: dict[str, Any]          # every key of DEFAULTS, resolved
+    params: dict[str, Any]          # every key of PARAMS, resolved
     world_data: dict[str, Any] | None = field(default=None, repr=False)  # a file's content
     generator: str | None = None
     generator_args: dict[str, Any] = field(default_factory=dict)
@@ -164,15 +176,16 @@ def _grid(src: str, key: str, g: Any) -> list[dict[str, Any]]:
         raise _fail(src, key, "expected a mapping of parameter: value or [values]", g)
     axes = []
     for name, vals in g.items():
-        if name not in DEFAULTS:
-            raise _fail(src, f"{key}.{name}", f"unknown parameter; valid: {', '.join(DEFAULTS)}")
+        if name not in PARAMS:
+            raise _fail(src, f"{key}.{name}", f"unknown parameter; valid: {', '.join(PARAMS)}")
         if name == "seed" and isinstance(vals, str):
             vals = _seeds(src, f"{key}.{name}", vals)
         vals = vals if isinstance(vals, list) else [vals]
         if not vals:
             raise _fail(src, f"{key}.{name}", "empty list of values", vals)
         axes.append([(name, _param(src, f"{key}.{name}", name, v)) for v in vals])
-    return [{**DEFAULTS, **dict(combo)} for combo in itertools.product(*axes)]
+    defaults = _defaults()
+    return [{**defaults, **dict(combo)} for combo in itertools.product(*axes)]
 
 
 def _generator(name: str) -> Callable[..., dict]:
@@ -345,7 +358,7 @@ def _build_world(case: Case):
 def _row(case: Case) -> dict[str, Any]:
     return {"case_id": case.case_id, "world": case.world, "world_source": case.world_source,
             "world_seed": case.world_seed, "method": case.method, **case.params,
-            "status": "error", "message": ""}
+            "status": "error", "message": "", "code_hash": code_hash()}
 
 
 def run_case(case: Case) -> dict[str, Any]:
@@ -366,6 +379,21 @@ def run_case(case: Case) -> dict[str, Any]:
         row.update(status="error", message=f"{type(e).__name__}: {e}"[:2000])
     row["wall_time"] = time.perf_counter() - t0
     return row
+
+
+@functools.lru_cache(maxsize=1)
+def code_hash() -> str:
+    """A short hash of hybridplan's Python sources, as this process sees them: rows computed
+    by different code are told apart (a rerun does not recompute them, but says so)."""
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode() + b"\0")
+        try:
+            h.update(f.read_bytes())
+        except OSError:
+            pass
+    return h.hexdigest()[:12]
 
 
 def _init_worker() -> None:
@@ -432,7 +460,8 @@ def export_csv(rows: list[dict[str, Any]], path: Path) -> None:
     """Write ``rows`` to ``path`` as CSV (lead columns, then metrics, then timings), atomically."""
     keys = [k for k in dict.fromkeys(k for r in rows for k in r) if k not in LEAD]
     times = sorted(k for k in keys if k.startswith("time_"))
-    cols = LEAD + sorted(set(keys) - set(times) - {"wall_time"}) + times + ["wall_time"]
+    tail = ["wall_time", "code_hash"]
+    cols = LEAD + sorted(set(keys) - set(times) - set(tail)) + times + tail
     buf = io.StringIO()
     w = csv.DictWriter(buf, cols, restval="", extrasaction="ignore", lineterminator="\n")
     w.writeheader()
@@ -510,7 +539,7 @@ def _run_dask(cases: list[Case], address: str, emit: Callable[[dict], None]) -> 
         raise SuiteError("--dask needs the 'distributed' package: "
                          "pip install 'hybridplan[sweep]'") from e
     try:
-        client = Client(address, timeout="20s", set_as_default=False)
+        client = Client(address, set_as_default=False)  # connect timeout: dask's config
     except (OSError, TimeoutError, ValueError) as e:
         raise SuiteError(f"--dask {address}: cannot connect to a Dask scheduler there "
                          f"({type(e).__name__}: {e})") from e
@@ -518,7 +547,7 @@ def _run_dask(cases: list[Case], address: str, emit: Callable[[dict], None]) -> 
         client.run(_init_worker)
         futures = client.map(run_case, cases, key=[f"hybridplan-case-{c.case_id}" for c in cases])
         by_key = {f.key: c for f, c in zip(futures, cases, strict=True)}
-        done = as_completed(futures)
+        done = as_completed(futures, loop=client.loop)
         futures.clear()  # as_completed holds them; each is released once its row is written
         for f in done:
             c = by_key[f.key]
@@ -700,6 +729,11 @@ def run_sweep(suite_path: str | Path, out_dir: str | Path, workers: int | None =
     finally:
         lock.close()
     print(summary_table(rows))
+    hashes = {h for r in rows if (h := r.get("code_hash"))}
+    if len(hashes) > 1:
+        print(f"hybridplan: warning: the rows were computed by {len(hashes)} different versions "
+              f"of hybridplan's sources (column code_hash); delete {out / 'rows.jsonl'} to "
+              "recompute them all with this one", file=sys.stderr)
     n_err = sum(r["status"] == "error" for r in rows)
     print(f"{len(cases)} cases ({len(todo)} run now, {n_done} from an earlier run) in "
           f"{time.perf_counter() - t0:.1f} s; wrote {out / 'results.csv'}"

@@ -27,16 +27,26 @@ def _values(rows, key: str, scale: float = 1.0) -> list[float]:
     return out
 
 
-def _box(ax, rows, methods, key: str, label: str) -> None:
-    data = [_values([r for r in rows if r["method"] == m], key) for m in methods]
-    if not any(data):
+def _groups(rows) -> list[tuple[str, list]]:
+    """The rows per method, and per method and margin when the sweep has several margins."""
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    margins = sorted({r.get("margin", "") for r in rows}, key=lambda v: _values([{"v": v}], "v"))
+    if len(margins) < 2:
+        return [(m, [r for r in rows if r["method"] == m]) for m in methods]
+    return [(f"{m}\neps {mg}", rs) for m in methods for mg in margins
+            if (rs := [r for r in rows if r["method"] == m and r.get("margin", "") == mg])]
+
+
+def _box(ax, groups, key: str, label: str) -> None:
+    data = [(name, _values(rs, key)) for name, rs in groups]
+    data = [(n, d) for n, d in data if d]
+    if not data:
         ax.text(0.5, 0.5, f"no '{key}' in the ok rows", ha="center", va="center",
                 transform=ax.transAxes, color="0.4")
     else:
-        keep = [i for i, d in enumerate(data) if d]
-        ax.boxplot([data[i] for i in keep], tick_labels=[f"{methods[i]}\n(n={len(data[i])})"
-                                                         for i in keep],
+        ax.boxplot([d for _, d in data], tick_labels=[f"{n}\n(n={len(d)})" for n, d in data],
                    showmeans=True, meanprops={"marker": "^", "markersize": 5})
+        ax.tick_params(axis="x", labelsize=8)
     ax.set_ylabel(label)
     ax.grid(axis="y", alpha=0.3)
 
@@ -58,17 +68,18 @@ def plot_sweep(results_csv: Path, path: Path) -> bool:
     from .world import save
 
     methods = list(dict.fromkeys(r["method"] for r in rows))
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    _box(axes[0], rows, methods, "path_length", "path length [m]")
+    groups = _groups(rows)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.8))
+    _box(axes[0], groups, "path_length", "path length [m]")
     axes[0].set_title("path length")
-    _box(axes[1], rows, methods, "max_deviation", "max deviation [m]")
+    _box(axes[1], groups, "max_deviation", "max deviation [m]")
     axes[1].set_title("pure-pursuit tracking: max deviation")
     margins = sorted(set(_values(rows, "margin")))
     for mg in margins:
         axes[1].axhline(mg, color="tab:red", lw=0.8, ls="--", alpha=0.6)
     if margins:
         axes[1].plot([], [], color="tab:red", lw=0.8, ls="--", label="safety margin(s)")
-        axes[1].legend(fontsize=8, loc="upper right")
+        axes[1].legend(fontsize=8, loc="upper left")
     ax = axes[2]
     for m in methods:
         rs = [r for r in rows if r["method"] == m and r.get("route_cells") and r.get("time_smooth")]
