@@ -81,6 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE.png", help="where to save the plot "
                    "(default: DIR/plot.png)")
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
+    p.add_argument("--lookahead-distance", type=float, default=None, metavar="M",
+                   help="pure-pursuit look-ahead [m] (default: the paper's 15 samples)")
     p.add_argument("--no-track", action="store_true",
                    help="skip time-parameterisation and tracking")
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
@@ -154,6 +156,9 @@ def _cmd_solve(args) -> int:
     if not (args.time_limit > 0 and args.time_limit < float("inf")):
         _err(f"--time-limit must be a finite number > 0 (got {args.time_limit})")
         return EXIT_INPUT
+    if args.lookahead_distance is not None and not (0 < args.lookahead_distance < float("inf")):
+        _err(f"--lookahead-distance must be a finite number > 0 (got {args.lookahead_distance})")
+        return EXIT_INPUT
     res = solve(
         w,
         method=args.method,
@@ -167,6 +172,7 @@ def _cmd_solve(args) -> int:
         curvature_limit=not args.no_curvature_limit,
         track=not args.no_track,
         verbose=args.verbose,
+        lookahead_distance=args.lookahead_distance,
     )
     out = Path(args.out)
     text = json.dumps(res.to_dict(), indent=1)

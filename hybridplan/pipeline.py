@@ -279,7 +279,7 @@ def _drive(world: World, res: Result, clock: _Clock) -> None:
     t = time.perf_counter()
     traj = time_parameterize(res.curve, world.robot)
     t = clock.lap("timing", t)
-    tr = pp_track(res.curve, world.robot)
+    tr = pp_track(res.curve, world.robot, lookahead_distance=res.options.get("lookahead_distance"))
     t = clock.lap("tracking", t)
     checker = FootprintChecker(world)
     res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))
@@ -302,6 +302,7 @@ def solve(
     curvature_limit: bool = True,
     track: bool = True,
     verbose: bool = False,
+    lookahead_distance: float | None = None,
 ) -> Result:
     """Plan a smooth, safe path in ``world``.
 
@@ -327,6 +328,9 @@ def solve(
         Time-parameterise (TOPPRA) and drive the path (pure pursuit) and add the metrics.
     verbose : bool
         Show OMPL's log.
+    lookahead_distance : float, optional
+        Pure-pursuit look-ahead [m]; default: the paper's 15 reference samples (1.5 m at
+        1 m/s and 0.1 s).
 
     Returns
     -------
@@ -337,7 +341,8 @@ def solve(
     lam = world.lam if lam is None else float(lam)
     options = {"method": method, "route": route, "planner": planner, "space": space,
                "time_limit": time_limit, "seed": seed, "kind": kind, "lambda": lam,
-               "curvature_limit": curvature_limit, "track": track}
+               "curvature_limit": curvature_limit, "track": track,
+               "lookahead_distance": lookahead_distance}
     clock = _Clock()
     metrics: dict[str, Any] = {}
     prep, msg = _prepare(world, kind, clock)
@@ -443,7 +448,8 @@ def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clo
 
 
 def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
-           lam: float | None = None, curvature_limit: bool = True, track: bool = True) -> Result:
+           lam: float | None = None, curvature_limit: bool = True, track: bool = True,
+           lookahead_distance: float | None = None) -> Result:
     """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
 
     Parameters
@@ -453,7 +459,7 @@ def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
         last points should be the world's start and goal; the world's start/goal are used as the
         curve's end points.
     world : World
-    method, kind, lam, curvature_limit, track
+    method, kind, lam, curvature_limit, track, lookahead_distance
         As for :func:`solve`.
 
     Returns
@@ -467,7 +473,8 @@ def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
     _check_options(method, "graph", lam)
     lam = world.lam if lam is None else float(lam)
     options = {"method": method, "route": "user", "kind": kind, "lambda": lam,
-               "curvature_limit": curvature_limit, "track": track}
+               "curvature_limit": curvature_limit, "track": track,
+               "lookahead_distance": lookahead_distance}
     clock = _Clock()
     metrics: dict[str, Any] = {}
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]

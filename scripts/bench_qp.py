@@ -42,7 +42,7 @@ def main() -> None:
         s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
         cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
         cor = make_corridor(dec, cells)
-        for per_cell in (1, 2, 3):
+        for per_cell in (1, 2, 3):  # noqa: B007 - the first count that is feasible is kept
             prob = build_pwb(cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw)
             if solve_qp(prob.qp).found:
                 break

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..decomposition import Decomposition
 
-__all__ = ["Corridor", "make_corridor", "hull_corridor"]
+__all__ = ["Corridor", "make_corridor"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,48 +75,3 @@ def make_corridor(dec: Decomposition, cells: list[int], margin: float = 0.0) -> 
             portals.append(dec.shared_edge(c, nxt))
     return Corridor(tuple(cells), tuple(H), tuple(b_in), tuple(b_out), tuple(portals))
 
-
-def hull_corridor(dec: Decomposition, cells: list[int]) -> Corridor:
-    """Merge runs of consecutive route cells into larger convex safe regions that overlap.
-
-    Greedy along the route: a run ``cells[a..b]`` grows while the convex hull of its cells stays
-    inside the decomposed (safe) region; the next run starts at the run's last cell, so
-    consecutive regions overlap in a whole cell and joints need not sit on a shared edge. Every
-    region is a convex subset of the safe region, so the clearance guarantee is unchanged, while
-    the chain of Bezier segments gets far more room to turn than one thin cell each gives.
-    """
-    import shapely
-    from shapely.geometry import MultiPoint
-
-    from ..geometry import halfspaces, orient_ccw
-
-    region = dec.region.buffer(1e-9)
-    shapely.prepare(region)
-    verts = [dec.cells[c].vertices for c in cells]
-
-    def hull_of(a: int, b: int):
-        return MultiPoint(np.concatenate(verts[a : b + 1])).convex_hull
-
-    runs: list[tuple[int, int]] = []
-    a = 0
-    n = len(cells)
-    while True:
-        b = a
-        while b + 1 < n and region.contains(hull_of(a, b + 1)):
-            b += 1
-        runs.append((a, b))
-        if b >= n - 1:
-            break
-        a = b if b > a else a + 1
-    H, bb, portals, ids = [], [], [], []
-    for a, b in runs:
-        h = hull_of(a, b)
-        v = orient_ccw(np.asarray(h.exterior.coords)[:-1])
-        Hr, br = halfspaces(v)
-        keep = np.any(Hr != 0, axis=1)
-        H.append(Hr[keep])
-        bb.append(br[keep])
-        ids.append(cells[b])
-    for (a1, b1), (a2, _) in zip(runs[:-1], runs[1:], strict=True):
-        portals.append(dec.cells[cells[b1]].vertices if a2 == b1 else dec.shared_edge(cells[b1], cells[a2]))
-    return Corridor(tuple(ids), tuple(H), tuple(bb), tuple(bb), tuple(portals))
