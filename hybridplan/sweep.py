@@ -23,7 +23,15 @@ and goal); ``lambda`` overrides the world's lambda. Generators: ``random``
 Each case becomes one row of ``DIR/rows.jsonl``, appended and fsync'ed as the case finishes;
 its ``case_id`` is a hash of the case's content (world content or generator arguments, method,
 parameters), so that a rerun of the same suite skips the cases already done. At the end the
-rows of the suite are exported to ``DIR/results.csv`` and drawn in ``DIR/sweep.png``.
+rows of the suite are exported to ``DIR/results.csv`` and drawn in ``DIR/sweep.png``. Each
+row also records ``code_hash``, a hash of hybridplan's sources: a rerun after the code changed
+does not recompute the old rows, but warns that the table mixes versions.
+
+Cases run on local worker processes (``concurrent.futures``, fork server or spawn: a script
+that calls :func:`run_sweep` needs the usual ``if __name__ == "__main__":`` guard) or on a Dask
+``distributed`` cluster. A case that raises becomes a row with status ``"error"``; a case that
+kills its worker (a crash in a native library) is found by rerunning the cases then in flight
+one at a time, and becomes such a row too; the sweep goes on.
 """
 
 from __future__ import annotations
@@ -100,7 +108,15 @@ class Case:
 # ----------------------------------------------------------------------------- suite loading
 
 class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses duplicate keys (a silently dropped grid axis)."""
+    """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys
+    (a silently dropped grid axis)."""
+
+    def compose_node(self, parent, index):  # noqa: D102
+        if self.check_event(yaml.AliasEvent):
+            raise yaml.composer.ComposerError(
+                None, None, "YAML aliases (*name) are not allowed in suite files",
+                self.peek_event().start_mark)
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):  # noqa: D102
         seen = set()
@@ -130,14 +146,14 @@ def _seeds(src: str, key: str, v: Any) -> list[int]:
             lo, hi = int(a), int(b)
         except ValueError:
             lo, hi = 1, 0
-        if 0 <= lo <= hi:
+        if 0 <= lo <= hi < lo + MAX_CASES:
             return list(range(lo, hi + 1))
     elif isinstance(v, list) and v and all(type(s) is int and s >= 0 for s in v):
         return list(dict.fromkeys(v))
     elif type(v) is int and v >= 0:
         return [v]
     raise _fail(src, key, "expected an integer >= 0, a list of them or an inclusive range "
-                "'first..last' such as '0..49'", v)
+                f"'first..last' such as '0..49' (at most {MAX_CASES} seeds)", v)
 
 
 def _param(src: str, key: str, name: str, v: Any) -> Any:
@@ -194,6 +210,24 @@ def _generator(name: str) -> Callable[..., dict]:
     return {"random": worldgen.random_world, "field": worldgen.field_world}[name]
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _arg_ok(name: str, v: Any, default: Any) -> bool:
+    """Whether ``v`` has the type of a generator keyword whose default is ``default`` (the
+    generator checks the value)."""
+    if name == "name":
+        return isinstance(v, str)
+    if isinstance(default, bool):
+        return isinstance(v, bool)
+    if isinstance(default, int):
+        return type(v) is int
+    if isinstance(default, tuple):
+        return isinstance(v, list) and all(_is_number(x) for x in v)
+    return (v is None and default is None) or _is_number(v)
+
+
 def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
     """Validate ``worlds``; one entry per concrete world (a file, or a generator and a seed)."""
     from .world import load_world
@@ -232,7 +266,10 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
                         "e.g. '0..49' or [0, 1, 2]")
         seeds = _seeds(src, f"{key}.seeds", w["seeds"])
         sig = inspect.signature(_generator(gen))
-        valid = [p for p in sig.parameters if p not in ("seed",)]
+        valid = ["name"] + [p for p in sig.parameters if p not in ("seed", "name")]
+        for p_name, p in sig.parameters.items():
+            if p.default is inspect.Parameter.empty and p_name != "seed" and p_name not in w:
+                raise _fail(src, f"{key}.{p_name}", f"missing: the {gen} generator needs it")
         args = {}
         for k, v in w.items():
             if k in ("generator", "seeds"):
@@ -240,22 +277,15 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
             if k not in valid:
                 raise _fail(src, f"{key}.{k}", f"unknown key of the {gen} generator; valid: "
                             f"seeds, {', '.join(valid)}")
-            default = sig.parameters[k].default
-            ok = (isinstance(v, str) if k == "name" else
-                  type(v) is int if isinstance(default, int) and not isinstance(default, bool)
-                  else isinstance(v, list) and all(isinstance(x, (int, float))
-                                                   and not isinstance(x, bool) for x in v)
-                  if isinstance(default, tuple) else
-                  v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)
-                                and math.isfinite(v)))
-            if not ok:
+            default = sig.parameters[k].default if k in sig.parameters else None
+            if not _arg_ok(k, v, default):
                 want = type(default).__name__ if default is not None else "number"
                 raise _fail(src, f"{key}.{k}", f"expected {want} (default {default!r})", v)
             args[k] = tuple(v) if isinstance(v, list) else v
         prefix = args.pop("name", gen)
         for s in seeds:
             out.append({"world": f"{prefix}-{s}", "source": gen, "generator": gen,
-                        "args": {**args, "name": f"{prefix}-{s}"}, "seed": s,
+                        "args": args, "seed": s,
                         "key": {"generator": gen, "args": args, "name": prefix, "seed": s}})
     return out
 
@@ -350,6 +380,7 @@ def _build_world(case: Case):
         data = dict(case.world_data)
     else:
         data = _generator(case.generator)(seed=case.world_seed, **case.generator_args)
+        data["name"] = case.world
     if case.params.get("margin") is not None:
         data["safety_margin"] = case.params["margin"]
     return world_from_dict(data, source=case.world_source)
