@@ -35,6 +35,7 @@ class _Clock:
         return now
 
     def total(self) -> dict[str, float]:
+        self.t.pop("total", None)  # keep "total" last
         self.t["total"] = time.perf_counter() - self._t0
         return self.t
 
@@ -395,9 +396,10 @@ def solve(
             return Result("infeasible", str(e), method, route=pts, metrics=metrics,
                           options=options, world=world.name)
     clock.lap("route", t)
-    res = _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit, track,
-                      clock, metrics, options)
-    if route == "ompl" and res.ok and res.metrics.get("curvature_limited") is False:
+    fallback = route == "ompl" and curvature_limit and method == "pwb"
+    res = _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit,
+                      track and not fallback, clock, metrics, options)
+    if fallback and res.ok and res.metrics.get("curvature_limited") is False:
         # the OMPL route's cells admit no curvature-bounded path (e.g. a hairpin at a pose):
         # try the graph route's cells between the lead points before giving up
         from .routing.cells import route_to_cells
@@ -406,11 +408,15 @@ def solve(
         _, gpts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in))
         gpts = np.vstack([world.start.xy, gpts, world.goal.xy])
         alt = _from_cells(world, dec, route_to_cells(dec, gpts), gpts, method, lam,
-                          curvature_limit, track, _Clock(), {}, options)
+                          curvature_limit, False, _Clock(), {}, options)
         if alt.ok and alt.metrics.get("curvature_limited"):
-            alt.metrics["route_fallback"] = "graph: the OMPL route's cells admit no path within the curvature limit"
-            alt.metrics["timings"] = clock.total()
-            return alt
+            alt.metrics["route_fallback"] = ("graph: the OMPL route's cells admit no path "
+                                             "within the curvature limit")
+            res = alt
+    if fallback and track and res.ok:  # drive only the path that is returned
+        _drive(world, res, clock)
+    if fallback:
+        res.metrics["timings"] = clock.total()
     return res
 
 

@@ -427,8 +427,25 @@ def code_hash() -> str:
     return h.hexdigest()[:12]
 
 
+#: Modules a worker imports before its first case, so that no case's stage timings include
+#: import costs (the pipeline imports them lazily, on first use).
+WARM_MODULES = ("hybridplan.pipeline", "hybridplan.routing.graph", "hybridplan.smoothing.pwb",
+                "hybridplan.smoothing.pwl", "hybridplan.smoothing.nonlinear",
+                "hybridplan.smoothing.curvature", "hybridplan.verify", "hybridplan.timing",
+                "hybridplan.tracking.pure_pursuit", "hybridplan.metrics", "hybridplan.collision",
+                "scipy.optimize", "toppra")
+
+
 def _init_worker() -> None:
+    """Per worker: one OpenMP thread, and the pipeline's modules imported."""
+    import importlib
+
     os.environ["OMP_NUM_THREADS"] = "1"
+    for name in WARM_MODULES:
+        try:
+            importlib.import_module(name)
+        except Exception:  # noqa: S112 - a module renamed in the core: it loads on first use
+            continue
 
 
 # ----------------------------------------------------------------------------- rows on disk

@@ -92,6 +92,7 @@ def limit_curvature(
     n_ok = 0
     it = 0
     worst = None
+    history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     for it in range(1, iterations + 1):  # noqa: B007
         D, ell0 = chord_terms(P, kappa_max, D)
@@ -104,6 +105,9 @@ def limit_curvature(
             break
         slack = sol.x[prob.qp.n - prob.n_slack :]
         worst = curve.control_points[int(np.argmax(slack)), 1] if slack.size else None
+        history.append(float(slack.sum()))
+        if best is None and len(history) > 3 and history[-1] > 0.99 * history[-4]:
+            break  # the slack has stopped shrinking: no admissible path in reach
         if slack.max(initial=0.0) <= 1e-7 and curve.max_curvature <= kappa_max * (1 + 1e-9):
             n_ok += 1
             obj = prob.qp.objective(sol.x)
