@@ -183,6 +183,12 @@ def _cmd_solve(args) -> int:
 
         plot_path = Path(args.plot) if args.plot else out / "plot.png"
         plot_result(w, res, plot_path)
+        if res.trajectory is not None:  # speed and curvature against the robot's limits
+            from .plotting.profiles import plot_profiles
+
+            prof = plot_path.with_name(plot_path.stem + "_profiles.png")
+            plot_profiles(res.trajectory, w.robot, prof)
+            plot_path = f"{plot_path} and {prof}"
     if args.json:
         print(text)
     else:
@@ -194,11 +200,7 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    try:
-        from .sweep import run_sweep
-    except ImportError:
-        _err("sweeps are not implemented yet (see the open issue); run `hybridplan solve` per world")
-        return EXIT_INTERNAL
+    from .sweep import run_sweep
 
     return run_sweep(args.suite, args.out, workers=args.workers, dask_address=args.dask,
                      progress=not args.no_progress)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_world", "plot_decomposition", "plot_result", "new_axes", "save"]
+__all__ = ["plot_world", "plot_decomposition", "plot_result", "new_axes", "save", "fill_polygon"]
 
 
 def new_axes(world, title: str = ""):
@@ -42,6 +42,19 @@ def save(fig, path: Path) -> None:
     fig.savefig(tmp, dpi=110, bbox_inches="tight")
     plt.close(fig)
     os.replace(tmp, path)
+
+
+def fill_polygon(ax, poly, **kw) -> None:
+    """Fill a shapely polygon *with its holes* on ``ax`` (``ax.fill`` would fill the holes)."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MPath
+
+    verts, codes = [], []
+    for ring in [poly.exterior, *poly.interiors]:
+        c = np.asarray(ring.coords)
+        verts.append(c)
+        codes += [MPath.MOVETO] + [MPath.LINETO] * (len(c) - 2) + [MPath.CLOSEPOLY]
+    ax.add_patch(PathPatch(MPath(np.concatenate(verts), codes), **kw))
 
 
 def plot_world(ax, world) -> None:
@@ -114,8 +127,7 @@ def plot_result(world, result, path: Path) -> None:
         zone = box(*world.bounds).difference(inner).union(
             world.obstacle_region.buffer(world.clearance))
         for p in polygons_of(zone):
-            x, y = p.exterior.xy
-            ax.fill(x, y, color="0.8", alpha=0.6, lw=0, zorder=2)
+            fill_polygon(ax, p, color="0.8", alpha=0.6, lw=0, zorder=2)
         ax.plot([], [], color="0.8", lw=6, label=f"margin zone ({world.clearance:.2f} m)")
     for k, c in enumerate(result.cell_polygons):
         v = np.vstack([c, c[:1]])

@@ -1,0 +1,262 @@
+"""Sweeps: suite validation, rows and CSV, a killed sweep resumed, the same rows on Dask."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from factory import WORLDS_DIR
+
+from hybridplan.cli import main
+from hybridplan.sweep import SuiteError, load_suite, read_rows, run_case, run_sweep
+
+SMALL = f"""
+name: small
+worlds:
+  - file: {WORLDS_DIR / "sparse.yaml"}
+  - file: {WORLDS_DIR / "narrow_passage.yaml"}
+  - generator: random
+    seeds: 0..1
+    n_obstacles: 6
+methods: [pwb, pwl]
+grid: {{route: graph, track: false, curvature_limit: false}}
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "suite.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def _key(r) -> tuple:
+    v = r.get("path_length")
+    return r["case_id"], r["status"], None if v in (None, "") else round(float(v), 6)
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """The small suite run once locally with two workers: (suite path, out dir, exit status)."""
+    d = tmp_path_factory.mktemp("small")
+    suite = _write(d, SMALL)
+    out = d / "out"
+    return suite, out, run_sweep(suite, out, workers=2, progress=False)
+
+
+BAD = [
+    ("worlds: []\n", "key 'worlds'"),
+    ("worlds: [{file: nowhere.yaml}]\n", "key 'worlds[0].file'"),
+    ("worlds: [{generator: random, seeds: 0-49}]\n", "key 'worlds[0].seeds'"),
+    ("worlds: [{generator: random, seeds: [0], obstacles: 3}]\n", "key 'worlds[0].obstacles'"),
+    ("worlds: [{generator: random, seeds: [0], n_obstacles: 2.5}]\n",
+     "key 'worlds[0].n_obstacles'"),
+    ("worlds: [{generator: maze, seeds: [0]}]\n", "key 'worlds[0].generator'"),
+    ("worlds: [{generator: random, seeds: [0]}]\nmethods: [pwc]\n", "key 'methods[0]'"),
+    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {route: rrt}\n", "key 'grid.route'"),
+    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {margin: -1}\n", "key 'grid.margin'"),
+    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {lamda: 3}\n", "key 'grid.lamda'"),
+    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {track: yes please}\n",
+     "key 'grid.track'"),
+    ("worlds: [{generator: random, seeds: [0]}]\nworlds: []\n", "duplicate key"),
+    ("worlds: [{generator: random, seeds: [0]}\n", "malformed YAML at line"),
+    ("- just a list\n", "expected a mapping"),
+    ("worlds: [{generator: random, seeds: [0]}]\nmethod: pwb\n", "key 'method'"),
+]
+
+
+@pytest.mark.parametrize(("text", "where"), BAD, ids=[w for _, w in BAD])
+def test_invalid_suite_exits_2_naming_the_key(tmp_path, capsys, text, where):
+    suite = _write(tmp_path, text)
+    with pytest.raises(SuiteError, match="Suite|suite|key|YAML|mapping") as e:
+        load_suite(suite)
+    assert where in str(e.value) and str(suite) in str(e.value)
+    out = tmp_path / "out"
+    assert main(["sweep", str(suite), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("hybridplan: error: ") and where in err
+    assert not out.exists()  # nothing written
+
+
+def test_invalid_suite_through_the_command_has_no_traceback(tmp_path):
+    suite = _write(tmp_path, "worlds: [{generator: random, seeds: [0]}]\ngrid: {kind: hex}\n")
+    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stderr
+    assert "Traceback" not in p.stderr and "key 'grid.kind'" in p.stderr
+    assert len(p.stderr.strip().splitlines()) == 1
+
+
+def test_bad_workers_exits_2(tmp_path, capsys):
+    suite = _write(tmp_path, SMALL)
+    assert main(["sweep", str(suite), "--out", str(tmp_path / "o"), "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
+
+
+def test_suite_expansion_and_stable_ids(tmp_path):
+    cases = load_suite(_write(tmp_path, SMALL))
+    assert len(cases) == 8 and len({c.case_id for c in cases}) == 8
+    # the same content gives the same ids, whatever the key order and spelling of the grid
+    again = load_suite(_write(tmp_path, SMALL.replace(
+        "{route: graph, track: false, curvature_limit: false}",
+        "{curvature_limit: [false], track: false, route: graph, seed: 0}"), "b.yaml"))
+    assert [c.case_id for c in again] == [c.case_id for c in cases]
+    assert {c.world for c in cases} == {"sparse", "narrow_passage", "random-0", "random-1"}
+
+
+def test_small_sweep_writes_rows_csv_and_figure(small, capsys):
+    suite, out, status = small
+    assert status == 0
+    rows = read_rows(out / "rows.jsonl")
+    ids = [c.case_id for c in load_suite(suite)]
+    assert sorted(r["case_id"] for r in rows) == sorted(ids)
+    assert all(r["status"] == "ok" for r in rows), [r["message"] for r in rows]
+    table = _csv(out / "results.csv")
+    assert [r["case_id"] for r in table] == ids  # suite order
+    for col in ("world", "method", "route", "margin", "lambda", "status", "message",
+                "path_length", "n_variables", "n_constraints", "time_smooth", "time_total"):
+        assert col in table[0], col
+    assert all(float(r["path_length"]) > 0 and float(r["time_smooth"]) > 0 for r in table)
+    assert (out / "sweep.png").stat().st_size > 10_000
+    # a rerun runs nothing and leaves the rows as they were
+    before = (out / "rows.jsonl").read_bytes()
+    assert run_sweep(suite, out, workers=2, progress=False) == 0
+    assert (out / "rows.jsonl").read_bytes() == before
+    assert "8 cases (0 run now, 8 from an earlier run)" in capsys.readouterr().out
+
+
+def test_run_case_is_a_pure_function_of_the_case(small):
+    case = load_suite(small[0])[0]
+    a, b = run_case(case), run_case(case)
+    drop = lambda r: {k: v for k, v in r.items()  # noqa: E731
+                      if not k.startswith("time_") and not k.endswith("_time")}
+    assert drop(a) == drop(b) and a["status"] == "ok"
+
+
+def test_failing_case_becomes_an_error_row(tmp_path):
+    # start and goal cannot keep 3 m from the bounds in the 3 m wide start band
+    suite = _write(tmp_path, SMALL.replace("n_obstacles: 6", "n_obstacles: 6\n    margin: 3.0\n"
+                                           "    max_attempts: 2").replace("0..1", "[0]"))
+    out = tmp_path / "out"
+    assert run_sweep(suite, out, workers=1, progress=False) == 1  # finished, with an error
+    rows = {r["world"] + r["method"]: r for r in _csv(out / "results.csv")}
+    assert len(rows) == 6
+    bad = rows["random-0pwb"]
+    assert bad["status"] == "error" and "WorldError" in bad["message"]
+    assert rows["sparsepwb"]["status"] == "ok"
+
+
+def test_killed_sweep_resumes_with_every_case_once(tmp_path):
+    suite = _write(tmp_path, f"""
+worlds:
+  - generator: random
+    seeds: 0..4
+    n_obstacles: 10
+  - file: {WORLDS_DIR / "sparse.yaml"}
+methods: [pwb, pwl]
+grid: {{route: graph, track: true, margin: [0.2], curvature_limit: false}}
+""")
+    ids = [c.case_id for c in load_suite(suite)]
+    assert len(ids) == 12
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out", str(out),
+           "--workers", "1", "--no-progress"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    p = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)
+    rows = out / "rows.jsonl"
+    t0 = time.monotonic()
+    try:
+        while time.monotonic() - t0 < 60 and p.poll() is None:
+            if rows.exists() and rows.read_bytes().count(b"\n") >= 3:
+                break
+            time.sleep(0.01)
+    finally:
+        os.killpg(p.pid, signal.SIGKILL)  # the sweep, its fork server and its worker
+        p.wait(timeout=30)
+    n_killed = rows.read_bytes().count(b"\n")
+    assert 3 <= n_killed < len(ids), "the sweep was not killed mid-run"
+    with open(rows, "ab") as f:  # and as if the kill had cut a row in half
+        f.write(b'{"case_id": "' + ids[-1].encode() + b'", "sta')
+    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert f"({len(ids) - n_killed} run now, {n_killed} from an earlier run)" in r.stdout
+    lines = rows.read_bytes().splitlines()
+    got = [json.loads(line)["case_id"] for line in lines]  # every line whole
+    assert sorted(got) == sorted(ids)
+    assert sorted(r["case_id"] for r in _csv(out / "results.csv")) == sorted(ids)
+
+
+def test_dask_local_cluster_gives_the_same_rows(small, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    suite, out, _ = small
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  host="127.0.0.1", dashboard_address=":0") as cluster:
+        out2 = tmp_path / "dask"
+        assert run_sweep(suite, out2, dask_address=cluster.scheduler_address,
+                         progress=False) == 0
+    local = {_key(r) for r in _csv(out / "results.csv")}
+    remote = {_key(r) for r in _csv(out2 / "results.csv")}
+    assert remote == local and len(remote) == 8
+
+
+def test_dask_unreachable_scheduler_exits_2(tmp_path, capsys):
+    dask = pytest.importorskip("dask")
+    pytest.importorskip("distributed")
+    suite = _write(tmp_path, SMALL)
+    with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
+        assert main(["sweep", str(suite), "--out", str(tmp_path / "o"),
+                     "--dask", "tcp://127.0.0.1:9"]) == 2
+    assert "cannot connect" in capsys.readouterr().err
+
+
+CRASHY = '''
+import os
+import sys
+
+from hybridplan import sweep
+
+
+def run_case(case):
+    if case.world == "random-1" and case.method == "pwl":
+        os._exit(7)  # as a segfault in a native library would end the worker
+    return sweep.run_case(case)
+
+
+if __name__ == "__main__":
+    sweep.run_case = run_case  # the pool submits the module's run_case
+    sys.exit(sweep.run_sweep(sys.argv[1], sys.argv[2], workers=2, progress=False))
+'''
+
+
+def test_a_case_that_kills_its_worker_is_an_error_row_and_the_rest_run(tmp_path):
+    (tmp_path / "crashy.py").write_text(CRASHY)
+    suite = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(tmp_path)}
+    p = subprocess.run([sys.executable, "-m", "crashy", str(suite), str(out)], env=env,
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert p.returncode == 1, p.stderr  # finished, with one error row
+    rows = {(r["world"], r["method"]): r for r in _csv(out / "results.csv")}
+    assert len(rows) == 8
+    bad = rows.pop(("random-1", "pwl"))
+    assert bad["status"] == "error" and "worker process died" in bad["message"]
+    assert all(r["status"] == "ok" for r in rows.values())
+
+
+def test_suite_yaml_aliases_and_huge_ranges_are_refused(tmp_path):
+    with pytest.raises(SuiteError, match="aliases"):
+        load_suite(_write(tmp_path, "a: &x [1, 2]\nworlds: *x\n"))
+    with pytest.raises(SuiteError, match="worlds\\[0\\].seeds"):
+        load_suite(_write(tmp_path, "worlds: [{generator: random, seeds: 0..999999999}]\n"))
