@@ -200,12 +200,7 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
 
     pv, pe, pi = paper_counts(used, prob.seg)
     metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
-    if method == "pwb-nl":
-        from .smoothing.nonlinear import solve_pwb_nl
-
-        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0)
-        metrics.update(info)
-    elif curvature_limit and curve.max_curvature > kmax * curvature_factor:
+    if curvature_limit and curve.max_curvature > kmax * curvature_factor:
         from .smoothing.curvature import limit_curvature
 
         t1 = time.perf_counter()
@@ -221,6 +216,11 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
             metrics["curvature_limited"] = False
             if out.where is not None:
                 metrics["curvature_blocked_at"] = list(out.where)
+    if method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's path
+        from .smoothing.nonlinear import solve_pwb_nl
+
+        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
+        metrics.update(info)
     clock.lap("smooth", t)
     return curve, "ok"
 

@@ -59,7 +59,7 @@ def solve_pwl_nl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, warm: 
 
 
 def solve_pwb_nl(prob: PWBProblem, warm: BezierCurve, lam: float = 10.0 / 11.0,
-                 kappa_ref: float = 2.0, maxiter: int = 40) -> tuple[BezierCurve, dict]:
+                 kappa_ref: float = 2.0, maxiter: int = 100) -> tuple[BezierCurve, dict]:
     """The paper's ideal PWB objective under the QP's constraints (SLSQP, numeric gradient)."""
     from scipy.optimize import minimize
 
