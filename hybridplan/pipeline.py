@@ -50,12 +50,14 @@ def _check_options(method: str, route: str, lam: float | None) -> None:
 
 
 def _blocking_place(world: World, kind: str) -> str:
-    """Where the exact free space route gets narrower than the required clearance."""
-    from .routing.graph import cell_components, graph_route
+    """The bottleneck between start and goal: the widest possible passage (a maximin path over
+    the exact free space's cells, by the room on their shared edges) and where it is narrowest.
+    """
+    from .routing.graph import cell_components
 
     r = world.clearance
     try:
-        dec0 = decompose(world, kind, 0.0)
+        dec0 = decompose(world, "triangular", 0.0)
     except DecompositionError:
         return "the free space is empty"
     s, g = dec0.locate(world.start.xy), dec0.locate(world.goal.xy)
@@ -64,27 +66,35 @@ def _blocking_place(world: World, kind: str) -> str:
     comp = cell_components(dec0)
     if comp[s] != comp[g]:
         return "start and goal lie in disconnected parts of the free space (no gap at all)"
-    _, pts = graph_route(dec0, world.start.xy, world.goal.xy, s, g, spacing=0.25)
-    dense = np.concatenate([np.linspace(a, b, max(2, int(np.linalg.norm(b - a) / 0.02)))
-                            for a, b in zip(pts[:-1], pts[1:], strict=True)])
-    d = world.distance_to_obstacles(dense)
-    k = int(np.argmin(d))
-    p = dense[k]
-    c = dec0.locate(p)
-    widest = d[k]
-    if c is not None:  # the most room any point of that cell has
-        from shapely.geometry import Polygon
+    t = np.linspace(0.0, 1.0, 21)[:, None]
+    edges = []
+    for i, j in dec0.adjacency:
+        e = dec0.shared_edge(i, j)
+        pts = e[0] + t * (e[1] - e[0])
+        d = world.distance_to_obstacles(pts)
+        k = int(np.argmax(d))
+        edges.append((float(d[k]), i, j, pts[k]))
+    edges.sort(key=lambda x: -x[0])
+    parent = list(range(len(dec0.cells)))
 
-        cell = Polygon(dec0.cells[c].vertices)
-        xs = np.linspace(*cell.bounds[0::2], 25)
-        ys = np.linspace(*cell.bounds[1::2], 25)
-        X, Y = np.meshgrid(xs, ys)
-        grid = np.column_stack([X.ravel(), Y.ravel()])
-        inside = np.array([dec0.cells[c].contains(q) for q in grid])
-        if inside.any():
-            widest = float(world.distance_to_obstacles(grid[inside]).max())
-    return (f"the free space narrows near ({p[0]:.2f}, {p[1]:.2f}) m to a gap of about "
-            f"{2 * widest:.2f} m, narrower than 2 x (safety_margin + robot size) = {2 * r:.2f} m")
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for room, i, j, p in edges:  # Kruskal on descending room: the last edge joining s and g
+        parent[find(i)] = find(j)
+        if find(s) == find(g):
+            if room >= r:
+                return (f"the widest passage from start to goal, near ({p[0]:.2f}, {p[1]:.2f}) m,"
+                        f" is about {2 * room:.2f} m wide, barely wider than 2 x (safety_margin"
+                        f" + robot size) = {2 * r:.2f} m: the conservative erosion (obstacle "
+                        f"corners grown by a 12-gon, up to 3.5 % more than the margin) closes it")
+            return (f"the widest passage from start to goal narrows near ({p[0]:.2f}, {p[1]:.2f}) m "
+                    f"to a gap of about {2 * room:.2f} m, narrower than 2 x (safety_margin + "
+                    f"robot size) = {2 * r:.2f} m")
+    return "no passage found"
 
 
 def _prepare(world: World, kind: str, clock: _Clock):
