@@ -66,8 +66,9 @@ class PWBProblem:
     qp : QProblem
     seg : numpy.ndarray
         ``(S,)`` corridor position of each segment.
-    T, t0 : scipy.sparse matrix, numpy.ndarray
-        All control points as ``p = T x + t0`` (``p`` is ``(S, 3, 2)`` flattened).
+    T, t0 : numpy.ndarray or scipy.sparse matrix, numpy.ndarray
+        All control points as ``p = T x + t0`` (``p`` is ``(S, 3, 2)`` flattened); ``T`` is
+        dense for small problems.
     n_slack : int
         Number of trailing slack variables (curvature variant).
     heading : tuple of bool
@@ -76,7 +77,7 @@ class PWBProblem:
 
     qp: QProblem
     seg: np.ndarray
-    T: sp.csr_matrix
+    T: np.ndarray | sp.csr_matrix
     t0: np.ndarray
     n_slack: int = 0
     heading: tuple[bool, bool] = (False, False)
@@ -97,11 +98,57 @@ class PWBProblem:
         return lsqr(self.T, np.asarray(P, float).reshape(-1) - self.t0, atol=1e-14, btol=1e-14)[0]
 
 
+#: Up to this many segments the QP is assembled with dense NumPy arrays (then stored sparse):
+#: scipy.sparse's per-call overhead dominated the build of small problems (1.5 ms against
+#: 0.2 ms for the bundled worlds); beyond it the sparse products keep memory linear.
+DENSE_BUILD_MAX_SEGMENTS = 150
+
+
+class _Ops:
+    """The few matrix operations of the assembly, dense (small problems) or sparse."""
+
+    def __init__(self, dense: bool):
+        self.dense = dense
+
+    def coo(self, v, r, c, shape):
+        if self.dense:
+            M = np.zeros(shape)
+            np.add.at(M, (np.asarray(r, int), np.asarray(c, int)), np.asarray(v, float))
+            return M
+        return sp.csr_matrix((v, (r, c)), shape=shape)
+
+    def eye(self, n: int):
+        return np.eye(n) if self.dense else sp.identity(n, format="csr")
+
+    def kron(self, a, b):
+        if self.dense:
+            return np.kron(np.asarray(a), np.asarray(b))
+        return sp.kron(a, b, format="csr")
+
+    def diag(self, v):
+        return np.diag(v) if self.dense else sp.diags(v, format="csr")
+
+    def block_diag(self, blocks):
+        if self.dense:
+            from scipy.linalg import block_diag
+
+            return block_diag(*blocks)
+        return sp.block_diag(blocks, format="csr")
+
+    def vstack(self, blocks):
+        if self.dense:
+            return np.vstack([np.atleast_2d(np.asarray(b)) for b in blocks])
+        return sp.vstack(blocks).tocsc()
+
+    def sparse(self, M):
+        return sp.csc_matrix(M)
+
+
 def _unit(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw), np.sin(yaw)])
 
 
-def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: int):
+def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: int, ops: _Ops):
     """``T``, ``t0`` with all control points ``p = T x + t0`` (x: free Q's, then s_a, s_b)."""
     # Q_i = MQ x + q0
     free = np.ones(S, dtype=bool)
@@ -132,7 +179,7 @@ def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: 
         c.append(np.array([i_sb, i_sb]))
         v.append(-w)
         q0[2 * S - 2 :] = goal
-    MQ = sp.csr_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(2 * S, n))
+    MQ = ops.coo(np.concatenate(v), np.concatenate(r), np.concatenate(c), (2 * S, n))
     # control points from Q: P1^i = Q_i; P0^i = (Q_{i-1} + Q_i)/2, P2^i = (Q_i + Q_{i+1})/2
     i = np.arange(S)
     rows, cols, vals = [], [], []
@@ -150,12 +197,11 @@ def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: 
     first = i[:-1]
     put(6 * first + 4, first, 0.5)  # P2 of segments 0..S-2
     put(6 * first + 4, first + 1, 0.5)
-    A = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(6 * S, 2 * S))
+    A = ops.coo(np.concatenate(vals), np.concatenate(rows), np.concatenate(cols), (6 * S, 2 * S))
     t_fixed = np.zeros(6 * S)
     t_fixed[0:2] = start
     t_fixed[6 * S - 2 :] = goal
-    return (A @ MQ).tocsr(), A @ q0 + t_fixed, i_sa, i_sb
+    return A @ MQ, A @ q0 + t_fixed, i_sa, i_sb
 
 
 def build_pwb(
@@ -201,19 +247,20 @@ def build_pwb(
     n_free = 2 * (S - int(hs) - int(hg))
     n_cv = S if curvature is not None else 0
     n = n_free + int(hs) + int(hg) + 2 * n_cv
-    T, t0, i_sa, i_sb = _point_map(S, start, goal, hs, hg, start_yaw, goal_yaw, n)
+    ops = _Ops(S <= DENSE_BUILD_MAX_SEGMENTS)
+    T, t0, i_sa, i_sb = _point_map(S, start, goal, hs, hg, start_yaw, goal_yaw, n, ops)
     i_ell = n_free + int(hs) + int(hg)
     i_sl = i_ell + n_cv
 
     # objective: p' Wbig p with Wbig = I_S (x) (W + lam WL) (x) I_2
     Wseg = np.kron(_W + lam * _WL, np.eye(2))
-    Wbig = sp.kron(sp.identity(S, format="csr"), sp.csr_matrix(Wseg), format="csr")
+    Wbig = ops.kron(ops.eye(S), Wseg)
     TW = T.T @ Wbig
-    P = (2.0 * (TW @ T)).tocsc()
+    P = 2.0 * (TW @ T)
     q = 2.0 * (TW @ t0)
     n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
-        P = P + sp.diags(np.r_[np.zeros(n - n_aux), np.full(n_aux, 1e-9)])
+        P = P + ops.diag(np.r_[np.zeros(n - n_aux), np.full(n_aux, 1e-9)])
     if n_cv:
         q[i_sl:] = float(curvature.get("penalty", 1e4))
 
@@ -237,14 +284,13 @@ def build_pwb(
     Hs = np.concatenate(blocks_H)
     pt = np.concatenate(blocks_pt)
     m = len(Hs)
-    G = sp.csr_matrix((Hs.reshape(-1), (np.repeat(np.arange(m), 2),
-                                        np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1))),
-                      shape=(m, 6 * S))
+    G = ops.coo(Hs.reshape(-1), np.repeat(np.arange(m), 2),
+                np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1), (m, 6 * S))
     C_blocks = [G @ T]
     lo = [np.full(m, -np.inf)]
     hi = [np.concatenate(blocks_b) - G @ t0]
 
-    e = sp.identity(n, format="csr")
+    e = ops.eye(n)
     if hs:
         C_blocks.append(e[i_sa])
         lo.append([heading_min])
@@ -263,10 +309,10 @@ def build_pwb(
         M = np.column_stack([np.cos(ang), np.sin(ang)])
         lin = 2.0 * kap * np.cos(np.pi / sides)  # inscribed polygon of the radius-R disc
         # legs a = P1 - P0, b = P2 - P1 and b - a as maps of p
-        eye2 = sp.identity(2, format="csr")
-        La = sp.kron(sp.identity(S), sp.kron(sp.csr_matrix([[-1.0, 1.0, 0.0]]), eye2), format="csr")
-        Lb = sp.kron(sp.identity(S), sp.kron(sp.csr_matrix([[0.0, -1.0, 1.0]]), eye2), format="csr")
-        Dm = sp.block_diag([d[None, :] for d in D], format="csr")  # (S, 2S)
+        eye2 = np.eye(2)
+        La = ops.kron(ops.eye(S), np.kron([[-1.0, 1.0, 0.0]], eye2))
+        Lb = ops.kron(ops.eye(S), np.kron([[0.0, -1.0, 1.0]], eye2))
+        Dm = ops.block_diag([d[None, :] for d in D])  # (S, 2S)
         sel_ell = e[i_ell : i_ell + S]
         sel_sl = e[i_sl : i_sl + S]
         for L in (La, Lb):  # d . leg - l >= 0
@@ -274,22 +320,24 @@ def build_pwb(
             C_blocks.append(DL @ T - sel_ell)
             lo.append(-(DL @ t0))
             hi.append(np.full(S, np.inf))
-        Mb = sp.kron(sp.identity(S), sp.csr_matrix(M), format="csr")  # (sides S, 2S)
+        Mb = ops.kron(ops.eye(S), M)  # (sides S, 2S)
         MB = Mb @ (Lb - La)
-        rep = sp.kron(sp.identity(S), np.ones((sides, 1)), format="csr")  # segment of each row
-        C_blocks.append(MB @ T - rep @ sp.diags(lin * 2.0 * ell0) @ sel_ell - rep @ sel_sl)
+        rep = ops.kron(ops.eye(S), np.ones((sides, 1)))  # segment of each row
+        C_blocks.append(MB @ T - rep @ ops.diag(lin * 2.0 * ell0) @ sel_ell - rep @ sel_sl)
         lo.append(np.full(sides * S, -np.inf))
         hi.append(-(rep @ (lin * ell0**2)) - MB @ t0)
         C_blocks.append(sel_sl)  # slack >= 0
         lo.append(np.zeros(S))
         hi.append(np.full(S, np.inf))
 
-    C = sp.vstack(C_blocks).tocsc()
+    C = ops.sparse(ops.vstack(C_blocks))
+    P = ops.sparse(P)
     qp = QProblem(P=P, q=q, A=sp.csc_matrix((0, n)), b=np.zeros(0), C=C,
                   l=np.concatenate([np.asarray(v, float) for v in lo]),
                   u=np.concatenate([np.asarray(v, float) for v in hi]),
                   build_time=time.perf_counter() - t_start)
-    return PWBProblem(qp=qp, seg=seg, T=T, t0=t0, n_slack=n_cv, heading=(hs, hg))
+    return PWBProblem(qp=qp, seg=seg, T=T, t0=np.asarray(t0).ravel(),
+                      n_slack=n_cv, heading=(hs, hg))
 
 
 def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:
