@@ -123,11 +123,10 @@ def region_corridor(world: World, points: np.ndarray, r: float,
     to that length along the heading, so that the first (last) leg can follow it.
 
     Returns the corridor (one region per straight piece) and the end points of the pieces, or
-    None when a region cannot be built (e.g. ``r == 0``: no direction to separate a
-    touching obstacle), in which case the caller keeps the cell corridor.
+    None when a region cannot be built (a piece touching an obstacle: no direction separates
+    them), in which case the caller keeps the cell corridor.
     """
-    if r <= 0:
-        return None
+    r = max(r, 1e-6)  # with no margin, keep a micrometre so that every normal is defined
     route = shortcut(world, points, r, extra)
     tree = shapely.STRtree([Polygon(o) for o in world.obstacles]) if world.obstacles else None
     H, b = [], []
