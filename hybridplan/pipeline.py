@@ -182,7 +182,8 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
     kmax = world.robot.kappa_max
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
-        for hmin in (1.0 / kmax, 0.25 / kmax, 0.0):
+        # never 0: a zero-length heading leg would leave the pose in another direction
+        for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
             prob = build_pwb(used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw,
                              heading_min=hmin)
             sol, curve = solve_pwb(prob)
@@ -273,6 +274,13 @@ def _finish(world: World, method: str, curve, dec, cells, route, clock: _Clock, 
         return Result("error", f"independent check failed: clearance {chk['min_clearance']:.4f} m "
                       f"< {world.clearance:.4f} m (a bug: please report)", method, None, cells,
                       polys, route, metrics, options=options, world=world.name)
+    if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
+        bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
+        if bad:
+            return Result("error", f"independent check failed: the {bad[0]} heading is off by "
+                          f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
+                          method, None, cells, polys, route, metrics, options=options,
+                          world=world.name)
     res = Result("ok", "verified path", method, curve, cells, polys, route, metrics,
                  options=options, world=world.name)
     if track:

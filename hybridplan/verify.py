@@ -19,6 +19,23 @@ def sample_density(curve, spacing: float = 0.01) -> int:
     return int(np.clip(np.ceil(per), 8, 400))
 
 
+def _end_tangent(curve, at_start: bool) -> np.ndarray:
+    """Direction in which the curve leaves its start (or reaches its end).
+
+    For a quadratic Bezier whose first leg ``P1 - P0`` has (numerically) zero length the
+    tangent at ``t = 0`` vanishes and the limit direction is the second leg's; a polyline's is
+    its first (last) piece's.
+    """
+    if hasattr(curve, "control_points"):
+        P = curve.control_points[0] if at_start else curve.control_points[-1][::-1]
+        a, b = P[1] - P[0], P[2] - P[1]
+        scale = 1e-9 * (1.0 + np.abs(P).max())
+        t = a if np.linalg.norm(a) > scale else b
+        return t if at_start else -t
+    pts = curve.points
+    return pts[1] - pts[0] if at_start else pts[-1] - pts[-2]
+
+
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
 
@@ -43,9 +60,7 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         if pose.yaw is None:
             out[f"{key}_heading_error"] = None
             continue
-        t = curve(np.array([s]), 1)[0]
-        if np.linalg.norm(t) < 1e-12:  # zero-length leg: the heading of the next sample
-            t = pts[1] - pts[0] if key == "start" else pts[-1] - pts[-2]
+        t = _end_tangent(curve, key == "start")
         ang = np.arctan2(t[1], t[0])
         out[f"{key}_heading_error"] = float(abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi))
     return out

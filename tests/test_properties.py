@@ -32,9 +32,9 @@ def test_ok_means_safe_and_continuous(seed, n, margin, radius, lam, method):
     from shapely.geometry import box
 
     w = world_from_dict(random_world(seed, n_obstacles=n, margin=margin, robot_radius=radius, lam=lam))
-    res = solve(w, method=method, route="graph", track=False)
+    res = solve(w, method=method, route="graph", track=True)
     if res.status != "ok":
-        assert res.status == "infeasible" and "near (" in res.message or "cell" in res.message
+        assert res.status == "infeasible" and ("near (" in res.message or "cell" in res.message)
         return
     pts = res.curve.sample(300)
     d = shapely.distance(shapely.points(pts), box(*w.bounds).exterior)
@@ -46,3 +46,14 @@ def test_ok_means_safe_and_continuous(seed, n, margin, radius, lam, method):
     if method == "pwb":
         c0, c1 = res.curve.continuity_residuals()
         assert c0 < 1e-7 and c1 < 1e-6
+        # headings: the first/last leg leaves/reaches the pose along its yaw (limit tangent)
+        P = res.curve.control_points
+        for pose, a, b in ((w.start, P[0, 1] - P[0, 0], P[0, 2] - P[0, 1]),
+                           (w.goal, P[-1, 2] - P[-1, 1], P[-1, 1] - P[-1, 0])):
+            if pose.yaw is None:
+                continue
+            t = a if np.linalg.norm(a) > 1e-9 else b
+            err = np.remainder(np.arctan2(t[1], t[0]) - pose.yaw + np.pi, 2 * np.pi) - np.pi
+            assert abs(err) < 1e-4
+    v = np.asarray(res.trajectory.v)
+    assert v.max() <= w.robot.max_speed * (1 + 1e-4)

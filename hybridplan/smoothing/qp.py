@@ -18,12 +18,21 @@ import scipy.sparse as sp
 
 from ..errors import SmoothingError
 
-__all__ = ["QProblem", "QSolution", "solve_qp", "lp_feasible", "DENSE_MAX_VARIABLES"]
+__all__ = ["QProblem", "QSolution", "solve_qp", "lp_feasible", "DENSE_MAX_VARIABLES",
+           "PROXSUITE_MAX_VARIABLES"]
 
 #: Up to this many variables the dense ProxSuite backend is used. Measured on the PWB QPs of the
 #: bundled worlds (48 to 72 variables, 195 to 334 rows, 2 cores, one thread): sparse 1.4 to
 #: 3.0 ms against dense 1.9 to 4.0 ms, so "auto" always picks sparse; "dense" stays available.
 DENSE_MAX_VARIABLES = 0
+
+#: Above this many variables "auto" solves with Clarabel first. Measured on the cell-corridor
+#: PWB QPs (scripts/bench.py): at 410 variables ProxSuite sparse took 531 ms against Clarabel's
+#: 6.4 ms, at 4130 variables 7.1 s against 71 ms, and at 41 000 ProxSuite did not finish in
+#: 120 s (Clarabel 0.84 s); on large feasible problems ProxSuite also answered
+#: PRIMAL_INFEASIBLE. Below it (the region corridors: 38 to 72 variables) ProxSuite sparse
+#: solves in 1.4 to 2.9 ms.
+PROXSUITE_MAX_VARIABLES = 200
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,7 +149,8 @@ def _clarabel(prob: QProblem):
         cones.append(clarabel.NonnegativeConeT(n_nn))
     s = clarabel.DefaultSettings()
     s.verbose = False
-    s.tol_gap_abs = s.tol_gap_rel = s.tol_feas = 1e-10
+    s.tol_gap_abs = s.tol_gap_rel = 1e-9  # a relative gap: the objective grows with the size
+    s.tol_feas = 1e-10
     solver = clarabel.DefaultSolver(sp.triu(prob.P).tocsc(), prob.q, Aall, ball, cones, s)
     sol = solver.solve()
     ok = str(sol.status) in ("Solved", "AlmostSolved", "SolverStatus.Solved")
@@ -174,7 +184,7 @@ def _set_threads() -> None:
 
 def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
              tol: float = 1e-7, backend: str = "auto") -> QSolution:
-    """Solve ``prob`` with ProxSuite and verify the answer.
+    """Solve ``prob`` and verify the answer (residuals checked here, never the solver's word).
 
     Parameters
     ----------
@@ -182,45 +192,57 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
     eps : float
         ProxSuite ``eps_abs`` (its default 1e-5 is lax).
     x0 : numpy.ndarray, optional
-        Warm start.
+        Warm start (ProxSuite).
     tol : float
         Largest residual accepted in the independent check.
     backend : {"auto", "dense", "sparse", "clarabel"}
-        "auto" picks dense ProxSuite up to :data:`DENSE_MAX_VARIABLES` variables, else sparse.
+        "auto": ProxSuite (sparse, see :data:`DENSE_MAX_VARIABLES`) up to
+        :data:`PROXSUITE_MAX_VARIABLES` variables, Clarabel above, the other as fallback;
+        "dense"/"sparse": that ProxSuite backend, Clarabel as fallback; "clarabel": only it.
+
+    Returns
+    -------
+    QSolution
+        ``found`` only for a verified optimum; ``status "infeasible"`` only when an LP (HiGHS)
+        confirms that no point satisfies the constraints (or a bound has ``l > u``).
     """
     _set_threads()
     t0 = time.perf_counter()
     tried: dict[str, str] = {}
-    order = {
-        "auto": ["dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"],
-        "dense": ["dense"],
-        "sparse": ["sparse"],
-        "clarabel": [],
-    }
-    if backend not in order:
+    if backend not in ("auto", "dense", "sparse", "clarabel"):
         raise SmoothingError(f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel")
-    for which in order[backend]:
+    if prob.n_in and np.any(prob.l > prob.u + tol):  # trivially infeasible rows
+        return QSolution(False, "infeasible", None, "bounds", time.perf_counter() - t0, 0,
+                         {"tried": {"bounds": "l > u"}})
+    prox = "dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"
+    if backend == "auto":
+        order = [prox, "clarabel"] if prob.n <= PROXSUITE_MAX_VARIABLES else ["clarabel", prox]
+    elif backend == "clarabel":
+        order = ["clarabel"]
+    else:  # an explicit ProxSuite backend, with Clarabel as the fallback
+        order = [backend, "clarabel"]
+    confirmed_feasible = False
+    for k, which in enumerate(order):
+        if k > 0 and not confirmed_feasible:  # the first backend failed: is there any point?
+            if not lp_feasible(prob):
+                return QSolution(False, "infeasible", None, "highs-lp",
+                                 time.perf_counter() - t0, 0, {"tried": tried})
+            confirmed_feasible = True
         try:
-            ok, x, it, st = _proxsuite(prob, eps, x0, dense=which == "dense")
-        except Exception as e:  # noqa: BLE001 - ProxSuite raises plain RuntimeError/ValueError
-            raise SmoothingError(f"ProxSuite failed: {e}") from e
-        tried[f"proxsuite-{which}"] = st
-        x = _snap(x)
-        if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
-            return QSolution(True, "solved", x, f"proxsuite-{which}", time.perf_counter() - t0,
-                             it, {"tried": tried})
-    # ProxSuite did not deliver a verified optimum: ask an LP whether any point exists.
-    if backend != "clarabel" and not lp_feasible(prob):
-        return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0,
-                         0, {"tried": tried})
-    try:
-        ok, x, it, st = _clarabel(prob)
-    except Exception as e:  # noqa: BLE001
-        raise SmoothingError(f"Clarabel failed: {e}") from e
-    tried["clarabel"] = st
-    x = _snap(x) if x is not None else None
-    if ok and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
-        return QSolution(True, "solved", x, "clarabel", time.perf_counter() - t0, it,
+            if which == "clarabel":
+                ok, x, it, st = _clarabel(prob)
+            else:
+                ok, x, it, st = _proxsuite(prob, eps, x0, dense=which == "dense")
+        except Exception as e:  # noqa: BLE001 - the backends raise plain RuntimeError/ValueError
+            raise SmoothingError(f"{which} failed: {e}") from e
+        name = "clarabel" if which == "clarabel" else f"proxsuite-{which}"
+        tried[name] = st
+        if x is not None:
+            x = _snap(x)
+        if ok and x is not None and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
+            return QSolution(True, "solved", x, name, time.perf_counter() - t0, it,
+                             {"tried": tried})
+    if not confirmed_feasible and not lp_feasible(prob):
+        return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0, 0,
                          {"tried": tried})
-    status = "failed" if backend != "clarabel" or lp_feasible(prob) else "infeasible"
-    return QSolution(False, status, None, "none", time.perf_counter() - t0, 0, {"tried": tried})
+    return QSolution(False, "failed", None, "none", time.perf_counter() - t0, 0, {"tried": tried})
