@@ -414,27 +414,57 @@ def solve(
             return Result("infeasible", str(e), method, route=pts, metrics=metrics,
                           options=options, world=world.name)
     clock.lap("route", t)
-    fallback = route == "ompl" and curvature_limit and method == "pwb"
+    fallback = curvature_limit and method == "pwb"
     res = _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit,
                       track and not fallback, clock, metrics, options)
     if fallback and res.ok and res.metrics.get("curvature_limited") is False:
-        # the OMPL route's cells admit no curvature-bounded path (e.g. a hairpin at a pose):
-        # try the graph route's cells between the lead points before giving up
-        from .routing.cells import route_to_cells
-        from .routing.graph import graph_route
-
-        _, gpts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in))
-        gpts = np.vstack([world.start.xy, gpts, world.goal.xy])
-        alt = _from_cells(world, dec, route_to_cells(dec, gpts), gpts, method, lam,
-                          curvature_limit, False, _Clock(), {}, options)
-        if alt.ok and alt.metrics.get("curvature_limited"):
-            alt.metrics["route_fallback"] = ("graph: the OMPL route's cells admit no path "
-                                             "within the curvature limit")
-            res = alt
+        # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose): try
+        # other cell sequences before giving up, the graph route's (between the lead points)
+        # and a Reeds-Shepp route's (OMPL, minimum turning radius), keeping the first that works
+        res = _curvature_fallbacks(world, dec, res, route, lead_out, lead_in, method, lam,
+                                   options, planner, time_limit, seed, verbose)
     if fallback and track and res.ok:  # drive only the path that is returned
         _drive(world, res, clock)
     if fallback:
         res.metrics["timings"] = clock.total()
+    return res
+
+
+def _curvature_fallbacks(world, dec, res, route, lead_out, lead_in, method, lam, options,
+                         planner, time_limit, seed, verbose):
+    """Other cell sequences for the curvature restriction; returns the first admissible result
+    (with ``route_fallback`` saying which), else ``res`` with the alternatives recorded."""
+    from .routing.cells import route_to_cells
+    from .routing.graph import graph_route
+    from .routing.ompl_route import plan_route
+
+    tried = []
+    candidates = []
+    if route != "graph":
+        candidates.append("graph")
+    candidates.append("reedsshepp")
+    for alt_route in candidates:
+        try:
+            if alt_route == "graph":
+                _, pts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out),
+                                     dec.locate(lead_in))
+                pts = np.vstack([world.start.xy, pts, world.goal.xy])
+            else:
+                rr = plan_route(world, planner="rrtconnect", time_limit=time_limit, seed=seed,
+                                space="reedsshepp", verbose=verbose)
+                pts = rr.points
+            cells = route_to_cells(dec, pts)
+        except (RoutingError, DecompositionError):
+            tried.append(f"{alt_route}: no route")
+            continue
+        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, _Clock(), {},
+                          options)
+        if alt.ok and alt.metrics.get("curvature_limited"):
+            alt.metrics["route_fallback"] = (f"{alt_route}: the {route} route's cells admit no "
+                                             "path within the curvature limit")
+            return alt
+        tried.append(f"{alt_route}: no admissible path either")
+    res.metrics["curvature_alternatives"] = tried
     return res
 
 
