@@ -176,7 +176,11 @@ def _cmd_solve(args) -> int:
     )
     out = Path(args.out)
     text = json.dumps(res.to_dict(), indent=1)
-    write_atomic(out / "result.json", text)
+    try:
+        write_atomic(out / "result.json", text)
+    except OSError as e:
+        _err(f"cannot write {out / 'result.json'}: {e.strerror or e}")
+        return EXIT_INPUT
     plot_path = None
     if not args.no_plot:
         from .plotting.world import plot_result

@@ -371,6 +371,8 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         if len(vals) == 3:
             yaw = math.remainder(vals[2], 2 * math.pi)
         poses[key] = Pose(vals[0], vals[1], yaw)
+    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
+        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
     world = World(
         bounds=(xmin, ymin, xmax, ymax),
         obstacles=tuple(pieces),

@@ -501,3 +501,10 @@ def test_hostile_yaml_is_refused_cleanly(tmp_path, text, needle):
     p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "validate", str(f)],
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "Traceback" not in p.stderr
+
+
+def test_goal_on_the_start_is_refused(tmp_path):
+    f = tmp_path / "same.yaml"
+    f.write_text("bounds: [0, 0, 10, 10]\nstart: [5, 5, 0]\ngoal: [5, 5, 1]\n")
+    with pytest.raises(WorldError, match="goal.*coincides with the start"):
+        load_world(f)
