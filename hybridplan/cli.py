@@ -37,66 +37,140 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
-    p = sub.add_parser("validate", help="load and check a world file", description="Load and "
-                       "check a world file; print a one-line summary. Exit 0 if valid, 2 if not.")
+    p = sub.add_parser(
+        "validate",
+        help="load and check a world file",
+        description="Load and "
+        "check a world file; print a one-line summary. Exit 0 if valid, 2 if not.",
+    )
     _world_arg(p)
 
-    p = sub.add_parser("decompose", help="convex cell decomposition of free space",
-                       description="Decompose free space into convex cells with adjacency.")
+    p = sub.add_parser(
+        "decompose",
+        help="convex cell decomposition of free space",
+        description="Decompose free space into convex cells with adjacency.",
+    )
     _world_arg(p)
-    p.add_argument("--kind", choices=["triangular", "merged"], default="triangular",
-                   help="triangular (constrained Delaunay, the paper's) or merged "
-                        "(Hertel-Mehlhorn, fewer fatter cells); default: %(default)s")
-    p.add_argument("--eroded", action="store_true",
-                   help="decompose the free space eroded by safety_margin + robot size "
-                        "(what the smoother uses) instead of the exact free space")
-    p.add_argument("--plot", metavar="FILE.png", help="draw obstacles, cells, adjacency graph "
-                   "and safe polytopes")
+    p.add_argument(
+        "--kind",
+        choices=["triangular", "merged"],
+        default="triangular",
+        help="triangular (constrained Delaunay, the paper's) or merged "
+        "(Hertel-Mehlhorn, fewer fatter cells); default: %(default)s",
+    )
+    p.add_argument(
+        "--eroded",
+        action="store_true",
+        help="decompose the free space eroded by safety_margin + robot size "
+        "(what the smoother uses) instead of the exact free space",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="draw obstacles, cells, adjacency graph and safe polytopes",
+    )
     p.add_argument("--json", action="store_true", help="print cells and adjacency as JSON")
 
-    p = sub.add_parser("solve", help="plan, smooth, time and drive a path",
-                       description="Plan a coarse route, smooth it inside safe cells, "
-                       "time-parameterise it and drive it with pure pursuit.")
+    p = sub.add_parser(
+        "solve",
+        help="plan, smooth, time and drive a path",
+        description="Plan a coarse route, smooth it inside safe cells, "
+        "time-parameterise it and drive it with pure pursuit.",
+    )
     _world_arg(p)
-    p.add_argument("--method", default="pwb", choices=["pwb", "pwl", "pwb-nl", "pwl-nl"],
-                   help="pwb: the paper's piece-wise Bezier QP (default); pwl: piece-wise linear "
-                        "QP baseline; pwb-nl / pwl-nl: nonlinear baselines")
-    p.add_argument("--route", default="ompl", choices=["ompl", "graph"],
-                   help="coarse route: OMPL sampling planner (default) or graph search over cells")
-    p.add_argument("--planner", default="rrtconnect",
-                   help="OMPL planner: rrtconnect (default), rrtstar, bitstar, prmstar")
-    p.add_argument("--space", default="se2", choices=["se2", "reedsshepp", "dubins"],
-                   help="OMPL state space (default: se2)")
-    p.add_argument("--time-limit", type=float, default=1.0, metavar="S",
-                   help="OMPL time limit [s] (default: 1.0)")
+    p.add_argument(
+        "--method",
+        default="pwb",
+        choices=["pwb", "pwl", "pwb-nl", "pwl-nl"],
+        help="pwb: the paper's piece-wise Bezier QP (default); pwl: piece-wise linear "
+        "QP baseline; pwb-nl / pwl-nl: nonlinear baselines",
+    )
+    p.add_argument(
+        "--route",
+        default="ompl",
+        choices=["ompl", "graph"],
+        help="coarse route: OMPL sampling planner (default) or graph search over cells",
+    )
+    p.add_argument(
+        "--planner",
+        default="rrtconnect",
+        help="OMPL planner: rrtconnect (default), rrtstar, bitstar, prmstar",
+    )
+    p.add_argument(
+        "--space",
+        default="se2",
+        choices=["se2", "reedsshepp", "dubins"],
+        help="OMPL state space (default: se2)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="OMPL time limit [s] (default: 1.0)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed of the planner (default: 0)")
-    p.add_argument("--kind", choices=["triangular", "merged"], default="merged",
-                   help="cell decomposition (default: merged)")
-    p.add_argument("--lambda", dest="lam", type=float, default=None,
-                   help="weight lambda of the PWB objective (default: the world's)")
-    p.add_argument("--no-curvature-limit", action="store_true",
-                   help="skip the curvature restriction (the plain paper QP only)")
-    p.add_argument("--out", metavar="DIR", default="out",
-                   help="output folder for result.json and plot.png (default: ./out)")
-    p.add_argument("--plot", metavar="FILE.png", help="where to save the plot "
-                   "(default: DIR/plot.png)")
+    p.add_argument(
+        "--kind",
+        choices=["triangular", "merged"],
+        default="merged",
+        help="cell decomposition (default: merged)",
+    )
+    p.add_argument(
+        "--lambda",
+        dest="lam",
+        type=float,
+        default=None,
+        help="weight lambda of the PWB objective (default: the world's)",
+    )
+    p.add_argument(
+        "--no-curvature-limit",
+        action="store_true",
+        help="skip the curvature restriction (the plain paper QP only)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default="out",
+        help="output folder for result.json and plot.png (default: ./out)",
+    )
+    p.add_argument(
+        "--plot", metavar="FILE.png", help="where to save the plot (default: DIR/plot.png)"
+    )
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
-    p.add_argument("--lookahead-distance", type=float, default=None, metavar="M",
-                   help="pure-pursuit look-ahead [m] (default: the paper's 15 samples)")
-    p.add_argument("--no-track", action="store_true",
-                   help="skip time-parameterisation and tracking")
+    p.add_argument(
+        "--lookahead-distance",
+        type=float,
+        default=None,
+        metavar="M",
+        help="pure-pursuit look-ahead [m] (default: the paper's 15 samples)",
+    )
+    p.add_argument(
+        "--no-track", action="store_true", help="skip time-parameterisation and tracking"
+    )
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
     p.add_argument("--verbose", action="store_true", help="show OMPL's log")
 
-    p = sub.add_parser("sweep", help="run an evaluation suite",
-                       description="Run a YAML suite of worlds x methods x parameters; rows are "
-                       "written as they finish and a rerun skips rows already done.")
+    p = sub.add_parser(
+        "sweep",
+        help="run an evaluation suite",
+        description="Run a YAML suite of worlds x methods x parameters; rows are "
+        "written as they finish and a rerun skips rows already done.",
+    )
     p.add_argument("suite", help="suite file (YAML)")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: number of cores)")
-    p.add_argument("--dask", metavar="ADDRESS", default=None,
-                   help="run the cases on an existing Dask distributed scheduler")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: number of cores)",
+    )
+    p.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        default=None,
+        help="run the cases on an existing Dask distributed scheduler",
+    )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return ap
 
@@ -140,8 +214,10 @@ def _cmd_decompose(args) -> int:
     if args.json:
         print(json.dumps(dec.to_dict()))
     else:
-        print(f"{args.world}: {len(dec.cells)} {dec.kind} cells, {len(dec.adjacency)} adjacent "
-              f"pairs" + (f"; plot: {args.plot}" if args.plot else ""))
+        print(
+            f"{args.world}: {len(dec.cells)} {dec.kind} cells, {len(dec.adjacency)} adjacent "
+            f"pairs" + (f"; plot: {args.plot}" if args.plot else "")
+        )
     return EXIT_OK
 
 
@@ -206,8 +282,13 @@ def _cmd_solve(args) -> int:
 def _cmd_sweep(args) -> int:
     from .sweep import run_sweep
 
-    return run_sweep(args.suite, args.out, workers=args.workers, dask_address=args.dask,
-                     progress=not args.no_progress)
+    return run_sweep(
+        args.suite,
+        args.out,
+        workers=args.workers,
+        dask_address=args.dask,
+        progress=not args.no_progress,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,8 +296,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .errors import DecompositionError, HybridPlanError, WorldError
 
-    cmd = {"validate": _cmd_validate, "decompose": _cmd_decompose, "solve": _cmd_solve,
-           "sweep": _cmd_sweep}[args.command]
+    cmd = {
+        "validate": _cmd_validate,
+        "decompose": _cmd_decompose,
+        "solve": _cmd_solve,
+        "sweep": _cmd_sweep,
+    }[args.command]
     try:
         return cmd(args)
     except WorldError as e:

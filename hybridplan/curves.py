@@ -106,7 +106,9 @@ class BezierCurve:
         P = self.control_points[i]
         t = t[..., None]
         if order == 0:
-            return (1 - t) ** 2 * P[..., 0, :] + 2 * (1 - t) * t * P[..., 1, :] + t**2 * P[..., 2, :]
+            return (
+                (1 - t) ** 2 * P[..., 0, :] + 2 * (1 - t) * t * P[..., 1, :] + t**2 * P[..., 2, :]
+            )
         if order == 1:
             return 2 * ((1 - t) * (P[..., 1, :] - P[..., 0, :]) + t * (P[..., 2, :] - P[..., 1, :]))
         if order == 2:

@@ -97,7 +97,9 @@ class Decomposition:
     @cached_property
     def adjacency(self) -> list[tuple[int, int]]:
         """Pairs ``(i, j)``, ``i < j``, of cells sharing an edge."""
-        pairs = {(min(c.index, n), max(c.index, n)) for c in self.cells for n in c.neighbors if n >= 0}
+        pairs = {
+            (min(c.index, n), max(c.index, n)) for c in self.cells for n in c.neighbors if n >= 0
+        }
         return sorted(pairs)
 
     def shared_edge(self, i: int, j: int) -> np.ndarray:
@@ -162,7 +164,9 @@ def _tangent_patch(world: World, p: np.ndarray, r: float):
     b = np.array([row[1] for row in rows])
     from .geometry import clip_convex
 
-    big = np.array([[p[0] - h, p[1] - h], [p[0] + h, p[1] - h], [p[0] + h, p[1] + h], [p[0] - h, p[1] + h]])
+    big = np.array(
+        [[p[0] - h, p[1] - h], [p[0] + h, p[1] - h], [p[0] + h, p[1] + h], [p[0] - h, p[1] + h]]
+    )
     v = clip_convex(big, H, b)
     return Polygon(v) if len(v) else Polygon()
 
@@ -216,9 +220,7 @@ def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
     cells = []
     for i, v in enumerate(polys):
         H, b = halfspaces(v)
-        nb = tuple(
-            owner.get((key(v[(k + 1) % len(v)]), key(v[k])), -1) for k in range(len(v))
-        )
+        nb = tuple(owner.get((key(v[(k + 1) % len(v)]), key(v[k])), -1) for k in range(len(v)))
         cells.append(Cell(index=i, vertices=v, H=H, b=b, neighbors=nb))
     return tuple(cells)
 

@@ -124,7 +124,9 @@ def triangulate(geom) -> list[np.ndarray]:
             continue
         T = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
         a, b, c = T[:, 0], T[:, 1], T[:, 2]
-        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+            c[:, 0] - a[:, 0]
+        )
         T = np.where((area2 < 0)[:, None, None], T[:, ::-1], T)
         tris.extend(T[np.abs(area2) > 2e-14])
     return tris

@@ -87,13 +87,17 @@ def _blocking_place(world: World, kind: str) -> str:
         parent[find(i)] = find(j)
         if find(s) == find(g):
             if room >= r:
-                return (f"the widest passage from start to goal, near ({p[0]:.2f}, {p[1]:.2f}) m,"
-                        f" is about {2 * room:.2f} m wide, barely wider than 2 x (safety_margin"
-                        f" + robot size) = {2 * r:.2f} m: the conservative erosion (obstacle "
-                        f"corners grown by a 12-gon, up to 3.5 % more than the margin) closes it")
-            return (f"the widest passage from start to goal narrows near ({p[0]:.2f}, {p[1]:.2f}) m "
-                    f"to a gap of about {2 * room:.2f} m, narrower than 2 x (safety_margin + "
-                    f"robot size) = {2 * r:.2f} m")
+                return (
+                    f"the widest passage from start to goal, near ({p[0]:.2f}, {p[1]:.2f}) m,"
+                    f" is about {2 * room:.2f} m wide, barely wider than 2 x (safety_margin"
+                    f" + robot size) = {2 * r:.2f} m: the conservative erosion (obstacle "
+                    f"corners grown by a 12-gon, up to 3.5 % more than the margin) closes it"
+                )
+            return (
+                f"the widest passage from start to goal narrows near ({p[0]:.2f}, {p[1]:.2f}) m "
+                f"to a gap of about {2 * room:.2f} m, narrower than 2 x (safety_margin + "
+                f"robot size) = {2 * r:.2f} m"
+            )
     return "no passage found"
 
 
@@ -112,7 +116,9 @@ def _prepare(world: World, kind: str, clock: _Clock):
         which = "start" if s is None else "goal"
         return None, f"the {which} is not inside the eroded free space (a bug: please report)"
     if cell_components(dec)[s] != cell_components(dec)[g]:
-        return None, f"no path keeps {world.clearance:.3f} m from obstacles: " + _blocking_place(world, kind)
+        return None, f"no path keeps {world.clearance:.3f} m from obstacles: " + _blocking_place(
+            world, kind
+        )
     return (dec, s, g), ""
 
 
@@ -123,10 +129,19 @@ def _region_vertices(H: np.ndarray, b: np.ndarray) -> list:
     return clip_convex(big, H, b).tolist()
 
 
-def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: str, lam: float,
-                  curvature_limit: bool, clock: _Clock, metrics: dict,
-                  corridor_kind: str = "regions", segment_length: float = 1.0,
-                  curvature_factor: float = 1.0):
+def _smooth_cells(
+    world: World,
+    dec: Decomposition,
+    cells: list[int],
+    method: str,
+    lam: float,
+    curvature_limit: bool,
+    clock: _Clock,
+    metrics: dict,
+    corridor_kind: str = "regions",
+    segment_length: float = 1.0,
+    curvature_factor: float = 1.0,
+):
     """Run the chosen smoother in the corridor; returns (curve or None, message)."""
     from .smoothing.corridor import make_corridor
 
@@ -137,9 +152,15 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
         from .smoothing.pwl import solve_pwl
 
         sol, curve, qp = solve_pwl(corridor, start, goal)
-        metrics.update(n_variables=qp.n, n_constraints=qp.n_eq + qp.n_in, n_equalities=qp.n_eq,
-                       n_inequalities=qp.n_in, qp_solver=sol.solver,
-                       qp_build_time=qp.build_time, qp_solve_time=sol.solve_time)
+        metrics.update(
+            n_variables=qp.n,
+            n_constraints=qp.n_eq + qp.n_in,
+            n_equalities=qp.n_eq,
+            n_inequalities=qp.n_in,
+            qp_solver=sol.solver,
+            qp_build_time=qp.build_time,
+            qp_solve_time=sol.solve_time,
+        )
         if method == "pwl-nl" and curve is not None:
             from .smoothing.nonlinear import solve_pwl_nl
 
@@ -163,17 +184,25 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
         else:
             _, poly, _ = solve_pwl(corridor, start, goal)
             pts_r = poly.points if poly is not None else None
-        rc = (region_corridor(world, pts_r, world.clearance,
-                              heading_length=1.0 / world.robot.kappa_max,
-                              extra=REGION_EXTRA / world.robot.kappa_max)
-              if pts_r is not None else None)
+        rc = (
+            region_corridor(
+                world,
+                pts_r,
+                world.clearance,
+                heading_length=1.0 / world.robot.kappa_max,
+                extra=REGION_EXTRA / world.robot.kappa_max,
+            )
+            if pts_r is not None
+            else None
+        )
         if rc is not None:
             rcor, rroute = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
             base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
             chain = (rcor, [base, 2 * base])
-            metrics["regions"] = [_region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in,
-                                                                        strict=True)]
+            metrics["regions"] = [
+                _region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
+            ]
             metrics["n_regions"] = len(rcor)
     if chain is None:  # the paper's corridor: the cells themselves, 1..3 segments each
         chain = (corridor, [1, 2, 3])
@@ -184,8 +213,9 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
         # heading legs at least a turning radius long when the corridor allows it
         # never 0: a zero-length heading leg would leave the pose in another direction
         for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
-            prob = build_pwb(used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw,
-                             heading_min=hmin)
+            prob = build_pwb(
+                used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw, heading_min=hmin
+            )
             sol, curve = solve_pwb(prob)
             if curve is not None:
                 break
@@ -198,15 +228,24 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
     if curve is None:
         clock.lap("smooth", t)
         where = _infeasible_cell(corridor, dec)
-        return None, (f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
-                      f"corridor; {where}")
+        return None, (
+            f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
+            f"corridor; {where}"
+        )
     corridor = used
     per_cell = np.asarray(per_cell).tolist()
     qp = prob.qp
-    metrics.update(n_variables=qp.n, n_constraints=qp.n_eq + qp.n_in, n_equalities=qp.n_eq,
-                   n_inequalities=qp.n_in, qp_solver=sol.solver, segments_per_cell=per_cell,
-                   qp_build_time=qp.build_time, qp_solve_time=sol.solve_time,
-                   plain_max_curvature=curve.max_curvature)
+    metrics.update(
+        n_variables=qp.n,
+        n_constraints=qp.n_eq + qp.n_in,
+        n_equalities=qp.n_eq,
+        n_inequalities=qp.n_in,
+        qp_solver=sol.solver,
+        segments_per_cell=per_cell,
+        qp_build_time=qp.build_time,
+        qp_solve_time=sol.solve_time,
+        plain_max_curvature=curve.max_curvature,
+    )
     from .smoothing.pwb import paper_counts
 
     pv, pe, pi = paper_counts(used, prob.seg)
@@ -215,9 +254,18 @@ def _smooth_cells(world: World, dec: Decomposition, cells: list[int], method: st
         from .smoothing.curvature import limit_curvature
 
         t1 = time.perf_counter()
-        out = limit_curvature(corridor, start, goal, lam, per_cell, world.start.yaw,
-                              world.goal.yaw, kmax * curvature_factor, curve.control_points,
-                              heading_min=hmin)
+        out = limit_curvature(
+            corridor,
+            start,
+            goal,
+            lam,
+            per_cell,
+            world.start.yaw,
+            world.goal.yaw,
+            kmax * curvature_factor,
+            curve.control_points,
+            heading_min=hmin,
+        )
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1
         if out.curve is not None:
@@ -243,12 +291,24 @@ def _infeasible_cell(corridor, dec: Decomposition) -> str:
     areas = [dec.cells[i].area for i in c]
     k = int(np.argmin(areas))
     p = dec.cells[c[k]].centroid
-    return (f"the tightest cell of the sequence is cell {c[k]} near ({p[0]:.2f}, {p[1]:.2f}) m "
-            f"({areas[k]:.3f} m^2)")
+    return (
+        f"the tightest cell of the sequence is cell {c[k]} near ({p[0]:.2f}, {p[1]:.2f}) m "
+        f"({areas[k]:.3f} m^2)"
+    )
 
 
-def _finish(world: World, method: str, curve, dec, cells, route, clock: _Clock, metrics: dict,
-            track: bool, options: dict) -> Result:
+def _finish(
+    world: World,
+    method: str,
+    curve,
+    dec,
+    cells,
+    route,
+    clock: _Clock,
+    metrics: dict,
+    track: bool,
+    options: dict,
+) -> Result:
     from .verify import check_path
 
     t = time.perf_counter()
@@ -271,18 +331,47 @@ def _finish(world: World, method: str, curve, dec, cells, route, clock: _Clock, 
     )
     polys = [dec.cells[c].vertices for c in cells]
     if not chk["clearance_ok"]:
-        return Result("error", f"independent check failed: clearance {chk['min_clearance']:.4f} m "
-                      f"< {world.clearance:.4f} m (a bug: please report)", method, None, cells,
-                      polys, route, metrics, options=options, world=world.name)
+        return Result(
+            "error",
+            f"independent check failed: clearance {chk['min_clearance']:.4f} m "
+            f"< {world.clearance:.4f} m (a bug: please report)",
+            method,
+            None,
+            cells,
+            polys,
+            route,
+            metrics,
+            options=options,
+            world=world.name,
+        )
     if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
         if bad:
-            return Result("error", f"independent check failed: the {bad[0]} heading is off by "
-                          f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
-                          method, None, cells, polys, route, metrics, options=options,
-                          world=world.name)
-    res = Result("ok", "verified path", method, curve, cells, polys, route, metrics,
-                 options=options, world=world.name)
+            return Result(
+                "error",
+                f"independent check failed: the {bad[0]} heading is off by "
+                f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
+                method,
+                None,
+                cells,
+                polys,
+                route,
+                metrics,
+                options=options,
+                world=world.name,
+            )
+    res = Result(
+        "ok",
+        "verified path",
+        method,
+        curve,
+        cells,
+        polys,
+        route,
+        metrics,
+        options=options,
+        world=world.name,
+    )
     if track:
         _drive(world, res, clock)
     metrics["timings"] = clock.total()
@@ -358,10 +447,19 @@ def solve(
     """
     _check_options(method, route, lam)
     lam = world.lam if lam is None else float(lam)
-    options = {"method": method, "route": route, "planner": planner, "space": space,
-               "time_limit": time_limit, "seed": seed, "kind": kind, "lambda": lam,
-               "curvature_limit": curvature_limit, "track": track,
-               "lookahead_distance": lookahead_distance}
+    options = {
+        "method": method,
+        "route": route,
+        "planner": planner,
+        "space": space,
+        "time_limit": time_limit,
+        "seed": seed,
+        "kind": kind,
+        "lambda": lam,
+        "curvature_limit": curvature_limit,
+        "track": track,
+        "lookahead_distance": lookahead_distance,
+    }
     clock = _Clock()
     metrics: dict[str, Any] = {}
     prep, msg = _prepare(world, kind, clock)
@@ -390,20 +488,36 @@ def solve(
 
         try:
             try:  # plan between the lead poses first (same reason as above)
-                leads = replace(world, start=Pose(*lead_out, world.start.yaw),
-                                goal=Pose(*lead_in, world.goal.yaw))
-                r = plan_route(leads, planner=planner, time_limit=time_limit, seed=seed,
-                               space=space, verbose=verbose)
+                leads = replace(
+                    world,
+                    start=Pose(*lead_out, world.start.yaw),
+                    goal=Pose(*lead_in, world.goal.yaw),
+                )
+                r = plan_route(
+                    leads,
+                    planner=planner,
+                    time_limit=time_limit,
+                    seed=seed,
+                    space=space,
+                    verbose=verbose,
+                )
                 r_pts = np.vstack([world.start.xy, r.points, world.goal.xy])
             except RoutingError:
-                r = plan_route(world, planner=planner, time_limit=time_limit, seed=seed,
-                               space=space, verbose=verbose)
+                r = plan_route(
+                    world,
+                    planner=planner,
+                    time_limit=time_limit,
+                    seed=seed,
+                    space=space,
+                    verbose=verbose,
+                )
                 r_pts = r.points
         except RoutingError as e:
             clock.lap("route", t)
             metrics["timings"] = clock.total()
-            return Result("no_route", str(e), method, metrics=metrics, options=options,
-                          world=world.name)
+            return Result(
+                "no_route", str(e), method, metrics=metrics, options=options, world=world.name
+            )
         pts = r_pts
         metrics["route_length"] = r.length
         try:
@@ -411,18 +525,49 @@ def solve(
         except RoutingError as e:
             clock.lap("route", t)
             metrics["timings"] = clock.total()
-            return Result("infeasible", str(e), method, route=pts, metrics=metrics,
-                          options=options, world=world.name)
+            return Result(
+                "infeasible",
+                str(e),
+                method,
+                route=pts,
+                metrics=metrics,
+                options=options,
+                world=world.name,
+            )
     clock.lap("route", t)
     fallback = curvature_limit and method == "pwb"
-    res = _from_cells(world, dec, cells, np.asarray(pts), method, lam, curvature_limit,
-                      track and not fallback, clock, metrics, options)
+    res = _from_cells(
+        world,
+        dec,
+        cells,
+        np.asarray(pts),
+        method,
+        lam,
+        curvature_limit,
+        track and not fallback,
+        clock,
+        metrics,
+        options,
+    )
     if fallback and res.ok and res.metrics.get("curvature_limited") is False:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose): try
         # other cell sequences before giving up, the graph route's (between the lead points)
         # and a Reeds-Shepp route's (OMPL, minimum turning radius), keeping the first that works
-        res = _curvature_fallbacks(world, dec, res, route, lead_out, lead_in, method, lam,
-                                   options, planner, time_limit, seed, verbose)
+        res = _curvature_fallbacks(
+            world,
+            dec,
+            res,
+            route,
+            lead_out,
+            lead_in,
+            method,
+            lam,
+            options,
+            planner,
+            time_limit,
+            seed,
+            verbose,
+        )
     if fallback and track and res.ok:  # drive only the path that is returned
         _drive(world, res, clock)
     if fallback:
@@ -430,8 +575,21 @@ def solve(
     return res
 
 
-def _curvature_fallbacks(world, dec, res, route, lead_out, lead_in, method, lam, options,
-                         planner, time_limit, seed, verbose):
+def _curvature_fallbacks(
+    world,
+    dec,
+    res,
+    route,
+    lead_out,
+    lead_in,
+    method,
+    lam,
+    options,
+    planner,
+    time_limit,
+    seed,
+    verbose,
+):
     """Other cell sequences for the curvature restriction; returns the first admissible result
     (with ``route_fallback`` saying which), else ``res`` with the alternatives recorded."""
     from .routing.cells import route_to_cells
@@ -446,22 +604,29 @@ def _curvature_fallbacks(world, dec, res, route, lead_out, lead_in, method, lam,
     for alt_route in candidates:
         try:
             if alt_route == "graph":
-                _, pts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out),
-                                     dec.locate(lead_in))
+                _, pts = graph_route(
+                    dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in)
+                )
                 pts = np.vstack([world.start.xy, pts, world.goal.xy])
             else:
-                rr = plan_route(world, planner="rrtconnect", time_limit=time_limit, seed=seed,
-                                space="reedsshepp", verbose=verbose)
+                rr = plan_route(
+                    world,
+                    planner="rrtconnect",
+                    time_limit=time_limit,
+                    seed=seed,
+                    space="reedsshepp",
+                    verbose=verbose,
+                )
                 pts = rr.points
             cells = route_to_cells(dec, pts)
         except (RoutingError, DecompositionError):
             tried.append(f"{alt_route}: no route")
             continue
-        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, _Clock(), {},
-                          options)
+        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, _Clock(), {}, options)
         if alt.ok and alt.metrics.get("curvature_limited"):
-            alt.metrics["route_fallback"] = (f"{alt_route}: the {route} route's cells admit no "
-                                             "path within the curvature limit")
+            alt.metrics["route_fallback"] = (
+                f"{alt_route}: the {route} route's cells admit no path within the curvature limit"
+            )
             return alt
         tried.append(f"{alt_route}: no admissible path either")
     res.metrics["curvature_alternatives"] = tried
@@ -491,19 +656,37 @@ def _lead_points(world: World, dec: Decomposition) -> tuple[np.ndarray, np.ndarr
     return out[0], out[1]
 
 
-def _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics,
-                options) -> Result:
+def _from_cells(
+    world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics, options
+) -> Result:
     curve, msg = _smooth_cells(world, dec, cells, method, lam, curvature_limit, clock, metrics)
     if curve is None:
         metrics["timings"] = clock.total()
-        return Result("infeasible", msg, method, None, cells, [dec.cells[c].vertices for c in cells],
-                      pts, metrics, options=options, world=world.name)
+        return Result(
+            "infeasible",
+            msg,
+            method,
+            None,
+            cells,
+            [dec.cells[c].vertices for c in cells],
+            pts,
+            metrics,
+            options=options,
+            world=world.name,
+        )
     return _finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
 
 
-def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
-           lam: float | None = None, curvature_limit: bool = True, track: bool = True,
-           lookahead_distance: float | None = None) -> Result:
+def smooth(
+    path,
+    world: World,
+    method: str = "pwb",
+    kind: str = "merged",
+    lam: float | None = None,
+    curvature_limit: bool = True,
+    track: bool = True,
+    lookahead_distance: float | None = None,
+) -> Result:
     """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
 
     Parameters
@@ -526,17 +709,24 @@ def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
 
     _check_options(method, "graph", lam)
     lam = world.lam if lam is None else float(lam)
-    options = {"method": method, "route": "user", "kind": kind, "lambda": lam,
-               "curvature_limit": curvature_limit, "track": track,
-               "lookahead_distance": lookahead_distance}
+    options = {
+        "method": method,
+        "route": "user",
+        "kind": kind,
+        "lambda": lam,
+        "curvature_limit": curvature_limit,
+        "track": track,
+        "lookahead_distance": lookahead_distance,
+    }
     clock = _Clock()
     metrics: dict[str, Any] = {}
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
     prep, msg = _prepare(world, kind, clock)
     if prep is None:
         metrics["timings"] = clock.total()
-        return Result("infeasible", msg, method, route=pts, metrics=metrics, options=options,
-                      world=world.name)
+        return Result(
+            "infeasible", msg, method, route=pts, metrics=metrics, options=options, world=world.name
+        )
     dec, _, _ = prep
     t = time.perf_counter()
     route_pts = np.vstack([world.start.xy, pts, world.goal.xy])
@@ -544,8 +734,16 @@ def smooth(path, world: World, method: str = "pwb", kind: str = "merged",
         cells = route_to_cells(dec, route_pts)
     except RoutingError as e:
         metrics["timings"] = clock.total()
-        return Result("infeasible", str(e), method, route=pts, metrics=metrics, options=options,
-                      world=world.name)
+        return Result(
+            "infeasible",
+            str(e),
+            method,
+            route=pts,
+            metrics=metrics,
+            options=options,
+            world=world.name,
+        )
     clock.lap("route", t)
-    return _from_cells(world, dec, cells, pts, method, lam, curvature_limit, track, clock,
-                       metrics, options)
+    return _from_cells(
+        world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics, options
+    )

@@ -38,7 +38,7 @@ class SafePolytope:
 
 
 def polytope_vertices(cell: Cell, b: np.ndarray) -> np.ndarray:
-    """Vertices of ``{x : H x <= b}`` for the cell's ``H`` (the cell clipped by the shifted rows)."""
+    """Vertices of ``{x : H x <= b}`` for the cell's ``H`` (the cell clipped by its rows)."""
     return clip_convex(cell.vertices, cell.H, b)
 
 

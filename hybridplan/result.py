@@ -112,6 +112,8 @@ class Result:
         lines = [f"{self.world}: {self.method}: {self.status}: {self.message}"]
         if self.ok:
             kmax = m.get("kappa_limit")
+            within = kmax and m["max_curvature"] <= kmax * (1 + 1e-6)
+            verdict = "within" if within else "EXCEEDED"
             lines.append(
                 f"  length {m['path_length']:.3f} m, {m['n_segments']} segments over "
                 f"{len(self.cells)} cells, min clearance {m['min_clearance']:.3f} m "
@@ -119,18 +121,21 @@ class Result:
             )
             lines.append(
                 f"  peak curvature {m['max_curvature']:.3f} 1/m"
-                + (f" (limit {kmax:.3f} 1/m: {'within' if m['max_curvature'] <= kmax * (1 + 1e-6) else 'EXCEEDED'})" if kmax else "")
+                + (f" (limit {kmax:.3f} 1/m: {verdict})" if kmax else "")
                 + f"; QP {m['n_variables']} variables, {m['n_constraints']} constraints"
             )
             if m.get("curvature_limited") is False:
                 w = m.get("curvature_blocked_at")
-                lines.append("  curvature restriction found no admissible path in these cells"
-                             + (f" (tightest near ({w[0]:.2f}, {w[1]:.2f}) m)" if w else ""))
+                lines.append(
+                    "  curvature restriction found no admissible path in these cells"
+                    + (f" (tightest near ({w[0]:.2f}, {w[1]:.2f}) m)" if w else "")
+                )
             if "execution_time" in m:
                 lines.append(
-                    f"  driven: {m['execution_time']:.2f} s, max deviation {m['max_deviation']:.3f} m, "
-                    f"mean {m['mean_deviation']:.3f} m, steering saturated {100 * m['steering_saturation']:.1f}% "
-                    f"of the time, final error {m['final_position_error']:.3f} m"
+                    f"  driven: {m['execution_time']:.2f} s, max deviation "
+                    f"{m['max_deviation']:.3f} m, mean {m['mean_deviation']:.3f} m, steering "
+                    f"saturated {100 * m['steering_saturation']:.1f}% of the time, final error "
+                    f"{m['final_position_error']:.3f} m"
                     + ("" if m.get("reached_goal", True) else " (goal NOT reached: time-out)")
                 )
         t = m.get("timings", {})

@@ -68,8 +68,18 @@ MAX_SUITE_BYTES = 1_000_000
 MAX_CASES = 100_000
 #: Parameters a grid may set: the options of :func:`hybridplan.solve` (``lambda`` is its
 #: ``lam``) and ``margin``, the world's ``safety_margin``. Unset ones take solve's defaults.
-PARAMS = ("route", "planner", "space", "time_limit", "seed", "kind", "lambda", "margin",
-          "curvature_limit", "track")
+PARAMS = (
+    "route",
+    "planner",
+    "space",
+    "time_limit",
+    "seed",
+    "kind",
+    "lambda",
+    "margin",
+    "curvature_limit",
+    "track",
+)
 
 
 def _defaults() -> dict[str, Any]:
@@ -77,13 +87,23 @@ def _defaults() -> dict[str, Any]:
     from .pipeline import solve
 
     sig = inspect.signature(solve).parameters
-    return {k: None if k == "margin" else sig["lam" if k == "lambda" else k].default
-            for k in PARAMS}
+    return {
+        k: None if k == "margin" else sig["lam" if k == "lambda" else k].default for k in PARAMS
+    }
 
 
 #: The leading columns of a row, in order; metrics follow.
-LEAD = ["case_id", "world", "world_source", "world_seed", "method", *PARAMS, "status",
-        "message", "route_cells"]
+LEAD = [
+    "case_id",
+    "world",
+    "world_source",
+    "world_seed",
+    "method",
+    *PARAMS,
+    "status",
+    "message",
+    "route_cells",
+]
 
 
 class SuiteError(HybridPlanError, ValueError):
@@ -95,10 +115,10 @@ class Case:
     """One run of the pipeline: a world (content or generator call), a method, its options."""
 
     case_id: str
-    world: str                      # world name
-    world_source: str               # the suite's ``file`` entry, or the generator's name
+    world: str  # world name
+    world_source: str  # the suite's ``file`` entry, or the generator's name
     method: str
-    params: dict[str, Any]          # every key of PARAMS, resolved
+    params: dict[str, Any]  # every key of PARAMS, resolved
     world_data: dict[str, Any] | None = field(default=None, repr=False)  # a file's content
     generator: str | None = None
     generator_args: dict[str, Any] = field(default_factory=dict)
@@ -107,6 +127,7 @@ class Case:
 
 # ----------------------------------------------------------------------------- suite loading
 
+
 class _StrictLoader(yaml.SafeLoader):
     """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys
     (a silently dropped grid axis)."""
@@ -114,8 +135,11 @@ class _StrictLoader(yaml.SafeLoader):
     def compose_node(self, parent, index):  # noqa: D102
         if self.check_event(yaml.AliasEvent):
             raise yaml.composer.ComposerError(
-                None, None, "YAML aliases (*name) are not allowed in suite files",
-                self.peek_event().start_mark)
+                None,
+                None,
+                "YAML aliases (*name) are not allowed in suite files",
+                self.peek_event().start_mark,
+            )
         return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):  # noqa: D102
@@ -124,7 +148,8 @@ class _StrictLoader(yaml.SafeLoader):
             key = self.construct_object(k, deep=True)
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", k.start_mark)
+                    None, None, f"duplicate key {key!r}", k.start_mark
+                )
             seen.add(key)
         return super().construct_mapping(node, deep)
 
@@ -152,8 +177,13 @@ def _seeds(src: str, key: str, v: Any) -> list[int]:
         return list(dict.fromkeys(v))
     elif type(v) is int and v >= 0:
         return [v]
-    raise _fail(src, key, "expected an integer >= 0, a list of them or an inclusive range "
-                f"'first..last' such as '0..49' (at most {MAX_CASES} seeds)", v)
+    raise _fail(
+        src,
+        key,
+        "expected an integer >= 0, a list of them or an inclusive range "
+        f"'first..last' such as '0..49' (at most {MAX_CASES} seeds)",
+        v,
+    )
 
 
 def _param(src: str, key: str, name: str, v: Any) -> Any:
@@ -161,8 +191,12 @@ def _param(src: str, key: str, name: str, v: Any) -> Any:
     from .decomposition import KINDS
     from .routing.ompl_route import PLANNERS, SPACES
 
-    choices = {"route": ("ompl", "graph"), "planner": tuple(PLANNERS), "space": SPACES,
-               "kind": KINDS}
+    choices = {
+        "route": ("ompl", "graph"),
+        "planner": tuple(PLANNERS),
+        "space": SPACES,
+        "kind": KINDS,
+    }
     if name in choices:
         if v not in choices[name]:
             raise _fail(src, key, f"valid: {', '.join(choices[name])}", v)
@@ -177,8 +211,13 @@ def _param(src: str, key: str, name: str, v: Any) -> Any:
         return v
     if name in ("lambda", "margin") and v is None:
         return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-            or (name == "time_limit" and v == 0):
+    if (
+        isinstance(v, bool)
+        or not isinstance(v, (int, float))
+        or not math.isfinite(v)
+        or v < 0
+        or (name == "time_limit" and v == 0)
+    ):
         need = "> 0" if name == "time_limit" else ">= 0"
         raise _fail(src, key, f"expected a finite number {need}", v)
     return float(v)
@@ -233,8 +272,12 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
     from .world import load_world
 
     if not isinstance(worlds, list) or not worlds:
-        raise _fail(src, "worlds", "expected a non-empty list of {file: ...} or "
-                    "{generator: ..., seeds: ...}", worlds)
+        raise _fail(
+            src,
+            "worlds",
+            "expected a non-empty list of {file: ...} or {generator: ..., seeds: ...}",
+            worlds,
+        )
     out = []
     for i, w in enumerate(worlds):
         key = f"worlds[{i}]"
@@ -245,8 +288,9 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
         if "file" in w:
             extra = set(w) - {"file"}
             if extra:
-                raise _fail(src, f"{key}.{sorted(extra)[0]}", "unknown key; a file entry has "
-                            "only 'file'")
+                raise _fail(
+                    src, f"{key}.{sorted(extra)[0]}", "unknown key; a file entry has only 'file'"
+                )
             if not isinstance(w["file"], str) or not w["file"]:
                 raise _fail(src, f"{key}.file", "expected a path", w["file"])
             path = (base / w["file"]).resolve()
@@ -255,15 +299,24 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
             except HybridPlanError as e:
                 raise SuiteError(f"{src}: key '{key}.file': {e}") from e
             data = yaml.safe_load(path.read_text())  # load_world refused aliases and dupes
-            out.append({"world": world.name, "source": w["file"], "data": data,
-                        "key": {"file": _digest(data)}})
+            out.append(
+                {
+                    "world": world.name,
+                    "source": w["file"],
+                    "data": data,
+                    "key": {"file": _digest(data)},
+                }
+            )
             continue
         gen = w["generator"]
         if gen not in ("random", "field"):
             raise _fail(src, f"{key}.generator", "valid: random, field", gen)
         if "seeds" not in w:
-            raise _fail(src, f"{key}.seeds", "missing: the seeds of the generated worlds, "
-                        "e.g. '0..49' or [0, 1, 2]")
+            raise _fail(
+                src,
+                f"{key}.seeds",
+                "missing: the seeds of the generated worlds, e.g. '0..49' or [0, 1, 2]",
+            )
         seeds = _seeds(src, f"{key}.seeds", w["seeds"])
         sig = inspect.signature(_generator(gen))
         valid = ["name"] + [p for p in sig.parameters if p not in ("seed", "name")]
@@ -275,8 +328,11 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
             if k in ("generator", "seeds"):
                 continue
             if k not in valid:
-                raise _fail(src, f"{key}.{k}", f"unknown key of the {gen} generator; valid: "
-                            f"seeds, {', '.join(valid)}")
+                raise _fail(
+                    src,
+                    f"{key}.{k}",
+                    f"unknown key of the {gen} generator; valid: seeds, {', '.join(valid)}",
+                )
             default = sig.parameters[k].default if k in sig.parameters else None
             if not _arg_ok(k, v, default):
                 want = type(default).__name__ if default is not None else "number"
@@ -284,9 +340,16 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
             args[k] = tuple(v) if isinstance(v, list) else v
         prefix = args.pop("name", gen)
         for s in seeds:
-            out.append({"world": f"{prefix}-{s}", "source": gen, "generator": gen,
-                        "args": args, "seed": s,
-                        "key": {"generator": gen, "args": args, "name": prefix, "seed": s}})
+            out.append(
+                {
+                    "world": f"{prefix}-{s}",
+                    "source": gen,
+                    "generator": gen,
+                    "args": args,
+                    "seed": s,
+                    "key": {"generator": gen, "args": args, "name": prefix, "seed": s},
+                }
+            )
     return out
 
 
@@ -313,11 +376,13 @@ def load_suite(path: str | Path) -> list[Case]:
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SuiteError(f"{src}: malformed YAML{where}: "
-                         f"{getattr(e, 'problem', None) or e}") from None
+        raise SuiteError(
+            f"{src}: malformed YAML{where}: {getattr(e, 'problem', None) or e}"
+        ) from None
     if not isinstance(d, dict):
-        raise SuiteError(f"{src}: expected a mapping with keys worlds, methods, grid "
-                         f"(got {type(d).__name__})")
+        raise SuiteError(
+            f"{src}: expected a mapping with keys worlds, methods, grid (got {type(d).__name__})"
+        )
     allowed = {"name", "description", "worlds", "methods", "grid"}
     for k in d:
         if k not in allowed:
@@ -332,20 +397,36 @@ def load_suite(path: str | Path) -> list[Case]:
             raise _fail(src, f"methods[{i}]", f"valid: {', '.join(METHODS)}", m)
     grids = d.get("grid")
     grids = grids if isinstance(grids, list) else [grids]
-    params = [q for i, g in enumerate(grids)
-              for q in _grid(src, "grid" if len(grids) == 1 else f"grid[{i}]", g)]
+    params = [
+        q
+        for i, g in enumerate(grids)
+        for q in _grid(src, "grid" if len(grids) == 1 else f"grid[{i}]", g)
+    ]
     n = len(worlds) * len(methods) * len(params)
     if n > MAX_CASES:
         raise SuiteError(f"{src}: the suite expands to {n} cases, more than {MAX_CASES}")
     cases: dict[str, Case] = {}
     for w, m, q in itertools.product(worlds, dict.fromkeys(methods), params):
         cid = _digest({"world": w["key"], "method": m, "params": q})[:16]
-        cases.setdefault(cid, Case(cid, w["world"], w["source"], m, q, w.get("data"),
-                                   w.get("generator"), w.get("args", {}), w.get("seed")))
+        cases.setdefault(
+            cid,
+            Case(
+                cid,
+                w["world"],
+                w["source"],
+                m,
+                q,
+                w.get("data"),
+                w.get("generator"),
+                w.get("args", {}),
+                w.get("seed"),
+            ),
+        )
     return list(cases.values())
 
 
 # ----------------------------------------------------------------------------- one case
+
 
 def _value(v: Any) -> Any:
     """Plain JSON data: numpy values as Python ones, non-finite floats as "inf"/"-inf"/None
@@ -366,8 +447,11 @@ def _flatten(metrics: dict[str, Any]) -> dict[str, Any]:
     ``<key>_<subkey>``; a name taken by a lead column gets the prefix ``metric_``."""
     out = {}
     for k, v in metrics.items():
-        items = ([(f"{'time' if k == 'timings' else k}_{s}", x) for s, x in v.items()]
-                 if isinstance(v, dict) else [(k, v)])
+        items = (
+            [(f"{'time' if k == 'timings' else k}_{s}", x) for s, x in v.items()]
+            if isinstance(v, dict)
+            else [(k, v)]
+        )
         for name, x in items:
             out[name if name not in LEAD else f"metric_{name}"] = _value(x)
     return out
@@ -387,9 +471,17 @@ def _build_world(case: Case):
 
 
 def _row(case: Case) -> dict[str, Any]:
-    return {"case_id": case.case_id, "world": case.world, "world_source": case.world_source,
-            "world_seed": case.world_seed, "method": case.method, **case.params,
-            "status": "error", "message": "", "code_hash": code_hash()}
+    return {
+        "case_id": case.case_id,
+        "world": case.world,
+        "world_source": case.world_source,
+        "world_seed": case.world_seed,
+        "method": case.method,
+        **case.params,
+        "status": "error",
+        "message": "",
+        "code_hash": code_hash(),
+    }
 
 
 def run_case(case: Case) -> dict[str, Any]:
@@ -403,8 +495,12 @@ def run_case(case: Case) -> dict[str, Any]:
         row["margin"] = world.safety_margin
         q = {k: v for k, v in case.params.items() if k not in ("margin", "lambda")}
         res = solve(world, method=case.method, lam=case.params["lambda"], **q)
-        row.update(status=res.status, message=res.message, route_cells=len(res.cells),
-                   **{"lambda": res.options.get("lambda", case.params["lambda"])})
+        row.update(
+            status=res.status,
+            message=res.message,
+            route_cells=len(res.cells),
+            **{"lambda": res.options.get("lambda", case.params["lambda"])},
+        )
         row.update(_flatten(res.metrics))
     except Exception as e:  # a bug or a generator failure: a row, not a crashed sweep
         row.update(status="error", message=f"{type(e).__name__}: {e}"[:2000])
@@ -429,11 +525,21 @@ def code_hash() -> str:
 
 #: Modules a worker imports before its first case, so that no case's stage timings include
 #: import costs (the pipeline imports them lazily, on first use).
-WARM_MODULES = ("hybridplan.pipeline", "hybridplan.routing.graph", "hybridplan.smoothing.pwb",
-                "hybridplan.smoothing.pwl", "hybridplan.smoothing.nonlinear",
-                "hybridplan.smoothing.curvature", "hybridplan.verify", "hybridplan.timing",
-                "hybridplan.tracking.pure_pursuit", "hybridplan.metrics", "hybridplan.collision",
-                "scipy.optimize", "toppra")
+WARM_MODULES = (
+    "hybridplan.pipeline",
+    "hybridplan.routing.graph",
+    "hybridplan.smoothing.pwb",
+    "hybridplan.smoothing.pwl",
+    "hybridplan.smoothing.nonlinear",
+    "hybridplan.smoothing.curvature",
+    "hybridplan.verify",
+    "hybridplan.timing",
+    "hybridplan.tracking.pure_pursuit",
+    "hybridplan.metrics",
+    "hybridplan.collision",
+    "scipy.optimize",
+    "toppra",
+)
 
 
 def _init_worker() -> None:
@@ -449,6 +555,7 @@ def _init_worker() -> None:
 
 
 # ----------------------------------------------------------------------------- rows on disk
+
 
 def read_rows(path: Path, repair: bool = False) -> list[dict[str, Any]]:
     """The rows of a ``rows.jsonl``; a truncated last line (a killed sweep) is skipped, and
@@ -514,8 +621,12 @@ def export_csv(rows: list[dict[str, Any]], path: Path) -> None:
     w = csv.DictWriter(buf, cols, restval="", extrasaction="ignore", lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: "" if v is None else json.dumps(v) if isinstance(v, (list, dict)) else v
-                    for k, v in r.items()})
+        w.writerow(
+            {
+                k: "" if v is None else json.dumps(v) if isinstance(v, (list, dict)) else v
+                for k, v in r.items()
+            }
+        )
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     with open(tmp, "w", newline="") as f:
         f.write(buf.getvalue())
@@ -526,6 +637,7 @@ def export_csv(rows: list[dict[str, Any]], path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- executors
+
 
 def _context():
     methods = mp.get_all_start_methods()
@@ -559,15 +671,23 @@ def _run_local(cases: list[Case], workers: int, emit: Callable[[dict], None]) ->
                 for f in done - broken:
                     c, _ = inflight.pop(f)
                     e = f.exception()
-                    emit(f.result() if e is None else
-                         {**_row(c), "message": f"{type(e).__name__}: {e}"})
+                    emit(
+                        f.result()
+                        if e is None
+                        else {**_row(c), "message": f"{type(e).__name__}: {e}"}
+                    )
                 if broken:
                     raise BrokenProcessPool("a worker process died")
         except BrokenProcessPool:
             crashed = list(inflight.values())
             if len(crashed) == 1 and crashed[0][1]:
-                emit({**_row(crashed[0][0]), "message": "the worker process died while "
-                      "running this case alone (a crash in a native library, or out of memory)"})
+                emit(
+                    {
+                        **_row(crashed[0][0]),
+                        "message": "the worker process died while "
+                        "running this case alone (a crash in a native library, or out of memory)",
+                    }
+                )
             else:
                 suspects.extendleft(c for c, _ in reversed(crashed))
             pool.shutdown(wait=True, cancel_futures=True)
@@ -584,13 +704,15 @@ def _run_dask(cases: list[Case], address: str, emit: Callable[[dict], None]) -> 
     try:
         from distributed import Client, as_completed
     except ImportError as e:
-        raise SuiteError("--dask needs the 'distributed' package: "
-                         "pip install 'hybridplan[sweep]'") from e
+        raise SuiteError(
+            "--dask needs the 'distributed' package: pip install 'hybridplan[sweep]'"
+        ) from e
     try:
         client = Client(address, set_as_default=False)  # connect timeout: dask's config
     except (OSError, TimeoutError, ValueError) as e:
-        raise SuiteError(f"--dask {address}: cannot connect to a Dask scheduler there "
-                         f"({type(e).__name__}: {e})") from e
+        raise SuiteError(
+            f"--dask {address}: cannot connect to a Dask scheduler there ({type(e).__name__}: {e})"
+        ) from e
     try:
         client.run(_init_worker)
         futures = client.map(run_case, cases, key=[f"hybridplan-case-{c.case_id}" for c in cases])
@@ -611,6 +733,7 @@ def _run_dask(cases: list[Case], address: str, emit: Callable[[dict], None]) -> 
 
 # ----------------------------------------------------------------------------- progress, summary
 
+
 class _Progress:
     """tqdm on stderr when it is installed, else a one-line counter redrawn with ``\\r``."""
 
@@ -625,8 +748,14 @@ class _Progress:
             except ImportError:
                 self._draw()
             else:
-                self.bar = tqdm(total=total, initial=done, file=sys.stderr, unit="case",
-                                desc="sweep", dynamic_ncols=True)
+                self.bar = tqdm(
+                    total=total,
+                    initial=done,
+                    file=sys.stderr,
+                    unit="case",
+                    desc="sweep",
+                    dynamic_ncols=True,
+                )
 
     def update(self, status: str) -> None:
         self.n += 1
@@ -642,8 +771,14 @@ class _Progress:
     def _draw(self) -> None:
         dt = time.perf_counter() - self.t0
         tally = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        print(f"\rsweep: {self.n}/{self.total} cases" + (f" ({tally})" if tally else "")
-              + f", {dt:.0f} s", end="", file=sys.stderr, flush=True)
+        print(
+            f"\rsweep: {self.n}/{self.total} cases"
+            + (f" ({tally})" if tally else "")
+            + f", {dt:.0f} s",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def close(self) -> None:
         if self.bar is not None:
@@ -668,24 +803,43 @@ def _median(rows: list[dict], key: str, scale: float = 1.0) -> str:
 def summary_table(rows: list[dict[str, Any]]) -> str:
     """Per method: cases, statuses, median path length [m], median max deviation [m] and
     median smooth-stage time [ms], over the rows with status ok."""
-    head = ["method", "cases", "ok", "infeasible", "no_route", "error", "length [m]",
-            "max dev. [m]", "smooth [ms]"]
+    head = [
+        "method",
+        "cases",
+        "ok",
+        "infeasible",
+        "no_route",
+        "error",
+        "length [m]",
+        "max dev. [m]",
+        "smooth [ms]",
+    ]
     lines = [head]
     for m in dict.fromkeys(r["method"] for r in rows):
         rs = [r for r in rows if r["method"] == m]
         ok = [r for r in rs if r["status"] == "ok"]
-        lines.append([m, str(len(rs))] + [str(sum(r["status"] == s for r in rs))
-                                          for s in head[2:6]]
-                     + [_median(ok, "path_length"), _median(ok, "max_deviation"),
-                        _median(ok, "time_smooth", 1e3)])
+        lines.append(
+            [m, str(len(rs))]
+            + [str(sum(r["status"] == s for r in rs)) for s in head[2:6]]
+            + [
+                _median(ok, "path_length"),
+                _median(ok, "max_deviation"),
+                _median(ok, "time_smooth", 1e3),
+            ]
+        )
     widths = [max(len(r[i]) for r in lines) for i in range(len(head))]
-    fmt = [" ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in
-                    enumerate(zip(r, widths, strict=True))) for r in lines]
-    return "\n".join([fmt[0], "-" * len(fmt[0]), *fmt[1:]]) + \
-        "\n(medians over the ok rows)"
+    fmt = [
+        " ".join(
+            c.ljust(w) if i == 0 else c.rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        )
+        for r in lines
+    ]
+    return "\n".join([fmt[0], "-" * len(fmt[0]), *fmt[1:]]) + "\n(medians over the ok rows)"
 
 
 # ----------------------------------------------------------------------------- the sweep
+
 
 def _lock(out: Path):
     """An exclusive lock on ``out`` (two sweeps appending to one rows.jsonl would duplicate)."""
@@ -702,8 +856,13 @@ def _lock(out: Path):
     return f
 
 
-def run_sweep(suite_path: str | Path, out_dir: str | Path, workers: int | None = None,
-              dask_address: str | None = None, progress: bool = True) -> int:
+def run_sweep(
+    suite_path: str | Path,
+    out_dir: str | Path,
+    workers: int | None = None,
+    dask_address: str | None = None,
+    progress: bool = True,
+) -> int:
     """Run a suite; rows go to ``DIR/rows.jsonl`` as cases finish, then ``DIR/results.csv``,
     ``DIR/sweep.png`` and a per-method summary on stdout.
 
@@ -747,8 +906,10 @@ def run_sweep(suite_path: str | Path, out_dir: str | Path, workers: int | None =
         todo = [c for c in cases if c.case_id not in old]
         n_done = len(cases) - len(todo)
         if n_done and progress:
-            print(f"sweep: {n_done} of {len(cases)} cases already in {rows_path}, skipped",
-                  file=sys.stderr)
+            print(
+                f"sweep: {n_done} of {len(cases)} cases already in {rows_path}, skipped",
+                file=sys.stderr,
+            )
         writer = _RowWriter(rows_path)
         bar = _Progress(len(cases), n_done, progress)
         new: dict[str, dict] = {}
@@ -779,14 +940,22 @@ def run_sweep(suite_path: str | Path, out_dir: str | Path, workers: int | None =
     print(summary_table(rows))
     hashes = {h for r in rows if (h := r.get("code_hash"))}
     if len(hashes) > 1:
-        print(f"hybridplan: warning: the rows were computed by {len(hashes)} different versions "
-              f"of hybridplan's sources (column code_hash); delete {out / 'rows.jsonl'} to "
-              "recompute them all with this one", file=sys.stderr)
+        print(
+            f"hybridplan: warning: the rows were computed by {len(hashes)} different versions "
+            f"of hybridplan's sources (column code_hash); delete {out / 'rows.jsonl'} to "
+            "recompute them all with this one",
+            file=sys.stderr,
+        )
     n_err = sum(r["status"] == "error" for r in rows)
-    print(f"{len(cases)} cases ({len(todo)} run now, {n_done} from an earlier run) in "
-          f"{time.perf_counter() - t0:.1f} s; wrote {out / 'results.csv'}"
-          + (f" and {figure}" if figure else ""))
+    print(
+        f"{len(cases)} cases ({len(todo)} run now, {n_done} from an earlier run) in "
+        f"{time.perf_counter() - t0:.1f} s; wrote {out / 'results.csv'}"
+        + (f" and {figure}" if figure else "")
+    )
     if n_err:
-        print(f"hybridplan: {n_err} case(s) with status error: see 'message' in "
-              f"{out / 'results.csv'}", file=sys.stderr)
+        print(
+            f"hybridplan: {n_err} case(s) with status error: see 'message' in "
+            f"{out / 'results.csv'}",
+            file=sys.stderr,
+        )
     return 1 if n_err else 0

@@ -56,11 +56,13 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         out["c0"], out["c1"] = 0.0, None
     out["start_error"] = float(np.linalg.norm(pts[0] - world.start.xy))
     out["goal_error"] = float(np.linalg.norm(pts[-1] - world.goal.xy))
-    for key, pose, s in (("start", world.start, 0.0), ("goal", world.goal, curve.s_max)):
+    for key, pose in (("start", world.start), ("goal", world.goal)):
         if pose.yaw is None:
             out[f"{key}_heading_error"] = None
             continue
         t = _end_tangent(curve, key == "start")
         ang = np.arctan2(t[1], t[0])
-        out[f"{key}_heading_error"] = float(abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi))
+        out[f"{key}_heading_error"] = float(
+            abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi)
+        )
     return out

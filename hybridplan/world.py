@@ -222,7 +222,9 @@ def _number(ctx: _Ctx, key: str, value: Any, *, positive=False, nonneg=False) ->
     try:
         x = float(value)
     except OverflowError:
-        raise WorldError(f"{ctx.source}: key '{key}': number too large (not a finite float)") from None
+        raise WorldError(
+            f"{ctx.source}: key '{key}': number too large (not a finite float)"
+        ) from None
     if not math.isfinite(x):
         raise ctx.fail(key, value, "must be finite (NaN and infinity are not allowed)")
     if positive and x <= 0:
@@ -246,9 +248,7 @@ def _polygon(ctx: _Ctx, key: str, value: Any) -> np.ndarray:
         raise ctx.fail(key, value, "expected a list of [x, y] vertices")
     if len(value) > MAX_VERTICES:
         raise ctx.fail(key, f"<{len(value)} vertices>", f"at most {MAX_VERTICES} vertices allowed")
-    pts = np.array([_point_list(ctx, f"{key}[{i}]", p) for i, p in enumerate(value)]).reshape(
-        -1, 2
-    )
+    pts = np.array([_point_list(ctx, f"{key}[{i}]", p) for i, p in enumerate(value)]).reshape(-1, 2)
     # Drop a repeated closing vertex and consecutive duplicates.
     keep = [i for i in range(len(pts)) if not np.allclose(pts[i], pts[i - 1], atol=1e-12)]
     pts = pts[keep] if len(pts) > 1 else pts
@@ -328,11 +328,15 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     if data is None:
         raise WorldError(f"{source}: the file is empty")
     if not isinstance(data, dict):
-        raise WorldError(f"{source}: expected a mapping of keys at top level, got {type(data).__name__}")
+        raise WorldError(
+            f"{source}: expected a mapping of keys at top level, got {type(data).__name__}"
+        )
     _check_keys(ctx, "", data, _TOP_KEYS)
     for req in ("bounds", "start", "goal"):
         if req not in data:
-            raise WorldError(f"{source}: key '{req}' is missing (required keys: bounds, start, goal)")
+            raise WorldError(
+                f"{source}: key '{req}' is missing (required keys: bounds, start, goal)"
+            )
     name = data.get("name", Path(source).stem if source != "<dict>" else "world")
     if not isinstance(name, str):
         raise ctx.fail("name", name, "expected a string")
@@ -410,7 +414,8 @@ class _StrictLoader(yaml.SafeLoader):
         if self.check_event(yaml.AliasEvent):
             ev = self.peek_event()
             raise yaml.composer.ComposerError(
-                None, None, "YAML aliases (*name) are not allowed in world files", ev.start_mark)
+                None, None, "YAML aliases (*name) are not allowed in world files", ev.start_mark
+            )
         return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):  # noqa: D102
@@ -419,7 +424,8 @@ class _StrictLoader(yaml.SafeLoader):
             k = self.construct_object(key_node, deep=deep)
             if k in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {k!r}", key_node.start_mark)
+                    None, None, f"duplicate key {k!r}", key_node.start_mark
+                )
             seen.add(k)
         return super().construct_mapping(node, deep=deep)
 
@@ -452,7 +458,9 @@ def load_world(path: str | Path) -> World:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise WorldError(f"{src}: not UTF-8 text, expected YAML ({e.reason} at byte {e.start})") from e
+        raise WorldError(
+            f"{src}: not UTF-8 text, expected YAML ({e.reason} at byte {e.start})"
+        ) from e
     if not text.strip():
         raise WorldError(f"{src}: the file is empty")
     try:

@@ -101,8 +101,12 @@ def bundled_worlds() -> list[Path]:
 
 
 def machine_info() -> dict:
-    info = {"python": sys.version.split()[0], "platform": platform.platform(),
-            "cores": os.cpu_count(), "omp_num_threads": os.environ.get("OMP_NUM_THREADS")}
+    info = {
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "cores": os.cpu_count(),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+    }
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -118,10 +122,18 @@ def machine_info() -> dict:
         except metadata.PackageNotFoundError:
             info[pkg] = None
     try:
-        rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "hybridplan"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        rev = subprocess.run(
+            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(ROOT), "status", "--porcelain", "hybridplan"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
         info["git"] = rev + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         pass
@@ -163,14 +175,26 @@ def solve_with(name: str, prob, eps: float, warm: bool = False) -> dict:
         qp.settings.eps_abs, qp.settings.eps_rel = eps, 0.0
         qp.settings.verbose = False
         qp.settings.compute_timings = True
-        qp.init(H, prob.q, A, prob.b if n_eq else None, C, prob.l if n_in else None,
-                prob.u if n_in else None)
+        qp.init(
+            H,
+            prob.q,
+            A,
+            prob.b if n_eq else None,
+            C,
+            prob.l if n_in else None,
+            prob.u if n_in else None,
+        )
         qp.solve()
         out["time"] = time.perf_counter() - t0
         st = str(qp.results.info.status).split(".")[-1]
-        out.update(status=st, ok=st == "PROXQP_SOLVED", iterations=int(qp.results.info.iter),
-                   x=np.array(qp.results.x), setup_time=1e-6 * qp.results.info.setup_time,
-                   solve_time=1e-6 * qp.results.info.solve_time)
+        out.update(
+            status=st,
+            ok=st == "PROXQP_SOLVED",
+            iterations=int(qp.results.info.iter),
+            x=np.array(qp.results.x),
+            setup_time=1e-6 * qp.results.info.setup_time,
+            solve_time=1e-6 * qp.results.info.solve_time,
+        )
         if warm:  # re-solve the same problem from the previous result (sweeps, refinement)
             guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             qp.settings.initial_guess = guess
@@ -193,8 +217,12 @@ def solve_with(name: str, prob, eps: float, warm: bool = False) -> dict:
         r = s.solve()
         out["time"] = time.perf_counter() - t0
         st = str(r.info.status)
-        out.update(status=st, ok=st.lower() == "solved", iterations=int(r.info.iter),
-                   x=None if r.x is None else np.array(r.x))
+        out.update(
+            status=st,
+            ok=st.lower() == "solved",
+            iterations=int(r.info.iter),
+            x=None if r.x is None else np.array(r.x),
+        )
     elif name in ("clarabel", "clarabel-rel"):
         import clarabel
 
@@ -205,7 +233,8 @@ def solve_with(name: str, prob, eps: float, warm: bool = False) -> dict:
         Pu = sp.triu(_csc(prob.P)).tocsc()
         n_nn = int(fin_u.sum() + fin_l.sum())
         cones = ([clarabel.ZeroConeT(n_eq)] if n_eq else []) + (
-            [clarabel.NonnegativeConeT(n_nn)] if n_nn else [])
+            [clarabel.NonnegativeConeT(n_nn)] if n_nn else []
+        )
         t0 = time.perf_counter()
         st_ = clarabel.DefaultSettings()
         st_.verbose = False
@@ -256,10 +285,17 @@ def world_problem(path: Path, eps_lp: float = 1e-9):
         t = time.perf_counter()
         sol = solve_qp(prob.qp)
         tried = sol.info.get("tried", {})
-        attempts.append({"world": path.stem, "per_cell": per_cell, "n": prob.qp.n,
-                         "status": sol.status, "solver": sol.solver,
-                         "tried": ",".join(f"{k}:{v}" for k, v in tried.items()),
-                         "solve_qp_ms": 1e3 * (time.perf_counter() - t)})
+        attempts.append(
+            {
+                "world": path.stem,
+                "per_cell": per_cell,
+                "n": prob.qp.n,
+                "status": sol.status,
+                "solver": sol.solver,
+                "tried": ",".join(f"{k}:{v}" for k, v in tried.items()),
+                "solve_qp_ms": 1e3 * (time.perf_counter() - t),
+            }
+        )
         if sol.found:
             chosen = (per_cell, prob, sol)
             break
@@ -284,11 +320,17 @@ def bench_stages(args) -> list[dict]:
                     res = solve(w, route=route, track=True, seed=0)
                     wall.append(time.perf_counter() - t)
                     runs.append(res)
-                row = {"world": path.stem, "via": route, "status": res.status,
-                       "cells": len(res.cells), "n_var": res.metrics.get("n_variables"),
-                       "solver": res.metrics.get("qp_solver")}
-                keys = list(STAGES) + sorted({k for r in runs for k in r.metrics.get("timings", {})}
-                                             - set(STAGES))
+                row = {
+                    "world": path.stem,
+                    "via": route,
+                    "status": res.status,
+                    "cells": len(res.cells),
+                    "n_var": res.metrics.get("n_variables"),
+                    "solver": res.metrics.get("qp_solver"),
+                }
+                keys = list(STAGES) + sorted(
+                    {k for r in runs for k in r.metrics.get("timings", {})} - set(STAGES)
+                )
                 for k in keys:
                     row[k] = 1e3 * _median([r.metrics.get("timings", {}).get(k) for r in runs])
                 for k in ("qp_build_time", "qp_solve_time", "curvature_time"):
@@ -299,11 +341,21 @@ def bench_stages(args) -> list[dict]:
                 rows.append(row)
             except Exception as e:  # noqa: BLE001
                 _fail(f"stages {path.stem} route={route}", e)
-    cols = ["world", "via", "status", "cells", "n_var"] + [
-        c for c in (*STAGES, "qp_build", "qp_solve", "curvature", "wall")
-        if any(c in r for r in rows)] + ["solver"]
-    table(f"(a) hybridplan.solve stage timings [ms], median of {args.repeats}, track on", rows,
-          cols, ".1f")
+    cols = (
+        ["world", "via", "status", "cells", "n_var"]
+        + [
+            c
+            for c in (*STAGES, "qp_build", "qp_solve", "curvature", "wall")
+            if any(c in r for r in rows)
+        ]
+        + ["solver"]
+    )
+    table(
+        f"(a) hybridplan.solve stage timings [ms], median of {args.repeats}, track on",
+        rows,
+        cols,
+        ".1f",
+    )
     return rows
 
 
@@ -325,12 +377,21 @@ def bench_qp(args) -> tuple[list[dict], list[dict]]:
         except Exception as e:  # noqa: BLE001
             _fail(f"reference solve {path.stem}", e)
             continue
-        row = {"world": path.stem, "cells": len(cor), "per_cell": per_cell, "n": qp.n,
-               "n_eq": qp.n_eq, "n_in": qp.n_in, "f_ref": f_ref}
+        row = {
+            "world": path.stem,
+            "cells": len(cor),
+            "per_cell": per_cell,
+            "n": qp.n,
+            "n_eq": qp.n_eq,
+            "n_in": qp.n_in,
+            "f_ref": f_ref,
+        }
         for name in SOLVERS:
             try:
-                runs = [solve_with(name, qp, args.eps, warm=name.startswith("proxsuite"))
-                        for _ in range(args.qp_repeats)]
+                runs = [
+                    solve_with(name, qp, args.eps, warm=name.startswith("proxsuite"))
+                    for _ in range(args.qp_repeats)
+                ]
                 r0 = runs[-1]
                 row[f"{name}_ms"] = 1e3 * _median([r["time"] for r in runs])
                 row[f"{name}_status"] = r0["status"]
@@ -357,24 +418,43 @@ def bench_qp(args) -> tuple[list[dict], list[dict]]:
             if base and f"{name}_ms" in row:
                 row[f"{name}/pxd"] = row[f"{name}_ms"] / base
         rows.append(row)
-    table(f"(b) PWB QP alone, eps_abs {args.eps:g}: set-up + solve [ms], median of "
-          f"{args.qp_repeats}", rows,
-          ["world", "cells", "per_cell", "n", "n_eq", "n_in"] + [f"{s}_ms" for s in SOLVERS]
-          + ["proxsuite-dense_warm_ms", "proxsuite-sparse_warm_ms", "lib_auto_ms",
-             "lib_clarabel_ms"], ".3g")
-    table("(b) ratios to ProxSuite dense (time / time of proxsuite-dense)", rows,
-          ["world"] + [f"{s}/pxd" for s in SOLVERS], ".3g")
-    table("(b) ProxSuite's own split (compute_timings) [ms]: set-up (preconditioner, first "
-          "factorisation) and iterations", rows,
-          ["world", "n"] + [f"proxsuite-{k}_{p}_ms" for k in ("dense", "sparse")
-                            for p in ("setup", "solve", "warm")], ".3g")
-    table("(b) status, iterations, max residual, |f - f_ref| / max(1, |f_ref|) "
-          "(f_ref: the library's verified solve_qp)", rows,
-          ["world", "f_ref"]
-          + [f"{s}_{k}" for s in SOLVERS for k in ("status", "iter", "res", "df")],
-          ".2g")
-    table("(b) the smoother's attempts (solve_qp per number of segments per cell)", attempts,
-          ["world", "per_cell", "n", "status", "solver", "solve_qp_ms", "tried"], ".3g")
+    table(
+        f"(b) PWB QP alone, eps_abs {args.eps:g}: set-up + solve [ms], median of {args.qp_repeats}",
+        rows,
+        ["world", "cells", "per_cell", "n", "n_eq", "n_in"]
+        + [f"{s}_ms" for s in SOLVERS]
+        + ["proxsuite-dense_warm_ms", "proxsuite-sparse_warm_ms", "lib_auto_ms", "lib_clarabel_ms"],
+        ".3g",
+    )
+    table(
+        "(b) ratios to ProxSuite dense (time / time of proxsuite-dense)",
+        rows,
+        ["world"] + [f"{s}/pxd" for s in SOLVERS],
+        ".3g",
+    )
+    table(
+        "(b) ProxSuite's own split (compute_timings) [ms]: set-up (preconditioner, first "
+        "factorisation) and iterations",
+        rows,
+        ["world", "n"]
+        + [
+            f"proxsuite-{k}_{p}_ms" for k in ("dense", "sparse") for p in ("setup", "solve", "warm")
+        ],
+        ".3g",
+    )
+    table(
+        "(b) status, iterations, max residual, |f - f_ref| / max(1, |f_ref|) "
+        "(f_ref: the library's verified solve_qp)",
+        rows,
+        ["world", "f_ref"] + [f"{s}_{k}" for s in SOLVERS for k in ("status", "iter", "res", "df")],
+        ".2g",
+    )
+    table(
+        "(b) the smoother's attempts (solve_qp per number of segments per cell)",
+        attempts,
+        ["world", "per_cell", "n", "status", "solver", "solve_qp_ms", "tried"],
+        ".3g",
+    )
     return rows, attempts
 
 
@@ -398,26 +478,50 @@ def bench_nl(args) -> list[dict]:
                 t = time.perf_counter()
                 _, info = solve_pwb_nl(prob, curve)
                 tn.append(time.perf_counter() - t)
-            row = {"world": path.stem, "n": prob.qp.n, "qp_ms": 1e3 * _median(tq),
-                   "nl_ms": 1e3 * _median(tn), "nl_iter": info.get("nl_iterations"),
-                   "nl_accepted": info.get("nl_accepted"), "nl_status": info.get("nl_status")}
+            row = {
+                "world": path.stem,
+                "n": prob.qp.n,
+                "qp_ms": 1e3 * _median(tq),
+                "nl_ms": 1e3 * _median(tn),
+                "nl_iter": info.get("nl_iterations"),
+                "nl_accepted": info.get("nl_accepted"),
+                "nl_status": info.get("nl_status"),
+            }
             row["nl/qp"] = row["nl_ms"] / row["qp_ms"]
             # the same through the pipeline: smooth stage of method pwb-nl vs pwb
             wl = load_world(path)
             sm = {}
             for m in ("pwb", "pwb-nl"):
                 solve(wl, method=m, route="graph", track=False)
-                runs = [solve(wl, method=m, route="graph", track=False)
-                        for _ in range(args.nl_repeats)]
+                runs = [
+                    solve(wl, method=m, route="graph", track=False) for _ in range(args.nl_repeats)
+                ]
                 sm[m] = 1e3 * _median([r.metrics["timings"]["smooth"] for r in runs])
-            row.update(smooth_pwb_ms=sm["pwb"], smooth_pwbnl_ms=sm["pwb-nl"],
-                       **{"pipeline nl/qp": sm["pwb-nl"] / sm["pwb"]})
+            row.update(
+                smooth_pwb_ms=sm["pwb"],
+                smooth_pwbnl_ms=sm["pwb-nl"],
+                **{"pipeline nl/qp": sm["pwb-nl"] / sm["pwb"]},
+            )
             rows.append(row)
         except Exception as e:  # noqa: BLE001
             _fail(f"nl on {path.stem}", e)
-    table("(c) PWB-QP (build + solve) vs PWB-NL (SLSQP from the QP optimum) [ms]", rows,
-          ["world", "n", "qp_ms", "nl_ms", "nl/qp", "nl_iter", "nl_accepted", "smooth_pwb_ms",
-           "smooth_pwbnl_ms", "pipeline nl/qp"], ".3g")
+    table(
+        "(c) PWB-QP (build + solve) vs PWB-NL (SLSQP from the QP optimum) [ms]",
+        rows,
+        [
+            "world",
+            "n",
+            "qp_ms",
+            "nl_ms",
+            "nl/qp",
+            "nl_iter",
+            "nl_accepted",
+            "smooth_pwb_ms",
+            "smooth_pwbnl_ms",
+            "pipeline nl/qp",
+        ],
+        ".3g",
+    )
     return rows
 
 
@@ -426,8 +530,14 @@ def _save_qp(qp, path: Path) -> None:
     d = {}
     for k in ("P", "A", "C"):
         M = _csc(getattr(qp, k))
-        d.update({f"{k}_data": M.data, f"{k}_indices": M.indices, f"{k}_indptr": M.indptr,
-                  f"{k}_shape": np.array(M.shape)})
+        d.update(
+            {
+                f"{k}_data": M.data,
+                f"{k}_indices": M.indices,
+                f"{k}_indptr": M.indptr,
+                f"{k}_shape": np.array(M.shape),
+            }
+        )
     for k in ("q", "b", "l", "u"):
         d[k] = getattr(qp, k)
     np.savez(path, **d)
@@ -437,8 +547,12 @@ def _load_qp(path: Path):
     from hybridplan.smoothing.qp import QProblem
 
     z = np.load(path)
-    M = {k: sp.csc_matrix((z[f"{k}_data"], z[f"{k}_indices"], z[f"{k}_indptr"]),
-                          shape=tuple(z[f"{k}_shape"])) for k in ("P", "A", "C")}
+    M = {
+        k: sp.csc_matrix(
+            (z[f"{k}_data"], z[f"{k}_indices"], z[f"{k}_indptr"]), shape=tuple(z[f"{k}_shape"])
+        )
+        for k in ("P", "A", "C")
+    }
     return QProblem(P=M["P"], q=z["q"], A=M["A"], b=z["b"], C=M["C"], l=z["l"], u=z["u"])
 
 
@@ -459,27 +573,58 @@ def worker(npz: str, solver: str, eps: float) -> None:
         from hybridplan.smoothing.qp import lp_feasible
 
         feas = lp_feasible(qp)
-        print(json.dumps({"time": time.perf_counter() - t, "status": "feasible" if feas
-                          else "infeasible", "ok": bool(feas)}))
+        print(
+            json.dumps(
+                {
+                    "time": time.perf_counter() - t,
+                    "status": "feasible" if feas else "infeasible",
+                    "ok": bool(feas),
+                }
+            )
+        )
         return
     if solver == "lib-auto":
         from hybridplan.smoothing.qp import solve_qp
 
         sol = solve_qp(qp)
-        print(json.dumps({"time": time.perf_counter() - t, "status": f"{sol.status}/{sol.solver}",
-                          "ok": bool(sol.found), "iterations": sol.iterations,
-                          "objective": qp.objective(sol.x) if sol.found else None}))
+        print(
+            json.dumps(
+                {
+                    "time": time.perf_counter() - t,
+                    "status": f"{sol.status}/{sol.solver}",
+                    "ok": bool(sol.found),
+                    "iterations": sol.iterations,
+                    "objective": qp.objective(sol.x) if sol.found else None,
+                }
+            )
+        )
         return
     r = solve_with(solver, qp, eps)
     res, _ = _quality(qp, r["x"], 0.0)
-    print(json.dumps({"time": r["time"], "status": r["status"], "ok": bool(r["ok"]),
-                      "iterations": r["iterations"], "residual": res,
-                      "objective": qp.objective(r["x"]) if r["x"] is not None else None}))
+    print(
+        json.dumps(
+            {
+                "time": r["time"],
+                "status": r["status"],
+                "ok": bool(r["ok"]),
+                "iterations": r["iterations"],
+                "residual": res,
+                "objective": qp.objective(r["x"]) if r["x"] is not None else None,
+            }
+        )
+    )
 
 
 def _run_worker(npz: Path, solver: str, eps: float, timeout: float) -> dict:
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(npz), solver,
-           "--eps", str(eps)]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--worker",
+        str(npz),
+        solver,
+        "--eps",
+        str(eps),
+    ]
     t = time.perf_counter()
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -488,8 +633,12 @@ def _run_worker(npz: Path, solver: str, eps: float, timeout: float) -> dict:
     lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
     if p.returncode or not lines:
         msg = (p.stderr.strip().splitlines() or ["?"])[-1][:120]
-        return {"time": float("nan"), "status": f"crash rc={p.returncode}: {msg}", "ok": False,
-                "wall": time.perf_counter() - t}
+        return {
+            "time": float("nan"),
+            "status": f"crash rc={p.returncode}: {msg}",
+            "ok": False,
+            "wall": time.perf_counter() - t,
+        }
     return json.loads(lines[-1])
 
 
@@ -528,8 +677,11 @@ def bench_scaling(args) -> list[dict]:
                 row["route_s"] = time.perf_counter() - t
                 cor = make_corridor(dec, cells)
                 row["route_cells"] = len(cor)
-                print(f"  {gen} ~{target}: {row['dec_cells']} cells decomposed in "
-                      f"{row['decompose_s']:.2f} s, route of {len(cor)} cells", flush=True)
+                print(
+                    f"  {gen} ~{target}: {row['dec_cells']} cells decomposed in "
+                    f"{row['decompose_s']:.2f} s, route of {len(cor)} cells",
+                    flush=True,
+                )
             except Exception as e:  # noqa: BLE001
                 _fail(f"scaling world {gen} {target}", e)
                 rows.append(row)
@@ -539,8 +691,9 @@ def bench_scaling(args) -> list[dict]:
                     tb = []
                     for _ in range(3 if target <= 1000 else 1):
                         t = time.perf_counter()
-                        prob = build_pwb(cor, w.start.xy, w.goal.xy, w.lam, per_cell,
-                                         w.start.yaw, w.goal.yaw)
+                        prob = build_pwb(
+                            cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw
+                        )
                         tb.append(time.perf_counter() - t)
                     npz = Path(tmp.name) / f"{gen}-{target}-{per_cell}.npz"
                     _save_qp(prob.qp, npz)
@@ -548,8 +701,15 @@ def bench_scaling(args) -> list[dict]:
                 except Exception as e:  # noqa: BLE001
                     _fail(f"scaling build {gen} {target} per_cell={per_cell}", e)
                     break
-                row.update(per_cell=per_cell, n=prob.qp.n, n_eq=prob.qp.n_eq, n_in=prob.qp.n_in,
-                           build_ms=1e3 * _median(tb), lp_s=lp.get("time"), lp=lp["status"])
+                row.update(
+                    per_cell=per_cell,
+                    n=prob.qp.n,
+                    n_eq=prob.qp.n_eq,
+                    n_in=prob.qp.n_in,
+                    build_ms=1e3 * _median(tb),
+                    lp_s=lp.get("time"),
+                    lp=lp["status"],
+                )
                 row.setdefault("lp_infeasible_s", 0.0)
                 if lp["status"] == "feasible":
                     break
@@ -574,29 +734,75 @@ def bench_scaling(args) -> list[dict]:
             row["us_per_cell_build"] = 1e6 * row["build_ms"] / 1e3 / row["route_cells"]
             rows.append(row)
     tmp.cleanup()
-    cols = ["world", "target", "dec_cells", "route_cells", "decompose_s", "route_s", "per_cell",
-            "n", "n_in", "build_ms", "us_per_cell_build", "lp_s", "lp_infeasible_s"] + [
-            f"{s}_s" for s in args.scale_solvers] + ["best_solve_s", "build+best_s"]
-    table(f"(d) scaling: QP build and solve [s] (eps_abs {args.eps:g}, time-out "
-          f"{args.solve_timeout:g} s per solve)", rows, cols, ".3g")
-    table("(d) scaling: solver status / iterations", rows,
-          ["world", "target", "n"] + [f"{s}_{k}" for s in args.scale_solvers for k in ("st", "it")])
+    cols = (
+        [
+            "world",
+            "target",
+            "dec_cells",
+            "route_cells",
+            "decompose_s",
+            "route_s",
+            "per_cell",
+            "n",
+            "n_in",
+            "build_ms",
+            "us_per_cell_build",
+            "lp_s",
+            "lp_infeasible_s",
+        ]
+        + [f"{s}_s" for s in args.scale_solvers]
+        + ["best_solve_s", "build+best_s"]
+    )
+    table(
+        f"(d) scaling: QP build and solve [s] (eps_abs {args.eps:g}, time-out "
+        f"{args.solve_timeout:g} s per solve)",
+        rows,
+        cols,
+        ".3g",
+    )
+    table(
+        "(d) scaling: solver status / iterations",
+        rows,
+        ["world", "target", "n"] + [f"{s}_{k}" for s in args.scale_solvers for k in ("st", "it")],
+    )
     ratios = []
     for gen in args.scale_worlds:
         by = {r["target"]: r for r in rows if r["world"] == gen}
         lo, hi = by.get(100), by.get(max(args.sizes))
         if not lo or not hi or max(args.sizes) == 100:
             continue
-        rr = {"world": gen, "ratio": f"t({max(args.sizes)})/t(100)",
-              "cells_ratio": hi.get("route_cells", math.nan) / lo.get("route_cells", math.nan)}
-        for k in ["decompose_s", "build_ms", "lp_s", *(f"{s}_s" for s in args.scale_solvers),
-                  "best_solve_s", "build+best_s"]:
+        rr = {
+            "world": gen,
+            "ratio": f"t({max(args.sizes)})/t(100)",
+            "cells_ratio": hi.get("route_cells", math.nan) / lo.get("route_cells", math.nan),
+        }
+        for k in [
+            "decompose_s",
+            "build_ms",
+            "lp_s",
+            *(f"{s}_s" for s in args.scale_solvers),
+            "best_solve_s",
+            "build+best_s",
+        ]:
             a, b = lo.get(k), hi.get(k)
             rr[k] = b / a if a and b and np.isfinite(a) and np.isfinite(b) else float("nan")
         ratios.append(rr)
-    table("(d) scaling ratios (nan: a side failed or timed out)", ratios,
-          ["world", "ratio", "cells_ratio", "decompose_s", "build_ms", "lp_s",
-           *(f"{s}_s" for s in args.scale_solvers), "best_solve_s", "build+best_s"], ".3g")
+    table(
+        "(d) scaling ratios (nan: a side failed or timed out)",
+        ratios,
+        [
+            "world",
+            "ratio",
+            "cells_ratio",
+            "decompose_s",
+            "build_ms",
+            "lp_s",
+            *(f"{s}_s" for s in args.scale_solvers),
+            "best_solve_s",
+            "build+best_s",
+        ],
+        ".3g",
+    )
     return rows + ratios
 
 
@@ -608,8 +814,11 @@ def bench_startup(args) -> list[dict]:
         "python -c pass": [sys.executable, "-c", "pass"],
         "python -c 'import hybridplan'": [sys.executable, "-c", "import hybridplan"],
         "hybridplan --help": [*cli, "--help"],
-        "hybridplan validate worlds/sparse.yaml": [*cli, "validate",
-                                                   str(ROOT / "worlds/sparse.yaml")],
+        "hybridplan validate worlds/sparse.yaml": [
+            *cli,
+            "validate",
+            str(ROOT / "worlds/sparse.yaml"),
+        ],
     }
     rows = []
     for label, cmd in cases.items():
@@ -620,14 +829,32 @@ def bench_startup(args) -> list[dict]:
                 p = subprocess.run(cmd, capture_output=True, timeout=120)
                 ts.append(time.perf_counter() - t)
                 rc = p.returncode
-            rows.append({"command": label, "median_ms": 1e3 * _median(ts), "min_ms": 1e3 * min(ts),
-                         "max_ms": 1e3 * max(ts), "rc": rc})
+            rows.append(
+                {
+                    "command": label,
+                    "median_ms": 1e3 * _median(ts),
+                    "min_ms": 1e3 * min(ts),
+                    "max_ms": 1e3 * max(ts),
+                    "rc": rc,
+                }
+            )
         except Exception as e:  # noqa: BLE001
             _fail(f"start-up {label}", e)
     try:  # what the validate command imports, by cumulative time
-        p = subprocess.run([sys.executable, "-X", "importtime", "-m", "hybridplan.cli", "validate",
-                            str(ROOT / "worlds/sparse.yaml")], capture_output=True, text=True,
-                           timeout=120)
+        p = subprocess.run(
+            [
+                sys.executable,
+                "-X",
+                "importtime",
+                "-m",
+                "hybridplan.cli",
+                "validate",
+                str(ROOT / "worlds/sparse.yaml"),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         top = []
         for ln in p.stderr.splitlines():
             parts = ln.split("|")
@@ -636,19 +863,28 @@ def bench_startup(args) -> list[dict]:
                 if len(name) - len(name.lstrip()) <= 5:  # three levels deep at most
                     top.append((int(parts[1]) / 1e3, name.strip()))
         for ms, name in sorted(top, reverse=True)[:10]:
-            rows.append({"command": f"  import {name} (validate, -X importtime, cumulative)",
-                         "median_ms": ms})
+            rows.append(
+                {
+                    "command": f"  import {name} (validate, -X importtime, cumulative)",
+                    "median_ms": ms,
+                }
+            )
     except Exception as e:  # noqa: BLE001
         _fail("importtime", e)
-    table(f"(e) start-up, wall time of a subprocess [ms], median of {args.startup_repeats}", rows,
-          ["command", "median_ms", "min_ms", "max_ms", "rc"], ".1f")
+    table(
+        f"(e) start-up, wall time of a subprocess [ms], median of {args.startup_repeats}",
+        rows,
+        ["command", "median_ms", "min_ms", "max_ms", "rc"],
+        ".1f",
+    )
     return rows
 
 
 # ----------------------------------------------------------------------------- main
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--out", default=str(ROOT / "results" / "bench"), help="CSV folder")
     ap.add_argument("--only", default="stages,qp,nl,scaling,startup")
     ap.add_argument("--repeats", type=int, default=7, help="solve() repeats per world/route")
@@ -657,16 +893,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--startup-repeats", type=int, default=10)
     ap.add_argument("--eps", type=float, default=1e-8, help="absolute tolerance of all QP solvers")
     ap.add_argument("--sizes", type=int, nargs="+", default=[10, 100, 1000, 10000])
-    ap.add_argument("--scale-worlds", nargs="+", default=["corridor", "field"],
-                    choices=["corridor", "field"])
-    ap.add_argument("--scale-solvers", nargs="+",
-                    default=["clarabel", "clarabel-rel", "osqp", "proxsuite-sparse",
-                             "proxsuite-dense"],
-                    choices=["clarabel", "clarabel-rel", "osqp", "proxsuite-sparse",
-                             "proxsuite-dense", "lib-auto"])
+    ap.add_argument(
+        "--scale-worlds", nargs="+", default=["corridor", "field"], choices=["corridor", "field"]
+    )
+    ap.add_argument(
+        "--scale-solvers",
+        nargs="+",
+        default=["clarabel", "clarabel-rel", "osqp", "proxsuite-sparse", "proxsuite-dense"],
+        choices=[
+            "clarabel",
+            "clarabel-rel",
+            "osqp",
+            "proxsuite-sparse",
+            "proxsuite-dense",
+            "lib-auto",
+        ],
+    )
     ap.add_argument("--solve-timeout", type=float, default=300.0, help="per scaling solve [s]")
-    ap.add_argument("--dense-max", type=int, default=3000,
-                    help="largest n given to ProxSuite dense in the scaling runs")
+    ap.add_argument(
+        "--dense-max",
+        type=int,
+        default=3000,
+        help="largest n given to ProxSuite dense in the scaling runs",
+    )
     ap.add_argument("--worker", nargs=2, metavar=("NPZ", "SOLVER"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker:
@@ -677,9 +926,12 @@ def main(argv: list[str] | None = None) -> int:
     info = machine_info()
     print("machine:", json.dumps(info))
     (out / "machine.json").write_text(json.dumps(info, indent=1))
-    sections = {"stages": (bench_stages, "stages.csv"), "nl": (bench_nl, "pwb_nl.csv"),
-                "scaling": (bench_scaling, "scaling.csv"),
-                "startup": (bench_startup, "startup.csv")}
+    sections = {
+        "stages": (bench_stages, "stages.csv"),
+        "nl": (bench_nl, "pwb_nl.csv"),
+        "scaling": (bench_scaling, "scaling.csv"),
+        "startup": (bench_startup, "startup.csv"),
+    }
     for name in [s.strip() for s in args.only.split(",") if s.strip()]:
         t = time.perf_counter()
         try:

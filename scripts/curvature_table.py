@@ -17,8 +17,10 @@ from hybridplan.tracking.pure_pursuit import track
 
 def main() -> None:
     root = Path(__file__).resolve().parents[1] / "worlds"
-    print("| world | path | peak curvature [1/m] | limit | max dev. 15 samples [m] | "
-          "max dev. 0.5 m [m] | saturation 0.5 m [%] | smooth time [ms] |")
+    print(
+        "| world | path | peak curvature [1/m] | limit | max dev. 15 samples [m] | "
+        "max dev. 0.5 m [m] | saturation 0.5 m [%] | smooth time [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for path in sorted(root.glob("*.yaml")):
         w = hp.load_world(path)
@@ -29,13 +31,19 @@ def main() -> None:
                 print(f"| {w.name} | {label} | {r.status} | | | | | |")
                 continue
             m1 = tracking_metrics(r.curve, track(r.curve, w.robot), w.robot, checker.clearances)
-            m2 = tracking_metrics(r.curve, track(r.curve, w.robot, lookahead_distance=0.5),
-                                  w.robot, checker.clearances)
+            m2 = tracking_metrics(
+                r.curve,
+                track(r.curve, w.robot, lookahead_distance=0.5),
+                w.robot,
+                checker.clearances,
+            )
             k = r.metrics["max_curvature"]
-            print(f"| {w.name} | {label} | {k:.3g} | {w.robot.kappa_max:.2f} | "
-                  f"{m1['max_deviation']:.3f} | {m2['max_deviation']:.3f} | "
-                  f"{100 * m2['steering_saturation']:.1f} | "
-                  f"{1e3 * r.metrics['timings']['smooth']:.1f} |")
+            print(
+                f"| {w.name} | {label} | {k:.3g} | {w.robot.kappa_max:.2f} | "
+                f"{m1['max_deviation']:.3f} | {m2['max_deviation']:.3f} | "
+                f"{100 * m2['steering_saturation']:.1f} | "
+                f"{1e3 * r.metrics['timings']['smooth']:.1f} |"
+            )
 
 
 if __name__ == "__main__":

@@ -35,8 +35,13 @@ HEADER = ("PWL QP", "PWL gradient", "PWB QP", "PWB gradient")
 #: The extra column: the library's default PWB, the paper's QP followed by the sequential
 #: convex curvature restriction (the paper's columns use the plain QP).
 EXTRA, EXTRA_HEADER = "pwb+kappa", "PWB QP + kappa limit"
-STYLE = {"pwl": ("tab:blue", "--"), "pwl-nl": ("tab:cyan", ":"), "pwb": ("tab:red", "-"),
-         "pwb-nl": ("tab:orange", "-."), EXTRA: ("tab:purple", (0, (5, 1)))}
+STYLE = {
+    "pwl": ("tab:blue", "--"),
+    "pwl-nl": ("tab:cyan", ":"),
+    "pwb": ("tab:red", "-"),
+    "pwb-nl": ("tab:orange", "-."),
+    EXTRA: ("tab:purple", (0, (5, 1))),
+}
 
 #: The paper's numbers, per row, in the order of METHODS (Tables I and II).
 PAPER = {
@@ -67,21 +72,32 @@ ROWS = {
     "Min. driven clearance [m]": ("min_footprint_clearance", "{:.3f}"),
 }
 TABLE_ROWS = {
-    "sparse": ["Computing time [s]", "Path length [m]", "Nr. of decision variables",
-               "Nr. of constraints"],
-    "narrow_passage": ["Computing time [s]", "Path length [m]", "Nr. of decision variables",
-                       "Nr. of constraints", "Execution time [s]",
-                       "Max. trajectory deviation [m]", "Max. curvature, driven [1/m]",
-                       "Peak curvature of the path [1/m]", "Min. driven clearance [m]"],
+    "sparse": [
+        "Computing time [s]",
+        "Path length [m]",
+        "Nr. of decision variables",
+        "Nr. of constraints",
+    ],
+    "narrow_passage": [
+        "Computing time [s]",
+        "Path length [m]",
+        "Nr. of decision variables",
+        "Nr. of constraints",
+        "Execution time [s]",
+        "Max. trajectory deviation [m]",
+        "Max. curvature, driven [1/m]",
+        "Peak curvature of the path [1/m]",
+        "Min. driven clearance [m]",
+    ],
 }
-TITLE = {"sparse": "Table I: sparse environment",
-         "narrow_passage": "Table II: narrow passage"}
+TITLE = {"sparse": "Table I: sparse environment", "narrow_passage": "Table II: narrow passage"}
 
 
 def _solve(world, m: str, route: str, seed: int, track: bool):
     method, limit = ("pwb", True) if m == EXTRA else (m, False)
-    return hp.solve(world, method=method, route=route, seed=seed, track=track,
-                    curvature_limit=limit)
+    return hp.solve(
+        world, method=method, route=route, seed=seed, track=track, curvature_limit=limit
+    )
 
 
 def run_world(world, route: str, seed: int, repeat: int, extra: bool) -> dict[str, dict]:
@@ -126,8 +142,10 @@ def table(name: str, runs: dict[str, dict]) -> str:
             cells.append(mine + (f" ({_cell(ref[i], '{:g}')})" if ref else ""))
         lines.append(cells)
     w = [max(len(r[i]) for r in lines) for i in range(len(lines[0]))]
-    text = [" | ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r))
-            for r in lines]
+    text = [
+        " | ".join(c.ljust(w[i]) if i == 0 else c.rjust(w[i]) for i, c in enumerate(r))
+        for r in lines
+    ]
     notes = []
     for m in methods:
         res = runs[m]["result"]
@@ -136,10 +154,14 @@ def table(name: str, runs: dict[str, dict]) -> str:
         if "curvature_limited" in mm:
             extra = f"; curvature restriction {'reached' if mm['curvature_limited'] else 'FAILED'}"
         if "nl_status" in mm:
-            extra = (f"; NLP: {mm['nl_status']}, {mm.get('nl_iterations')} iterations"
-                     + ("" if mm.get("nl_accepted", True) else ", rejected: QP warm start kept"))
-        notes.append(f"  {m}: {res.status}: {res.message}"
-                     + (f"; min clearance {mm['min_clearance']:.3f} m" if res.ok else "") + extra)
+            extra = f"; NLP: {mm['nl_status']}, {mm.get('nl_iterations')} iterations" + (
+                "" if mm.get("nl_accepted", True) else ", rejected: QP warm start kept"
+            )
+        notes.append(
+            f"  {m}: {res.status}: {res.message}"
+            + (f"; min clearance {mm['min_clearance']:.3f} m" if res.ok else "")
+            + extra
+        )
     return "\n".join([text[0], "-" * len(text[0]), *text[1:], *notes])
 
 
@@ -179,8 +201,11 @@ def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Pa
         ax.set_ylabel("y [m]")
         plot_world(ax, world)
         inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
-        zone = box(*world.bounds).difference(inner).union(
-            world.obstacle_region.buffer(world.clearance))
+        zone = (
+            box(*world.bounds)
+            .difference(inner)
+            .union(world.obstacle_region.buffer(world.clearance))
+        )
         for p in polygons_of(zone):
             _fill(ax, p, color="0.8", alpha=0.6, lw=0, zorder=2)
         ax.plot([], [], color="0.8", lw=6, label=f"margin {world.clearance:g} m")
@@ -192,8 +217,15 @@ def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Pa
                 continue
             pts = res.curve.sample(40)
             c, ls = STYLE[m]
-            ax.plot(pts[:, 0], pts[:, 1], color=c, ls=ls, lw=1.8, zorder=5,
-                    label=f"{label} ({res.metrics['path_length']:.2f} m)")
+            ax.plot(
+                pts[:, 0],
+                pts[:, 1],
+                color=c,
+                ls=ls,
+                lw=1.8,
+                zorder=5,
+                label=f"{label} ({res.metrics['path_length']:.2f} m)",
+            )
         ax.set_title(f"({tag}) {name}")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=8)
     fig.suptitle("Optimized trajectories for different environment scenarios (graph route)")
@@ -203,21 +235,38 @@ def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Pa
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("out/paper_fig.png"),
-                    help="comparison figure (PNG; default: %(default)s)")
-    ap.add_argument("--repeat", type=int, default=5,
-                    help="runs per method for the computing time (median; default: 5)")
-    ap.add_argument("--route", choices=["graph", "ompl"], default="graph",
-                    help="coarse route (default: graph, as in the paper)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/paper_fig.png"),
+        help="comparison figure (PNG; default: %(default)s)",
+    )
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=5,
+        help="runs per method for the computing time (median; default: 5)",
+    )
+    ap.add_argument(
+        "--route",
+        choices=["graph", "ompl"],
+        default="graph",
+        help="coarse route (default: graph, as in the paper)",
+    )
     ap.add_argument("--seed", type=int, default=0, help="OMPL seed with --route ompl")
-    ap.add_argument("--no-extra", action="store_true",
-                    help="skip the extra column (PWB QP with the curvature restriction)")
+    ap.add_argument(
+        "--no-extra",
+        action="store_true",
+        help="skip the extra column (PWB QP with the curvature restriction)",
+    )
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1 (got {args.repeat})")
     worlds = {n: hp.load_world(ROOT / "worlds" / f"{n}.yaml") for n in PAPER}
-    runs = {n: run_world(w, args.route, args.seed, args.repeat, not args.no_extra)
-            for n, w in worlds.items()}
+    runs = {
+        n: run_world(w, args.route, args.seed, args.repeat, not args.no_extra)
+        for n, w in worlds.items()
+    }
     for n in worlds:
         print(table(n, runs[n]))
         print()

@@ -32,14 +32,14 @@ def disc_checker(ob, si, world: hp.World):
     return DiscChecker()
 
 
-
-
 def _valid(chk, state) -> bool:
     x, y = state.getX(), state.getY()
     xmin, ymin, xmax, ymax = chk.world.bounds
     if not (xmin + chk.r <= x <= xmax - chk.r and ymin + chk.r <= y <= ymax - chk.r):
         return False
-    return chk.world.obstacles == () or bool(shapely.distance(shapely.Point(x, y), chk.region) >= chk.r)
+    return chk.world.obstacles == () or bool(
+        shapely.distance(shapely.Point(x, y), chk.region) >= chk.r
+    )
 
 
 def plan_with_ompl(world: hp.World, seconds: float = 1.0, seed: int = 1):

@@ -16,7 +16,9 @@ def test_bounded_curvature_on_bundled_worlds(path):
     res = solve(w, route="graph", track=False)
     assert res.status == "ok", res.message
     s = np.linspace(0.0, res.curve.s_max, 100 * res.curve.n_segments + 1)
-    s = np.concatenate([s, np.arange(res.curve.n_segments + 1) - 1e-9, np.arange(res.curve.n_segments) + 1e-9])
+    s = np.concatenate(
+        [s, np.arange(res.curve.n_segments + 1) - 1e-9, np.arange(res.curve.n_segments) + 1e-9]
+    )
     k = np.abs(res.curve.curvature(np.clip(s, 0, res.curve.s_max)))
     assert np.nanmax(k) <= w.robot.kappa_max * (1 + 1e-6), res.metrics.get("curvature_blocked_at")
     chk = check_path(w, res.curve, spacing=0.005)

@@ -17,9 +17,19 @@ from hybridplan.verify import check_path
 
 def _drop_timings(d):
     if isinstance(d, dict):
-        return {k: _drop_timings(v) for k, v in d.items()
-                if k not in ("timings", "qp_build_time", "qp_solve_time", "curvature_time",
-                             "nl_time", "plan_time")}
+        return {
+            k: _drop_timings(v)
+            for k, v in d.items()
+            if k
+            not in (
+                "timings",
+                "qp_build_time",
+                "qp_solve_time",
+                "curvature_time",
+                "nl_time",
+                "plan_time",
+            )
+        }
     if isinstance(d, list):
         return [_drop_timings(v) for v in d]
     return d
@@ -46,8 +56,9 @@ def test_solve_optimising_planners(planner):
 
 
 def test_smooth_a_plan_made_with_omples_own_api():
-    spec = importlib.util.spec_from_file_location("smooth_ompl_plan",
-                                                  ROOT / "scripts" / "smooth_ompl_plan.py")
+    spec = importlib.util.spec_from_file_location(
+        "smooth_ompl_plan", ROOT / "scripts" / "smooth_ompl_plan.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     w = load_world(ROOT / "worlds" / "sparse.yaml")
@@ -67,23 +78,47 @@ def test_same_seed_same_result_bytes():
     w = load_world(ROOT / "worlds" / "narrow_passage.yaml")
     a = solve(w, route="ompl", seed=7).to_dict()
     b = solve(w, route="ompl", seed=7).to_dict()
-    assert json.dumps(_drop_timings(a), sort_keys=True) == json.dumps(_drop_timings(b), sort_keys=True)
+    assert json.dumps(_drop_timings(a), sort_keys=True) == json.dumps(
+        _drop_timings(b), sort_keys=True
+    )
 
 
 def test_cli_solve_writes_result_json(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "solve",
-                        str(ROOT / "worlds" / "narrow_passage.yaml"), "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybridplan.cli",
+            "solve",
+            str(ROOT / "worlds" / "narrow_passage.yaml"),
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr
     assert "leaked" not in p.stderr + p.stdout and "Traceback" not in p.stderr
     d = json.loads((tmp_path / "result.json").read_text())
     assert (tmp_path / "plot.png").stat().st_size > 1000
     assert d["status"] == "ok" and d["curve"]["type"] == "pwb"
     assert np.array(d["curve"]["control_points"]).shape[1:] == (3, 2)
-    for k in ("path_length", "max_curvature", "min_clearance", "n_variables", "n_constraints",
-              "execution_time", "max_deviation", "mean_deviation", "max_driven_curvature",
-              "steering_saturation", "final_position_error", "final_heading_error",
-              "min_footprint_clearance"):
+    for k in (
+        "path_length",
+        "max_curvature",
+        "min_clearance",
+        "n_variables",
+        "n_constraints",
+        "execution_time",
+        "max_deviation",
+        "mean_deviation",
+        "max_driven_curvature",
+        "steering_saturation",
+        "final_position_error",
+        "final_heading_error",
+        "min_footprint_clearance",
+    ):
         assert k in d["metrics"], k
     for k in ("decompose", "route", "smooth", "total"):
         assert k in d["metrics"]["timings"]

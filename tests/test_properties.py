@@ -17,21 +17,30 @@ from hypothesis import strategies as st
 from hybridplan import solve, world_from_dict
 from hybridplan.worldgen import random_world
 
-settings.register_profile("ci", max_examples=8, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("long", max_examples=1000, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow])
+settings.register_profile(
+    "ci", max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile(
+    "long", max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
-@given(seed=st.integers(0, 10_000), n=st.integers(0, 16), margin=st.sampled_from([0.0, 0.1, 0.2, 0.35]),
-       radius=st.sampled_from([0.0, 0.1, 0.25]), lam=st.sampled_from([0.5, 10.0, 100.0]),
-       method=st.sampled_from(["pwb", "pwl"]))
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(0, 16),
+    margin=st.sampled_from([0.0, 0.1, 0.2, 0.35]),
+    radius=st.sampled_from([0.0, 0.1, 0.25]),
+    lam=st.sampled_from([0.5, 10.0, 100.0]),
+    method=st.sampled_from(["pwb", "pwl"]),
+)
 def test_ok_means_safe_and_continuous(seed, n, margin, radius, lam, method):
     import shapely
     from shapely.geometry import box
 
-    w = world_from_dict(random_world(seed, n_obstacles=n, margin=margin, robot_radius=radius, lam=lam))
+    w = world_from_dict(
+        random_world(seed, n_obstacles=n, margin=margin, robot_radius=radius, lam=lam)
+    )
     res = solve(w, method=method, route="graph", track=True)
     if res.status != "ok":
         assert res.status == "infeasible" and ("near (" in res.message or "cell" in res.message)
@@ -48,8 +57,10 @@ def test_ok_means_safe_and_continuous(seed, n, margin, radius, lam, method):
         assert c0 < 1e-7 and c1 < 1e-6
         # headings: the first/last leg leaves/reaches the pose along its yaw (limit tangent)
         P = res.curve.control_points
-        for pose, a, b in ((w.start, P[0, 1] - P[0, 0], P[0, 2] - P[0, 1]),
-                           (w.goal, P[-1, 2] - P[-1, 1], P[-1, 1] - P[-1, 0])):
+        for pose, a, b in (
+            (w.start, P[0, 1] - P[0, 0], P[0, 2] - P[0, 1]),
+            (w.goal, P[-1, 2] - P[-1, 1], P[-1, 1] - P[-1, 0]),
+        ):
             if pose.yaw is None:
                 continue
             t = a if np.linalg.norm(a) > 1e-9 else b

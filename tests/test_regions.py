@@ -19,8 +19,9 @@ from hybridplan.smoothing.regions import region_corridor
 
 def _regions(world):
     dec = decompose(world, "merged", world.clearance)
-    cells, _ = graph_route(dec, world.start.xy, world.goal.xy, dec.locate(world.start.xy),
-                           dec.locate(world.goal.xy))
+    cells, _ = graph_route(
+        dec, world.start.xy, world.goal.xy, dec.locate(world.start.xy), dec.locate(world.goal.xy)
+    )
     _, poly, _ = solve_pwl(make_corridor(dec, cells), world.start.xy, world.goal.xy)
     return region_corridor(world, poly.points, world.clearance, heading_length=0.5)
 

@@ -53,11 +53,19 @@ def grid_world(nx: int, ny: int, side: float = 0.2, pitch: float = 1.0) -> dict:
     """``nx * ny`` squares of ``side`` [m] on a ``pitch`` [m] grid; start/goal in opposite corners
     between four squares (0.57 m from the nearest one), every gap 0.8 m wide."""
     lo, hi = 0.5 * (pitch - side), 0.5 * (pitch + side)
-    obstacles = [[[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
-                 for i in range(nx) for j in range(ny)]
-    return {"name": f"grid-{nx * ny}", "bounds": [0.0, 0.0, float(nx), float(ny)],
-            "obstacles": obstacles, "start": [1.0, 1.0, 0.0], "goal": [nx - 1.0, ny - 1.0, 0.0],
-            "safety_margin": 0.2}
+    obstacles = [
+        [[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
+        for i in range(nx)
+        for j in range(ny)
+    ]
+    return {
+        "name": f"grid-{nx * ny}",
+        "bounds": [0.0, 0.0, float(nx), float(ny)],
+        "obstacles": obstacles,
+        "start": [1.0, 1.0, 0.0],
+        "goal": [nx - 1.0, ny - 1.0, 0.0],
+        "safety_margin": 0.2,
+    }
 
 
 # ----------------------------------------------------------------------------- sizes
@@ -85,16 +93,23 @@ def test_many_obstacles_complete_or_fail_cleanly_within_the_stated_time(tmp_path
     path.write_text(yaml.safe_dump(grid_world(NX, NY)))
     t = time.perf_counter()
     try:
-        p = subprocess.run([sys.executable, "-c", _MANY, str(path)], capture_output=True,
-                           text=True, timeout=MANY_TIMEOUT, env=_env())
+        p = subprocess.run(
+            [sys.executable, "-c", _MANY, str(path)],
+            capture_output=True,
+            text=True,
+            timeout=MANY_TIMEOUT,
+            env=_env(),
+        )
     except subprocess.TimeoutExpired:
         pytest.fail(f"solve on {NX * NY} obstacles did not finish within {MANY_TIMEOUT:g} s")
     wall = time.perf_counter() - t
     assert p.returncode == 0, p.stderr[-2000:]
     assert "Traceback" not in p.stderr
     out = json.loads(p.stdout.strip().splitlines()[-1])
-    print(f"{NX * NY} obstacles: {out['status']} in {wall:.1f} s (load {out['load_s']:.1f} s, "
-          f"solve {out['solve_s']:.1f} s)")
+    print(
+        f"{NX * NY} obstacles: {out['status']} in {wall:.1f} s (load {out['load_s']:.1f} s, "
+        f"solve {out['solve_s']:.1f} s)"
+    )
     assert out["n_obstacles"] == NX * NY
     assert out["status"] in ("ok", "infeasible", "no_route"), out
     if out["status"] == "ok":
@@ -180,10 +195,15 @@ _DETERMINISM = textwrap.dedent("""
 
 def test_same_world_options_and_seed_give_identical_bytes_in_two_processes():
     world = str(ROOT / "worlds" / "narrow_passage.yaml")
-    procs = [subprocess.Popen([sys.executable, "-c", _DETERMINISM, world, "11"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              env=_env(PYTHONHASHSEED=str(h)))
-             for h in (1, 2)]  # different hash seeds: no dependence on set/dict order
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _DETERMINISM, world, "11"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env=_env(PYTHONHASHSEED=str(h)),
+        )
+        for h in (1, 2)
+    ]  # different hash seeds: no dependence on set/dict order
     outs = []
     for p in procs:
         out, err = p.communicate(timeout=120)
@@ -204,7 +224,8 @@ def test_same_world_options_and_seed_give_identical_bytes_in_two_processes():
 def _qp(C=None, lo=None, hi=None, A=None, b=None, q=(-1.0, -1.0)) -> QProblem:
     n = 2
     return QProblem(
-        P=sp.identity(n, format="csc"), q=np.asarray(q, float),
+        P=sp.identity(n, format="csc"),
+        q=np.asarray(q, float),
         A=sp.csc_matrix((0, n)) if A is None else sp.csc_matrix(np.asarray(A, float)),
         b=np.zeros(0) if b is None else np.asarray(b, float),
         C=sp.csc_matrix((0, n)) if C is None else sp.csc_matrix(np.asarray(C, float)),
@@ -250,8 +271,9 @@ class _FakeProxQP:
 
         self.n = shape[0]
         self.settings = types.SimpleNamespace()
-        info = types.SimpleNamespace(status=status, iter=4000, setup_time=0.0, solve_time=0.0,
-                                     run_time=0.0)
+        info = types.SimpleNamespace(
+            status=status, iter=4000, setup_time=0.0, solve_time=0.0, run_time=0.0
+        )
         self.results = types.SimpleNamespace(info=info, x=np.full(self.n, x))
 
     def init(self, *a, **k):
@@ -273,11 +295,19 @@ def _feasible_pwb():
 
     w = load_world(ROOT / "worlds" / "sparse.yaml")
     dec = decompose(w, "merged", w.clearance)
-    cells, _ = graph_route(dec, w.start.xy, w.goal.xy, dec.locate(w.start.xy),
-                           dec.locate(w.goal.xy))
+    cells, _ = graph_route(
+        dec, w.start.xy, w.goal.xy, dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    )
     for per_cell in (1, 2, 3):
-        prob = build_pwb(make_corridor(dec, cells), w.start.xy, w.goal.xy, w.lam, per_cell,
-                         w.start.yaw, w.goal.yaw).qp
+        prob = build_pwb(
+            make_corridor(dec, cells),
+            w.start.xy,
+            w.goal.xy,
+            w.lam,
+            per_cell,
+            w.start.yaw,
+            w.goal.yaw,
+        ).qp
         if lp_feasible(prob):
             return prob
     pytest.skip("no feasible PWB problem on sparse.yaml")
@@ -292,9 +322,11 @@ def test_a_failing_or_lying_proxsuite_falls_back_to_clarabel(monkeypatch, behavi
     assert ref.found
     f_ref = prob.objective(ref.x)
     out = proxsuite.proxqp.QPSolverOutput
-    status, x = {"max_iter": (out.PROXQP_MAX_ITER_REACHED, 0.0),
-                 "primal_infeasible": (out.PROXQP_PRIMAL_INFEASIBLE, 0.0),
-                 "solved_but_wrong": (out.PROXQP_SOLVED, 1e3)}[behaviour]
+    status, x = {
+        "max_iter": (out.PROXQP_MAX_ITER_REACHED, 0.0),
+        "primal_infeasible": (out.PROXQP_PRIMAL_INFEASIBLE, 0.0),
+        "solved_but_wrong": (out.PROXQP_SOLVED, 1e3),
+    }[behaviour]
 
     class Fake(_FakeProxQP):
         calls = 0
@@ -319,8 +351,10 @@ def test_a_failing_or_lying_proxsuite_falls_back_to_clarabel(monkeypatch, behavi
 BAD_WORLDS = {
     "malformed": "bounds: [0, 0, 10\nstart: [1, 1]\n",
     "unknown key": "bounds: [0, 0, 10, 6]\nstart: [1, 3]\ngoal: [9, 3]\nspeed: 3\n",
-    "start in obstacle": ("bounds: [0, 0, 10, 6]\nobstacles: [[[0, 0], [3, 0], [3, 6], [0, 6]]]\n"
-                          "start: [1, 3]\ngoal: [9, 3]\n"),
+    "start in obstacle": (
+        "bounds: [0, 0, 10, 6]\nobstacles: [[[0, 0], [3, 0], [3, 6], [0, 6]]]\n"
+        "start: [1, 3]\ngoal: [9, 3]\n"
+    ),
     "python tag": "bounds: !!python/object/apply:os.system ['true']\nstart: [1, 3]\ngoal: [9, 3]\n",
 }
 
@@ -331,8 +365,13 @@ def test_cli_solve_on_an_invalid_world_writes_nothing_and_exits_2(tmp_path, case
     world.write_text(BAD_WORLDS[case])
     out = tmp_path / "out"
     plot = tmp_path / "elsewhere.png"
-    p = subprocess.run([*_cli(), "solve", str(world), "--out", str(out), "--plot", str(plot)],
-                       capture_output=True, text=True, timeout=120, env=_env())
+    p = subprocess.run(
+        [*_cli(), "solve", str(world), "--out", str(out), "--plot", str(plot)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=_env(),
+    )
     assert p.returncode == 2, (p.returncode, p.stderr)
     assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1, p.stderr
     assert str(world) in p.stderr, p.stderr

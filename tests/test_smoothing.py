@@ -29,8 +29,18 @@ def _osqp_objective(qp) -> float:
     lo = np.concatenate([qp.b, qp.l])
     hi = np.concatenate([qp.b, qp.u])
     m = osqp.OSQP()
-    m.setup(sp.triu(qp.P).tocsc(), qp.q, A, lo, hi, eps_abs=1e-9, eps_rel=1e-9,
-            max_iter=200000, polishing=True, verbose=False)
+    m.setup(
+        sp.triu(qp.P).tocsc(),
+        qp.q,
+        A,
+        lo,
+        hi,
+        eps_abs=1e-9,
+        eps_rel=1e-9,
+        max_iter=200000,
+        polishing=True,
+        verbose=False,
+    )
     r = m.solve()
     assert "solved" in str(r.info.status).lower(), r.info.status
     return float(0.5 * r.x @ (qp.P @ r.x) + qp.q @ r.x)
@@ -78,18 +88,24 @@ def test_pwb_objective_is_the_papers():
     rng = np.random.default_rng(0)
     x = rng.normal(size=prob.qp.n)
     P = prob.control_points(x)
-    J = (np.sum((P[:, 1] - P[:, 0]) ** 2) + np.sum((P[:, 2] - P[:, 1]) ** 2)
-         + 7.0 * np.sum((P[:, 2] - P[:, 0]) ** 2))
+    J = (
+        np.sum((P[:, 1] - P[:, 0]) ** 2)
+        + np.sum((P[:, 2] - P[:, 1]) ** 2)
+        + 7.0 * np.sum((P[:, 2] - P[:, 0]) ** 2)
+    )
     const = prob.qp.objective(np.zeros(prob.qp.n))
-    fixed = (np.sum((P[0, 0]) ** 2) * 0)  # constants of fixed points are dropped by the QP
+    fixed = np.sum((P[0, 0]) ** 2) * 0  # constants of fixed points are dropped by the QP
     del fixed
     J0 = _paper_objective(prob.control_points(np.zeros(prob.qp.n)), 7.0)
     assert prob.qp.objective(x) - const == pytest.approx(J - J0, rel=1e-9, abs=1e-9)
 
 
 def _paper_objective(P, lam):
-    return (np.sum((P[:, 1] - P[:, 0]) ** 2) + np.sum((P[:, 2] - P[:, 1]) ** 2)
-            + lam * np.sum((P[:, 2] - P[:, 0]) ** 2))
+    return (
+        np.sum((P[:, 1] - P[:, 0]) ** 2)
+        + np.sum((P[:, 2] - P[:, 1]) ** 2)
+        + lam * np.sum((P[:, 2] - P[:, 0]) ** 2)
+    )
 
 
 @pytest.mark.parametrize("method", ["pwb", "pwl"])
@@ -129,9 +145,23 @@ def test_infeasible_gap_names_where():
 
 
 def test_infeasible_gap_cli_exit_status(tmp_path):
-    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "solve",
-                        str(DATA_DIR / "infeasible_gap.yaml"), "--route", "graph", "--no-track",
-                        "--no-plot", "--out", str(tmp_path)], capture_output=True, text=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hybridplan.cli",
+            "solve",
+            str(DATA_DIR / "infeasible_gap.yaml"),
+            "--route",
+            "graph",
+            "--no-track",
+            "--no-plot",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 3, p.stderr
     assert "Traceback" not in p.stderr + p.stdout
     data = json.loads((tmp_path / "result.json").read_text())
@@ -143,9 +173,15 @@ def test_lp_feasibility_check_detects_conflict():
     _, cor = _corridor(w)
     prob = build_pwb(cor, w.start.xy, w.goal.xy, 10.0, 2)
     assert lp_feasible(prob.qp)
-    bad = type(prob.qp)(P=prob.qp.P, q=prob.qp.q, A=prob.qp.A, b=prob.qp.b,
-                        C=sp.vstack([prob.qp.C, prob.qp.C[:1], -prob.qp.C[:1]]).tocsc(),
-                        l=np.r_[prob.qp.l, 5.0, 5.0 - 1e3], u=np.r_[prob.qp.u, np.inf, -5.0 + 1e3 - 2e3])
+    bad = type(prob.qp)(
+        P=prob.qp.P,
+        q=prob.qp.q,
+        A=prob.qp.A,
+        b=prob.qp.b,
+        C=sp.vstack([prob.qp.C, prob.qp.C[:1], -prob.qp.C[:1]]).tocsc(),
+        l=np.r_[prob.qp.l, 5.0, 5.0 - 1e3],
+        u=np.r_[prob.qp.u, np.inf, -5.0 + 1e3 - 2e3],
+    )
     assert not lp_feasible(bad)
     sol = solve_qp(bad)
     assert not sol.found and sol.status == "infeasible" and sol.x is None
@@ -168,8 +204,16 @@ def test_curve_math_against_sampling_and_finite_differences():
     assert np.allclose(fd2, c(s0, 2), atol=1e-4)
     from scipy.integrate import quad
 
-    oracle = sum(quad(lambda t, S=S: np.linalg.norm(2 * ((1 - t) * (S[1] - S[0]) + t * (S[2] - S[1]))),
-                      0, 1, limit=200, epsabs=1e-13)[0] for S in P)
+    oracle = sum(
+        quad(
+            lambda t, S=S: np.linalg.norm(2 * ((1 - t) * (S[1] - S[0]) + t * (S[2] - S[1]))),
+            0,
+            1,
+            limit=200,
+            epsabs=1e-13,
+        )[0]
+        for S in P
+    )
     assert quad_bezier_length(P).sum() == pytest.approx(oracle, rel=1e-6)
 
 

@@ -60,15 +60,16 @@ BAD = [
     ("worlds: [{file: nowhere.yaml}]\n", "key 'worlds[0].file'"),
     ("worlds: [{generator: random, seeds: 0-49}]\n", "key 'worlds[0].seeds'"),
     ("worlds: [{generator: random, seeds: [0], obstacles: 3}]\n", "key 'worlds[0].obstacles'"),
-    ("worlds: [{generator: random, seeds: [0], n_obstacles: 2.5}]\n",
-     "key 'worlds[0].n_obstacles'"),
+    (
+        "worlds: [{generator: random, seeds: [0], n_obstacles: 2.5}]\n",
+        "key 'worlds[0].n_obstacles'",
+    ),
     ("worlds: [{generator: maze, seeds: [0]}]\n", "key 'worlds[0].generator'"),
     ("worlds: [{generator: random, seeds: [0]}]\nmethods: [pwc]\n", "key 'methods[0]'"),
     ("worlds: [{generator: random, seeds: [0]}]\ngrid: {route: rrt}\n", "key 'grid.route'"),
     ("worlds: [{generator: random, seeds: [0]}]\ngrid: {margin: -1}\n", "key 'grid.margin'"),
     ("worlds: [{generator: random, seeds: [0]}]\ngrid: {lamda: 3}\n", "key 'grid.lamda'"),
-    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {track: yes please}\n",
-     "key 'grid.track'"),
+    ("worlds: [{generator: random, seeds: [0]}]\ngrid: {track: yes please}\n", "key 'grid.track'"),
     ("worlds: [{generator: random, seeds: [0]}]\nworlds: []\n", "duplicate key"),
     ("worlds: [{generator: random, seeds: [0]}\n", "malformed YAML at line"),
     ("- just a list\n", "expected a mapping"),
@@ -91,8 +92,12 @@ def test_invalid_suite_exits_2_naming_the_key(tmp_path, capsys, text, where):
 
 def test_invalid_suite_through_the_command_has_no_traceback(tmp_path):
     suite = _write(tmp_path, "worlds: [{generator: random, seeds: [0]}]\ngrid: {kind: hex}\n")
-    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2, p.stderr
     assert "Traceback" not in p.stderr and "key 'grid.kind'" in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1
@@ -108,9 +113,16 @@ def test_suite_expansion_and_stable_ids(tmp_path):
     cases = load_suite(_write(tmp_path, SMALL))
     assert len(cases) == 8 and len({c.case_id for c in cases}) == 8
     # the same content gives the same ids, whatever the key order and spelling of the grid
-    again = load_suite(_write(tmp_path, SMALL.replace(
-        "{route: graph, track: false, curvature_limit: false}",
-        "{curvature_limit: [false], track: false, route: graph, seed: 0}"), "b.yaml"))
+    again = load_suite(
+        _write(
+            tmp_path,
+            SMALL.replace(
+                "{route: graph, track: false, curvature_limit: false}",
+                "{curvature_limit: [false], track: false, route: graph, seed: 0}",
+            ),
+            "b.yaml",
+        )
+    )
     assert [c.case_id for c in again] == [c.case_id for c in cases]
     assert {c.world for c in cases} == {"sparse", "narrow_passage", "random-0", "random-1"}
 
@@ -124,8 +136,20 @@ def test_small_sweep_writes_rows_csv_and_figure(small, capsys):
     assert all(r["status"] == "ok" for r in rows), [r["message"] for r in rows]
     table = _csv(out / "results.csv")
     assert [r["case_id"] for r in table] == ids  # suite order
-    for col in ("world", "method", "route", "margin", "lambda", "status", "message",
-                "path_length", "n_variables", "n_constraints", "time_smooth", "time_total"):
+    for col in (
+        "world",
+        "method",
+        "route",
+        "margin",
+        "lambda",
+        "status",
+        "message",
+        "path_length",
+        "n_variables",
+        "n_constraints",
+        "time_smooth",
+        "time_total",
+    ):
         assert col in table[0], col
     assert all(float(r["path_length"]) > 0 and float(r["time_smooth"]) > 0 for r in table)
     assert (out / "sweep.png").stat().st_size > 10_000
@@ -139,15 +163,21 @@ def test_small_sweep_writes_rows_csv_and_figure(small, capsys):
 def test_run_case_is_a_pure_function_of_the_case(small):
     case = load_suite(small[0])[0]
     a, b = run_case(case), run_case(case)
-    drop = lambda r: {k: v for k, v in r.items()  # noqa: E731
-                      if not k.startswith("time_") and not k.endswith("_time")}
+
+    def drop(r):
+        return {k: v for k, v in r.items() if not k.startswith("time_") and not k.endswith("_time")}
+
     assert drop(a) == drop(b) and a["status"] == "ok"
 
 
 def test_failing_case_becomes_an_error_row(tmp_path):
     # start and goal cannot keep 3 m from the bounds in the 3 m wide start band
-    suite = _write(tmp_path, SMALL.replace("n_obstacles: 6", "n_obstacles: 6\n    margin: 3.0\n"
-                                           "    max_attempts: 2").replace("0..1", "[0]"))
+    suite = _write(
+        tmp_path,
+        SMALL.replace(
+            "n_obstacles: 6", "n_obstacles: 6\n    margin: 3.0\n    max_attempts: 2"
+        ).replace("0..1", "[0]"),
+    )
     out = tmp_path / "out"
     assert run_sweep(suite, out, workers=1, progress=False) == 1  # finished, with an error
     rows = {r["world"] + r["method"]: r for r in _csv(out / "results.csv")}
@@ -158,7 +188,9 @@ def test_failing_case_becomes_an_error_row(tmp_path):
 
 
 def test_killed_sweep_resumes_with_every_case_once(tmp_path):
-    suite = _write(tmp_path, f"""
+    suite = _write(
+        tmp_path,
+        f"""
 worlds:
   - generator: random
     seeds: 0..4
@@ -166,15 +198,27 @@ worlds:
   - file: {WORLDS_DIR / "sparse.yaml"}
 methods: [pwb, pwl]
 grid: {{route: graph, track: true, margin: [0.2], curvature_limit: false}}
-""")
+""",
+    )
     ids = [c.case_id for c in load_suite(suite)]
     assert len(ids) == 12
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out", str(out),
-           "--workers", "1", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybridplan.cli",
+        "sweep",
+        str(suite),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--no-progress",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    p = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     rows = out / "rows.jsonl"
     t0 = time.monotonic()
     try:
@@ -201,11 +245,11 @@ grid: {{route: graph, track: true, margin: [0.2], curvature_limit: false}}
 def test_dask_local_cluster_gives_the_same_rows(small, tmp_path):
     distributed = pytest.importorskip("distributed")
     suite, out, _ = small
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  host="127.0.0.1", dashboard_address=":0") as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1", dashboard_address=":0"
+    ) as cluster:
         out2 = tmp_path / "dask"
-        assert run_sweep(suite, out2, dask_address=cluster.scheduler_address,
-                         progress=False) == 0
+        assert run_sweep(suite, out2, dask_address=cluster.scheduler_address, progress=False) == 0
     local = {_key(r) for r in _csv(out / "results.csv")}
     remote = {_key(r) for r in _csv(out2 / "results.csv")}
     assert remote == local and len(remote) == 8
@@ -216,12 +260,14 @@ def test_dask_unreachable_scheduler_exits_2(tmp_path, capsys):
     pytest.importorskip("distributed")
     suite = _write(tmp_path, SMALL)
     with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
-        assert main(["sweep", str(suite), "--out", str(tmp_path / "o"),
-                     "--dask", "tcp://127.0.0.1:9"]) == 2
+        assert (
+            main(["sweep", str(suite), "--out", str(tmp_path / "o"), "--dask", "tcp://127.0.0.1:9"])
+            == 2
+        )
     assert "cannot connect" in capsys.readouterr().err
 
 
-CRASHY = '''
+CRASHY = """
 import os
 import sys
 
@@ -237,7 +283,7 @@ def run_case(case):
 if __name__ == "__main__":
     sweep.run_case = run_case  # the pool submits the module's run_case
     sys.exit(sweep.run_sweep(sys.argv[1], sys.argv[2], workers=2, progress=False))
-'''
+"""
 
 
 def test_a_case_that_kills_its_worker_is_an_error_row_and_the_rest_run(tmp_path):
@@ -245,8 +291,14 @@ def test_a_case_that_kills_its_worker_is_an_error_row_and_the_rest_run(tmp_path)
     suite = _write(tmp_path, SMALL)
     out = tmp_path / "out"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(tmp_path)}
-    p = subprocess.run([sys.executable, "-m", "crashy", str(suite), str(out)], env=env,
-                       capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-m", "crashy", str(suite), str(out)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert p.returncode == 1, p.stderr  # finished, with one error row
     rows = {(r["world"], r["method"]): r for r in _csv(out / "results.csv")}
     assert len(rows) == 8

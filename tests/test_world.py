@@ -481,16 +481,25 @@ def test_random_world_script(tmp_path):
     "text, needle",
     [
         ("bounds: [0, 0, 1" + "0" * 400 + ", 6]\nstart: [1, 1]\ngoal: [5, 5]\n", "too large"),
-        ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nsafety_margin: 2001-02-30\n",
-         "malformed"),
+        (
+            "bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nsafety_margin: 2001-02-30\n",
+            "malformed",
+        ),
         ("[" * 50000, "malformed"),
         ("bounds: &b [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nobstacles: [*b]\n", "alias"),
         ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\ngoal: [6, 5]\n", "duplicate"),
         ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nobstacles: 0\n", "obstacles"),
         ("bounds: [0, 0, 10, 6]\nstart: [1, 1]\ngoal: [5, 5]\nsmoother: []\n", "smoother"),
     ],
-    ids=["huge_int", "bad_date", "deep_nesting", "alias", "duplicate_key", "obstacles_zero",
-         "smoother_list"],
+    ids=[
+        "huge_int",
+        "bad_date",
+        "deep_nesting",
+        "alias",
+        "duplicate_key",
+        "obstacles_zero",
+        "smoother_list",
+    ],
 )
 def test_hostile_yaml_is_refused_cleanly(tmp_path, text, needle):
     f = tmp_path / "w.yaml"
@@ -498,8 +507,12 @@ def test_hostile_yaml_is_refused_cleanly(tmp_path, text, needle):
     with pytest.raises(WorldError) as e:
         load_world(f)
     assert needle in str(e.value).lower()
-    p = subprocess.run([sys.executable, "-m", "hybridplan.cli", "validate", str(f)],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, "-m", "hybridplan.cli", "validate", str(f)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2 and "Traceback" not in p.stderr
 
 

@@ -33,19 +33,34 @@ def _groups(rows) -> list[tuple[str, list]]:
     margins = sorted({r.get("margin", "") for r in rows}, key=lambda v: _values([{"v": v}], "v"))
     if len(margins) < 2:
         return [(m, [r for r in rows if r["method"] == m]) for m in methods]
-    return [(f"{m}\neps {mg}", rs) for m in methods for mg in margins
-            if (rs := [r for r in rows if r["method"] == m and r.get("margin", "") == mg])]
+    return [
+        (f"{m}\neps {mg}", rs)
+        for m in methods
+        for mg in margins
+        if (rs := [r for r in rows if r["method"] == m and r.get("margin", "") == mg])
+    ]
 
 
 def _box(ax, groups, key: str, label: str) -> None:
     data = [(name, _values(rs, key)) for name, rs in groups]
     data = [(n, d) for n, d in data if d]
     if not data:
-        ax.text(0.5, 0.5, f"no '{key}' in the ok rows", ha="center", va="center",
-                transform=ax.transAxes, color="0.4")
+        ax.text(
+            0.5,
+            0.5,
+            f"no '{key}' in the ok rows",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            color="0.4",
+        )
     else:
-        ax.boxplot([d for _, d in data], tick_labels=[f"{n}\n(n={len(d)})" for n, d in data],
-                   showmeans=True, meanprops={"marker": "^", "markersize": 5})
+        ax.boxplot(
+            [d for _, d in data],
+            tick_labels=[f"{n}\n(n={len(d)})" for n, d in data],
+            showmeans=True,
+            meanprops={"marker": "^", "markersize": 5},
+        )
         ax.tick_params(axis="x", labelsize=8)
     ax.set_ylabel(label)
     ax.grid(axis="y", alpha=0.3)

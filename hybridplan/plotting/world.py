@@ -66,8 +66,15 @@ def plot_world(ax, world) -> None:
     for pose, c, lab in ((world.start, "tab:green", "start"), (world.goal, "tab:red", "goal")):
         ax.plot(pose.x, pose.y, "o", color=c, ms=8, zorder=6, label=lab)
         if pose.yaw is not None:
-            ax.arrow(pose.x, pose.y, 0.5 * np.cos(pose.yaw), 0.5 * np.sin(pose.yaw),
-                     color=c, width=0.03, zorder=6)
+            ax.arrow(
+                pose.x,
+                pose.y,
+                0.5 * np.cos(pose.yaw),
+                0.5 * np.sin(pose.yaw),
+                color=c,
+                width=0.03,
+                zorder=6,
+            )
 
 
 def _cells(ax, cells, **kw) -> None:
@@ -79,9 +86,11 @@ def _cells(ax, cells, **kw) -> None:
 def plot_decomposition(world, dec, path: Path) -> None:
     """Obstacles, cells, adjacency graph (centroids joined through shared-edge midpoints) and
     the paper's safe polytopes (margin shifted on every edge) of each cell."""
-    fig, ax = new_axes(world, f"{world.name}: {len(dec.cells)} {dec.kind} cells"
-                       + (f" of the free space eroded by {dec.clearance:.2f} m"
-                          if dec.clearance else ""))
+    fig, ax = new_axes(
+        world,
+        f"{world.name}: {len(dec.cells)} {dec.kind} cells"
+        + (f" of the free space eroded by {dec.clearance:.2f} m" if dec.clearance else ""),
+    )
     plot_world(ax, world)
     _cells(ax, dec.cells, color="tab:blue", lw=0.6)
     r = world.clearance if not dec.clearance else 0.0
@@ -105,9 +114,23 @@ def plot_decomposition(world, dec, path: Path) -> None:
         a, b = dec.cells[i].centroid, dec.cells[j].centroid
         ax.plot([a[0], m[0], b[0]], [a[1], m[1], b[1]], color="tab:orange", lw=0.5, alpha=0.8)
     if r > 0:
-        ax.plot([], [], color="tab:green", lw=6, alpha=0.3, label=f"safe polytopes, shared edges released (margin + robot {r:.2f} m)")
+        ax.plot(
+            [],
+            [],
+            color="tab:green",
+            lw=6,
+            alpha=0.3,
+            label=f"safe polytopes, shared edges released (margin + robot {r:.2f} m)",
+        )
         if n_empty:
-            ax.plot([], [], color="tab:red", lw=6, alpha=0.2, label=f"{n_empty} cells with empty safe polytope")
+            ax.plot(
+                [],
+                [],
+                color="tab:red",
+                lw=6,
+                alpha=0.2,
+                label=f"{n_empty} cells with empty safe polytope",
+            )
     ax.plot([], [], color="tab:orange", lw=1, label="adjacency graph")
     ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
     save(fig, path)
@@ -124,22 +147,37 @@ def plot_result(world, result, path: Path) -> None:
         from ..geometry import polygons_of
 
         inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
-        zone = box(*world.bounds).difference(inner).union(
-            world.obstacle_region.buffer(world.clearance))
+        zone = (
+            box(*world.bounds)
+            .difference(inner)
+            .union(world.obstacle_region.buffer(world.clearance))
+        )
         for p in polygons_of(zone):
             fill_polygon(ax, p, color="0.8", alpha=0.6, lw=0, zorder=2)
         ax.plot([], [], color="0.8", lw=6, label=f"margin zone ({world.clearance:.2f} m)")
     for k, c in enumerate(result.cell_polygons):
         v = np.vstack([c, c[:1]])
         ax.fill(v[:, 0], v[:, 1], color="tab:cyan", alpha=0.18, lw=0, zorder=1)
-        ax.plot(v[:, 0], v[:, 1], color="tab:blue", lw=0.5, zorder=1,
-                label="cell sequence" if k == 0 else None)
+        ax.plot(
+            v[:, 0],
+            v[:, 1],
+            color="tab:blue",
+            lw=0.5,
+            zorder=1,
+            label="cell sequence" if k == 0 else None,
+        )
     for k, v in enumerate(result.metrics.get("regions", []) or []):
         v = np.asarray(v)
         if len(v) >= 3:
             v = np.vstack([v, v[:1]])
-            ax.plot(v[:, 0], v[:, 1], color="tab:green", lw=0.8, alpha=0.7,
-                    label="safe convex regions" if k == 0 else None)
+            ax.plot(
+                v[:, 0],
+                v[:, 1],
+                color="tab:green",
+                lw=0.8,
+                alpha=0.7,
+                label="safe convex regions" if k == 0 else None,
+            )
     if result.route is not None and len(result.route):
         r = np.asarray(result.route)
         ax.plot(r[:, 0], r[:, 1], "--", color="tab:purple", lw=1, label="coarse route")
@@ -152,7 +190,9 @@ def plot_result(world, result, path: Path) -> None:
             ax.plot(cp[:, 0], cp[:, 1], ":", color="tab:orange", lw=0.8, label="control polygon")
             ax.plot(poly[:, 0], poly[:, 1], ".", color="tab:orange", ms=4)
         pts = curve.sample(40)
-        ax.plot(pts[:, 0], pts[:, 1], color="tab:red", lw=2, zorder=5, label=f"{result.method} path")
+        ax.plot(
+            pts[:, 0], pts[:, 1], color="tab:red", lw=2, zorder=5, label=f"{result.method} path"
+        )
     if result.tracking is not None:
         tr = result.tracking
         ax.plot(tr.x, tr.y, color="k", lw=1, zorder=5, label="driven (pure pursuit)")
@@ -162,12 +202,23 @@ def plot_result(world, result, path: Path) -> None:
     if "path_length" in m:
         txt.append(f"length {m['path_length']:.2f} m")
     if m.get("max_curvature") is not None:
-        txt.append(f"peak curvature {m['max_curvature']:.2f} 1/m (limit {world.robot.kappa_max:.2f})")
+        txt.append(
+            f"peak curvature {m['max_curvature']:.2f} 1/m (limit {world.robot.kappa_max:.2f})"
+        )
     if m.get("min_clearance") is not None:
         txt.append(f"min clearance {m['min_clearance']:.3f} m")
     if m.get("max_deviation") is not None:
         txt.append(f"max deviation {m['max_deviation']:.3f} m")
     if txt:
-        ax.text(0.99, 0.01, ", ".join(txt), transform=ax.transAxes, ha="right", va="bottom",
-                fontsize=8, bbox={"fc": "white", "alpha": 0.8, "lw": 0}, zorder=10)
+        ax.text(
+            0.99,
+            0.01,
+            ", ".join(txt),
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            bbox={"fc": "white", "alpha": 0.8, "lw": 0},
+            zorder=10,
+        )
     save(fig, path)

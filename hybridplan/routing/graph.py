@@ -35,8 +35,14 @@ def cell_components(dec: Decomposition) -> np.ndarray:
     return connected_components(g, directed=False)[1]
 
 
-def graph_route(dec: Decomposition, start: np.ndarray, goal: np.ndarray,
-                start_cell: int, goal_cell: int, spacing: float = 1.0):
+def graph_route(
+    dec: Decomposition,
+    start: np.ndarray,
+    goal: np.ndarray,
+    start_cell: int,
+    goal_cell: int,
+    spacing: float = 1.0,
+):
     """Shortest portal path from ``start`` to ``goal``.
 
     Returns
@@ -78,8 +84,9 @@ def graph_route(dec: Decomposition, start: np.ndarray, goal: np.ndarray,
             owner[(x, y)] = owner[(y, x)] = c
     if not rows:
         raise RoutingError("the cell graph has no edges")
-    G = sp.csr_matrix((np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(len(P), len(P)))
+    G = sp.csr_matrix(
+        (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(len(P), len(P))
+    )
     dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         raise RoutingError(f"cells {start_cell} (start) and {goal_cell} (goal) are not connected")

@@ -1,1 +1,1 @@
-"""Smoothing inside the safe cells: the PWB QP (the paper), the PWL baseline, nonlinear baselines."""
+"""Smoothing inside the safe cells: the PWB QP (the paper), the PWL baseline, NLP baselines."""

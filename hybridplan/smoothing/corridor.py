@@ -74,4 +74,3 @@ def make_corridor(dec: Decomposition, cells: list[int], margin: float = 0.0) -> 
         if nxt is not None:
             portals.append(dec.shared_edge(c, nxt))
     return Corridor(tuple(cells), tuple(H), tuple(b_in), tuple(b_out), tuple(portals))
-

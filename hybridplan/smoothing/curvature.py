@@ -96,10 +96,17 @@ def limit_curvature(
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     for it in range(1, iterations + 1):  # noqa: B007
         D, ell0 = chord_terms(P, kappa_max, D)
-        prob = build_pwb(corridor, start, goal, lam, per_cell, start_yaw, goal_yaw,
-                         curvature={"dir": D, "ell0": ell0, "kappa": kappa_max,
-                                    "penalty": penalty * scale},
-                         heading_min=heading_min)
+        prob = build_pwb(
+            corridor,
+            start,
+            goal,
+            lam,
+            per_cell,
+            start_yaw,
+            goal_yaw,
+            curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": penalty * scale},
+            heading_min=heading_min,
+        )
         sol, curve = solve_pwb(prob, **({"backend": "clarabel"} | solve_kw))
         if curve is None:
             break

@@ -26,16 +26,18 @@ from .pwb import PWBProblem
 __all__ = ["solve_pwl_nl", "solve_pwb_nl"]
 
 
-def solve_pwl_nl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, warm: Polyline,
-                 maxiter: int = 300) -> tuple[Polyline, dict]:
+def solve_pwl_nl(
+    corridor: Corridor, start: np.ndarray, goal: np.ndarray, warm: Polyline, maxiter: int = 300
+) -> tuple[Polyline, dict]:
     """Shortest polyline through the corridor's portals (SLSQP, analytic gradient)."""
     from scipy.optimize import minimize
 
     t0 = time.perf_counter()
     E = np.array(corridor.portals, dtype=float).reshape(-1, 2, 2)
     A, D = E[:, 0], E[:, 1] - E[:, 0]
-    l0 = np.array([np.dot(x - a, d) / np.dot(d, d) for x, a, d in zip(warm.points[1:-1], A, D,
-                                                                         strict=True)])
+    l0 = np.array(
+        [np.dot(x - a, d) / np.dot(d, d) for x, a, d in zip(warm.points[1:-1], A, D, strict=True)]
+    )
 
     def pts(lv):
         return np.vstack([start, A + lv[:, None] * D, goal])
@@ -50,16 +52,32 @@ def solve_pwl_nl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, warm: 
         # d/dl_j: point j+1 moves by D_j; it ends piece j and starts piece j+1
         return np.einsum("ij,ij->i", u[:-1] - u[1:], D)
 
-    res = minimize(f, np.clip(l0, 0, 1), jac=g, bounds=[(0.0, 1.0)] * len(A), method="SLSQP",
-                   options={"maxiter": maxiter, "ftol": 1e-12})
+    res = minimize(
+        f,
+        np.clip(l0, 0, 1),
+        jac=g,
+        bounds=[(0.0, 1.0)] * len(A),
+        method="SLSQP",
+        options={"maxiter": maxiter, "ftol": 1e-12},
+    )
     lv = np.clip(res.x, 0.0, 1.0)
-    info = {"nl_solver": "scipy-slsqp", "nl_status": str(res.message), "nl_iterations": int(res.nit),
-            "nl_time": time.perf_counter() - t0, "nl_objective": f(lv)}
+    info = {
+        "nl_solver": "scipy-slsqp",
+        "nl_status": str(res.message),
+        "nl_iterations": int(res.nit),
+        "nl_time": time.perf_counter() - t0,
+        "nl_objective": f(lv),
+    }
     return Polyline(pts(lv)), info
 
 
-def solve_pwb_nl(prob: PWBProblem, warm: BezierCurve, lam: float = 10.0 / 11.0,
-                 kappa_ref: float = 2.0, maxiter: int = 100) -> tuple[BezierCurve, dict]:
+def solve_pwb_nl(
+    prob: PWBProblem,
+    warm: BezierCurve,
+    lam: float = 10.0 / 11.0,
+    kappa_ref: float = 2.0,
+    maxiter: int = 100,
+) -> tuple[BezierCurve, dict]:
     """The paper's ideal PWB objective under the QP's constraints (SLSQP, numeric gradient)."""
     from scipy.optimize import minimize
 
@@ -83,11 +101,17 @@ def solve_pwb_nl(prob: PWBProblem, warm: BezierCurve, lam: float = 10.0 / 11.0,
     if qp.n_eq:
         cons.append({"type": "eq", "fun": lambda x: A @ x - qp.b, "jac": lambda x: A})
     x0 = prob.vector(warm.control_points)
-    res = minimize(f, x0, method="SLSQP", constraints=cons,
-                   options={"maxiter": maxiter, "ftol": 1e-9})
+    res = minimize(
+        f, x0, method="SLSQP", constraints=cons, options={"maxiter": maxiter, "ftol": 1e-9}
+    )
     eq, ineq = qp.residuals(res.x)
     ok = np.all(np.isfinite(res.x)) and max(eq, ineq) <= 1e-8 and f(res.x) <= f(x0)
-    info = {"nl_solver": "scipy-slsqp", "nl_status": str(res.message), "nl_iterations": int(res.nit),
-            "nl_time": time.perf_counter() - t0, "nl_objective": f(res.x if ok else x0),
-            "nl_accepted": bool(ok)}
+    info = {
+        "nl_solver": "scipy-slsqp",
+        "nl_status": str(res.message),
+        "nl_iterations": int(res.nit),
+        "nl_time": time.perf_counter() - t0,
+        "nl_objective": f(res.x if ok else x0),
+        "nl_accepted": bool(ok),
+    }
     return (BezierCurve(prob.control_points(res.x)) if ok else warm), info

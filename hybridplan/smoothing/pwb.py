@@ -284,8 +284,12 @@ def build_pwb(
     Hs = np.concatenate(blocks_H)
     pt = np.concatenate(blocks_pt)
     m = len(Hs)
-    G = ops.coo(Hs.reshape(-1), np.repeat(np.arange(m), 2),
-                np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1), (m, 6 * S))
+    G = ops.coo(
+        Hs.reshape(-1),
+        np.repeat(np.arange(m), 2),
+        np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1),
+        (m, 6 * S),
+    )
     C_blocks = [G @ T]
     lo = [np.full(m, -np.inf)]
     hi = [np.concatenate(blocks_b) - G @ t0]
@@ -332,15 +336,24 @@ def build_pwb(
 
     C = ops.sparse(ops.vstack(C_blocks))
     P = ops.sparse(P)
-    qp = QProblem(P=P, q=q, A=sp.csc_matrix((0, n)), b=np.zeros(0), C=C,
-                  l=np.concatenate([np.asarray(v, float) for v in lo]),
-                  u=np.concatenate([np.asarray(v, float) for v in hi]),
-                  build_time=time.perf_counter() - t_start)
-    return PWBProblem(qp=qp, seg=seg, T=T, t0=np.asarray(t0).ravel(),
-                      n_slack=n_cv, heading=(hs, hg))
+    qp = QProblem(
+        P=P,
+        q=q,
+        A=sp.csc_matrix((0, n)),
+        b=np.zeros(0),
+        C=C,
+        l=np.concatenate([np.asarray(v, float) for v in lo]),
+        u=np.concatenate([np.asarray(v, float) for v in hi]),
+        build_time=time.perf_counter() - t_start,
+    )
+    return PWBProblem(
+        qp=qp, seg=seg, T=T, t0=np.asarray(t0).ravel(), n_slack=n_cv, heading=(hs, hg)
+    )
 
 
-def solve_pwb(prob: PWBProblem, x0: np.ndarray | None = None, **kw) -> tuple[QSolution, BezierCurve | None]:
+def solve_pwb(
+    prob: PWBProblem, x0: np.ndarray | None = None, **kw
+) -> tuple[QSolution, BezierCurve | None]:
     """Solve an assembled PWB problem; returns the solution and the curve (None unless found)."""
     sol = solve_qp(prob.qp, x0=x0, **kw)
     if not sol.found:

@@ -20,7 +20,7 @@ __all__ = ["build_pwl", "solve_pwl"]
 
 
 def build_pwl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, margin: float = 0.0):
-    """Assemble the PWL QP; returns ``(QProblem, A, D)`` with edge starts ``A`` and vectors ``D``."""
+    """Assemble the PWL QP; returns ``(QProblem, A, D)``: edge starts ``A``, vectors ``D``."""
     t0 = time.perf_counter()
     E = np.array(corridor.portals, dtype=float).reshape(-1, 2, 2)
     m = len(E)
@@ -45,20 +45,38 @@ def build_pwl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, margin: f
             for ib, vb in terms:
                 P[ia, ib] += 2.0 * float(va @ vb)
     qp = QProblem(
-        P=sp.csc_matrix(P), q=q, A=sp.csc_matrix((0, m)), b=np.zeros(0),
-        C=sp.identity(m, format="csc"), l=eps, u=1.0 - eps, build_time=time.perf_counter() - t0,
+        P=sp.csc_matrix(P),
+        q=q,
+        A=sp.csc_matrix((0, m)),
+        b=np.zeros(0),
+        C=sp.identity(m, format="csc"),
+        l=eps,
+        u=1.0 - eps,
+        build_time=time.perf_counter() - t0,
     )
     return qp, A, D
 
 
-def solve_pwl(corridor: Corridor, start: np.ndarray, goal: np.ndarray, margin: float = 0.0,
-              **kw) -> tuple[QSolution, Polyline | None, QProblem]:
+def solve_pwl(
+    corridor: Corridor, start: np.ndarray, goal: np.ndarray, margin: float = 0.0, **kw
+) -> tuple[QSolution, Polyline | None, QProblem]:
     """Solve the PWL QP; returns the solution, the polyline (None unless found) and the QP."""
     start, goal = np.asarray(start, float), np.asarray(goal, float)
     if len(corridor.portals) == 0:
-        qp = QProblem(P=sp.csc_matrix((0, 0)), q=np.zeros(0), A=sp.csc_matrix((0, 0)),
-                      b=np.zeros(0), C=sp.csc_matrix((0, 0)), l=np.zeros(0), u=np.zeros(0))
-        return QSolution(True, "solved", np.zeros(0), "trivial", 0.0), Polyline(np.array([start, goal])), qp
+        qp = QProblem(
+            P=sp.csc_matrix((0, 0)),
+            q=np.zeros(0),
+            A=sp.csc_matrix((0, 0)),
+            b=np.zeros(0),
+            C=sp.csc_matrix((0, 0)),
+            l=np.zeros(0),
+            u=np.zeros(0),
+        )
+        return (
+            QSolution(True, "solved", np.zeros(0), "trivial", 0.0),
+            Polyline(np.array([start, goal])),
+            qp,
+        )
     qp, A, D = build_pwl(corridor, start, goal, margin)
     sol = solve_qp(qp, **kw)
     if not sol.found:

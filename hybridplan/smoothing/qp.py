@@ -18,8 +18,14 @@ import scipy.sparse as sp
 
 from ..errors import SmoothingError
 
-__all__ = ["QProblem", "QSolution", "solve_qp", "lp_feasible", "DENSE_MAX_VARIABLES",
-           "PROXSUITE_MAX_VARIABLES"]
+__all__ = [
+    "QProblem",
+    "QSolution",
+    "solve_qp",
+    "lp_feasible",
+    "DENSE_MAX_VARIABLES",
+    "PROXSUITE_MAX_VARIABLES",
+]
 
 #: Up to this many variables the dense ProxSuite backend is used. Measured on the PWB QPs of the
 #: bundled worlds (48 to 72 variables, 195 to 334 rows, 2 cores, one thread): sparse 1.4 to
@@ -121,8 +127,9 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
     qp.settings.verbose = False
     if x0 is not None:
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
-    qp.init(*args, A, prob.b if n_eq else None, C, prob.l if n_in else None,
-            prob.u if n_in else None)
+    qp.init(
+        *args, A, prob.b if n_eq else None, C, prob.l if n_in else None, prob.u if n_in else None
+    )
     if x0 is not None:
         qp.solve(x0, None, None)
     else:
@@ -164,10 +171,15 @@ def lp_feasible(prob: QProblem, tol: float = 1e-9) -> bool:
     fin_u, fin_l = np.isfinite(prob.u), np.isfinite(prob.l)
     A_ub = sp.vstack([prob.C[fin_u], -prob.C[fin_l]]).tocsr()
     b_ub = np.concatenate([prob.u[fin_u], -prob.l[fin_l]]) + tol
-    res = linprog(np.zeros(prob.n), A_ub=A_ub if A_ub.shape[0] else None,
-                  b_ub=b_ub if A_ub.shape[0] else None,
-                  A_eq=prob.A if prob.n_eq else None, b_eq=prob.b if prob.n_eq else None,
-                  bounds=[(None, None)] * prob.n, method="highs")
+    res = linprog(
+        np.zeros(prob.n),
+        A_ub=A_ub if A_ub.shape[0] else None,
+        b_ub=b_ub if A_ub.shape[0] else None,
+        A_eq=prob.A if prob.n_eq else None,
+        b_eq=prob.b if prob.n_eq else None,
+        bounds=[(None, None)] * prob.n,
+        method="highs",
+    )
     return res.status == 0
 
 
@@ -182,8 +194,13 @@ def _set_threads() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
-             tol: float = 1e-7, backend: str = "auto") -> QSolution:
+def solve_qp(
+    prob: QProblem,
+    eps: float = 1e-9,
+    x0: np.ndarray | None = None,
+    tol: float = 1e-7,
+    backend: str = "auto",
+) -> QSolution:
     """Solve ``prob`` and verify the answer (residuals checked here, never the solver's word).
 
     Parameters
@@ -210,10 +227,19 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
     t0 = time.perf_counter()
     tried: dict[str, str] = {}
     if backend not in ("auto", "dense", "sparse", "clarabel"):
-        raise SmoothingError(f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel")
+        raise SmoothingError(
+            f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel"
+        )
     if prob.n_in and np.any(prob.l > prob.u + tol):  # trivially infeasible rows
-        return QSolution(False, "infeasible", None, "bounds", time.perf_counter() - t0, 0,
-                         {"tried": {"bounds": "l > u"}})
+        return QSolution(
+            False,
+            "infeasible",
+            None,
+            "bounds",
+            time.perf_counter() - t0,
+            0,
+            {"tried": {"bounds": "l > u"}},
+        )
     prox = "dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"
     if backend == "auto":
         order = [prox, "clarabel"] if prob.n <= PROXSUITE_MAX_VARIABLES else ["clarabel", prox]
@@ -225,8 +251,15 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
     for k, which in enumerate(order):
         if k > 0 and not confirmed_feasible:  # the first backend failed: is there any point?
             if not lp_feasible(prob):
-                return QSolution(False, "infeasible", None, "highs-lp",
-                                 time.perf_counter() - t0, 0, {"tried": tried})
+                return QSolution(
+                    False,
+                    "infeasible",
+                    None,
+                    "highs-lp",
+                    time.perf_counter() - t0,
+                    0,
+                    {"tried": tried},
+                )
             confirmed_feasible = True
         try:
             if which == "clarabel":
@@ -240,9 +273,11 @@ def solve_qp(prob: QProblem, eps: float = 1e-9, x0: np.ndarray | None = None,
         if x is not None:
             x = _snap(x)
         if ok and x is not None and np.all(np.isfinite(x)) and max(prob.residuals(x)) <= tol:
-            return QSolution(True, "solved", x, name, time.perf_counter() - t0, it,
-                             {"tried": tried})
+            return QSolution(
+                True, "solved", x, name, time.perf_counter() - t0, it, {"tried": tried}
+            )
     if not confirmed_feasible and not lp_feasible(prob):
-        return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0, 0,
-                         {"tried": tried})
+        return QSolution(
+            False, "infeasible", None, "highs-lp", time.perf_counter() - t0, 0, {"tried": tried}
+        )
     return QSolution(False, "failed", None, "none", time.perf_counter() - t0, 0, {"tried": tried})

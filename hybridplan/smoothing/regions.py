@@ -102,8 +102,9 @@ def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None):
     return Hv[keep], bv[keep], v
 
 
-def _heading_piece(world: World, p: np.ndarray, yaw: float | None, sign: float, length: float,
-                   r: float) -> np.ndarray | None:
+def _heading_piece(
+    world: World, p: np.ndarray, yaw: float | None, sign: float, length: float, r: float
+) -> np.ndarray | None:
     """The longest of a few straight pieces along the pose's heading that keeps ``r``."""
     if yaw is None or length <= 0:
         return None
@@ -115,8 +116,9 @@ def _heading_piece(world: World, p: np.ndarray, yaw: float | None, sign: float, 
     return None
 
 
-def region_corridor(world: World, points: np.ndarray, r: float,
-                    heading_length: float = 0.0, extra: float = 0.0) -> tuple[Corridor, np.ndarray] | None:
+def region_corridor(
+    world: World, points: np.ndarray, r: float, heading_length: float = 0.0, extra: float = 0.0
+) -> tuple[Corridor, np.ndarray] | None:
     """Safe convex regions along a route polyline that keeps clearance ``r``.
 
     With ``heading_length`` > 0, a start (goal) yaw adds a region around a straight piece of up
