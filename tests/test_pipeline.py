@@ -127,7 +127,10 @@ def test_cli_solve_writes_result_json(tmp_path):
     assert max(d["trajectory"]["v"]) <= 1.0 * (1 + 1e-4)  # TOPPRA solver tolerance
 
 
+@pytest.mark.parametrize("name", ["sparse", "narrow_passage", "office"])
 @pytest.mark.parametrize("method", ["pwl-nl", "pwb-nl"])
-def test_nonlinear_baselines_verified(method):
-    w = load_world(ROOT / "worlds" / "sparse.yaml")
-    _assert_verified(w, solve(w, method=method, route="graph", track=False))
+def test_nonlinear_baselines_verified(method, name):
+    w = load_world(ROOT / "worlds" / f"{name}.yaml")
+    res = solve(w, method=method, route="graph", track=False)
+    _assert_verified(w, res)
+    assert "nl_status" in res.metrics
