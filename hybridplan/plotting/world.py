@@ -132,7 +132,7 @@ def plot_decomposition(world, dec, path: Path) -> None:
                 label=f"{n_empty} cells with empty safe polytope",
             )
     ax.plot([], [], color="tab:orange", lw=1, label="adjacency graph")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
     save(fig, path)
 
 
@@ -196,7 +196,7 @@ def plot_result(world, result, path: Path) -> None:
     if result.tracking is not None:
         tr = result.tracking
         ax.plot(tr.x, tr.y, color="k", lw=1, zorder=5, label="driven (pure pursuit)")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.9)
     m = result.metrics
     txt = []
     if "path_length" in m:
