@@ -11,33 +11,17 @@ from typing import Any
 
 import numpy as np
 
+from .clock import Clock
 from .decomposition import Decomposition, decompose
 from .errors import DecompositionError, HybridPlanError, RoutingError
+from .evaluate import drive, finish
 from .result import Result
 from .world import World
 
 __all__ = ["solve", "smooth", "METHODS", "ROUTES"]
 
 METHODS = ("pwb", "pwl", "pwb-nl", "pwl-nl")
-REGION_ROUTE = "mid"
-REGION_EXTRA = 1.0
 ROUTES = ("ompl", "graph")
-
-
-class _Clock:
-    def __init__(self) -> None:
-        self.t: dict[str, float] = {}
-        self._t0 = time.perf_counter()
-
-    def lap(self, name: str, since: float) -> float:
-        now = time.perf_counter()
-        self.t[name] = self.t.get(name, 0.0) + now - since
-        return now
-
-    def total(self) -> dict[str, float]:
-        self.t.pop("total", None)  # keep "total" last
-        self.t["total"] = time.perf_counter() - self._t0
-        return self.t
 
 
 def _check_options(method: str, route: str, lam: float | None) -> None:
@@ -49,59 +33,7 @@ def _check_options(method: str, route: str, lam: float | None) -> None:
         raise HybridPlanError(f"lambda must be a finite number >= 0 (got {lam})")
 
 
-def _blocking_place(world: World, kind: str) -> str:
-    """The bottleneck between start and goal: the widest possible passage (a maximin path over
-    the exact free space's cells, by the room on their shared edges) and where it is narrowest.
-    """
-    from .routing.graph import cell_components
-
-    r = world.clearance
-    try:
-        dec0 = decompose(world, "triangular", 0.0)
-    except DecompositionError:
-        return "the free space is empty"
-    s, g = dec0.locate(world.start.xy), dec0.locate(world.goal.xy)
-    if s is None or g is None:
-        return "start or goal is not in free space"
-    comp = cell_components(dec0)
-    if comp[s] != comp[g]:
-        return "start and goal lie in disconnected parts of the free space (no gap at all)"
-    t = np.linspace(0.0, 1.0, 21)[:, None]
-    edges = []
-    for i, j in dec0.adjacency:
-        e = dec0.shared_edge(i, j)
-        pts = e[0] + t * (e[1] - e[0])
-        d = world.distance_to_obstacles(pts)
-        k = int(np.argmax(d))
-        edges.append((float(d[k]), i, j, pts[k]))
-    edges.sort(key=lambda x: -x[0])
-    parent = list(range(len(dec0.cells)))
-
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    for room, i, j, p in edges:  # Kruskal on descending room: the last edge joining s and g
-        parent[find(i)] = find(j)
-        if find(s) == find(g):
-            if room >= r:
-                return (
-                    f"the widest passage from start to goal, near ({p[0]:.2f}, {p[1]:.2f}) m,"
-                    f" is about {2 * room:.2f} m wide, barely wider than 2 x (safety_margin"
-                    f" + robot size) = {2 * r:.2f} m: the conservative erosion (obstacle "
-                    f"corners grown by a 12-gon, up to 3.5 % more than the margin) closes it"
-                )
-            return (
-                f"the widest passage from start to goal narrows near ({p[0]:.2f}, {p[1]:.2f}) m "
-                f"to a gap of about {2 * room:.2f} m, narrower than 2 x (safety_margin + "
-                f"robot size) = {2 * r:.2f} m"
-            )
-    return "no passage found"
-
-
-def _prepare(world: World, kind: str, clock: _Clock):
+def _prepare(world: World, kind: str, clock: Clock):
     t = time.perf_counter()
     try:
         dec = decompose(world, kind, world.clearance)
@@ -116,285 +48,11 @@ def _prepare(world: World, kind: str, clock: _Clock):
         which = "start" if s is None else "goal"
         return None, f"the {which} is not inside the eroded free space (a bug: please report)"
     if cell_components(dec)[s] != cell_components(dec)[g]:
-        return None, f"no path keeps {world.clearance:.3f} m from obstacles: " + _blocking_place(
-            world, kind
-        )
+        from .diagnose import blocking_place
+
+        why = blocking_place(world)
+        return None, f"no path keeps {world.clearance:.3f} m from obstacles: {why}"
     return (dec, s, g), ""
-
-
-def _region_vertices(H: np.ndarray, b: np.ndarray) -> list:
-    from .geometry import clip_convex
-
-    big = 1e6 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    return clip_convex(big, H, b).tolist()
-
-
-def _smooth_cells(
-    world: World,
-    dec: Decomposition,
-    cells: list[int],
-    method: str,
-    lam: float,
-    curvature_limit: bool,
-    clock: _Clock,
-    metrics: dict,
-    corridor_kind: str = "regions",
-    segment_length: float = 1.0,
-    curvature_factor: float = 1.0,
-):
-    """Run the chosen smoother in the corridor; returns (curve or None, message)."""
-    from .smoothing.corridor import make_corridor
-
-    t = time.perf_counter()
-    corridor = make_corridor(dec, cells)
-    start, goal = world.start.xy, world.goal.xy
-    if method in ("pwl", "pwl-nl"):
-        from .smoothing.pwl import solve_pwl
-
-        sol, curve, qp = solve_pwl(corridor, start, goal)
-        metrics.update(
-            n_variables=qp.n,
-            n_constraints=qp.n_eq + qp.n_in,
-            n_equalities=qp.n_eq,
-            n_inequalities=qp.n_in,
-            qp_solver=sol.solver,
-            qp_build_time=qp.build_time,
-            qp_solve_time=sol.solve_time,
-        )
-        if method == "pwl-nl" and curve is not None:
-            from .smoothing.nonlinear import solve_pwl_nl
-
-            curve, info = solve_pwl_nl(corridor, start, goal, curve)
-            metrics.update(info)
-        clock.lap("smooth", t)
-        if curve is None:
-            return None, f"the PWL QP is {sol.status} in the chosen cells"
-        return curve, "ok"
-    from .smoothing.pwb import build_pwb, solve_pwb
-
-    curve = None
-    chain = None  # (corridor, segment counts to try)
-    if corridor_kind == "regions":
-        from .smoothing.pwl import solve_pwl
-        from .smoothing.regions import region_corridor
-
-        if REGION_ROUTE == "mid":
-            # through the middles of the shared edges: away from the corners the PWL hugs
-            pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
-        else:
-            _, poly, _ = solve_pwl(corridor, start, goal)
-            pts_r = poly.points if poly is not None else None
-        rc = (
-            region_corridor(
-                world,
-                pts_r,
-                world.clearance,
-                heading_length=1.0 / world.robot.kappa_max,
-                extra=REGION_EXTRA / world.robot.kappa_max,
-            )
-            if pts_r is not None
-            else None
-        )
-        if rc is not None:
-            rcor, rroute = rc
-            lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
-            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
-            chain = (rcor, [base, 2 * base])
-            metrics["regions"] = [
-                _region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
-            ]
-            metrics["n_regions"] = len(rcor)
-    if chain is None:  # the paper's corridor: the cells themselves, 1..3 segments each
-        chain = (corridor, [1, 2, 3])
-        corridor_kind = "cells"
-    used, tries = chain
-    kmax = world.robot.kappa_max
-    for per_cell in tries:
-        # heading legs at least a turning radius long when the corridor allows it
-        # never 0: a zero-length heading leg would leave the pose in another direction
-        for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
-            prob = build_pwb(
-                used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw, heading_min=hmin
-            )
-            sol, curve = solve_pwb(prob)
-            if curve is not None:
-                break
-            if world.start.yaw is None and world.goal.yaw is None:
-                break
-        if curve is not None:
-            break
-    metrics["heading_min"] = hmin
-    metrics["corridor"] = corridor_kind
-    if curve is None:
-        clock.lap("smooth", t)
-        where = _infeasible_cell(corridor, dec)
-        return None, (
-            f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
-            f"corridor; {where}"
-        )
-    corridor = used
-    per_cell = np.asarray(per_cell).tolist()
-    qp = prob.qp
-    metrics.update(
-        n_variables=qp.n,
-        n_constraints=qp.n_eq + qp.n_in,
-        n_equalities=qp.n_eq,
-        n_inequalities=qp.n_in,
-        qp_solver=sol.solver,
-        segments_per_cell=per_cell,
-        qp_build_time=qp.build_time,
-        qp_solve_time=sol.solve_time,
-        plain_max_curvature=curve.max_curvature,
-    )
-    from .smoothing.pwb import paper_counts
-
-    pv, pe, pi = paper_counts(used, prob.seg)
-    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
-    if curvature_limit and curve.max_curvature > kmax * curvature_factor:
-        from .smoothing.curvature import limit_curvature
-
-        t1 = time.perf_counter()
-        out = limit_curvature(
-            corridor,
-            start,
-            goal,
-            lam,
-            per_cell,
-            world.start.yaw,
-            world.goal.yaw,
-            kmax * curvature_factor,
-            curve.control_points,
-            heading_min=hmin,
-        )
-        metrics["curvature_iterations"] = out.iterations
-        metrics["curvature_time"] = time.perf_counter() - t1
-        if out.curve is not None:
-            curve = out.curve
-            metrics["curvature_limited"] = True
-        else:
-            metrics["curvature_limited"] = False
-            if out.where is not None:
-                metrics["curvature_blocked_at"] = list(out.where)
-    if method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's path
-        from .smoothing.nonlinear import solve_pwb_nl
-
-        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
-        metrics.update(info)
-    clock.lap("smooth", t)
-    return curve, "ok"
-
-
-def _infeasible_cell(corridor, dec: Decomposition) -> str:
-    c = corridor.cells
-    if len(c) <= 1:
-        return "the start/goal cell cannot hold a segment with the required headings"
-    areas = [dec.cells[i].area for i in c]
-    k = int(np.argmin(areas))
-    p = dec.cells[c[k]].centroid
-    return (
-        f"the tightest cell of the sequence is cell {c[k]} near ({p[0]:.2f}, {p[1]:.2f}) m "
-        f"({areas[k]:.3f} m^2)"
-    )
-
-
-def _finish(
-    world: World,
-    method: str,
-    curve,
-    dec,
-    cells,
-    route,
-    clock: _Clock,
-    metrics: dict,
-    track: bool,
-    options: dict,
-) -> Result:
-    from .verify import check_path
-
-    t = time.perf_counter()
-    chk = check_path(world, curve)
-    clock.lap("verify", t)
-    metrics.update(
-        path_length=curve.length,
-        max_curvature=curve.max_curvature,
-        kappa_limit=world.robot.kappa_max,
-        min_clearance=chk["min_clearance"],
-        required_clearance=world.clearance,
-        c0_residual=chk["c0"],
-        c1_residual=chk["c1"],
-        start_error=chk["start_error"],
-        goal_error=chk["goal_error"],
-        start_heading_error=chk["start_heading_error"],
-        goal_heading_error=chk["goal_heading_error"],
-        n_segments=curve.n_segments,
-        n_cells=len(dec.cells),
-    )
-    polys = [dec.cells[c].vertices for c in cells]
-    if not chk["clearance_ok"]:
-        return Result(
-            "error",
-            f"independent check failed: clearance {chk['min_clearance']:.4f} m "
-            f"< {world.clearance:.4f} m (a bug: please report)",
-            method,
-            None,
-            cells,
-            polys,
-            route,
-            metrics,
-            options=options,
-            world=world.name,
-        )
-    if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
-        bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
-        if bad:
-            return Result(
-                "error",
-                f"independent check failed: the {bad[0]} heading is off by "
-                f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
-                method,
-                None,
-                cells,
-                polys,
-                route,
-                metrics,
-                options=options,
-                world=world.name,
-            )
-    res = Result(
-        "ok",
-        "verified path",
-        method,
-        curve,
-        cells,
-        polys,
-        route,
-        metrics,
-        options=options,
-        world=world.name,
-    )
-    if track:
-        _drive(world, res, clock)
-    metrics["timings"] = clock.total()
-    return res
-
-
-def _drive(world: World, res: Result, clock: _Clock) -> None:
-    from .collision import FootprintChecker
-    from .metrics import tracking_metrics
-    from .timing import time_parameterize
-    from .tracking.pure_pursuit import track as pp_track
-
-    t = time.perf_counter()
-    traj = time_parameterize(res.curve, world.robot)
-    t = clock.lap("timing", t)
-    tr = pp_track(res.curve, world.robot, lookahead_distance=res.options.get("lookahead_distance"))
-    t = clock.lap("tracking", t)
-    checker = FootprintChecker(world)
-    res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))
-    res.metrics["trajectory_duration"] = traj.duration
-    res.metrics["curvature_violations"] = len(traj.curvature_violations)
-    clock.lap("metrics", t)
-    res.trajectory, res.tracking = traj, tr
 
 
 def solve(
@@ -460,7 +118,7 @@ def solve(
         "track": track,
         "lookahead_distance": lookahead_distance,
     }
-    clock = _Clock()
+    clock = Clock()
     metrics: dict[str, Any] = {}
     prep, msg = _prepare(world, kind, clock)
     if prep is None:
@@ -569,7 +227,7 @@ def solve(
             verbose,
         )
     if fallback and track and res.ok:  # drive only the path that is returned
-        _drive(world, res, clock)
+        drive(world, res, clock)
     if fallback:
         res.metrics["timings"] = clock.total()
     return res
@@ -622,7 +280,7 @@ def _curvature_fallbacks(
         except (RoutingError, DecompositionError):
             tried.append(f"{alt_route}: no route")
             continue
-        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, _Clock(), {}, options)
+        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, Clock(), {}, options)
         if alt.ok and alt.metrics.get("curvature_limited"):
             alt.metrics["route_fallback"] = (
                 f"{alt_route}: the {route} route's cells admit no path within the curvature limit"
@@ -659,7 +317,11 @@ def _lead_points(world: World, dec: Decomposition) -> tuple[np.ndarray, np.ndarr
 def _from_cells(
     world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics, options
 ) -> Result:
-    curve, msg = _smooth_cells(world, dec, cells, method, lam, curvature_limit, clock, metrics)
+    from .smoothing.smoother import smooth_in_cells
+
+    t = time.perf_counter()
+    curve, msg = smooth_in_cells(world, dec, cells, method, lam, curvature_limit, metrics)
+    clock.lap("smooth", t)
     if curve is None:
         metrics["timings"] = clock.total()
         return Result(
@@ -674,7 +336,7 @@ def _from_cells(
             options=options,
             world=world.name,
         )
-    return _finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
+    return finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
 
 
 def smooth(
@@ -718,7 +380,7 @@ def smooth(
         "track": track,
         "lookahead_distance": lookahead_distance,
     }
-    clock = _Clock()
+    clock = Clock()
     metrics: dict[str, Any] = {}
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
     prep, msg = _prepare(world, kind, clock)

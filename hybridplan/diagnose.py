@@ -1,0 +1,63 @@
+"""Why there is no path: the bottleneck that the margin closes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .decomposition import decompose
+from .errors import DecompositionError
+from .world import World
+
+__all__ = ["blocking_place"]
+
+
+def blocking_place(world: World) -> str:
+    """The bottleneck between start and goal: the widest possible passage (a maximin path over
+    the exact free space's cells, by the room on their shared edges) and where it is narrowest.
+    """
+    from .routing.graph import cell_components
+
+    r = world.clearance
+    try:
+        dec0 = decompose(world, "triangular", 0.0)
+    except DecompositionError:
+        return "the free space is empty"
+    s, g = dec0.locate(world.start.xy), dec0.locate(world.goal.xy)
+    if s is None or g is None:
+        return "start or goal is not in free space"
+    comp = cell_components(dec0)
+    if comp[s] != comp[g]:
+        return "start and goal lie in disconnected parts of the free space (no gap at all)"
+    t = np.linspace(0.0, 1.0, 21)[:, None]
+    edges = []
+    for i, j in dec0.adjacency:
+        e = dec0.shared_edge(i, j)
+        pts = e[0] + t * (e[1] - e[0])
+        d = world.distance_to_obstacles(pts)
+        k = int(np.argmax(d))
+        edges.append((float(d[k]), i, j, pts[k]))
+    edges.sort(key=lambda x: -x[0])
+    parent = list(range(len(dec0.cells)))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for room, i, j, p in edges:  # Kruskal on descending room: the last edge joining s and g
+        parent[find(i)] = find(j)
+        if find(s) == find(g):
+            if room >= r:
+                return (
+                    f"the widest passage from start to goal, near ({p[0]:.2f}, {p[1]:.2f}) m,"
+                    f" is about {2 * room:.2f} m wide, barely wider than 2 x (safety_margin"
+                    f" + robot size) = {2 * r:.2f} m: the conservative erosion (obstacle "
+                    f"corners grown by a 12-gon, up to 3.5 % more than the margin) closes it"
+                )
+            return (
+                f"the widest passage from start to goal narrows near ({p[0]:.2f}, {p[1]:.2f}) m "
+                f"to a gap of about {2 * room:.2f} m, narrower than 2 x (safety_margin + "
+                f"robot size) = {2 * r:.2f} m"
+            )
+    return "no passage found"

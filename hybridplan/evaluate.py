@@ -1,0 +1,116 @@
+"""Checking a path the way a robot would use it: independent verification, then timing and
+driving (TOPPRA, pure pursuit on the bicycle model) with their metrics."""
+
+from __future__ import annotations
+
+import time
+
+from .clock import Clock
+from .result import Result
+from .world import World
+
+__all__ = ["finish", "drive"]
+
+
+def finish(
+    world: World,
+    method: str,
+    curve,
+    dec,
+    cells,
+    route,
+    clock: Clock,
+    metrics: dict,
+    track: bool,
+    options: dict,
+) -> Result:
+    """Check ``curve`` independently (clearance, continuity, end points, headings), build the
+    result (``error`` if a check fails) and, with ``track``, time and drive it."""
+    from .verify import check_path
+
+    t = time.perf_counter()
+    chk = check_path(world, curve)
+    clock.lap("verify", t)
+    metrics.update(
+        path_length=curve.length,
+        max_curvature=curve.max_curvature,
+        kappa_limit=world.robot.kappa_max,
+        min_clearance=chk["min_clearance"],
+        required_clearance=world.clearance,
+        c0_residual=chk["c0"],
+        c1_residual=chk["c1"],
+        start_error=chk["start_error"],
+        goal_error=chk["goal_error"],
+        start_heading_error=chk["start_heading_error"],
+        goal_heading_error=chk["goal_heading_error"],
+        n_segments=curve.n_segments,
+        n_cells=len(dec.cells),
+    )
+    polys = [dec.cells[c].vertices for c in cells]
+    if not chk["clearance_ok"]:
+        return Result(
+            "error",
+            f"independent check failed: clearance {chk['min_clearance']:.4f} m "
+            f"< {world.clearance:.4f} m (a bug: please report)",
+            method,
+            None,
+            cells,
+            polys,
+            route,
+            metrics,
+            options=options,
+            world=world.name,
+        )
+    if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
+        bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
+        if bad:
+            return Result(
+                "error",
+                f"independent check failed: the {bad[0]} heading is off by "
+                f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
+                method,
+                None,
+                cells,
+                polys,
+                route,
+                metrics,
+                options=options,
+                world=world.name,
+            )
+    res = Result(
+        "ok",
+        "verified path",
+        method,
+        curve,
+        cells,
+        polys,
+        route,
+        metrics,
+        options=options,
+        world=world.name,
+    )
+    if track:
+        drive(world, res, clock)
+    metrics["timings"] = clock.total()
+    return res
+
+
+def drive(world: World, res: Result, clock: Clock) -> None:
+    """Time-parameterise ``res.curve`` (TOPPRA) and drive it (pure pursuit); adds the
+    trajectory, the tracking and their metrics to ``res``."""
+    from .collision import FootprintChecker
+    from .metrics import tracking_metrics
+    from .timing import time_parameterize
+    from .tracking.pure_pursuit import track as pp_track
+
+    t = time.perf_counter()
+    traj = time_parameterize(res.curve, world.robot)
+    t = clock.lap("timing", t)
+    tr = pp_track(res.curve, world.robot, lookahead_distance=res.options.get("lookahead_distance"))
+    t = clock.lap("tracking", t)
+    checker = FootprintChecker(world)
+    res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))
+    res.metrics["trajectory_duration"] = traj.duration
+    res.metrics["curvature_violations"] = len(traj.curvature_violations)
+    clock.lap("metrics", t)
+    res.trajectory, res.tracking = traj, tr

@@ -1,0 +1,205 @@
+"""Choose the corridor and run the smoother: the PWL QP, or the PWB QP with its curvature
+restriction and the nonlinear baselines. Used by :mod:`hybridplan.pipeline`."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..decomposition import Decomposition
+from ..world import World
+
+__all__ = ["smooth_in_cells", "region_vertices", "infeasible_cell"]
+
+
+def region_vertices(H: np.ndarray, b: np.ndarray) -> list:
+    """Vertices of the bounded region ``{x : H x <= b}`` (for plots and result.json)."""
+    from ..geometry import clip_convex
+
+    big = 1e6 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return clip_convex(big, H, b).tolist()
+
+
+def smooth_in_cells(
+    world: World,
+    dec: Decomposition,
+    cells: list[int],
+    method: str,
+    lam: float,
+    curvature_limit: bool,
+    metrics: dict,
+    corridor_kind: str = "regions",
+    segment_length: float = 1.0,
+    curvature_factor: float = 1.0,
+    region_extra: float = 1.0,
+):
+    """Smooth a path through the cell sequence ``cells`` of ``dec``.
+
+    Parameters
+    ----------
+    world, dec, cells
+        The problem, its (eroded) decomposition and the route's cell sequence.
+    method : {"pwb", "pwl", "pwb-nl", "pwl-nl"}
+    lam : float
+        Weight lambda of the PWB objective.
+    curvature_limit : bool
+        Bound the PWB curvature by ``curvature_factor * kappa_max`` when the plain QP exceeds it.
+    metrics : dict
+        Filled with sizes, solver, timings and curvature outcomes.
+    corridor_kind : {"regions", "cells"}
+        Overlapping convex regions along the route (default) or the cells themselves.
+    segment_length : float
+        About one Bezier segment per this many metres of region [m].
+    region_extra : float
+        Extra clearance, in turning radii, that the straightened route keeps where it can.
+
+    Returns
+    -------
+    (curve or None, message)
+    """
+    from .corridor import make_corridor
+
+    corridor = make_corridor(dec, cells)
+    start, goal = world.start.xy, world.goal.xy
+    if method in ("pwl", "pwl-nl"):
+        from .pwl import solve_pwl
+
+        sol, curve, qp = solve_pwl(corridor, start, goal)
+        metrics.update(
+            n_variables=qp.n,
+            n_constraints=qp.n_eq + qp.n_in,
+            n_equalities=qp.n_eq,
+            n_inequalities=qp.n_in,
+            qp_solver=sol.solver,
+            qp_build_time=qp.build_time,
+            qp_solve_time=sol.solve_time,
+        )
+        if method == "pwl-nl" and curve is not None:
+            from .nonlinear import solve_pwl_nl
+
+            curve, info = solve_pwl_nl(corridor, start, goal, curve)
+            metrics.update(info)
+        if curve is None:
+            return None, f"the PWL QP is {sol.status} in the chosen cells"
+        return curve, "ok"
+    from .pwb import build_pwb, solve_pwb
+
+    curve = None
+    chain = None  # (corridor, segment counts to try)
+    if corridor_kind == "regions":
+        from .pwl import solve_pwl
+        from .regions import region_corridor
+
+        # through the middles of the shared edges: away from the corners a PWL path hugs
+        pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
+        rc = (
+            region_corridor(
+                world,
+                pts_r,
+                world.clearance,
+                heading_length=1.0 / world.robot.kappa_max,
+                extra=region_extra / world.robot.kappa_max,
+            )
+            if pts_r is not None
+            else None
+        )
+        if rc is not None:
+            rcor, rroute = rc
+            lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
+            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
+            chain = (rcor, [base, 2 * base])
+            metrics["regions"] = [
+                region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
+            ]
+            metrics["n_regions"] = len(rcor)
+    if chain is None:  # the paper's corridor: the cells themselves, 1..3 segments each
+        chain = (corridor, [1, 2, 3])
+        corridor_kind = "cells"
+    used, tries = chain
+    kmax = world.robot.kappa_max
+    for per_cell in tries:
+        # heading legs at least a turning radius long when the corridor allows it
+        # never 0: a zero-length heading leg would leave the pose in another direction
+        for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
+            prob = build_pwb(
+                used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw, heading_min=hmin
+            )
+            sol, curve = solve_pwb(prob)
+            if curve is not None:
+                break
+            if world.start.yaw is None and world.goal.yaw is None:
+                break
+        if curve is not None:
+            break
+    metrics["heading_min"] = hmin
+    metrics["corridor"] = corridor_kind
+    if curve is None:
+        where = infeasible_cell(corridor, dec)
+        return None, (
+            f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
+            f"corridor; {where}"
+        )
+    corridor = used
+    per_cell = np.asarray(per_cell).tolist()
+    qp = prob.qp
+    metrics.update(
+        n_variables=qp.n,
+        n_constraints=qp.n_eq + qp.n_in,
+        n_equalities=qp.n_eq,
+        n_inequalities=qp.n_in,
+        qp_solver=sol.solver,
+        segments_per_cell=per_cell,
+        qp_build_time=qp.build_time,
+        qp_solve_time=sol.solve_time,
+        plain_max_curvature=curve.max_curvature,
+    )
+    from .pwb import paper_counts
+
+    pv, pe, pi = paper_counts(used, prob.seg)
+    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
+    if curvature_limit and curve.max_curvature > kmax * curvature_factor:
+        from .curvature import limit_curvature
+
+        t1 = time.perf_counter()
+        out = limit_curvature(
+            corridor,
+            start,
+            goal,
+            lam,
+            per_cell,
+            world.start.yaw,
+            world.goal.yaw,
+            kmax * curvature_factor,
+            curve.control_points,
+            heading_min=hmin,
+        )
+        metrics["curvature_iterations"] = out.iterations
+        metrics["curvature_time"] = time.perf_counter() - t1
+        if out.curve is not None:
+            curve = out.curve
+            metrics["curvature_limited"] = True
+        else:
+            metrics["curvature_limited"] = False
+            if out.where is not None:
+                metrics["curvature_blocked_at"] = list(out.where)
+    if method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's path
+        from .nonlinear import solve_pwb_nl
+
+        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
+        metrics.update(info)
+    return curve, "ok"
+
+
+def infeasible_cell(corridor, dec: Decomposition) -> str:
+    """A place to name when the QP is infeasible: the smallest cell of the sequence."""
+    c = corridor.cells
+    if len(c) <= 1:
+        return "the start/goal cell cannot hold a segment with the required headings"
+    areas = [dec.cells[i].area for i in c]
+    k = int(np.argmin(areas))
+    p = dec.cells[c[k]].centroid
+    return (
+        f"the tightest cell of the sequence is cell {c[k]} near ({p[0]:.2f}, {p[1]:.2f}) m "
+        f"({areas[k]:.3f} m^2)"
+    )
