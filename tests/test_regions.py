@@ -29,7 +29,7 @@ def _regions(world):
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_regions_are_safe_convex_and_chained(path):
     w = load_world(path)
-    cor, ends = _regions(w)
+    cor, ends, _ = _regions(w)
     big = 1e4 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     polys = []
     for H, b in zip(cor.H, cor.b_in, strict=True):

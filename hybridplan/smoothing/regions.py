@@ -124,8 +124,8 @@ def region_corridor(
     With ``heading_length`` > 0, a start (goal) yaw adds a region around a straight piece of up
     to that length along the heading, so that the first (last) leg can follow it.
 
-    Returns the corridor (one region per straight piece) and the end points of the pieces, or
-    None when a region cannot be built (a piece touching an obstacle: no direction separates
+    Returns the corridor (one region per straight piece), the end points of the pieces and
+    which pieces follow a heading, or None when a region cannot be built (a piece touching an obstacle: no direction separates
     them), in which case the caller keeps the cell corridor.
     """
     r = max(r, 1e-6)  # with no margin, keep a micrometre so that every normal is defined
@@ -151,4 +151,7 @@ def region_corridor(
     ids = tuple(range(len(H)))
     ends = np.array([seg[0] for seg in pieces] + [pieces[-1][1]])
     portals = tuple(np.array([p, p]) for p in ends[1:-1])
-    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals), ends
+    heading = np.zeros(len(pieces), dtype=bool)
+    heading[0] = hs is not None
+    heading[-1] = heading[-1] or hg is not None
+    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals), ends, heading

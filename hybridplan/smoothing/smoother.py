@@ -105,9 +105,10 @@ def smooth_in_cells(
             else None
         )
         if rc is not None:
-            rcor, rroute = rc
+            rcor, rroute, heading = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
             base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
+            base[heading] = 1  # one segment along a heading: its first leg follows the yaw
             chain = (rcor, [base, 2 * base])
             metrics["regions"] = [
                 region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
@@ -162,18 +163,46 @@ def smooth_in_cells(
         from .curvature import limit_curvature
 
         t1 = time.perf_counter()
-        out = limit_curvature(
-            corridor,
-            start,
-            goal,
-            lam,
-            per_cell,
-            world.start.yaw,
-            world.goal.yaw,
-            kmax * curvature_factor,
-            curve.control_points,
-            heading_min=hmin,
-        )
+        # more segments give the chain more room to turn: try the later counts too
+        later = [np.asarray(pc) for pc in tries[tries_index(tries, per_cell) :]]
+        out = None
+        for pc in later:
+            if out is not None:  # the plain optimum with these counts is the start point
+                p2 = build_pwb(
+                    used, start, goal, lam, pc, world.start.yaw, world.goal.yaw, heading_min=hmin
+                )
+                _, c2 = solve_pwb(p2)
+                if c2 is None:
+                    continue
+                P_start = c2.control_points
+            else:
+                P_start = curve.control_points
+            out = limit_curvature(
+                corridor,
+                start,
+                goal,
+                lam,
+                pc,
+                world.start.yaw,
+                world.goal.yaw,
+                kmax * curvature_factor,
+                P_start,
+                heading_min=hmin,
+            )
+            if out.curve is not None:
+                metrics["segments_per_cell"] = np.asarray(pc).tolist()
+                if out.curve.n_segments != prob.n_segments:  # the plain QP for these counts
+                    prob = build_pwb(
+                        used,
+                        start,
+                        goal,
+                        lam,
+                        pc,
+                        world.start.yaw,
+                        world.goal.yaw,
+                        heading_min=hmin,
+                    )
+                break
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1
         if out.curve is not None:
@@ -189,6 +218,14 @@ def smooth_in_cells(
         curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
         metrics.update(info)
     return curve, "ok"
+
+
+def tries_index(tries: list, per_cell) -> int:
+    """Position of ``per_cell`` in the list of segment counts ``tries``."""
+    for k, t in enumerate(tries):
+        if np.array_equal(np.asarray(t), np.asarray(per_cell)):
+            return k
+    return len(tries) - 1
 
 
 def infeasible_cell(corridor, dec: Decomposition) -> str:

@@ -1,0 +1,331 @@
+"""The timed path: :func:`time_parameterize` (TOPPRA driver) and its result, :class:`Trajectory`.
+
+:func:`time_parameterize` builds the path adapter and grid
+(:mod:`hybridplan.timing.paths`), the bounds and toppra constraints
+(:mod:`hybridplan.timing.constraints`), runs TOPPRA, then samples the constant-acceleration
+profile uniformly in time, checks every limit on the grid (:attr:`Trajectory.limit_ratios`)
+and lists where the path itself is too curved for the robot
+(:attr:`Trajectory.curvature_violations`).
+
+A polyline turns by a finite angle at each vertex (infinite curvature): an Ackermann robot can
+follow it neither at speed nor by stopping (it cannot turn in place). By default
+(``corners="arc"``) each corner is timed as a minimum-radius arc; with ``corners="stop"`` the
+robot comes to rest at each vertex (the differential-drive reading). In both cases every
+corner is reported in :attr:`Trajectory.curvature_violations` with ``kappa = +-inf``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..curves import BezierCurve, Polyline
+from ..errors import TimingError
+from ..world import Robot
+from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
+from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
+
+__all__ = ["Trajectory", "time_parameterize"]
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A timed path, sampled uniformly in time.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times [s], from 0 to ``duration``.
+    x, y : numpy.ndarray
+        Position of the reference point (rear axle) [m].
+    yaw : numpy.ndarray
+        Heading [rad], the path tangent's angle, unwrapped (continuous).
+    v : numpy.ndarray
+        Speed, the norm of the velocity [m/s].
+    kappa : numpy.ndarray
+        Signed path curvature [1/m] (0 on a polyline's straight pieces).
+    s : numpy.ndarray
+        Curve parameter at each sample (``curve(s)`` gives ``x, y``).
+    duration : float
+        Total time [s].
+    curvature_violations : list of (float, float)
+        ``(s, kappa)``: where the path's curvature exceeds ``robot.kappa_max``, sorted by
+        ``s``: the peak of each offending Bezier segment, and with ``kappa = +-inf`` each
+        polyline corner and each Bezier joint where the tangent direction jumps (not C1;
+        the timing does not slow down there).
+    limit_ratios : dict
+        Largest value / limit on the TOPPRA grid for ``"speed"``, ``"lat_accel"``, ``"accel"``,
+        ``"steering_rate"`` (within segments) and ``"steering_jump"`` (joint blends); only the
+        limits the robot gives. Values up to 1 (plus round-off) mean the limit holds.
+    solve_time : float
+        Wall time [s] of grid refinement, constraint set-up and TOPPRA (not the import of
+        toppra, ~0.5 to 1 s on first use, nor the sampling of the arrays).
+    n_gridpoints : int
+        Number of TOPPRA gridpoints.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    v: np.ndarray
+    kappa: np.ndarray
+    s: np.ndarray
+    duration: float
+    curvature_violations: list[tuple[float, float]] = field(default_factory=list)
+    limit_ratios: dict[str, float] = field(default_factory=dict)
+    solve_time: float = 0.0
+    n_gridpoints: int = 0
+
+    def speed_at_time(self, t: float | np.ndarray) -> np.ndarray:
+        """Speed [m/s] at time(s) ``t`` [s] (linear interpolation; 0 outside the trajectory)."""
+        return np.interp(t, self.t, self.v, left=0.0, right=0.0)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        """``{"t", "x", "y", "yaw", "v", "kappa"}`` as lists (JSON-ready)."""
+        return {k: getattr(self, k).tolist() for k in ("t", "x", "y", "yaw", "v", "kappa")}
+
+
+def time_parameterize(
+    curve: BezierCurve | Polyline,
+    robot: Robot,
+    n_per_segment: int = 20,
+    dt: float = 0.01,
+    corners: Literal["arc", "stop"] = "arc",
+    blend_length: float | None = None,
+) -> Trajectory:
+    """Time-optimal speed profile along ``curve`` under ``robot``'s limits (TOPPRA).
+
+    The robot starts and ends at rest. The limits used are ``robot.max_speed`` (on the norm of
+    the velocity) and, when given, ``max_accel`` (longitudinal), ``max_lat_accel`` and
+    ``max_steering_rate``. The steering-angle limit is geometric: where the curvature exceeds
+    ``robot.kappa_max`` it is reported in ``curvature_violations``, not fixed.
+
+    Parameters
+    ----------
+    curve : BezierCurve or Polyline
+        The path; a polyline is timed by arc length.
+    robot : Robot
+    n_per_segment : int
+        TOPPRA grid intervals per segment (>= 1); the grid is aligned with the joints.
+    dt : float
+        Sampling period of the returned arrays [s].
+    corners : {"arc", "stop"}
+        Polyline corners: a minimum-radius arc (default) or a stop at each vertex.
+    blend_length : float, optional
+        Travel [m] over which a steering jump (curvature jump at a joint, or entering a
+        polyline corner arc) is spread when ``max_steering_rate`` is given; default the
+        wheelbase.
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    TimingError
+        On invalid parameters, or when TOPPRA finds no parameterisation.
+    """
+    if not (dt > 0 and math.isfinite(dt)):
+        raise TimingError(f"dt must be a positive number of seconds, got {dt}")
+    if corners not in ("arc", "stop"):
+        raise TimingError(f"corners must be 'arc' or 'stop', got {corners!r}")
+    blend = robot.wheelbase if blend_length is None else float(blend_length)
+    if not blend > 0:
+        raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
+    path = toppra_path(curve)
+    try:
+        import toppra.algorithm as ta
+    except ImportError as e:  # pragma: no cover - toppra is a dependency
+        raise TimingError(f"toppra is not importable: {e}") from e
+    t0 = time.perf_counter()
+    grid = refine_grid(path, gridpoints(path, n_per_segment), robot)
+    seg = interval_segments(path, grid)
+    lim = x_limits(path, grid, seg, robot, corners, blend)
+    accel = accel_coefficients(path, grid, seg)
+    try:
+        constraints = toppra_constraints(
+            lim.x_upper, accel if robot.max_accel is not None else None, robot.max_accel
+        )
+        instance = ta.TOPPRA(
+            constraints,
+            path,
+            gridpoints=grid,
+            solver_wrapper="seidel",
+            parametrizer="ParametrizeConstAccel",
+        )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = instance.compute_trajectory(0.0, 0.0)
+    except TimingError:
+        raise
+    except Exception as e:  # toppra raises assorted types; none may leak
+        raise TimingError(f"TOPPRA failed on a {len(grid)}-point grid: {e}") from e
+    if out is None:
+        code = instance.problem_data.return_code
+        raise TimingError(
+            f"TOPPRA found no time-parameterisation (return code {code}) on a {len(grid)}-point"
+            " grid; the limits may be inconsistent, e.g. a zero speed bound along an interval"
+        )
+    sd = np.asarray(instance.problem_data.sd_vec, dtype=float)
+    solve_time = time.perf_counter() - t0
+    if np.any(sd[:-1] + sd[1:] <= 0):
+        i = int(np.flatnonzero(sd[:-1] + sd[1:] <= 0)[0])
+        raise TimingError(
+            f"the robot would have to stay at rest on the interval s in [{grid[i]:.4g}, "
+            f"{grid[i + 1]:.4g}] (zero speed bound at both ends): no finite duration"
+        )
+    ratios = _limit_ratios(path, grid, seg, sd, robot, lim, accel)
+    return _sample(path, curve, grid, sd, dt, robot, ratios, solve_time)
+
+
+def _limit_ratios(path, grid, seg, sd, robot: Robot, lim: Limits, accel) -> dict[str, float]:
+    """Largest value / limit on the grid (both one-sided values at joints)."""
+    A, B, d = accel
+    x = sd**2
+    xe = np.stack([x[:-1], x[1:]], axis=1)  # (N, 2) at interval ends
+    speed = A * np.sqrt(xe)
+    ratios = {"speed": float(speed.max() / robot.max_speed)}
+    ends = np.stack([grid[:-1], grid[1:]], axis=1)
+    d1 = path.eval_in_segment(ends, seg[:, None], 1)
+    d2 = path.eval_in_segment(ends, seg[:, None], 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kap = np.nan_to_num(_cross(d1, d2) / A**3)
+    if lim.corner_kappa is not None:
+        kap = np.maximum(np.abs(kap), lim.corner_kappa[:, None])
+    if robot.max_lat_accel is not None:
+        ratios["lat_accel"] = float((speed**2 * np.abs(kap)).max() / robot.max_lat_accel)
+    if robot.max_accel is not None:
+        u = (x[1:] - x[:-1]) / (2.0 * d)
+        a_t = A * u[:, None] + B * xe
+        ratios["accel"] = float(np.abs(a_t).max() / robot.max_accel)
+    if robot.max_steering_rate is not None:
+        dt_i = 2.0 * d / (sd[:-1] + sd[1:])
+        delta = np.arctan(robot.wheelbase * kap)
+        if isinstance(path, BezierPath):
+            rate = np.abs(delta[:, 1] - delta[:, 0]) / dt_i
+            ratios["steering_rate"] = float(rate.max() / robot.max_steering_rate)
+        jump = 0.0
+        for mask, j, blend in lim.zones:
+            v_zone = float(speed[mask].max())
+            jump = max(jump, j * v_zone / (robot.max_steering_rate * blend))
+        ratios["steering_jump"] = jump
+    return ratios
+
+
+def _heading_jumps(P: np.ndarray) -> list[tuple[float, float]]:
+    """Joints where the tangent direction jumps (a curve that is not C1): ``(s, +-inf)``."""
+    scale = max(float(np.abs(P).max()), 1.0) * 1e-12
+
+    def first(*vs: np.ndarray) -> np.ndarray | None:
+        return next((v for v in vs if np.linalg.norm(v) > scale), None)
+
+    out = []
+    prev = None  # end tangent of the last segment of non-zero length
+    for i, (P0, P1, P2) in enumerate(P):
+        start, end = first(P1 - P0, P2 - P0), first(P2 - P1, P2 - P0)
+        if start is None or end is None:
+            continue
+        if prev is not None:
+            ang = math.atan2(float(_cross(prev, start)), float(np.dot(prev, start)))
+            if abs(ang) > 1e-6:
+                out.append((float(i), math.copysign(math.inf, ang)))
+        prev = end
+    return out
+
+
+def _curvature_violations(path, curve, robot: Robot) -> list[tuple[float, float]]:
+    kmax = robot.kappa_max
+    out: list[tuple[float, float]] = []
+    if isinstance(path, BezierPath):
+        P = curve.control_points
+        a = P[:, 1] - P[:, 0]
+        dd = P[:, 2] - 2 * P[:, 1] + P[:, 0]
+        den = np.einsum("ij,ij->i", dd, dd)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tpk = np.where(den > 1e-300, -np.einsum("ij,ij->i", a, dd) / den, 0.0)
+        s_pk = np.arange(len(P)) + np.clip(tpk, 0.0, 1.0)
+        d1 = path.eval_in_segment(s_pk, np.arange(len(P)), 1)
+        d2 = path.eval_in_segment(s_pk, np.arange(len(P)), 2)
+        n = np.linalg.norm(d1, axis=1)
+        c = _cross(d1, d2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k_pk = np.where(n > 0, c / n**3, np.sign(c) * np.inf)
+        for s, k in zip(s_pk, k_pk, strict=True):
+            if abs(k) > kmax * (1 + 1e-9):
+                out.append((float(s), float(k)))
+        out.extend(_heading_jumps(P))
+        out.sort()
+    else:
+        idx = path._index[1:-1]
+        for s, th in zip(idx, path.turn_angles, strict=True):
+            if abs(th) >= 1e-9:
+                out.append((float(s), math.copysign(math.inf, th)))
+    return out
+
+
+def _heading(path, s, seg, d1, n) -> np.ndarray:
+    """Tangent angle [rad]; where ``|p'|`` (nearly) vanishes, the direction of a short chord
+    inside the segment (the limit direction); on a zero-length piece, the previous heading."""
+    yaw = np.arctan2(d1[:, 1], d1[:, 0])
+    small = n <= 1e-7 * max(float(n.max()), 1e-300)
+    if not small.any():
+        return yaw
+    if isinstance(path, BezierPath):
+        lo = np.maximum(s[small] - 1e-4, seg[small])
+        hi = np.minimum(s[small] + 1e-4, seg[small] + 1)
+        ch = path.eval_in_segment(hi, seg[small], 0) - path.eval_in_segment(lo, seg[small], 0)
+        yaw[small] = np.arctan2(ch[:, 1], ch[:, 0])
+        nc = np.linalg.norm(ch, axis=1)
+        still = np.zeros(len(n), dtype=bool)
+        still[np.flatnonzero(small)[nc <= 1e-12 * max(float(n.max()), 1e-300)]] = True
+    else:
+        still = small
+    if still.any() and not still.all():
+        idx = np.arange(len(n))
+        last = np.maximum.accumulate(np.where(still, 0, idx))
+        first = int(np.flatnonzero(~still)[0])
+        yaw = yaw[np.where(still & (idx < first), first, last)]
+    return yaw
+
+
+def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
+    x = sd**2
+    d = np.diff(grid)
+    u = (x[1:] - x[:-1]) / (2.0 * d)
+    ts = np.concatenate([[0.0], np.cumsum(2.0 * d / (sd[:-1] + sd[1:]))])
+    T = float(ts[-1])
+    t = np.arange(0.0, T, dt)
+    if T - t[-1] > 1e-9 * max(T, 1.0):
+        t = np.append(t, T)
+    else:
+        t[-1] = T
+    i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(d) - 1)
+    tau = t - ts[i]
+    sdot = np.maximum(sd[i] + u[i] * tau, 0.0)
+    s = np.clip(grid[i] + sd[i] * tau + 0.5 * u[i] * tau**2, grid[i], grid[i + 1])
+    seg = interval_segments(path, grid)[i]
+    p = path.eval_in_segment(s, seg, 0)
+    d1 = path.eval_in_segment(s, seg, 1)
+    d2 = path.eval_in_segment(s, seg, 2)
+    n = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
+    yaw = np.unwrap(_heading(path, s, seg, d1, n))
+    return Trajectory(
+        t=t,
+        x=p[:, 0].copy(),
+        y=p[:, 1].copy(),
+        yaw=yaw,
+        v=n * sdot,
+        kappa=kappa,
+        s=path.to_curve_param(s),
+        duration=T,
+        curvature_violations=_curvature_violations(path, curve, robot),
+        limit_ratios=ratios,
+        solve_time=solve_time,
+        n_gridpoints=len(grid),
+    )
