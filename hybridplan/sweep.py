@@ -1,24 +1,8 @@
-"""Evaluation sweeps: a YAML suite of worlds x methods x parameters, one durable row per case.
+"""Evaluation sweeps: run a suite's cases, one durable row per case, then a table and a figure.
 
-A suite file (paths relative to the suite file)::
-
-    name: random200                       # optional
-    worlds:
-      - file: ../../worlds/sparse.yaml     # a world file
-      - generator: random                  # or generated worlds, one per seed:
-        seeds: 0..49                       #   an inclusive range "first..last" or a list [3, 7]
-        n_obstacles: 12                    #   keywords of hybridplan.worldgen.random_world
-    methods: [pwb, pwl]                    # pwb, pwl, pwb-nl, pwl-nl
-    grid:                                  # each key a value or a list (the Cartesian product)
-      route: graph                         # route, planner, space, time_limit, seed, kind,
-      margin: [0.1, 0.2]                   # lambda, margin, curvature_limit, track
-      track: true
-
-``grid`` may also be a list of such mappings (their expansions are joined). ``margin``
-overrides the world's ``safety_margin`` after loading or generating it (same obstacles, start
-and goal); ``lambda`` overrides the world's lambda. Generators: ``random``
-(:func:`~hybridplan.worldgen.random_world`) and ``field``
-(:func:`~hybridplan.worldgen.field_world`).
+The suite (a YAML file of worlds x methods x parameters) is read and expanded into cases by
+:mod:`hybridplan.suite`; see its docstring for the format. :func:`load_suite`, :class:`Case`
+and :class:`SuiteError` are re-exported here.
 
 Each case becomes one row of ``DIR/rows.jsonl``, appended and fsync'ed as the case finishes;
 its ``case_id`` is a hash of the case's content (world content or generator arguments, method,
@@ -29,9 +13,10 @@ does not recompute the old rows, but warns that the table mixes versions.
 
 Cases run on local worker processes (``concurrent.futures``, fork server or spawn: a script
 that calls :func:`run_sweep` needs the usual ``if __name__ == "__main__":`` guard) or on a Dask
-``distributed`` cluster. A case that raises becomes a row with status ``"error"``; a case that
-kills its worker (a crash in a native library) is found by rerunning the cases then in flight
-one at a time, and becomes such a row too; the sweep goes on.
+``distributed`` cluster (:mod:`hybridplan.sweep_exec`; Dask is imported only then). A case
+that raises becomes a row with status ``"error"``; a case that kills its worker (a crash in a
+native library) is found by rerunning the cases then in flight one at a time, and becomes such
+a row too; the sweep goes on.
 """
 
 from __future__ import annotations
@@ -39,58 +24,23 @@ from __future__ import annotations
 import csv
 import functools
 import hashlib
-import inspect
 import io
-import itertools
 import json
 import math
-import multiprocessing as mp
 import os
 import statistics
 import sys
 import time
-from collections import deque
-from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from .errors import HybridPlanError
+from .suite import MAX_CASES as MAX_CASES
+from .suite import MAX_SUITE_BYTES as MAX_SUITE_BYTES
+from .suite import PARAMS, Case, SuiteError, build_world, load_suite
+from .sweep_exec import WARM_MODULES as WARM_MODULES
+from .sweep_exec import Progress, run_dask, run_local
 
 __all__ = ["Case", "SuiteError", "load_suite", "run_case", "run_sweep", "export_csv"]
-
-#: Suite files larger than this [bytes] are refused; suites expanding to more cases too.
-MAX_SUITE_BYTES = 1_000_000
-MAX_CASES = 100_000
-#: Parameters a grid may set: the options of :func:`hybridplan.solve` (``lambda`` is its
-#: ``lam``) and ``margin``, the world's ``safety_margin``. Unset ones take solve's defaults.
-PARAMS = (
-    "route",
-    "planner",
-    "space",
-    "time_limit",
-    "seed",
-    "kind",
-    "lambda",
-    "margin",
-    "curvature_limit",
-    "track",
-)
-
-
-def _defaults() -> dict[str, Any]:
-    """The defaults of the grid parameters, read from :func:`hybridplan.solve`'s signature."""
-    from .pipeline import solve
-
-    sig = inspect.signature(solve).parameters
-    return {
-        k: None if k == "margin" else sig["lam" if k == "lambda" else k].default for k in PARAMS
-    }
-
 
 #: The leading columns of a row, in order; metrics follow.
 LEAD = [
@@ -104,325 +54,6 @@ LEAD = [
     "message",
     "route_cells",
 ]
-
-
-class SuiteError(HybridPlanError, ValueError):
-    """The suite file or the sweep's options are invalid (the message names file, key, value)."""
-
-
-@dataclass(frozen=True)
-class Case:
-    """One run of the pipeline: a world (content or generator call), a method, its options."""
-
-    case_id: str
-    world: str  # world name
-    world_source: str  # the suite's ``file`` entry, or the generator's name
-    method: str
-    params: dict[str, Any]  # every key of PARAMS, resolved
-    world_data: dict[str, Any] | None = field(default=None, repr=False)  # a file's content
-    generator: str | None = None
-    generator_args: dict[str, Any] = field(default_factory=dict)
-    world_seed: int | None = None
-
-
-# ----------------------------------------------------------------------------- suite loading
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys
-    (a silently dropped grid axis)."""
-
-    def compose_node(self, parent, index):  # noqa: D102
-        if self.check_event(yaml.AliasEvent):
-            raise yaml.composer.ComposerError(
-                None,
-                None,
-                "YAML aliases (*name) are not allowed in suite files",
-                self.peek_event().start_mark,
-            )
-        return super().compose_node(parent, index)
-
-    def construct_mapping(self, node, deep=False):  # noqa: D102
-        seen = set()
-        for k, _ in node.value:
-            key = self.construct_object(k, deep=True)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", k.start_mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-def _fail(src: str, key: str, problem: str, value: Any = ...) -> SuiteError:
-    got = "" if value is ... else f" (got {value!r})"[:200]
-    return SuiteError(f"{src}: key '{key}': {problem}{got}")
-
-
-def _digest(obj: Any) -> str:
-    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def _seeds(src: str, key: str, v: Any) -> list[int]:
-    if isinstance(v, str) and ".." in v:
-        a, _, b = v.partition("..")
-        try:
-            lo, hi = int(a), int(b)
-        except ValueError:
-            lo, hi = 1, 0
-        if 0 <= lo <= hi < lo + MAX_CASES:
-            return list(range(lo, hi + 1))
-    elif isinstance(v, list) and v and all(type(s) is int and s >= 0 for s in v):
-        return list(dict.fromkeys(v))
-    elif type(v) is int and v >= 0:
-        return [v]
-    raise _fail(
-        src,
-        key,
-        "expected an integer >= 0, a list of them or an inclusive range "
-        f"'first..last' such as '0..49' (at most {MAX_CASES} seeds)",
-        v,
-    )
-
-
-def _param(src: str, key: str, name: str, v: Any) -> Any:
-    """Validate one grid value; returns it normalised (floats as float)."""
-    from .decomposition import KINDS
-    from .routing.ompl_route import PLANNERS, SPACES
-
-    choices = {
-        "route": ("ompl", "graph"),
-        "planner": tuple(PLANNERS),
-        "space": SPACES,
-        "kind": KINDS,
-    }
-    if name in choices:
-        if v not in choices[name]:
-            raise _fail(src, key, f"valid: {', '.join(choices[name])}", v)
-        return v
-    if name in ("curvature_limit", "track"):
-        if not isinstance(v, bool):
-            raise _fail(src, key, "expected true or false", v)
-        return v
-    if name == "seed":
-        if type(v) is not int or v < 0:
-            raise _fail(src, key, "expected an integer >= 0", v)
-        return v
-    if name in ("lambda", "margin") and v is None:
-        return None
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, (int, float))
-        or not math.isfinite(v)
-        or v < 0
-        or (name == "time_limit" and v == 0)
-    ):
-        need = "> 0" if name == "time_limit" else ">= 0"
-        raise _fail(src, key, f"expected a finite number {need}", v)
-    return float(v)
-
-
-def _grid(src: str, key: str, g: Any) -> list[dict[str, Any]]:
-    """Expand one grid mapping into a list of resolved parameter dicts."""
-    if g is None:
-        g = {}
-    if not isinstance(g, dict):
-        raise _fail(src, key, "expected a mapping of parameter: value or [values]", g)
-    axes = []
-    for name, vals in g.items():
-        if name not in PARAMS:
-            raise _fail(src, f"{key}.{name}", f"unknown parameter; valid: {', '.join(PARAMS)}")
-        if name == "seed" and isinstance(vals, str):
-            vals = _seeds(src, f"{key}.{name}", vals)
-        vals = vals if isinstance(vals, list) else [vals]
-        if not vals:
-            raise _fail(src, f"{key}.{name}", "empty list of values", vals)
-        axes.append([(name, _param(src, f"{key}.{name}", name, v)) for v in vals])
-    defaults = _defaults()
-    return [{**defaults, **dict(combo)} for combo in itertools.product(*axes)]
-
-
-def _generator(name: str) -> Callable[..., dict]:
-    from . import worldgen
-
-    return {"random": worldgen.random_world, "field": worldgen.field_world}[name]
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
-def _arg_ok(name: str, v: Any, default: Any) -> bool:
-    """Whether ``v`` has the type of a generator keyword whose default is ``default`` (the
-    generator checks the value)."""
-    if name == "name":
-        return isinstance(v, str)
-    if isinstance(default, bool):
-        return isinstance(v, bool)
-    if isinstance(default, int):
-        return type(v) is int
-    if isinstance(default, tuple):
-        return isinstance(v, list) and all(_is_number(x) for x in v)
-    return (v is None and default is None) or _is_number(v)
-
-
-def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
-    """Validate ``worlds``; one entry per concrete world (a file, or a generator and a seed)."""
-    from .world import load_world
-
-    if not isinstance(worlds, list) or not worlds:
-        raise _fail(
-            src,
-            "worlds",
-            "expected a non-empty list of {file: ...} or {generator: ..., seeds: ...}",
-            worlds,
-        )
-    out = []
-    for i, w in enumerate(worlds):
-        key = f"worlds[{i}]"
-        if isinstance(w, str):
-            w = {"file": w}
-        if not isinstance(w, dict) or ("file" in w) == ("generator" in w):
-            raise _fail(src, key, "expected a mapping with either 'file' or 'generator'", w)
-        if "file" in w:
-            extra = set(w) - {"file"}
-            if extra:
-                raise _fail(
-                    src, f"{key}.{sorted(extra)[0]}", "unknown key; a file entry has only 'file'"
-                )
-            if not isinstance(w["file"], str) or not w["file"]:
-                raise _fail(src, f"{key}.file", "expected a path", w["file"])
-            path = (base / w["file"]).resolve()
-            try:
-                world = load_world(path)
-            except HybridPlanError as e:
-                raise SuiteError(f"{src}: key '{key}.file': {e}") from e
-            data = yaml.safe_load(path.read_text())  # load_world refused aliases and dupes
-            out.append(
-                {
-                    "world": world.name,
-                    "source": w["file"],
-                    "data": data,
-                    "key": {"file": _digest(data)},
-                }
-            )
-            continue
-        gen = w["generator"]
-        if gen not in ("random", "field"):
-            raise _fail(src, f"{key}.generator", "valid: random, field", gen)
-        if "seeds" not in w:
-            raise _fail(
-                src,
-                f"{key}.seeds",
-                "missing: the seeds of the generated worlds, e.g. '0..49' or [0, 1, 2]",
-            )
-        seeds = _seeds(src, f"{key}.seeds", w["seeds"])
-        sig = inspect.signature(_generator(gen))
-        valid = ["name"] + [p for p in sig.parameters if p not in ("seed", "name")]
-        for p_name, p in sig.parameters.items():
-            if p.default is inspect.Parameter.empty and p_name != "seed" and p_name not in w:
-                raise _fail(src, f"{key}.{p_name}", f"missing: the {gen} generator needs it")
-        args = {}
-        for k, v in w.items():
-            if k in ("generator", "seeds"):
-                continue
-            if k not in valid:
-                raise _fail(
-                    src,
-                    f"{key}.{k}",
-                    f"unknown key of the {gen} generator; valid: seeds, {', '.join(valid)}",
-                )
-            default = sig.parameters[k].default if k in sig.parameters else None
-            if not _arg_ok(k, v, default):
-                want = type(default).__name__ if default is not None else "number"
-                raise _fail(src, f"{key}.{k}", f"expected {want} (default {default!r})", v)
-            args[k] = tuple(v) if isinstance(v, list) else v
-        prefix = args.pop("name", gen)
-        for s in seeds:
-            out.append(
-                {
-                    "world": f"{prefix}-{s}",
-                    "source": gen,
-                    "generator": gen,
-                    "args": args,
-                    "seed": s,
-                    "key": {"generator": gen, "args": args, "name": prefix, "seed": s},
-                }
-            )
-    return out
-
-
-def load_suite(path: str | Path) -> list[Case]:
-    """Read and validate a suite file; returns its cases (duplicates removed, suite order).
-
-    Raises
-    ------
-    SuiteError
-        When the file is unreadable, malformed or invalid (the message names file, key, value).
-    """
-    from .pipeline import METHODS
-
-    p = Path(path)
-    src = str(path)
-    try:
-        if p.stat().st_size > MAX_SUITE_BYTES:
-            raise SuiteError(f"{src}: larger than the limit of {MAX_SUITE_BYTES} bytes")
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SuiteError(f"{src}: cannot read the suite file ({e})") from e
-    try:
-        d = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise SuiteError(
-            f"{src}: malformed YAML{where}: {getattr(e, 'problem', None) or e}"
-        ) from None
-    if not isinstance(d, dict):
-        raise SuiteError(
-            f"{src}: expected a mapping with keys worlds, methods, grid (got {type(d).__name__})"
-        )
-    allowed = {"name", "description", "worlds", "methods", "grid"}
-    for k in d:
-        if k not in allowed:
-            raise _fail(src, str(k), f"unknown key; valid: {', '.join(sorted(allowed))}")
-    worlds = _world_entries(src, p.resolve().parent, d.get("worlds"))
-    methods = d.get("methods", ["pwb"])
-    methods = [methods] if isinstance(methods, str) else methods
-    if not isinstance(methods, list) or not methods:
-        raise _fail(src, "methods", f"expected a non-empty list of: {', '.join(METHODS)}", methods)
-    for i, m in enumerate(methods):
-        if m not in METHODS:
-            raise _fail(src, f"methods[{i}]", f"valid: {', '.join(METHODS)}", m)
-    grids = d.get("grid")
-    grids = grids if isinstance(grids, list) else [grids]
-    params = [
-        q
-        for i, g in enumerate(grids)
-        for q in _grid(src, "grid" if len(grids) == 1 else f"grid[{i}]", g)
-    ]
-    n = len(worlds) * len(methods) * len(params)
-    if n > MAX_CASES:
-        raise SuiteError(f"{src}: the suite expands to {n} cases, more than {MAX_CASES}")
-    cases: dict[str, Case] = {}
-    for w, m, q in itertools.product(worlds, dict.fromkeys(methods), params):
-        cid = _digest({"world": w["key"], "method": m, "params": q})[:16]
-        cases.setdefault(
-            cid,
-            Case(
-                cid,
-                w["world"],
-                w["source"],
-                m,
-                q,
-                w.get("data"),
-                w.get("generator"),
-                w.get("args", {}),
-                w.get("seed"),
-            ),
-        )
-    return list(cases.values())
 
 
 # ----------------------------------------------------------------------------- one case
@@ -457,19 +88,6 @@ def _flatten(metrics: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _build_world(case: Case):
-    from .world import world_from_dict
-
-    if case.world_data is not None:
-        data = dict(case.world_data)
-    else:
-        data = _generator(case.generator)(seed=case.world_seed, **case.generator_args)
-        data["name"] = case.world
-    if case.params.get("margin") is not None:
-        data["safety_margin"] = case.params["margin"]
-    return world_from_dict(data, source=case.world_source)
-
-
 def _row(case: Case) -> dict[str, Any]:
     return {
         "case_id": case.case_id,
@@ -485,13 +103,26 @@ def _row(case: Case) -> dict[str, Any]:
 
 
 def run_case(case: Case) -> dict[str, Any]:
-    """Run one case; returns its row. Never raises: a failure is a row with status "error"."""
+    """Run one case; returns its row. Never raises: a failure is a row with status "error".
+
+    Parameters
+    ----------
+    case : Case
+        A case from :func:`load_suite`.
+
+    Returns
+    -------
+    dict
+        The row: the lead columns (``case_id``, world, method, every parameter, ``status``,
+        ``message``, ``route_cells``), the result's metrics (timings as ``time_<stage>`` [s]),
+        ``wall_time`` [s] and ``code_hash``; plain JSON values.
+    """
     from .pipeline import solve
 
     t0 = time.perf_counter()
     row = _row(case)
     try:
-        world = _build_world(case)
+        world = build_world(case)
         row["margin"] = world.safety_margin
         q = {k: v for k, v in case.params.items() if k not in ("margin", "lambda")}
         res = solve(world, method=case.method, lam=case.params["lambda"], **q)
@@ -510,8 +141,16 @@ def run_case(case: Case) -> dict[str, Any]:
 
 @functools.lru_cache(maxsize=1)
 def code_hash() -> str:
-    """A short hash of hybridplan's Python sources, as this process sees them: rows computed
-    by different code are told apart (a rerun does not recompute them, but says so)."""
+    """A short hash of hybridplan's Python sources, as this process sees them.
+
+    Rows computed by different code are told apart (a rerun does not recompute them, but
+    says so). Computed once per process.
+
+    Returns
+    -------
+    str
+        The first 12 hex digits of a SHA-256 over the package's ``*.py`` files.
+    """
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for f in sorted(root.rglob("*.py")):
@@ -523,43 +162,25 @@ def code_hash() -> str:
     return h.hexdigest()[:12]
 
 
-#: Modules a worker imports before its first case, so that no case's stage timings include
-#: import costs (the pipeline imports them lazily, on first use).
-WARM_MODULES = (
-    "hybridplan.pipeline",
-    "hybridplan.routing.graph",
-    "hybridplan.smoothing.pwb",
-    "hybridplan.smoothing.pwl",
-    "hybridplan.smoothing.nonlinear",
-    "hybridplan.smoothing.curvature",
-    "hybridplan.verify",
-    "hybridplan.timing",
-    "hybridplan.tracking.pure_pursuit",
-    "hybridplan.metrics",
-    "hybridplan.collision",
-    "scipy.optimize",
-    "toppra",
-)
-
-
-def _init_worker() -> None:
-    """Per worker: one OpenMP thread, and the pipeline's modules imported."""
-    import importlib
-
-    os.environ["OMP_NUM_THREADS"] = "1"
-    for name in WARM_MODULES:
-        try:
-            importlib.import_module(name)
-        except Exception:  # noqa: S112 - a module renamed in the core: it loads on first use
-            continue
-
-
 # ----------------------------------------------------------------------------- rows on disk
 
 
 def read_rows(path: Path, repair: bool = False) -> list[dict[str, Any]]:
-    """The rows of a ``rows.jsonl``; a truncated last line (a killed sweep) is skipped, and
-    cut off the file when ``repair`` is true, so that the next append starts a clean line."""
+    """The rows of a ``rows.jsonl``, in file order.
+
+    Parameters
+    ----------
+    path : Path
+        The file; a missing one has no rows.
+    repair : bool
+        Cut a truncated last line (a killed sweep) off the file, so that the next append
+        starts a clean line; it is skipped either way, as are lines that are not rows.
+
+    Returns
+    -------
+    list of dict
+        The rows (JSON objects with a string ``case_id``).
+    """
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -612,7 +233,17 @@ def _fsync_dir(d: Path) -> None:
 
 
 def export_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    """Write ``rows`` to ``path`` as CSV (lead columns, then metrics, then timings), atomically."""
+    """Write ``rows`` to ``path`` as CSV, atomically (a temporary file, then a rename).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows as from :func:`run_case`.
+    path : Path
+        The CSV file. Columns: the lead columns, then the metrics (sorted), then the timings
+        ``time_<stage>``, then ``wall_time`` and ``code_hash``. ``None`` is written as an empty
+        cell, lists and mappings as JSON.
+    """
     keys = [k for k in dict.fromkeys(k for r in rows for k in r) if k not in LEAD]
     times = sorted(k for k in keys if k.startswith("time_"))
     tail = ["wall_time", "code_hash"]
@@ -636,155 +267,7 @@ def export_csv(rows: list[dict[str, Any]], path: Path) -> None:
     _fsync_dir(path.parent)
 
 
-# ----------------------------------------------------------------------------- executors
-
-
-def _context():
-    methods = mp.get_all_start_methods()
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-
-
-def _run_local(cases: list[Case], workers: int, emit: Callable[[dict], None]) -> None:
-    """Run ``cases`` on a process pool, at most ``workers`` in flight.
-
-    A worker that dies (a crash in a native library, out of memory) breaks the pool: the
-    cases then in flight are rerun one at a time in a fresh pool, and a case whose worker dies
-    while it runs alone gets an "error" row; the sweep goes on.
-    """
-    queue: deque[Case] = deque(cases)
-    suspects: deque[Case] = deque()
-    while queue or suspects:
-        pool = ProcessPoolExecutor(workers, mp_context=_context(), initializer=_init_worker)
-        inflight: dict[Any, tuple[Case, bool]] = {}  # future -> (case, running alone)
-        try:
-            while queue or suspects or inflight:
-                if suspects:
-                    if not inflight:
-                        c = suspects.popleft()
-                        inflight[pool.submit(run_case, c)] = (c, True)
-                else:
-                    while len(inflight) < workers and queue:
-                        c = queue.popleft()
-                        inflight[pool.submit(run_case, c)] = (c, False)
-                done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-                broken = {f for f in done if isinstance(f.exception(), BrokenProcessPool)}
-                for f in done - broken:
-                    c, _ = inflight.pop(f)
-                    e = f.exception()
-                    emit(
-                        f.result()
-                        if e is None
-                        else {**_row(c), "message": f"{type(e).__name__}: {e}"}
-                    )
-                if broken:
-                    raise BrokenProcessPool("a worker process died")
-        except BrokenProcessPool:
-            crashed = list(inflight.values())
-            if len(crashed) == 1 and crashed[0][1]:
-                emit(
-                    {
-                        **_row(crashed[0][0]),
-                        "message": "the worker process died while "
-                        "running this case alone (a crash in a native library, or out of memory)",
-                    }
-                )
-            else:
-                suspects.extendleft(c for c, _ in reversed(crashed))
-            pool.shutdown(wait=True, cancel_futures=True)
-            continue
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown(wait=True)
-
-
-def _run_dask(cases: list[Case], address: str, emit: Callable[[dict], None]) -> None:
-    """Run ``cases`` on the Dask distributed scheduler at ``address`` (its workers must be
-    able to import hybridplan; the cases carry their worlds, so no shared files are needed)."""
-    try:
-        from distributed import Client, as_completed
-    except ImportError as e:
-        raise SuiteError(
-            "--dask needs the 'distributed' package: pip install 'hybridplan[sweep]'"
-        ) from e
-    try:
-        client = Client(address, set_as_default=False)  # connect timeout: dask's config
-    except (OSError, TimeoutError, ValueError) as e:
-        raise SuiteError(
-            f"--dask {address}: cannot connect to a Dask scheduler there ({type(e).__name__}: {e})"
-        ) from e
-    try:
-        client.run(_init_worker)
-        futures = client.map(run_case, cases, key=[f"hybridplan-case-{c.case_id}" for c in cases])
-        by_key = {f.key: c for f, c in zip(futures, cases, strict=True)}
-        done = as_completed(futures, loop=client.loop)
-        futures.clear()  # as_completed holds them; each is released once its row is written
-        for f in done:
-            c = by_key[f.key]
-            try:
-                row = f.result()
-            except Exception as e:  # e.g. distributed.KilledWorker: a case that kills workers
-                row = {**_row(c), "message": f"{type(e).__name__}: {e}"[:2000]}
-            f.release()
-            emit(row)
-    finally:
-        client.close()
-
-
-# ----------------------------------------------------------------------------- progress, summary
-
-
-class _Progress:
-    """tqdm on stderr when it is installed, else a one-line counter redrawn with ``\\r``."""
-
-    def __init__(self, total: int, done: int, enabled: bool) -> None:
-        self.total, self.n, self.enabled = total, done, enabled and total > done
-        self.counts: dict[str, int] = {}
-        self.t0 = time.perf_counter()
-        self.bar = None
-        if self.enabled:
-            try:
-                from tqdm import tqdm
-            except ImportError:
-                self._draw()
-            else:
-                self.bar = tqdm(
-                    total=total,
-                    initial=done,
-                    file=sys.stderr,
-                    unit="case",
-                    desc="sweep",
-                    dynamic_ncols=True,
-                )
-
-    def update(self, status: str) -> None:
-        self.n += 1
-        self.counts[status] = self.counts.get(status, 0) + 1
-        if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.set_postfix(self.counts, refresh=False)
-            self.bar.update(1)
-        else:
-            self._draw()
-
-    def _draw(self) -> None:
-        dt = time.perf_counter() - self.t0
-        tally = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        print(
-            f"\rsweep: {self.n}/{self.total} cases"
-            + (f" ({tally})" if tally else "")
-            + f", {dt:.0f} s",
-            end="",
-            file=sys.stderr,
-            flush=True,
-        )
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-        elif self.enabled:
-            print(file=sys.stderr, flush=True)
+# ----------------------------------------------------------------------------- summary
 
 
 def _num(v: Any) -> float | None:
@@ -801,8 +284,19 @@ def _median(rows: list[dict], key: str, scale: float = 1.0) -> str:
 
 
 def summary_table(rows: list[dict[str, Any]]) -> str:
-    """Per method: cases, statuses, median path length [m], median max deviation [m] and
-    median smooth-stage time [ms], over the rows with status ok."""
+    """A plain-text table of ``rows`` per method, in order of first appearance.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows as from :func:`run_case`.
+
+    Returns
+    -------
+    str
+        Per method: cases, counts per status, median path length [m], median max deviation
+        [m] and median smooth-stage time [ms], over the rows with status ok.
+    """
     head = [
         "method",
         "cases",
@@ -911,7 +405,7 @@ def run_sweep(
                 file=sys.stderr,
             )
         writer = _RowWriter(rows_path)
-        bar = _Progress(len(cases), n_done, progress)
+        bar = Progress(len(cases), n_done, progress)
         new: dict[str, dict] = {}
 
         def emit(row: dict) -> None:
@@ -920,10 +414,12 @@ def run_sweep(
             bar.update(row["status"])
 
         try:
+            # run_case is looked up here, at call time: a script may replace sweep.run_case
             if todo and dask_address:
-                _run_dask(todo, dask_address, emit)
+                run_dask(todo, dask_address, run_case, _row, emit)
             elif todo:
-                _run_local(todo, min(workers or os.cpu_count() or 1, len(todo)), emit)
+                n = min(workers or os.cpu_count() or 1, len(todo))
+                run_local(todo, n, run_case, _row, emit)
         finally:
             bar.close()
             writer.close()

@@ -125,8 +125,8 @@ def region_corridor(
     to that length along the heading, so that the first (last) leg can follow it.
 
     Returns the corridor (one region per straight piece), the end points of the pieces and
-    which pieces follow a heading, or None when a region cannot be built (a piece touching an obstacle: no direction separates
-    them), in which case the caller keeps the cell corridor.
+    which pieces follow a heading, or None when a region cannot be built (a piece touching an
+    obstacle: no direction separates them), in which case the caller keeps the cell corridor.
     """
     r = max(r, 1e-6)  # with no margin, keep a micrometre so that every normal is defined
     route = shortcut(world, points, r, extra)
