@@ -202,6 +202,15 @@ def smooth_in_cells(
                         world.goal.yaw,
                         heading_min=hmin,
                     )
+                    q2 = prob.qp
+                    metrics.update(
+                        n_variables=q2.n,
+                        n_constraints=q2.n_eq + q2.n_in,
+                        n_equalities=q2.n_eq,
+                        n_inequalities=q2.n_in,
+                    pv, pe, pi = paper_counts(used, prob.seg)
+                    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
+                    )
                 break
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1
