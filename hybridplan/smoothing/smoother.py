@@ -208,9 +208,9 @@ def smooth_in_cells(
                         n_constraints=q2.n_eq + q2.n_in,
                         n_equalities=q2.n_eq,
                         n_inequalities=q2.n_in,
+                    )
                     pv, pe, pi = paper_counts(used, prob.seg)
                     metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
-                    )
                 break
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1
