@@ -108,8 +108,12 @@ def smooth_in_cells(
             rcor, rroute, heading = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
             base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
-            base[heading] = 1  # one segment along a heading: its first leg follows the yaw
-            chain = (rcor, [base, 2 * base])
+            # one segment along a heading lets its first leg follow the yaw without folding
+            # back; two give the chain more room to turn: the curvature stage tries both
+            single = base.copy()
+            single[heading] = 1
+            tries = [base, single, 2 * base] if heading.any() else [base, 2 * base]
+            chain = (rcor, tries)
             metrics["regions"] = [
                 region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
             ]
