@@ -129,6 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="skip the curvature restriction (the plain paper QP only)",
     )
     p.add_argument(
+        "--polytopes",
+        choices=["eroded", "paper"],
+        default="eroded",
+        help="safe cells: of the eroded free space (default) or the paper's literal safe "
+        "polytopes (no clearance guarantee: the independent check reports it)",
+    )
+    p.add_argument(
         "--out",
         metavar="DIR",
         default="out",
@@ -249,6 +256,7 @@ def _cmd_solve(args) -> int:
         track=not args.no_track,
         verbose=args.verbose,
         lookahead_distance=args.lookahead_distance,
+        polytopes=args.polytopes,
     )
     out = Path(args.out)
     text = json.dumps(res.to_dict(), indent=1)

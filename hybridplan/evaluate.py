@@ -51,7 +51,12 @@ def finish(
         return Result(
             "error",
             f"independent check failed: clearance {chk['min_clearance']:.4f} m "
-            f"< {world.clearance:.4f} m (a bug: please report)",
+            f"< {world.clearance:.4f} m"
+            + (
+                " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
+                if options.get("polytopes") == "paper"
+                else " (a bug: please report)"
+            ),
             method,
             None,
             cells,

@@ -18,10 +18,13 @@ from .evaluate import drive, finish
 from .result import Result
 from .world import World
 
-__all__ = ["solve", "smooth", "METHODS", "ROUTES"]
+__all__ = ["solve", "smooth", "METHODS", "ROUTES", "POLYTOPES"]
 
 METHODS = ("pwb", "pwl", "pwb-nl", "pwl-nl")
 ROUTES = ("ompl", "graph")
+#: "eroded": cells of the free space eroded by the margin (safe by construction, default);
+#: "paper": the paper's safe polytopes, rows of the exact cells shifted by the margin.
+POLYTOPES = ("eroded", "paper")
 
 
 def _check_options(method: str, route: str, lam: float | None) -> None:
@@ -33,10 +36,13 @@ def _check_options(method: str, route: str, lam: float | None) -> None:
         raise HybridPlanError(f"lambda must be a finite number >= 0 (got {lam})")
 
 
-def _prepare(world: World, kind: str, clock: Clock):
+def _prepare(world: World, kind: str, clock: Clock, polytopes: str = "eroded"):
+    if polytopes not in POLYTOPES:
+        raise HybridPlanError(f"unknown polytopes {polytopes!r}; valid: {', '.join(POLYTOPES)}")
     t = time.perf_counter()
     try:
-        dec = decompose(world, kind, world.clearance)
+        # the paper's way decomposes the exact free space and shifts the cells' rows instead
+        dec = decompose(world, kind, world.clearance if polytopes == "eroded" else 0.0)
     except DecompositionError as e:
         clock.lap("decompose", t)
         return None, f"no path keeps {world.clearance:.3f} m from obstacles: {e}"
@@ -46,7 +52,7 @@ def _prepare(world: World, kind: str, clock: Clock):
     s, g = dec.locate(world.start.xy), dec.locate(world.goal.xy)
     if s is None or g is None:
         which = "start" if s is None else "goal"
-        return None, f"the {which} is not inside the eroded free space (a bug: please report)"
+        return None, f"the {which} is not inside the decomposed free space (a bug: please report)"
     if cell_components(dec)[s] != cell_components(dec)[g]:
         from .diagnose import blocking_place
 
@@ -69,6 +75,7 @@ def solve(
     track: bool = True,
     verbose: bool = False,
     lookahead_distance: float | None = None,
+    polytopes: str = "eroded",
 ) -> Result:
     """Plan a smooth, safe path in ``world``.
 
@@ -97,6 +104,11 @@ def solve(
     lookahead_distance : float, optional
         Pure-pursuit look-ahead [m]; default: the paper's 15 reference samples (1.5 m at
         1 m/s and 0.1 s).
+    polytopes : {"eroded", "paper"}
+        Safe cells: of the eroded free space (default), or the paper's literal safe polytopes
+        (exact cells with every row shifted by the margin, released on the entry/exit edge;
+        one to three segments per cell). The paper's are not a clearance guarantee: the
+        independent check then reports an ``error`` where they let the path too close.
 
     Returns
     -------
@@ -117,10 +129,11 @@ def solve(
         "curvature_limit": curvature_limit,
         "track": track,
         "lookahead_distance": lookahead_distance,
+        "polytopes": polytopes,
     }
     clock = Clock()
     metrics: dict[str, Any] = {}
-    prep, msg = _prepare(world, kind, clock)
+    prep, msg = _prepare(world, kind, clock, polytopes)
     if prep is None:
         metrics["timings"] = clock.total()
         return Result("infeasible", msg, method, metrics=metrics, options=options, world=world.name)
@@ -320,7 +333,18 @@ def _from_cells(
     from .smoothing.smoother import smooth_in_cells
 
     t = time.perf_counter()
-    curve, msg = smooth_in_cells(world, dec, cells, method, lam, curvature_limit, metrics)
+    paper = options.get("polytopes") == "paper"
+    curve, msg = smooth_in_cells(
+        world,
+        dec,
+        cells,
+        method,
+        lam,
+        curvature_limit,
+        metrics,
+        corridor_kind="cells" if paper else "regions",
+        margin=world.clearance if paper else 0.0,
+    )
     clock.lap("smooth", t)
     if curve is None:
         metrics["timings"] = clock.total()
@@ -348,6 +372,7 @@ def smooth(
     curvature_limit: bool = True,
     track: bool = True,
     lookahead_distance: float | None = None,
+    polytopes: str = "eroded",
 ) -> Result:
     """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
 
@@ -358,7 +383,7 @@ def smooth(
         last points should be the world's start and goal; the world's start/goal are used as the
         curve's end points.
     world : World
-    method, kind, lam, curvature_limit, track, lookahead_distance
+    method, kind, lam, curvature_limit, track, lookahead_distance, polytopes
         As for :func:`solve`.
 
     Returns
@@ -379,11 +404,12 @@ def smooth(
         "curvature_limit": curvature_limit,
         "track": track,
         "lookahead_distance": lookahead_distance,
+        "polytopes": polytopes,
     }
     clock = Clock()
     metrics: dict[str, Any] = {}
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
-    prep, msg = _prepare(world, kind, clock)
+    prep, msg = _prepare(world, kind, clock, polytopes)
     if prep is None:
         metrics["timings"] = clock.total()
         return Result(

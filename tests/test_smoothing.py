@@ -226,3 +226,19 @@ def test_pwl_solution_lies_on_portals():
         t = np.dot(x - a, b - a) / np.dot(b - a, b - a)
         assert -1e-9 <= t <= 1 + 1e-9
         assert np.linalg.norm(a + t * (b - a) - x) < 1e-9
+
+
+@pytest.mark.parametrize("method", ["pwb", "pwl"])
+@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+def test_paper_polytopes_never_return_an_unsafe_path(path, method):
+    """The paper's literal safe polytopes: infeasible or unsafe here, and said so; an ``ok``
+    path (if any) passes the same independent clearance check."""
+    w = load_world(path)
+    res = solve(w, method=method, route="graph", track=False, polytopes="paper")
+    assert res.status in ("ok", "infeasible", "error")
+    if res.status == "ok":
+        pts = res.curve.sample(200)
+        assert w.distance_to_obstacles(pts).min() >= w.clearance - 1e-6
+    else:
+        assert res.curve is None
+        assert "paper's safe polytopes" in res.message or "confirmed by an LP" in res.message

@@ -33,6 +33,7 @@ def smooth_in_cells(
     segment_length: float = 1.0,
     curvature_factor: float = 1.0,
     region_extra: float = 1.0,
+    margin: float = 0.0,
 ):
     """Smooth a path through the cell sequence ``cells`` of ``dec``.
 
@@ -53,6 +54,9 @@ def smooth_in_cells(
         About one Bezier segment per this many metres of region [m].
     region_extra : float
         Extra clearance, in turning radii, that the straightened route keeps where it can.
+    margin : float
+        0 for cells of the eroded free space; otherwise the paper's safe polytopes: the rows
+        of exact cells shifted by this margin [m] (released on entry/exit edges).
 
     Returns
     -------
@@ -60,12 +64,12 @@ def smooth_in_cells(
     """
     from .corridor import make_corridor
 
-    corridor = make_corridor(dec, cells)
+    corridor = make_corridor(dec, cells, margin)
     start, goal = world.start.xy, world.goal.xy
     if method in ("pwl", "pwl-nl"):
         from .pwl import solve_pwl
 
-        sol, curve, qp = solve_pwl(corridor, start, goal)
+        sol, curve, qp = solve_pwl(corridor, start, goal, margin)
         metrics.update(
             n_variables=qp.n,
             n_constraints=qp.n_eq + qp.n_in,
