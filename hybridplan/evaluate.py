@@ -47,18 +47,13 @@ def finish(
         n_cells=len(dec.cells),
     )
     polys = [dec.cells[c].vertices for c in cells]
-    if not chk["clearance_ok"]:
+
+    def result(status: str, message: str, path) -> Result:
         return Result(
-            "error",
-            f"independent check failed: clearance {chk['min_clearance']:.4f} m "
-            f"< {world.clearance:.4f} m"
-            + (
-                " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
-                if options.get("polytopes") == "paper"
-                else " (a bug: please report)"
-            ),
+            status,
+            message,
             method,
-            None,
+            path,
             cells,
             polys,
             route,
@@ -66,34 +61,30 @@ def finish(
             options=options,
             world=world.name,
         )
+
+    if not chk["clearance_ok"]:
+        why = (
+            " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
+            if options.get("polytopes") == "paper"
+            else " (a bug: please report)"
+        )
+        return result(
+            "error",
+            f"independent check failed: clearance {chk['min_clearance']:.4f}"
+            f" m < {world.clearance:.4f} m{why}",
+            None,
+        )
     if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
         if bad:
-            return Result(
+            err = chk[bad[0] + "_heading_error"]
+            return result(
                 "error",
                 f"independent check failed: the {bad[0]} heading is off by "
-                f"{chk[bad[0] + '_heading_error']:.4f} rad (a bug: please report)",
-                method,
+                f"{err:.4f} rad (a bug: please report)",
                 None,
-                cells,
-                polys,
-                route,
-                metrics,
-                options=options,
-                world=world.name,
             )
-    res = Result(
-        "ok",
-        "verified path",
-        method,
-        curve,
-        cells,
-        polys,
-        route,
-        metrics,
-        options=options,
-        world=world.name,
-    )
+    res = result("ok", "verified path", curve)
     if track:
         drive(world, res, clock)
     metrics["timings"] = clock.total()

@@ -36,6 +36,23 @@ def _check_options(method: str, route: str, lam: float | None) -> None:
         raise HybridPlanError(f"lambda must be a finite number >= 0 (got {lam})")
 
 
+def _stop(
+    status: str,
+    message: str,
+    method: str,
+    world: World,
+    clock: Clock,
+    metrics: dict,
+    options: dict,
+    **fields,
+) -> Result:
+    """A result without a path (``infeasible`` / ``no_route``), timings closed."""
+    metrics["timings"] = clock.total()
+    return Result(
+        status, message, method, metrics=metrics, options=options, world=world.name, **fields
+    )
+
+
 def _prepare(world: World, kind: str, clock: Clock, polytopes: str = "eroded"):
     if polytopes not in POLYTOPES:
         raise HybridPlanError(f"unknown polytopes {polytopes!r}; valid: {', '.join(POLYTOPES)}")
@@ -135,8 +152,7 @@ def solve(
     metrics: dict[str, Any] = {}
     prep, msg = _prepare(world, kind, clock, polytopes)
     if prep is None:
-        metrics["timings"] = clock.total()
-        return Result("infeasible", msg, method, metrics=metrics, options=options, world=world.name)
+        return _stop("infeasible", msg, method, world, clock, metrics, options)
     dec, s, g = prep
     t = time.perf_counter()
     lead_out, lead_in = _lead_points(world, dec)
@@ -185,26 +201,14 @@ def solve(
                 r_pts = r.points
         except RoutingError as e:
             clock.lap("route", t)
-            metrics["timings"] = clock.total()
-            return Result(
-                "no_route", str(e), method, metrics=metrics, options=options, world=world.name
-            )
+            return _stop("no_route", str(e), method, world, clock, metrics, options)
         pts = r_pts
         metrics["route_length"] = r.length
         try:
             cells = route_to_cells(dec, pts)
         except RoutingError as e:
             clock.lap("route", t)
-            metrics["timings"] = clock.total()
-            return Result(
-                "infeasible",
-                str(e),
-                method,
-                route=pts,
-                metrics=metrics,
-                options=options,
-                world=world.name,
-            )
+            return _stop("infeasible", str(e), method, world, clock, metrics, options, route=pts)
     clock.lap("route", t)
     fallback = curvature_limit and method == "pwb"
     res = _from_cells(
@@ -347,18 +351,18 @@ def _from_cells(
     )
     clock.lap("smooth", t)
     if curve is None:
-        metrics["timings"] = clock.total()
-        return Result(
+        polys = [dec.cells[c].vertices for c in cells]
+        return _stop(
             "infeasible",
             msg,
             method,
-            None,
-            cells,
-            [dec.cells[c].vertices for c in cells],
-            pts,
+            world,
+            clock,
             metrics,
-            options=options,
-            world=world.name,
+            options,
+            cells=cells,
+            cell_polygons=polys,
+            route=pts,
         )
     return finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
 
@@ -411,26 +415,14 @@ def smooth(
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
     prep, msg = _prepare(world, kind, clock, polytopes)
     if prep is None:
-        metrics["timings"] = clock.total()
-        return Result(
-            "infeasible", msg, method, route=pts, metrics=metrics, options=options, world=world.name
-        )
+        return _stop("infeasible", msg, method, world, clock, metrics, options, route=pts)
     dec, _, _ = prep
     t = time.perf_counter()
     route_pts = np.vstack([world.start.xy, pts, world.goal.xy])
     try:
         cells = route_to_cells(dec, route_pts)
     except RoutingError as e:
-        metrics["timings"] = clock.total()
-        return Result(
-            "infeasible",
-            str(e),
-            method,
-            route=pts,
-            metrics=metrics,
-            options=options,
-            world=world.name,
-        )
+        return _stop("infeasible", str(e), method, world, clock, metrics, options, route=pts)
     clock.lap("route", t)
     return _from_cells(
         world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics, options
