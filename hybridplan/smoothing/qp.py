@@ -69,6 +69,15 @@ class QProblem:
         """Number of inequality rows."""
         return self.C.shape[0]
 
+    def sizes(self) -> dict[str, int]:
+        """``n_variables``, ``n_constraints``, ``n_equalities``, ``n_inequalities``."""
+        return {
+            "n_variables": self.n,
+            "n_constraints": self.n_eq + self.n_in,
+            "n_equalities": self.n_eq,
+            "n_inequalities": self.n_in,
+        }
+
     def residuals(self, x: np.ndarray) -> tuple[float, float]:
         """Largest equality and inequality violations at ``x``."""
         req = float(np.max(np.abs(self.A @ x - self.b))) if self.n_eq else 0.0

@@ -71,10 +71,7 @@ def smooth_in_cells(
 
         sol, curve, qp = solve_pwl(corridor, start, goal, margin)
         metrics.update(
-            n_variables=qp.n,
-            n_constraints=qp.n_eq + qp.n_in,
-            n_equalities=qp.n_eq,
-            n_inequalities=qp.n_in,
+            **qp.sizes(),
             qp_solver=sol.solver,
             qp_build_time=qp.build_time,
             qp_solve_time=sol.solve_time,
@@ -153,10 +150,7 @@ def smooth_in_cells(
     per_cell = np.asarray(per_cell).tolist()
     qp = prob.qp
     metrics.update(
-        n_variables=qp.n,
-        n_constraints=qp.n_eq + qp.n_in,
-        n_equalities=qp.n_eq,
-        n_inequalities=qp.n_in,
+        **qp.sizes(),
         qp_solver=sol.solver,
         segments_per_cell=per_cell,
         qp_build_time=qp.build_time,
@@ -210,13 +204,7 @@ def smooth_in_cells(
                         world.goal.yaw,
                         heading_min=hmin,
                     )
-                    q2 = prob.qp
-                    metrics.update(
-                        n_variables=q2.n,
-                        n_constraints=q2.n_eq + q2.n_in,
-                        n_equalities=q2.n_eq,
-                        n_inequalities=q2.n_in,
-                    )
+                    metrics.update(prob.qp.sizes())
                     pv, pe, pi = paper_counts(used, prob.seg)
                     metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
                 break
