@@ -223,6 +223,8 @@ def solve(
         clock,
         metrics,
         options,
+        # with an OMPL route, other cell sequences are tried before more segment counts
+        curvature_retries=route == "graph",
     )
     if fallback and res.ok and res.metrics.get("curvature_limited") is False:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose): try
@@ -242,6 +244,7 @@ def solve(
             time_limit,
             seed,
             verbose,
+            (cells, np.asarray(pts)),
         )
     if fallback and track and res.ok:  # drive only the path that is returned
         drive(world, res, clock)
@@ -264,9 +267,13 @@ def _curvature_fallbacks(
     time_limit,
     seed,
     verbose,
+    first,
 ):
     """Other cell sequences for the curvature restriction; returns the first admissible result
-    (with ``route_fallback`` saying which), else ``res`` with the alternatives recorded."""
+    (with ``route_fallback`` saying which), else ``res`` with the alternatives recorded.
+
+    Order: the graph route's cells, a Reeds-Shepp route's, then (OMPL route) the first route's
+    cells again with more segment counts; ``first`` is that route's ``(cells, points)``."""
     from .routing.cells import route_to_cells
     from .routing.graph import graph_route
     from .routing.ompl_route import plan_route
@@ -276,9 +283,13 @@ def _curvature_fallbacks(
     if route != "graph":
         candidates.append("graph")
     candidates.append("reedsshepp")
+    if route != "graph":
+        candidates.append("more segments")
     for alt_route in candidates:
         try:
-            if alt_route == "graph":
+            if alt_route == "more segments":
+                cells, pts = first
+            elif alt_route == "graph":
                 _, pts = graph_route(
                     dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in)
                 )
@@ -293,14 +304,16 @@ def _curvature_fallbacks(
                     verbose=verbose,
                 )
                 pts = rr.points
-            cells = route_to_cells(dec, pts)
+            if alt_route != "more segments":
+                cells = route_to_cells(dec, pts)
         except (RoutingError, DecompositionError):
             tried.append(f"{alt_route}: no route")
             continue
         alt = _from_cells(world, dec, cells, pts, method, lam, True, False, Clock(), {}, options)
         if alt.ok and alt.metrics.get("curvature_limited"):
             alt.metrics["route_fallback"] = (
-                f"{alt_route}: the {route} route's cells admit no path within the curvature limit"
+                f"{alt_route}: the {route} route's cells with the first segment counts admit "
+                "no path within the curvature limit"
             )
             return alt
         tried.append(f"{alt_route}: no admissible path either")
@@ -332,7 +345,18 @@ def _lead_points(world: World, dec: Decomposition) -> tuple[np.ndarray, np.ndarr
 
 
 def _from_cells(
-    world, dec, cells, pts, method, lam, curvature_limit, track, clock, metrics, options
+    world,
+    dec,
+    cells,
+    pts,
+    method,
+    lam,
+    curvature_limit,
+    track,
+    clock,
+    metrics,
+    options,
+    curvature_retries: bool = True,
 ) -> Result:
     from .smoothing.smoother import smooth_in_cells
 
@@ -348,6 +372,7 @@ def _from_cells(
         metrics,
         corridor_kind="cells" if paper else "regions",
         margin=world.clearance if paper else 0.0,
+        curvature_retries=curvature_retries,
     )
     clock.lap("smooth", t)
     if curve is None:

@@ -34,6 +34,7 @@ def smooth_in_cells(
     curvature_factor: float = 1.0,
     region_extra: float = 1.0,
     margin: float = 0.0,
+    curvature_retries: bool = True,
 ):
     """Smooth a path through the cell sequence ``cells`` of ``dec``.
 
@@ -57,6 +58,8 @@ def smooth_in_cells(
     margin : float
         0 for cells of the eroded free space; otherwise the paper's safe polytopes: the rows
         of exact cells shifted by this margin [m] (released on entry/exit edges).
+    curvature_retries : bool
+        When the curvature restriction fails, try it again with the other segment counts.
 
     Returns
     -------
@@ -167,6 +170,8 @@ def smooth_in_cells(
         t1 = time.perf_counter()
         # more segments give the chain more room to turn: try the later counts too
         later = [np.asarray(pc) for pc in tries[tries_index(tries, per_cell) :]]
+        if not curvature_retries:
+            later = later[:1]
         out = None
         for pc in later:
             if out is not None:  # the plain optimum with these counts is the start point
