@@ -70,7 +70,8 @@ def _prepare(world: World, kind: str, clock: Clock, polytopes: str = "eroded"):
     if s is None or g is None:
         which = "start" if s is None else "goal"
         return None, f"the {which} is not inside the decomposed free space (a bug: please report)"
-    if cell_components(dec)[s] != cell_components(dec)[g]:
+    comp = cell_components(dec)
+    if comp[s] != comp[g]:
         from .diagnose import blocking_place
 
         why = blocking_place(world)

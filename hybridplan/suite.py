@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import yaml
 
 from .errors import HybridPlanError
+from .yamlsafe import load_strict
 
 if TYPE_CHECKING:
     from .world import World
@@ -97,32 +98,6 @@ class Case:
 
 
 # ----------------------------------------------------------------------------- suite loading
-
-
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys
-    (a silently dropped grid axis)."""
-
-    def compose_node(self, parent, index):  # noqa: D102
-        if self.check_event(yaml.AliasEvent):
-            raise yaml.composer.ComposerError(
-                None,
-                None,
-                "YAML aliases (*name) are not allowed in suite files",
-                self.peek_event().start_mark,
-            )
-        return super().compose_node(parent, index)
-
-    def construct_mapping(self, node, deep=False):  # noqa: D102
-        seen = set()
-        for k, _ in node.value:
-            key = self.construct_object(k, deep=True)
-            if key in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", k.start_mark
-                )
-            seen.add(key)
-        return super().construct_mapping(node, deep)
 
 
 def _fail(src: str, key: str, problem: str, value: Any = ...) -> SuiteError:
@@ -355,7 +330,7 @@ def load_suite(path: str | Path) -> list[Case]:
     except (OSError, UnicodeDecodeError) as e:
         raise SuiteError(f"{src}: cannot read the suite file ({e})") from e
     try:
-        d = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+        d = load_strict(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

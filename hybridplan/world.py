@@ -20,6 +20,7 @@ from shapely.ops import unary_union
 
 from .errors import WorldError
 from .geometry import convex_pieces, orient_ccw, polygons_of
+from .yamlsafe import load_strict
 
 __all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
 
@@ -407,29 +408,6 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     return world
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that refuses aliases (no billion-laughs blow-up) and duplicate keys."""
-
-    def compose_node(self, parent, index):  # noqa: D102
-        if self.check_event(yaml.AliasEvent):
-            ev = self.peek_event()
-            raise yaml.composer.ComposerError(
-                None, None, "YAML aliases (*name) are not allowed in world files", ev.start_mark
-            )
-        return super().compose_node(parent, index)
-
-    def construct_mapping(self, node, deep=False):  # noqa: D102
-        seen = set()
-        for key_node, _ in node.value:
-            k = self.construct_object(key_node, deep=deep)
-            if k in seen:
-                raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {k!r}", key_node.start_mark
-                )
-            seen.add(k)
-        return super().construct_mapping(node, deep=deep)
-
-
 def load_world(path: str | Path) -> World:
     """Load and validate a world from a YAML file (safe loading only: a ``yaml.SafeLoader``
     subclass that also refuses aliases and duplicate keys).
@@ -464,7 +442,7 @@ def load_world(path: str | Path) -> World:
     if not text.strip():
         raise WorldError(f"{src}: the file is empty")
     try:
-        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+        data = load_strict(text)
     except (ValueError, OverflowError, RecursionError) as e:
         raise WorldError(f"{src}: malformed YAML: {type(e).__name__}: {str(e)[:100]}") from None
     except yaml.YAMLError as e:

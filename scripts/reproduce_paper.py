@@ -165,30 +165,14 @@ def table(name: str, runs: dict[str, dict]) -> str:
     return "\n".join([text[0], "-" * len(text[0]), *text[1:], *notes])
 
 
-def _fill(ax, poly, **kw) -> None:
-    """Fill a shapely polygon, holes included (the margin band along the bounds is a ring)."""
-    import numpy as np
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path as MPath
-
-    verts, codes = [], []
-    for ring in (poly.exterior, *poly.interiors):
-        xy = np.asarray(ring.coords)
-        verts.extend(xy)
-        codes += [MPath.MOVETO] + [MPath.LINETO] * (len(xy) - 2) + [MPath.CLOSEPOLY]
-    ax.add_patch(PathPatch(MPath(np.asarray(verts), codes), **kw))
-
-
 def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Path) -> None:
     """The four paths over each world, side by side, like the paper's Fig. 3."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    from shapely.geometry import box
 
-    from hybridplan.geometry import polygons_of
-    from hybridplan.plotting.world import plot_world, save
+    from hybridplan.plotting.world import plot_margin_zone, plot_world, save
 
     widths = [w.bounds[2] - w.bounds[0] for w in worlds.values()]
     fig, axes = plt.subplots(1, len(worlds), figsize=(16, 6.4), width_ratios=widths)
@@ -200,14 +184,7 @@ def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Pa
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         plot_world(ax, world)
-        inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
-        zone = (
-            box(*world.bounds)
-            .difference(inner)
-            .union(world.obstacle_region.buffer(world.clearance))
-        )
-        for p in polygons_of(zone):
-            _fill(ax, p, color="0.8", alpha=0.6, lw=0, zorder=2)
+        plot_margin_zone(ax, world)
         ax.plot([], [], color="0.8", lw=6, label=f"margin {world.clearance:g} m")
         for m, label in zip((*METHODS, EXTRA), (*HEADER, EXTRA_HEADER), strict=True):
             if m not in runs[name]:

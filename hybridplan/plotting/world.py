@@ -6,7 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_world", "plot_decomposition", "plot_result", "new_axes", "save", "fill_polygon"]
+__all__ = [
+    "plot_world",
+    "plot_decomposition",
+    "plot_result",
+    "new_axes",
+    "save",
+    "fill_polygon",
+    "plot_margin_zone",
+]
 
 
 def new_axes(world, title: str = ""):
@@ -55,6 +63,20 @@ def fill_polygon(ax, poly, **kw) -> None:
         verts.append(c)
         codes += [MPath.MOVETO] + [MPath.LINETO] * (len(c) - 2) + [MPath.CLOSEPOLY]
     ax.add_patch(PathPatch(MPath(np.concatenate(verts), codes), **kw))
+
+
+def plot_margin_zone(ax, world, **kw) -> None:
+    """Shade the band of width safety_margin + robot size along the bounds and around the
+    obstacles (where no path point may be)."""
+    from shapely.geometry import box
+
+    from ..geometry import polygons_of
+
+    inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
+    zone = box(*world.bounds).difference(inner).union(world.obstacle_region.buffer(world.clearance))
+    style = {"color": "0.8", "alpha": 0.6, "lw": 0, "zorder": 2} | kw
+    for p in polygons_of(zone):
+        fill_polygon(ax, p, **style)
 
 
 def plot_world(ax, world) -> None:
@@ -142,18 +164,7 @@ def plot_result(world, result, path: Path) -> None:
     fig, ax = new_axes(world, f"{world.name}: {result.method} - {result.status}")
     plot_world(ax, world)
     if world.clearance > 0:
-        from shapely.geometry import box
-
-        from ..geometry import polygons_of
-
-        inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
-        zone = (
-            box(*world.bounds)
-            .difference(inner)
-            .union(world.obstacle_region.buffer(world.clearance))
-        )
-        for p in polygons_of(zone):
-            fill_polygon(ax, p, color="0.8", alpha=0.6, lw=0, zorder=2)
+        plot_margin_zone(ax, world)
         ax.plot([], [], color="0.8", lw=6, label=f"margin zone ({world.clearance:.2f} m)")
     for k, c in enumerate(result.cell_polygons):
         v = np.vstack([c, c[:1]])
