@@ -31,6 +31,9 @@ class Corridor:
         Per cell, offsets [m] of ``P_safe_in`` (entry edge released) and ``P_safe_out``.
     portals : tuple of numpy.ndarray
         Per consecutive pair, the shared edge ``(2, 2)`` (shifted end points in paper mode).
+    guide : tuple of numpy.ndarray, optional
+        Per cell, a straight piece ``(2, 2)`` inside it that the route follows (the region
+        corridors'); the QP starts its working set there. None: from the portals' midpoints.
     """
 
     cells: tuple[int, ...]
@@ -38,6 +41,7 @@ class Corridor:
     b_in: tuple[np.ndarray, ...]
     b_out: tuple[np.ndarray, ...]
     portals: tuple[np.ndarray, ...]
+    guide: tuple[np.ndarray, ...] | None = None
 
     def __len__(self) -> int:
         return len(self.cells)

@@ -93,7 +93,7 @@ def solve_pwb_nl(
         return float(np.sum((1 - lam) * L + lam * K2 * np.log1p(k**2 / K2)))
 
     A = qp.A.toarray()
-    C = qp.C.toarray()
+    C = qp.C.toarray() if hasattr(qp.C, "toarray") else np.asarray(qp.C)
     fin_u, fin_l = np.isfinite(qp.u), np.isfinite(qp.l)
     G = np.vstack([-C[fin_u], C[fin_l]])  # G x + h >= 0
     h = np.concatenate([qp.u[fin_u], -qp.l[fin_l]])

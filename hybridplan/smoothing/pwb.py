@@ -73,6 +73,12 @@ class PWBProblem:
         Number of trailing slack variables (curvature variant).
     heading : tuple of bool
         Whether the start / goal heading lengths are variables.
+    guess : numpy.ndarray, optional
+        A point near the optimum: the control points spread along the corridor's guide (or
+        the given control points); :func:`solve_pwb` starts from it.
+    working : numpy.ndarray, optional
+        Rows to start the screened solve with (see :func:`~hybridplan.smoothing.qp.solve_qp`):
+        the safe-region rows within ``screen`` metres of ``guess`` and every other row.
     """
 
     qp: QProblem
@@ -81,6 +87,8 @@ class PWBProblem:
     t0: np.ndarray
     n_slack: int = 0
     heading: tuple[bool, bool] = (False, False)
+    guess: np.ndarray | None = None
+    working: np.ndarray | None = None
 
     @property
     def n_segments(self) -> int:
@@ -98,110 +106,93 @@ class PWBProblem:
         return lsqr(self.T, np.asarray(P, float).reshape(-1) - self.t0, atol=1e-14, btol=1e-14)[0]
 
 
-#: Up to this many segments the QP is assembled with dense NumPy arrays (then stored sparse):
-#: scipy.sparse's per-call overhead dominated the build of small problems (1.5 ms against
-#: 0.2 ms for the bundled worlds); beyond it the sparse products keep memory linear.
-DENSE_BUILD_MAX_SEGMENTS = 150
-
-
-class _Ops:
-    """The few matrix operations of the assembly, dense (small problems) or sparse."""
-
-    def __init__(self, dense: bool):
-        self.dense = dense
-
-    def coo(self, v, r, c, shape):
-        if self.dense:
-            M = np.zeros(shape)
-            np.add.at(M, (np.asarray(r, int), np.asarray(c, int)), np.asarray(v, float))
-            return M
-        return sp.csr_matrix((v, (r, c)), shape=shape)
-
-    def eye(self, n: int):
-        return np.eye(n) if self.dense else sp.identity(n, format="csr")
-
-    def kron(self, a, b):
-        if self.dense:
-            return np.kron(np.asarray(a), np.asarray(b))
-        return sp.kron(a, b, format="csr")
-
-    def diag(self, v):
-        return np.diag(v) if self.dense else sp.diags(v, format="csr")
-
-    def block_diag(self, blocks):
-        if self.dense:
-            from scipy.linalg import block_diag
-
-            return block_diag(*blocks)
-        return sp.block_diag(blocks, format="csr")
-
-    def vstack(self, blocks):
-        if self.dense:
-            return np.vstack([np.atleast_2d(np.asarray(b)) for b in blocks])
-        return sp.vstack(blocks).tocsc()
-
-    def sparse(self, M):
-        return sp.csc_matrix(M)
+#: Up to this many variables a plain QP is assembled as dense NumPy arrays (ProxSuite dense
+#: takes them as they are); beyond it, and for the curvature variant (solved by Clarabel), as
+#: sparse CSC matrices, whose memory stays linear.
+DENSE_BUILD_MAX_VARIABLES = 200
 
 
 def _unit(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw), np.sin(yaw)])
 
 
-def _point_map(S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw, n: int, ops: _Ops):
-    """``T``, ``t0`` with all control points ``p = T x + t0`` (x: free Q's, then s_a, s_b)."""
-    # Q_i = MQ x + q0
-    free = np.ones(S, dtype=bool)
-    if hs:
-        free[0] = False
-    if hg:
-        free[S - 1] = False
-    col_of = -np.ones(S, dtype=int)
-    col_of[free] = 2 * np.arange(free.sum())
-    i_sa = 2 * int(free.sum())
-    i_sb = i_sa + int(hs)
-    r, c, v = [], [], []
-    q0 = np.zeros(2 * S)
-    for d in range(2):
-        idx = np.flatnonzero(free)
-        r.append(2 * idx + d)
-        c.append(col_of[idx] + d)
-        v.append(np.ones(len(idx)))
-    if hs:
-        u = _unit(start_yaw)
-        r.append(np.array([0, 1]))
-        c.append(np.array([i_sa, i_sa]))
-        v.append(u)
-        q0[0:2] = start
-    if hg:
-        w = _unit(goal_yaw)
-        r.append(np.array([2 * S - 2, 2 * S - 1]))
-        c.append(np.array([i_sb, i_sb]))
-        v.append(-w)
-        q0[2 * S - 2 :] = goal
-    MQ = ops.coo(np.concatenate(v), np.concatenate(r), np.concatenate(c), (2 * S, n))
-    # control points from Q: P1^i = Q_i; P0^i = (Q_{i-1} + Q_i)/2, P2^i = (Q_i + Q_{i+1})/2
-    i = np.arange(S)
-    rows, cols, vals = [], [], []
+class _Maps:
+    """Every control point as an affine map of ``x``, in arrays (no Python loop per segment).
 
-    def put(point_rows: np.ndarray, q_idx: np.ndarray, w: float) -> None:
-        for d in range(2):
-            rows.append(point_rows + d)
-            cols.append(2 * q_idx + d)
-            vals.append(np.full(len(q_idx), w))
+    Coordinate ``d`` of point ``k`` (P0, P1, P2) of segment ``i`` is
+    ``sum_t val[i, k, d, t] * x[col[i, k, d, t]] + const[i, k, d]`` with two terms ``t``:
+    ``P1 = Q_i``, ``P0 = (Q_{i-1} + Q_i) / 2``, ``P2 = (Q_i + Q_{i+1}) / 2`` (the end points are
+    constants), and each ``Q_j`` is a pair of free variables or a pose plus a heading length
+    times the pose's direction.
+    """
 
-    put(6 * i + 2, i, 1.0)  # P1
-    inner = i[1:]
-    put(6 * inner, inner - 1, 0.5)  # P0 of segments 1..S-1
-    put(6 * inner, inner, 0.5)
-    first = i[:-1]
-    put(6 * first + 4, first, 0.5)  # P2 of segments 0..S-2
-    put(6 * first + 4, first + 1, 0.5)
-    A = ops.coo(np.concatenate(vals), np.concatenate(rows), np.concatenate(cols), (6 * S, 2 * S))
-    t_fixed = np.zeros(6 * S)
-    t_fixed[0:2] = start
-    t_fixed[6 * S - 2 :] = goal
-    return A @ MQ, A @ q0 + t_fixed, i_sa, i_sb
+    def __init__(self, S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw):
+        free = np.ones(S, dtype=bool)
+        free[0] &= not hs
+        free[S - 1] &= not hg
+        n_free = 2 * int(free.sum())
+        self.i_sa, self.i_sb = n_free, n_free + int(hs)
+        qc = np.zeros((S, 2), dtype=int)  # column, weight and constant of each Q coordinate
+        qw = np.ones((S, 2))
+        qk = np.zeros((S, 2))
+        qc[free] = 2 * np.arange(free.sum())[:, None] + np.arange(2)
+        if hs:
+            qc[0], qw[0], qk[0] = self.i_sa, _unit(start_yaw), start
+        if hg:
+            qc[S - 1], qw[S - 1], qk[S - 1] = self.i_sb, -_unit(goal_yaw), goal
+        i = np.arange(S)
+        qj = np.stack(  # (S, 3, 2): the two Q's of each point, and their weights
+            [
+                np.stack([np.maximum(i - 1, 0), i], 1),
+                np.stack([i, i], 1),
+                np.stack([i, np.minimum(i + 1, S - 1)], 1),
+            ],
+            1,
+        )
+        w = np.empty((S, 3, 2))
+        w[:, 0], w[:, 1], w[:, 2] = 0.5, (1.0, 0.0), 0.5
+        w[0, 0] = w[S - 1, 2] = 0.0  # the fixed end points
+        self.col = qc[qj].transpose(0, 1, 3, 2)  # (S, 3, 2 coordinates, 2 terms)
+        self.val = (w[:, :, :, None] * qw[qj]).transpose(0, 1, 3, 2)
+        self.const = np.einsum("ikt,iktd->ikd", w, qk[qj])
+        self.const[0, 0] += start
+        self.const[S - 1, 2] += goal
+
+
+class _Triplets:
+    """COO triplets of one matrix, turned into a dense array or a CSC matrix at the end."""
+
+    def __init__(self):
+        self.r: list[np.ndarray] = []
+        self.c: list[np.ndarray] = []
+        self.v: list[np.ndarray] = []
+
+    def add(self, r, c, v) -> None:
+        r, c, v = np.broadcast_arrays(np.asarray(r), np.asarray(c), np.asarray(v, float))
+        self.r.append(r.ravel())
+        self.c.append(c.ravel())
+        self.v.append(v.ravel())
+
+    def matrix(self, shape: tuple[int, int], dense: bool):
+        if not self.r:
+            return np.zeros(shape) if dense else sp.csc_matrix(shape)
+        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
+        if dense:
+            flat = np.bincount(r * shape[1] + c, weights=v, minlength=shape[0] * shape[1])
+            return flat.reshape(shape)
+        return sp.csc_matrix((v, (r, c)), shape=shape)
+
+
+def _point_rows(maps: _Maps, row0: int, seg_i: np.ndarray, A: np.ndarray, out: _Triplets):
+    """Rows ``row0 + r``: ``sum_{k,d} A[r, k, d] * point(seg_i[r], k)_d`` as triplets; returns
+    the constant part of each row (to move to the bound)."""
+    R = len(seg_i)
+    cols = maps.col[seg_i]  # (R, 3, 2, 2)
+    vals = A[:, :, :, None] * maps.val[seg_i]
+    rows = np.broadcast_to((row0 + np.arange(R))[:, None, None, None], cols.shape)
+    nz = vals != 0.0
+    out.add(rows[nz], cols[nz], vals[nz])
+    return np.einsum("rkd,rkd->r", A, maps.const[seg_i])
 
 
 def build_pwb(
@@ -214,8 +205,11 @@ def build_pwb(
     goal_yaw: float | None = None,
     curvature: dict | None = None,
     heading_min: float = 0.0,
+    dense: bool | None = None,
+    screen: float | None = 0.5,
+    guess_points: np.ndarray | None = None,
 ) -> PWBProblem:
-    """Assemble the PWB QP for ``corridor`` (sparse, vectorised).
+    """Assemble the PWB QP for ``corridor`` (vectorised: no Python loop per segment or row).
 
     Parameters
     ----------
@@ -235,6 +229,15 @@ def build_pwb(
     heading_min : float
         Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
         bound keeps the first/last segment from collapsing into a cusp at the pose).
+    dense : bool, optional
+        Dense NumPy matrices (default up to :data:`DENSE_BUILD_MAX_VARIABLES` variables) or
+        sparse CSC ones.
+    screen : float, optional
+        Distance [m] from the guess within which a safe-region row starts in the working set
+        (None: no working set, every row from the start). The optimum does not depend on it.
+    guess_points : numpy.ndarray, optional
+        ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
+        QPs) instead of the corridor's guide.
     """
     t_start = time.perf_counter()
     start = np.asarray(start, dtype=float)
@@ -247,62 +250,69 @@ def build_pwb(
     n_free = 2 * (S - int(hs) - int(hg))
     n_cv = S if curvature is not None else 0
     n = n_free + int(hs) + int(hg) + 2 * n_cv
-    ops = _Ops(S <= DENSE_BUILD_MAX_SEGMENTS)
-    T, t0, i_sa, i_sb = _point_map(S, start, goal, hs, hg, start_yaw, goal_yaw, n, ops)
+    if dense is None:  # dense for ProxSuite's dense backend (plain problems); Clarabel: sparse
+        dense = curvature is None and n <= DENSE_BUILD_MAX_VARIABLES
+    maps = _Maps(S, start, goal, hs, hg, start_yaw, goal_yaw)
     i_ell = n_free + int(hs) + int(hg)
     i_sl = i_ell + n_cv
 
-    # objective: p' Wbig p with Wbig = I_S (x) (W + lam WL) (x) I_2
-    Wseg = np.kron(_W + lam * _WL, np.eye(2))
-    Wbig = ops.kron(ops.eye(S), Wseg)
-    TW = T.T @ Wbig
-    P = 2.0 * (TW @ T)
-    q = 2.0 * (TW @ t0)
+    # objective: sum_i sum_d p_id' (W + lam WL) p_id, i.e. 1/2 x'Px + q'x with P = 2 T'WT
+    Wl = 2.0 * (_W + lam * _WL)
+    c, v = maps.col, maps.val  # (S, 3, 2, 2)
+    Pt = _Triplets()
+    Pt.add(
+        c[:, :, None, :, :, None],
+        c[:, None, :, :, None, :],
+        Wl[None, :, :, None, None, None] * v[:, :, None, :, :, None] * v[:, None, :, :, None, :],
+    )
+    qv = np.einsum("kl,ikdt,ild->ikdt", Wl, v, maps.const)
+    q = np.bincount(c.ravel(), weights=qv.ravel(), minlength=n)
     n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
-        P = P + ops.diag(np.r_[np.zeros(n - n_aux), np.full(n_aux, 1e-9)])
+        idx = np.arange(n - n_aux, n)
+        Pt.add(idx, idx, 1e-9)
     if n_cv:
         q[i_sl:] = float(curvature.get("penalty", 1e4))
 
-    # safe-polytope rows: P1 always, P0 of segments > 0 (b_in), P2 of segments < S-1 (b_out);
-    # a joint between two segments of the same cell gets that cell's rows once
-    blocks_H, blocks_pt, blocks_b = [], [], []
-    for i in range(S):
-        c = seg[i]
-        H, bi, bo = corridor.H[c], corridor.b_in[c], corridor.b_out[c]
-        blocks_H.append(H)
-        blocks_pt.append(np.full(len(H), 3 * i + 1))
-        blocks_b.append(np.minimum(bi, bo))
-        if i < S - 1:
-            blocks_H.append(H)
-            blocks_pt.append(np.full(len(H), 3 * i + 2))
-            blocks_b.append(bo)
-        if i > 0 and not (seg[i - 1] == c and np.array_equal(corridor.b_out[c], bi)):
-            blocks_H.append(H)
-            blocks_pt.append(np.full(len(H), 3 * i))
-            blocks_b.append(bi)
-    Hs = np.concatenate(blocks_H)
-    pt = np.concatenate(blocks_pt)
-    m = len(Hs)
-    G = ops.coo(
-        Hs.reshape(-1),
-        np.repeat(np.arange(m), 2),
-        np.stack([2 * pt, 2 * pt + 1], 1).reshape(-1),
-        (m, 6 * S),
-    )
-    C_blocks = [G @ T]
-    lo = [np.full(m, -np.inf)]
-    hi = [np.concatenate(blocks_b) - G @ t0]
+    # safe-polytope rows: P1 = Q_i of every segment (b_in and b_out); a joint between two
+    # cells gets the rows of both (b_out of the first as P2, b_in of the second as P0). A joint
+    # inside one cell is the midpoint of two Q's already in that (convex) cell: no rows.
+    K = np.array([len(h) for h in corridor.H])
+    Hcat = np.concatenate(corridor.H)
+    off = np.r_[0, np.cumsum(K)[:-1]]
+    bin_, bout = np.concatenate(corridor.b_in), np.concatenate(corridor.b_out)
+    bmin = np.minimum(bin_, bout)
+    cut = np.flatnonzero(seg[1:] != seg[:-1])  # joints between segments i and i+1 of two cells
+    # (segment, point, cell) of each block of rows
+    blk_seg = np.r_[np.arange(S), cut, cut + 1]
+    blk_pt = np.r_[np.ones(S, int), np.full(len(cut), 2), np.zeros(len(cut), int)]
+    blk_cell = seg[blk_seg]
+    nb = np.repeat(np.arange(len(blk_seg)), K[blk_cell])  # block of each row
+    within = np.arange(len(nb)) - np.repeat(np.cumsum(K[blk_cell]) - K[blk_cell], K[blk_cell])
+    ridx = off[blk_cell][nb] + within  # row of the concatenated cells' H
+    kind = blk_pt[nb]
+    bsrc = np.where(kind == 1, bmin[ridx], np.where(kind == 2, bout[ridx], bin_[ridx]))
+    m_reg = len(ridx)
+    A = np.zeros((m_reg, 3, 2))
+    A[np.arange(m_reg), kind] = Hcat[ridx]
+    Ct = _Triplets()
+    shift = _point_rows(maps, 0, blk_seg[nb], A, Ct)
+    lo = [np.full(m_reg, -np.inf)]
+    hi = [bsrc - shift]
+    row = m_reg
 
-    e = ops.eye(n)
+    def direct(cols, lower, upper, coef=1.0):  # rows on single variables
+        nonlocal row
+        cols = np.atleast_1d(cols)
+        Ct.add(row + np.arange(len(cols)), cols, coef)
+        lo.append(np.broadcast_to(np.asarray(lower, float), len(cols)))
+        hi.append(np.broadcast_to(np.asarray(upper, float), len(cols)))
+        row += len(cols)
+
     if hs:
-        C_blocks.append(e[i_sa])
-        lo.append([heading_min])
-        hi.append([np.inf])
+        direct(maps.i_sa, heading_min, np.inf)
     if hg:
-        C_blocks.append(e[i_sb])
-        lo.append([heading_min])
-        hi.append([np.inf])
+        direct(maps.i_sb, heading_min, np.inf)
 
     if curvature is not None:
         D = np.asarray(curvature["dir"], dtype=float)
@@ -312,50 +322,105 @@ def build_pwb(
         ang = 2 * np.pi * np.arange(sides) / sides
         M = np.column_stack([np.cos(ang), np.sin(ang)])
         lin = 2.0 * kap * np.cos(np.pi / sides)  # inscribed polygon of the radius-R disc
-        # legs a = P1 - P0, b = P2 - P1 and b - a as maps of p
-        eye2 = np.eye(2)
-        La = ops.kron(ops.eye(S), np.kron([[-1.0, 1.0, 0.0]], eye2))
-        Lb = ops.kron(ops.eye(S), np.kron([[0.0, -1.0, 1.0]], eye2))
-        Dm = ops.block_diag([d[None, :] for d in D])  # (S, 2S)
-        sel_ell = e[i_ell : i_ell + S]
-        sel_sl = e[i_sl : i_sl + S]
-        for L in (La, Lb):  # d . leg - l >= 0
-            DL = Dm @ L
-            C_blocks.append(DL @ T - sel_ell)
-            lo.append(-(DL @ t0))
+        iS = np.arange(S)
+        for k in (0, 1):  # d . leg - l >= 0 with legs a = P1 - P0 (k = 0), b = P2 - P1
+            Ak = np.zeros((S, 3, 2))
+            Ak[:, k], Ak[:, k + 1] = -D, D
+            sh = _point_rows(maps, row, iS, Ak, Ct)
+            Ct.add(row + iS, i_ell + iS, -1.0)
+            lo.append(-sh)
             hi.append(np.full(S, np.inf))
-        Mb = ops.kron(ops.eye(S), M)  # (sides S, 2S)
-        MB = Mb @ (Lb - La)
-        rep = ops.kron(ops.eye(S), np.ones((sides, 1)))  # segment of each row
-        C_blocks.append(MB @ T - rep @ ops.diag(lin * 2.0 * ell0) @ sel_ell - rep @ sel_sl)
-        lo.append(np.full(sides * S, -np.inf))
-        hi.append(-(rep @ (lin * ell0**2)) - MB @ t0)
-        C_blocks.append(sel_sl)  # slack >= 0
-        lo.append(np.zeros(S))
-        hi.append(np.full(S, np.inf))
+            row += S
+        # M_s . (b - a) - 2 lin l0 l - slack <= -lin l0^2, with b - a = P0 - 2 P1 + P2
+        Am = np.einsum("ks,sd->skd", np.array([1.0, -2.0, 1.0])[:, None] * np.ones(sides), M)
+        Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
+        segs = np.repeat(iS, sides)
+        sh = _point_rows(maps, row, segs, Am, Ct)
+        rr = row + np.arange(S * sides)
+        Ct.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
+        Ct.add(rr, i_sl + segs, -1.0)
+        lo.append(np.full(S * sides, -np.inf))
+        hi.append(-lin * ell0[segs] ** 2 - sh)
+        row += S * sides
+        direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
 
-    C = ops.sparse(ops.vstack(C_blocks))
-    P = ops.sparse(P)
+    P = Pt.matrix((n, n), dense)
+    C = Ct.matrix((row, n), dense)
+    Tt = _Triplets()
+    rowsT = (6 * np.arange(S)[:, None, None] + 2 * np.arange(3)[None, :, None]) + np.arange(2)
+    Tt.add(np.broadcast_to(rowsT[..., None], c.shape), c, v)
+    T = Tt.matrix((6 * S, n), dense)
+    guess = working = None
+    if screen is not None or guess_points is not None:
+        Qg = _guess_q(corridor, seg, start, goal) if guess_points is None else guess_points[:, 1]
+        guess = _guess_x(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, heading_min)
+        if n_cv:
+            guess[i_ell:i_sl] = curvature["ell0"]
+        if screen is not None:
+            slack = hi[0] - C[:m_reg] @ guess
+            working = np.r_[np.flatnonzero(slack < screen), np.arange(m_reg, row)]
     qp = QProblem(
         P=P,
         q=q,
         A=sp.csc_matrix((0, n)),
         b=np.zeros(0),
         C=C,
-        l=np.concatenate([np.asarray(v, float) for v in lo]),
-        u=np.concatenate([np.asarray(v, float) for v in hi]),
+        l=np.concatenate(lo),
+        u=np.concatenate(hi),
         build_time=time.perf_counter() - t_start,
     )
     return PWBProblem(
-        qp=qp, seg=seg, T=T, t0=np.asarray(t0).ravel(), n_slack=n_cv, heading=(hs, hg)
+        qp=qp,
+        seg=seg,
+        T=T,
+        t0=maps.const.reshape(-1),
+        n_slack=n_cv,
+        heading=(hs, hg),
+        guess=guess,
+        working=working,
     )
+
+
+def _guess_q(corridor: Corridor, seg: np.ndarray, start, goal) -> np.ndarray:
+    """``(S, 2)`` middle points spread along each cell's guide piece (``j + 1/2`` of ``k``)."""
+    if corridor.guide is not None:
+        a = np.array([g[0] for g in corridor.guide])
+        b = np.array([g[1] for g in corridor.guide])
+    else:  # start, the portals' midpoints, goal: each leg lies in its (convex) cell
+        pts = np.vstack([start, *[p.mean(axis=0) for p in corridor.portals], goal])
+        a, b = pts[:-1], pts[1:]
+    S = len(seg)
+    first = np.r_[0, np.flatnonzero(seg[1:] != seg[:-1]) + 1]
+    run = np.diff(np.r_[first, S])
+    j = np.arange(S) - np.repeat(first, run)
+    f = ((j + 0.5) / np.repeat(run, run))[:, None]
+    return a[seg] + f * (b[seg] - a[seg])
+
+
+def _guess_x(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, hmin) -> np.ndarray:
+    """The vector ``x`` of the guessed middle points ``Qg`` (heading lengths projected)."""
+    x = np.zeros(n)
+    S = len(Qg)
+    free = np.ones(S, dtype=bool)
+    free[0] &= not hs
+    free[S - 1] &= not hg
+    x[maps.col[:, 1, :, 0][free].ravel()] = Qg[free].ravel()
+    if hs:
+        x[maps.i_sa] = max(hmin, float((Qg[0] - start) @ _unit(start_yaw)))
+    if hg:
+        x[maps.i_sb] = max(hmin, float((goal - Qg[S - 1]) @ _unit(goal_yaw)))
+    return x
 
 
 def solve_pwb(
     prob: PWBProblem, x0: np.ndarray | None = None, **kw
 ) -> tuple[QSolution, BezierCurve | None]:
-    """Solve an assembled PWB problem; returns the solution and the curve (None unless found)."""
-    sol = solve_qp(prob.qp, x0=x0, **kw)
+    """Solve an assembled PWB problem; returns the solution and the curve (None unless found).
+
+    Unless ``x0`` or ``working`` are given, the solve starts from the problem's guess and
+    working set."""
+    kw.setdefault("working", prob.working)
+    sol = solve_qp(prob.qp, x0=prob.guess if x0 is None else x0, **kw)
     if not sol.found:
         return sol, None
     return sol, BezierCurve(prob.control_points(sol.x))

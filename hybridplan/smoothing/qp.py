@@ -43,13 +43,16 @@ PROXSUITE_MAX_VARIABLES = 200
 
 @dataclass(frozen=True, eq=False)
 class QProblem:
-    """``min 1/2 x'Px + q'x`` s.t. ``A x = b`` and ``l <= C x <= u`` (sparse CSC matrices)."""
+    """``min 1/2 x'Px + q'x`` s.t. ``A x = b`` and ``l <= C x <= u``.
 
-    P: sp.csc_matrix
+    ``P`` and ``C`` are sparse CSC matrices, or dense arrays for small problems (the dense
+    ProxSuite backend takes them as they are); ``A`` is sparse."""
+
+    P: sp.csc_matrix | np.ndarray
     q: np.ndarray
     A: sp.csc_matrix
     b: np.ndarray
-    C: sp.csc_matrix
+    C: sp.csc_matrix | np.ndarray
     l: np.ndarray  # noqa: E741
     u: np.ndarray
     build_time: float = 0.0
@@ -122,9 +125,9 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
     n, n_eq, n_in = prob.n, prob.n_eq, prob.n_in
     if dense:
         qp = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
-        args = [prob.P.toarray(), prob.q]
-        A = prob.A.toarray() if n_eq else None
-        C = prob.C.toarray() if n_in else None
+        args = [_dense(prob.P), prob.q]
+        A = _dense(prob.A) if n_eq else None
+        C = _dense(prob.C) if n_in else None
     else:
         qp = proxsuite.proxqp.sparse.QP(n, n_eq, n_in)
         args = [sp.csc_matrix(prob.P), prob.q]
@@ -148,12 +151,79 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
     return ok, np.array(qp.results.x), int(qp.results.info.iter), str(st).split(".")[-1]
 
 
+#: Rounds of the screened solve before it gives way to the full problem.
+SCREEN_MAX_ROUNDS = 8
+
+
+def _dense(M) -> np.ndarray:
+    return M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)
+
+
+def _screened(prob: QProblem, eps: float, x0: np.ndarray | None, working: np.ndarray, tol: float):
+    """Solve ``prob`` on a working set of rows that grows until no other row is violated.
+
+    Each round is a ProxSuite dense solve (no preconditioner, warm-started from the last round)
+    of the rows in the set; then the rows the answer violates by more than ``tol / 10`` join it.
+    A point that is optimal for a subset of the rows and satisfies all of them is optimal for
+    the whole problem, so the answer is the same as the full solve's; it is only faster, since
+    a PWB optimum touches a few percent of its rows. Returns ``(status, x, iterations,
+    rounds, rows)`` with status ``"solved"``, ``"infeasible"`` (a subset is: so is the whole)
+    or ``"failed"`` (the caller then solves the full problem).
+    """
+    import proxsuite
+
+    Pd, Cd = _dense(prob.P), _dense(prob.C)
+    n, m = prob.n, prob.n_in
+    inW = np.zeros(m, dtype=bool)
+    inW[np.asarray(working, dtype=int)] = True
+    x = x0
+    iters = 0
+    for rounds in range(1, SCREEN_MAX_ROUNDS + 1):
+        W = np.flatnonzero(inW)
+        qp = proxsuite.proxqp.dense.QP(n, 0, len(W))
+        qp.settings.eps_abs = eps
+        qp.settings.eps_rel = 0.0
+        qp.settings.max_iter = 4_000
+        qp.settings.verbose = False
+        qp.settings.default_mu_in = 1e-2  # measured: 10 to 40 % fewer iterations than 1e-1
+        if x is not None:
+            qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
+        k = len(W) > 0
+        qp.init(
+            Pd,
+            prob.q,
+            None,
+            None,
+            Cd[W] if k else None,
+            prob.l[W] if k else None,
+            prob.u[W] if k else None,
+            compute_preconditioner=False,
+        )
+        qp.solve(x, None, None) if x is not None else qp.solve()
+        iters += int(qp.results.info.iter)
+        st = qp.results.info.status
+        if st == proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE:
+            return "infeasible", None, iters, rounds, len(W)
+        if st != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            return "failed", None, iters, rounds, len(W)
+        x = np.array(qp.results.x)
+        if not np.all(np.isfinite(x)):
+            return "failed", None, iters, rounds, len(W)
+        Cx = Cd @ x
+        new = (np.maximum(Cx - prob.u, prob.l - Cx) > 0.1 * tol) & ~inW
+        if not new.any():
+            return "solved", x, iters, rounds, len(W)
+        inW |= new
+    return "failed", x, iters, SCREEN_MAX_ROUNDS, int(inW.sum())
+
+
 def _clarabel(prob: QProblem):
     import clarabel
 
     fin_u = np.isfinite(prob.u)
     fin_l = np.isfinite(prob.l)
-    blocks = [prob.A, prob.C[fin_u], -prob.C[fin_l]]
+    C = sp.csr_matrix(prob.C)
+    blocks = [prob.A, C[fin_u], -C[fin_l]]
     rhs = [prob.b, prob.u[fin_u], -prob.l[fin_l]]
     Aall = sp.vstack(blocks).tocsc()
     ball = np.concatenate(rhs)
@@ -167,7 +237,9 @@ def _clarabel(prob: QProblem):
     s.verbose = False
     s.tol_gap_abs = s.tol_gap_rel = 1e-9  # a relative gap: the objective grows with the size
     s.tol_feas = 1e-10
-    solver = clarabel.DefaultSolver(sp.triu(prob.P).tocsc(), prob.q, Aall, ball, cones, s)
+    solver = clarabel.DefaultSolver(
+        sp.triu(sp.csc_matrix(prob.P)).tocsc(), prob.q, Aall, ball, cones, s
+    )
     sol = solver.solve()
     ok = str(sol.status) in ("Solved", "AlmostSolved", "SolverStatus.Solved")
     return ok, np.array(sol.x) if ok else None, int(sol.iterations), str(sol.status)
@@ -178,7 +250,8 @@ def lp_feasible(prob: QProblem, tol: float = 1e-9) -> bool:
     from scipy.optimize import linprog
 
     fin_u, fin_l = np.isfinite(prob.u), np.isfinite(prob.l)
-    A_ub = sp.vstack([prob.C[fin_u], -prob.C[fin_l]]).tocsr()
+    C = sp.csr_matrix(prob.C)
+    A_ub = sp.vstack([C[fin_u], -C[fin_l]]).tocsr()
     b_ub = np.concatenate([prob.u[fin_u], -prob.l[fin_l]]) + tol
     res = linprog(
         np.zeros(prob.n),
@@ -209,6 +282,7 @@ def solve_qp(
     x0: np.ndarray | None = None,
     tol: float = 1e-7,
     backend: str = "auto",
+    working: np.ndarray | None = None,
 ) -> QSolution:
     """Solve ``prob`` and verify the answer (residuals checked here, never the solver's word).
 
@@ -225,6 +299,11 @@ def solve_qp(
         "auto": ProxSuite (sparse, see :data:`DENSE_MAX_VARIABLES`) up to
         :data:`PROXSUITE_MAX_VARIABLES` variables, Clarabel above, the other as fallback;
         "dense"/"sparse": that ProxSuite backend, Clarabel as fallback; "clarabel": only it.
+    working : numpy.ndarray, optional
+        Row indices likely to be active (e.g. those near a guess). With ProxSuite ("auto" up
+        to :data:`PROXSUITE_MAX_VARIABLES` variables, or "dense"), the problem is first solved
+        on these rows, adding every violated row until none is (see :func:`_screened`); the
+        optimum is the full problem's. If that does not succeed, the full problem is solved.
 
     Returns
     -------
@@ -257,6 +336,28 @@ def solve_qp(
     else:  # an explicit ProxSuite backend, with Clarabel as the fallback
         order = [backend, "clarabel"]
     confirmed_feasible = False
+    if working is not None and order[0] in ("dense", "sparse") and prob.n_eq == 0:
+        st, x, it, rounds, rows = _screened(prob, eps, x0, working, tol)
+        tried["proxsuite-screened"] = f"{st} ({rounds} rounds, {rows} of {prob.n_in} rows)"
+        if st == "solved":
+            x = _snap(x)
+            if max(prob.residuals(x)) <= tol:
+                info = {"tried": tried, "rounds": rounds, "working_rows": rows}
+                return QSolution(
+                    True, "solved", x, "proxsuite-screened", time.perf_counter() - t0, it, info
+                )
+        elif st == "infeasible" and not lp_feasible(prob):
+            return QSolution(
+                False,
+                "infeasible",
+                None,
+                "highs-lp",
+                time.perf_counter() - t0,
+                0,
+                {"tried": tried},
+            )
+        else:
+            confirmed_feasible = st == "infeasible"  # the LP above found a point
     for k, which in enumerate(order):
         if k > 0 and not confirmed_feasible:  # the first backend failed: is there any point?
             if not lp_feasible(prob):

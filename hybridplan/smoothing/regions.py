@@ -154,4 +154,4 @@ def region_corridor(
     heading = np.zeros(len(pieces), dtype=bool)
     heading[0] = hs is not None
     heading[-1] = heading[-1] or hg is not None
-    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals), ends, heading
+    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals, tuple(pieces)), ends, heading

@@ -1,0 +1,91 @@
+"""The fast PWB QP path: the vectorised build (dense and sparse alike, no implied rows) and the
+screened ProxSuite solve (same optimum as the full problem, checked against Clarabel)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+from factory import BUNDLED
+
+from hybridplan import load_world
+from hybridplan.decomposition import decompose
+from hybridplan.routing.graph import graph_route
+from hybridplan.smoothing.corridor import make_corridor
+from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+from hybridplan.smoothing.qp import solve_qp
+
+
+def _dense(M):
+    return M.toarray() if sp.issparse(M) else np.asarray(M)
+
+
+def _problem(path, per_cell=2, **kw):
+    w = load_world(path)
+    dec = decompose(w, "merged", w.clearance)
+    s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
+    cor = make_corridor(dec, cells)
+    args = (cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw)
+    return cor, args, build_pwb(*args, **kw)
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_screened_solve_is_the_full_optimum(path):
+    cor, args, prob = _problem(path)
+    qp = prob.qp
+    sol, curve = solve_pwb(prob)
+    full = solve_qp(qp)  # every row from the start
+    ref = solve_qp(qp, backend="clarabel")
+    assert sol.found and full.found and ref.found
+    assert sol.solver == "proxsuite-screened"
+    assert sol.info["working_rows"] < qp.n_in  # the working set did leave rows out
+    f, f_ref = qp.objective(sol.x), qp.objective(ref.x)
+    assert abs(f - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+    assert abs(qp.objective(full.x) - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+    assert np.max(np.abs(sol.x - ref.x)) < 1e-4
+    assert max(qp.residuals(sol.x)) <= 1e-7
+    # the rows left out of the build are implied: every control point is in its segment's cell
+    # (both the entry and the exit polytope), checked on the cells' own inequalities
+    P = curve.control_points
+    S = len(prob.seg)
+    for i, c in enumerate(prob.seg):
+        H, b = cor.H[c], np.minimum(cor.b_in[c], cor.b_out[c])
+        ks = [k for k in range(3) if (i, k) not in ((0, 0), (S - 1, 2))]  # not the end points
+        assert np.all(H @ P[i, ks].T <= b[:, None] + 1e-7)
+
+
+@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+def test_screening_from_nothing_still_reaches_the_optimum(path):
+    _, _, prob = _problem(path)
+    empty = solve_qp(prob.qp, working=np.zeros(0, dtype=int))
+    ref = solve_qp(prob.qp, backend="clarabel")
+    assert empty.found and ref.found
+    f_ref = prob.qp.objective(ref.x)
+    assert abs(prob.qp.objective(empty.x) - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
+def test_dense_and_sparse_builds_agree(path):
+    _, args, d = _problem(path, dense=True)
+    s = build_pwb(*args, dense=False)
+    assert isinstance(d.qp.P, np.ndarray) and sp.issparse(s.qp.P)
+    for a, b in ((d.qp.P, s.qp.P), (d.qp.C, s.qp.C), (d.T, s.T)):
+        assert np.allclose(_dense(a), _dense(b), rtol=1e-14, atol=1e-12)
+    for a, b in ((d.qp.q, s.qp.q), (d.qp.l, s.qp.l), (d.qp.u, s.qp.u), (d.working, s.working)):
+        assert np.array_equal(a, b)
+
+
+def test_screened_infeasible_is_confirmed():
+    # one segment per cell is infeasible on the field world (an LP says so)
+    _, _, prob = _problem(BUNDLED[0], per_cell=1)
+    sol, curve = solve_pwb(prob)
+    assert curve is None and sol.status == "infeasible" and sol.solver == "highs-lp"
+    assert solve_qp(prob.qp).status == "infeasible"
+
+
+def test_screen_none_has_no_working_set():
+    _, _, prob = _problem(BUNDLED[1], screen=None)
+    assert prob.working is None and prob.guess is None
+    sol, _ = solve_pwb(prob)
+    assert sol.found and sol.solver != "proxsuite-screened"
