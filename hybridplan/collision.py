@@ -128,6 +128,7 @@ class FootprintChecker:
         self._request = fcl.DistanceRequest(enable_signed_distance=True)
         self._plain_request = fcl.DistanceRequest()
         self._fcl = fcl
+        self._pose: tuple[float, float, float] | None = None
         # Footprint vertices as Python floats: faster than NumPy for a handful of vertices.
         self._fp_list = None if self._footprint is None else self._footprint.tolist()
 
@@ -151,13 +152,25 @@ class FootprintChecker:
 
     def _place(self, x: float, y: float, yaw: float) -> None:
         """Move the footprint and its broad-phase proxy to the pose."""
-        fcl = self._fcl
-        half = 0.5 * yaw
-        q = [math.cos(half), 0.0, 0.0, math.sin(half)]
-        self._robot.setTransform(fcl.Transform(q, [x, y, 0.0]))
+        self._place_proxy(x, y, yaw)
+        self._place_robot()
+
+    def _place_proxy(self, x: float, y: float, yaw: float) -> None:
+        """Move the broad-phase proxy; the footprint follows in :meth:`_place_robot`."""
         ox, oy = self._proxy_offset
         c, s = math.cos(yaw), math.sin(yaw)
         self._proxy.setTranslation(np.array([x + c * ox - s * oy, y + s * ox + c * oy, 0.0]))
+        self._pose = (x, y, yaw)
+
+    def _place_robot(self) -> None:
+        """Move the footprint to the pose of the last :meth:`_place_proxy` (once per pose)."""
+        if self._pose is None:
+            return
+        x, y, yaw = self._pose
+        half = 0.5 * yaw
+        q = [math.cos(half), 0.0, 0.0, math.sin(half)]
+        self._robot.setTransform(self._fcl.Transform(q, [x, y, 0.0]))
+        self._pose = None
 
     def _obstacle_distance(self, x: float, y: float, yaw: float) -> float:
         """Signed distance [m] of the footprint at the pose to the nearest obstacle."""
@@ -222,15 +235,17 @@ class FootprintChecker:
             return False
         if not self._objects:
             return True
-        fcl = self._fcl
-        self._place(x, y, yaw)
-        data = fcl.CollisionData()
+        # the footprint is only moved when the proxy meets an obstacle's box: in open space a
+        # query costs one broad-phase test (about 2 of the 5 us of a query, measured)
+        self._place_proxy(x, y, yaw)
+        data = self._fcl.CollisionData()
         self._manager.collide(self._proxy, data, self._narrow_phase)
         return not data.done
 
     def _narrow_phase(self, o1, o2, data) -> bool:
         """Collide callback: exact distance to an obstacle whose AABB meets the proxy's."""
         obstacle = o1 if o2.getNodeType() == self._proxy_type else o2
+        self._place_robot()
         d = self._fcl.distance(self._robot, obstacle, self._plain_request)
         if d - self._pad < self.inflate:
             data.done = True
