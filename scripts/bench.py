@@ -10,6 +10,8 @@ Sections (``--only``, comma separated, default all):
 
 * ``stages``  per-stage timings of :func:`hybridplan.solve` (route graph and ompl, tracking on)
   on every bundled world: medians of ``--repeats`` runs [ms];
+* ``pwbqp``   the PWB QP as the pipeline builds it (graph route, safe regions): build and
+  screened solve against full solves (the library's, ProxSuite dense/sparse, OSQP, Clarabel);
 * ``qp``      the paper's PWB QP of each bundled world (cells of the graph route, the first
   LP-feasible number of segments per cell) solved by ProxSuite dense, ProxSuite sparse, OSQP and
   Clarabel at the same absolute tolerance ``--eps`` (default 1e-8): times, ratios to ProxSuite,
@@ -881,12 +883,93 @@ def bench_startup(args) -> list[dict]:
 
 
 # ----------------------------------------------------------------------------- main
+def bench_pwbqp(args) -> list[dict]:
+    """The PWB QP as :func:`hybridplan.solve` builds it (graph route, its safe regions, the
+    first segment counts): build and screened solve, against full solves of the same QP."""
+    from hybridplan import load_world
+    from hybridplan.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.smoothing.corridor import make_corridor
+    from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+    from hybridplan.smoothing.qp import solve_qp
+    from hybridplan.smoothing.smoother import pwb_corridor
+
+    rows = []
+    for path in bundled_worlds():
+        try:
+            w = load_world(path)
+            dec = decompose(w, "merged", w.clearance)
+            s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
+            cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
+            used, tries, kind = pwb_corridor(w, make_corridor(dec, cells))
+            a = (used, w.start.xy, w.goal.xy, w.lam, tries[0], w.start.yaw, w.goal.yaw)
+            kw = {"heading_min": 1.0 / w.robot.kappa_max}
+            tb, ts, tt = [], [], []
+            for _ in range(args.qp_repeats):
+                t = time.perf_counter()
+                prob = build_pwb(*a, **kw)
+                t1 = time.perf_counter()
+                sol, _ = solve_pwb(prob)
+                t2 = time.perf_counter()
+                tb.append(t1 - t)
+                ts.append(t2 - t1)
+                tt.append(t2 - t)
+            qp = prob.qp
+            row = {
+                "world": path.stem,
+                "corridor": kind,
+                "n": qp.n,
+                "n_in": qp.n_in,
+                "working": sol.info.get("working_rows"),
+                "rounds": sol.info.get("rounds"),
+                "solver": sol.solver,
+                "build_ms": 1e3 * _median(tb),
+                "solve_ms": 1e3 * _median(ts),
+                "build+solve_ms": 1e3 * _median(tt),
+            }
+            f_ref = qp.objective(sol.x)
+            tf = []
+            for _ in range(args.qp_repeats):
+                t = time.perf_counter()
+                full = solve_qp(qp)
+                tf.append(time.perf_counter() - t)
+            row["lib_full_ms"] = 1e3 * _median(tf)
+            row["lib_full_solver"] = full.solver
+            for name in SOLVERS:
+                runs = [solve_with(name, qp, args.eps) for _ in range(args.qp_repeats)]
+                row[f"{name}_ms"] = 1e3 * _median([r["time"] for r in runs])
+                row[f"{name}_df"] = _quality(qp, runs[-1]["x"], f_ref)[1]
+                row[f"{name}/screened"] = row[f"{name}_ms"] / row["solve_ms"]
+            row["lib_full/screened"] = row["lib_full_ms"] / row["solve_ms"]
+            rows.append(row)
+        except Exception as e:  # noqa: BLE001
+            _fail(f"pwbqp on {path.stem}", e)
+    table(
+        f"(a) the pipeline's PWB QP: build + screened ProxSuite solve vs full solves [ms], "
+        f"median of {args.qp_repeats} (eps_abs {args.eps:g} for the direct calls)",
+        rows,
+        ["world", "corridor", "n", "n_in", "working", "rounds", "build_ms", "solve_ms"]
+        + ["build+solve_ms", "lib_full_ms", "lib_full_solver"]
+        + [f"{s}_ms" for s in SOLVERS],
+        ".3g",
+    )
+    table(
+        "(a) ratios: full solve time / screened solve time; |f - f_screened| / max(1, |f|)",
+        rows,
+        ["world", "lib_full/screened"]
+        + [f"{s}/screened" for s in SOLVERS]
+        + [f"{s}_df" for s in SOLVERS],
+        ".3g",
+    )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
     ap.add_argument("--out", default=str(ROOT / "results" / "bench"), help="CSV folder")
-    ap.add_argument("--only", default="stages,qp,nl,scaling,startup")
+    ap.add_argument("--only", default="stages,pwbqp,qp,nl,scaling,startup")
     ap.add_argument("--repeats", type=int, default=7, help="solve() repeats per world/route")
     ap.add_argument("--qp-repeats", type=int, default=20)
     ap.add_argument("--nl-repeats", type=int, default=3)
@@ -928,6 +1011,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "machine.json").write_text(json.dumps(info, indent=1))
     sections = {
         "stages": (bench_stages, "stages.csv"),
+        "pwbqp": (bench_pwbqp, "pwb_qp.csv"),
         "nl": (bench_nl, "pwb_nl.csv"),
         "scaling": (bench_scaling, "scaling.csv"),
         "startup": (bench_startup, "startup.csv"),
@@ -943,7 +1027,7 @@ def main(argv: list[str] | None = None) -> int:
                 fn, fname = sections[name]
                 write_csv(out, fname, fn(args))
             else:
-                print(f"unknown section {name!r}; valid: stages, qp, nl, scaling, startup")
+                print(f"unknown section {name!r}; valid: stages, pwbqp, qp, nl, scaling, startup")
                 continue
         except Exception as e:  # noqa: BLE001
             _fail(f"section {name}", e)

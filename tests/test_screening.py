@@ -72,8 +72,9 @@ def test_dense_and_sparse_builds_agree(path):
     assert isinstance(d.qp.P, np.ndarray) and sp.issparse(s.qp.P)
     for a, b in ((d.qp.P, s.qp.P), (d.qp.C, s.qp.C), (d.T, s.T)):
         assert np.allclose(_dense(a), _dense(b), rtol=1e-14, atol=1e-12)
-    for a, b in ((d.qp.q, s.qp.q), (d.qp.l, s.qp.l), (d.qp.u, s.qp.u), (d.working, s.working)):
-        assert np.array_equal(a, b)
+    for a, b in ((d.qp.q, s.qp.q), (d.qp.l, s.qp.l), (d.qp.u, s.qp.u)):
+        assert np.allclose(a, b, rtol=1e-14, atol=1e-12)
+    assert np.array_equal(d.working, s.working)
 
 
 def test_screened_infeasible_is_confirmed():

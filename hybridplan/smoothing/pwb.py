@@ -26,6 +26,7 @@ at least ``2 l`` and the second derivative is ``2 (b - a)``, the curvature is at
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -116,6 +117,22 @@ def _unit(yaw: float) -> np.ndarray:
     return np.array([np.cos(yaw), np.sin(yaw)])
 
 
+@functools.lru_cache(maxsize=64)
+def _point_terms(S: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(S, 3, 2)`` indices of the two Q's of each control point and their weights (cached
+    per S; read-only)."""
+    i = np.arange(S)
+    qj = np.empty((S, 3, 2), dtype=int)
+    qj[:, 0, 0], qj[:, 0, 1] = np.maximum(i - 1, 0), i
+    qj[:, 1] = i[:, None]
+    qj[:, 2, 0], qj[:, 2, 1] = i, np.minimum(i + 1, S - 1)
+    w = np.empty((S, 3, 2))
+    w[:, 0], w[:, 1], w[:, 2] = 0.5, (1.0, 0.0), 0.5
+    w[0, 0] = w[S - 1, 2] = 0.0  # the fixed end points
+    qj.flags.writeable = w.flags.writeable = False
+    return qj, w
+
+
 class _Maps:
     """Every control point as an affine map of ``x``, in arrays (no Python loop per segment).
 
@@ -140,18 +157,7 @@ class _Maps:
             qc[0], qw[0], qk[0] = self.i_sa, _unit(start_yaw), start
         if hg:
             qc[S - 1], qw[S - 1], qk[S - 1] = self.i_sb, -_unit(goal_yaw), goal
-        i = np.arange(S)
-        qj = np.stack(  # (S, 3, 2): the two Q's of each point, and their weights
-            [
-                np.stack([np.maximum(i - 1, 0), i], 1),
-                np.stack([i, i], 1),
-                np.stack([i, np.minimum(i + 1, S - 1)], 1),
-            ],
-            1,
-        )
-        w = np.empty((S, 3, 2))
-        w[:, 0], w[:, 1], w[:, 2] = 0.5, (1.0, 0.0), 0.5
-        w[0, 0] = w[S - 1, 2] = 0.0  # the fixed end points
+        qj, w = _point_terms(S)
         self.col = qc[qj].transpose(0, 1, 3, 2)  # (S, 3, 2 coordinates, 2 terms)
         self.val = (w[:, :, :, None] * qw[qj]).transpose(0, 1, 3, 2)
         self.const = np.einsum("ikt,iktd->ikd", w, qk[qj])
@@ -168,7 +174,9 @@ class _Triplets:
         self.v: list[np.ndarray] = []
 
     def add(self, r, c, v) -> None:
-        r, c, v = np.broadcast_arrays(np.asarray(r), np.asarray(c), np.asarray(v, float))
+        r, c, v = np.asarray(r), np.asarray(c), np.asarray(v, float)
+        if not (r.shape == c.shape == v.shape):
+            r, c, v = np.broadcast_arrays(r, c, v)
         self.r.append(r.ravel())
         self.c.append(c.ravel())
         self.v.append(v.ravel())
@@ -181,6 +189,12 @@ class _Triplets:
             flat = np.bincount(r * shape[1] + c, weights=v, minlength=shape[0] * shape[1])
             return flat.reshape(shape)
         return sp.csc_matrix((v, (r, c)), shape=shape)
+
+
+@functools.lru_cache(maxsize=64)
+def _no_rows(n: int) -> sp.csc_matrix:
+    """The empty equality matrix ``(0, n)`` (shared: nothing writes to it)."""
+    return sp.csc_matrix((0, n))
 
 
 def _point_rows(maps: _Maps, row0: int, seg_i: np.ndarray, A: np.ndarray, out: _Triplets):
@@ -259,14 +273,25 @@ def build_pwb(
     # objective: sum_i sum_d p_id' (W + lam WL) p_id, i.e. 1/2 x'Px + q'x with P = 2 T'WT
     Wl = 2.0 * (_W + lam * _WL)
     c, v = maps.col, maps.val  # (S, 3, 2, 2)
+    Tt = _Triplets()
+    rowsT = (6 * np.arange(S)[:, None, None] + 2 * np.arange(3)[None, :, None]) + np.arange(2)
+    Tt.add(np.broadcast_to(rowsT[..., None], c.shape), c, v)
+    T = Tt.matrix((6 * S, n), dense)
     Pt = _Triplets()
-    Pt.add(
-        c[:, :, None, :, :, None],
-        c[:, None, :, :, None, :],
-        Wl[None, :, :, None, None, None] * v[:, :, None, :, :, None] * v[:, None, :, :, None, :],
-    )
-    qv = np.einsum("kl,ikdt,ild->ikdt", Wl, v, maps.const)
-    q = np.bincount(c.ravel(), weights=qv.ravel(), minlength=n)
+    if dense:  # small: two dense products are cheaper than 72 S triplets
+        WT = np.einsum("kl,sldn->skdn", Wl, T.reshape(S, 3, 2, n)).reshape(6 * S, n)
+        P0 = T.T @ WT
+        q = WT.T @ maps.const.reshape(-1)
+    else:
+        Pt.add(
+            c[:, :, None, :, :, None],
+            c[:, None, :, :, None, :],
+            Wl[None, :, :, None, None, None]
+            * v[:, :, None, :, :, None]
+            * v[:, None, :, :, None, :],
+        )
+        qv = np.einsum("kl,ikdt,ild->ikdt", Wl, v, maps.const)
+        q = np.bincount(c.ravel(), weights=qv.ravel(), minlength=n)
     n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
         idx = np.arange(n - n_aux, n)
@@ -293,10 +318,15 @@ def build_pwb(
     kind = blk_pt[nb]
     bsrc = np.where(kind == 1, bmin[ridx], np.where(kind == 2, bout[ridx], bin_[ridx]))
     m_reg = len(ridx)
-    A = np.zeros((m_reg, 3, 2))
-    A[np.arange(m_reg), kind] = Hcat[ridx]
     Ct = _Triplets()
-    shift = _point_rows(maps, 0, blk_seg[nb], A, Ct)
+    # each row is h . point: two coordinates of two terms each
+    rs, hr = blk_seg[nb], Hcat[ridx]
+    Ct.add(
+        np.repeat(np.arange(m_reg), 4),
+        maps.col[rs, kind].reshape(-1),
+        (hr[:, :, None] * maps.val[rs, kind]).reshape(-1),
+    )
+    shift = np.einsum("rd,rd->r", hr, maps.const[rs, kind])
     lo = [np.full(m_reg, -np.inf)]
     hi = [bsrc - shift]
     row = m_reg
@@ -309,10 +339,8 @@ def build_pwb(
         hi.append(np.broadcast_to(np.asarray(upper, float), len(cols)))
         row += len(cols)
 
-    if hs:
-        direct(maps.i_sa, heading_min, np.inf)
-    if hg:
-        direct(maps.i_sb, heading_min, np.inf)
+    if hs or hg:
+        direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
 
     if curvature is not None:
         D = np.asarray(curvature["dir"], dtype=float)
@@ -344,12 +372,8 @@ def build_pwb(
         row += S * sides
         direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
 
-    P = Pt.matrix((n, n), dense)
+    P = P0 + Pt.matrix((n, n), dense) if dense else Pt.matrix((n, n), dense)
     C = Ct.matrix((row, n), dense)
-    Tt = _Triplets()
-    rowsT = (6 * np.arange(S)[:, None, None] + 2 * np.arange(3)[None, :, None]) + np.arange(2)
-    Tt.add(np.broadcast_to(rowsT[..., None], c.shape), c, v)
-    T = Tt.matrix((6 * S, n), dense)
     guess = working = None
     if screen is not None or guess_points is not None:
         Qg = _guess_q(corridor, seg, start, goal) if guess_points is None else guess_points[:, 1]
@@ -362,7 +386,7 @@ def build_pwb(
     qp = QProblem(
         P=P,
         q=q,
-        A=sp.csc_matrix((0, n)),
+        A=_no_rows(n),
         b=np.zeros(0),
         C=C,
         l=np.concatenate(lo),
@@ -384,10 +408,11 @@ def build_pwb(
 def _guess_q(corridor: Corridor, seg: np.ndarray, start, goal) -> np.ndarray:
     """``(S, 2)`` middle points spread along each cell's guide piece (``j + 1/2`` of ``k``)."""
     if corridor.guide is not None:
-        a = np.array([g[0] for g in corridor.guide])
-        b = np.array([g[1] for g in corridor.guide])
+        g = np.asarray(corridor.guide)
+        a, b = g[:, 0], g[:, 1]
     else:  # start, the portals' midpoints, goal: each leg lies in its (convex) cell
-        pts = np.vstack([start, *[p.mean(axis=0) for p in corridor.portals], goal])
+        mids = np.asarray(corridor.portals).reshape(-1, 2, 2).mean(axis=1)
+        pts = np.vstack([start, mids, goal])
         a, b = pts[:-1], pts[1:]
     S = len(seg)
     first = np.r_[0, np.flatnonzero(seg[1:] != seg[:-1]) + 1]

@@ -10,7 +10,7 @@ import numpy as np
 from ..decomposition import Decomposition
 from ..world import World
 
-__all__ = ["smooth_in_cells", "region_vertices", "infeasible_cell"]
+__all__ = ["smooth_in_cells", "pwb_corridor", "region_vertices", "infeasible_cell"]
 
 
 def region_vertices(H: np.ndarray, b: np.ndarray) -> list:
@@ -90,42 +90,9 @@ def smooth_in_cells(
     from .pwb import build_pwb, solve_pwb
 
     curve = None
-    chain = None  # (corridor, segment counts to try)
-    if corridor_kind == "regions":
-        from .pwl import solve_pwl
-        from .regions import region_corridor
-
-        # through the middles of the shared edges: away from the corners a PWL path hugs
-        pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
-        rc = (
-            region_corridor(
-                world,
-                pts_r,
-                world.clearance,
-                heading_length=1.0 / world.robot.kappa_max,
-                extra=region_extra / world.robot.kappa_max,
-            )
-            if pts_r is not None
-            else None
-        )
-        if rc is not None:
-            rcor, rroute, heading = rc
-            lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
-            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
-            # one segment along a heading lets its first leg follow the yaw without folding
-            # back; two give the chain more room to turn: the curvature stage tries both
-            single = base.copy()
-            single[heading] = 1
-            tries = [base, single, 2 * base] if heading.any() else [base, 2 * base]
-            chain = (rcor, tries)
-            metrics["regions"] = [
-                region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
-            ]
-            metrics["n_regions"] = len(rcor)
-    if chain is None:  # the paper's corridor: the cells themselves, 1..3 segments each
-        chain = (corridor, [1, 2, 3])
-        corridor_kind = "cells"
-    used, tries = chain
+    used, tries, corridor_kind = pwb_corridor(
+        world, corridor, corridor_kind, segment_length, region_extra, metrics
+    )
     kmax = world.robot.kappa_max
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
@@ -228,6 +195,59 @@ def smooth_in_cells(
         curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
         metrics.update(info)
     return curve, "ok"
+
+
+def pwb_corridor(
+    world: World,
+    corridor,
+    corridor_kind: str = "regions",
+    segment_length: float = 1.0,
+    region_extra: float = 1.0,
+    metrics: dict | None = None,
+):
+    """The corridor the PWB QP runs in and the segment counts to try, in order.
+
+    With ``corridor_kind="regions"``: overlapping safe regions along the route through the
+    shared edges' midpoints of ``corridor`` (about one segment per ``segment_length`` metres,
+    2 to 12 per region); otherwise, or when no region can be built, the cells themselves with
+    1, 2 and 3 segments each.
+
+    Returns
+    -------
+    (Corridor, list of segment counts, kind)
+        ``kind`` is ``"regions"`` or ``"cells"``; ``metrics`` (when given) receives the
+        regions' vertices and count.
+    """
+    from .regions import region_corridor
+
+    start, goal = world.start.xy, world.goal.xy
+    if corridor_kind == "regions":
+        # through the middles of the shared edges: away from the corners a PWL path hugs
+        pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
+        rc = region_corridor(
+            world,
+            pts_r,
+            world.clearance,
+            heading_length=1.0 / world.robot.kappa_max,
+            extra=region_extra / world.robot.kappa_max,
+        )
+        if rc is not None:
+            rcor, rroute, heading = rc
+            lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
+            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
+            # one segment along a heading lets its first leg follow the yaw without folding
+            # back; two give the chain more room to turn: the curvature stage tries both
+            single = base.copy()
+            single[heading] = 1
+            tries = [base, single, 2 * base] if heading.any() else [base, 2 * base]
+            if metrics is not None:
+                metrics["regions"] = [
+                    region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
+                ]
+                metrics["n_regions"] = len(rcor)
+            return rcor, tries, "regions"
+    # the paper's corridor: the cells themselves, 1..3 segments each
+    return corridor, [1, 2, 3], "cells"
 
 
 def tries_index(tries: list, per_cell) -> int:
