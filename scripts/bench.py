@@ -203,6 +203,13 @@ def solve_with(name: str, prob, eps: float, warm: bool = False) -> dict:
             t0 = time.perf_counter()
             qp.solve()
             out["warm_time"] = time.perf_counter() - t0
+    elif name == "banded":
+        from hybridplan.smoothing.banded import solve_banded
+
+        t0 = time.perf_counter()
+        ok, x, it, st = solve_banded(prob.P, prob.q, prob.C, prob.l, prob.u, tol=min(eps, 1e-9))
+        out["time"] = time.perf_counter() - t0
+        out.update(status=st, ok=ok, iterations=it, x=x)
     elif name == "osqp":
         import osqp
 
@@ -982,8 +989,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--scale-solvers",
         nargs="+",
-        default=["clarabel", "clarabel-rel", "osqp", "proxsuite-sparse", "proxsuite-dense"],
+        default=[
+            "banded",
+            "clarabel",
+            "clarabel-rel",
+            "osqp",
+            "proxsuite-sparse",
+            "proxsuite-dense",
+        ],
         choices=[
+            "banded",
             "clarabel",
             "clarabel-rel",
             "osqp",

@@ -278,20 +278,15 @@ def build_pwb(
     Tt.add(np.broadcast_to(rowsT[..., None], c.shape), c, v)
     T = Tt.matrix((6 * S, n), dense)
     Pt = _Triplets()
-    if dense:  # small: two dense products are cheaper than 72 S triplets
+    if dense:  # small: two dense products
         WT = np.einsum("kl,sldn->skdn", Wl, T.reshape(S, 3, 2, n)).reshape(6 * S, n)
         P0 = T.T @ WT
         q = WT.T @ maps.const.reshape(-1)
-    else:
-        Pt.add(
-            c[:, :, None, :, :, None],
-            c[:, None, :, :, None, :],
-            Wl[None, :, :, None, None, None]
-            * v[:, :, None, :, :, None]
-            * v[:, None, :, :, None, :],
-        )
-        qv = np.einsum("kl,ikdt,ild->ikdt", Wl, v, maps.const)
-        q = np.bincount(c.ravel(), weights=qv.ravel(), minlength=n)
+    else:  # large: sparse products (T has two entries per row, W is block diagonal)
+        W6 = np.kron(Wl, np.eye(2))  # (P0, P1, P2) x (x, y) of one segment
+        WT = (sp.kron(sp.identity(S, format="csr"), W6, format="csr") @ T).tocsc()
+        P0 = (T.T @ WT).tocsc()
+        q = WT.T @ maps.const.reshape(-1)
     n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
         idx = np.arange(n - n_aux, n)
@@ -372,7 +367,7 @@ def build_pwb(
         row += S * sides
         direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
 
-    P = P0 + Pt.matrix((n, n), dense) if dense else Pt.matrix((n, n), dense)
+    P = P0 + Pt.matrix((n, n), dense)
     C = Ct.matrix((row, n), dense)
     guess = working = None
     if screen is not None or guess_points is not None:

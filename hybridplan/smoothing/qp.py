@@ -4,7 +4,9 @@ Problems are ``min 1/2 x^T P x + q^T x  s.t.  A x = b,  l <= C x <= u`` with spa
 (named as in the maths). ProxSuite's verdict is never trusted alone: a solution is accepted
 only when its residuals are checked here, and an infeasible verdict is confirmed by an LP
 (HiGHS) before it is reported. When ProxSuite fails on a problem the LP shows feasible, the
-interior-point solver Clarabel is tried.
+interior-point solver Clarabel is tried. Small problems are solved on a growing working set of
+rows (:func:`_screened`); large ones by the banded interior-point method of :mod:`.banded`,
+whose cost is linear in the length of the corridor.
 """
 
 from __future__ import annotations
@@ -39,6 +41,13 @@ DENSE_MAX_VARIABLES = 0
 #: PRIMAL_INFEASIBLE. Below it (the region corridors: 38 to 72 variables) ProxSuite sparse
 #: solves in 1.4 to 2.9 ms.
 PROXSUITE_MAX_VARIABLES = 200
+
+#: From this many variables "auto" solves with the banded interior-point method of
+#: :mod:`.banded` first (Clarabel as the fallback). Measured on the cell-corridor PWB QPs (2
+#: segments per cell, best of 7): 410 variables 4.8 ms against Clarabel's 5.5 ms, 4178: 19 ms
+#: against 63 ms, 42 002: 0.24 s against 1.04 s; on the bundled worlds' curvature QPs (78 to
+#: 146 variables) Clarabel is faster (2.7 to 4.5 ms against 4.5 to 5.4 ms).
+BANDED_MIN_VARIABLES = 400
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,8 +113,8 @@ class QSolution:
     status : str
         ``"solved"``, ``"infeasible"`` (confirmed by the LP) or ``"failed"``.
     solver : str
-        The backend that produced ``x`` (``"proxsuite-dense"``, ``"proxsuite-sparse"``,
-        ``"clarabel"``).
+        The backend that produced ``x`` (``"proxsuite-screened"``, ``"proxsuite-dense"``,
+        ``"proxsuite-sparse"``, ``"clarabel"``, ``"banded"``).
     solve_time : float
         Wall time of the solve [s].
     """
@@ -217,6 +226,12 @@ def _screened(prob: QProblem, eps: float, x0: np.ndarray | None, working: np.nda
     return "failed", x, iters, SCREEN_MAX_ROUNDS, int(inW.sum())
 
 
+def _banded(prob: QProblem, tol: float):
+    from .banded import solve_banded
+
+    return solve_banded(prob.P, prob.q, prob.C, prob.l, prob.u, tol=min(tol, 1e-9))
+
+
 def _clarabel(prob: QProblem):
     import clarabel
 
@@ -295,10 +310,12 @@ def solve_qp(
         Warm start (ProxSuite).
     tol : float
         Largest residual accepted in the independent check.
-    backend : {"auto", "dense", "sparse", "clarabel"}
+    backend : {"auto", "dense", "sparse", "clarabel", "banded"}
         "auto": ProxSuite (sparse, see :data:`DENSE_MAX_VARIABLES`) up to
-        :data:`PROXSUITE_MAX_VARIABLES` variables, Clarabel above, the other as fallback;
-        "dense"/"sparse": that ProxSuite backend, Clarabel as fallback; "clarabel": only it.
+        :data:`PROXSUITE_MAX_VARIABLES` variables with Clarabel as fallback; above, Clarabel
+        then the banded interior-point method (:mod:`.banded`), or the banded method first
+        from :data:`BANDED_MIN_VARIABLES` variables; "dense"/"sparse": that ProxSuite backend,
+        Clarabel as fallback; "clarabel": only it; "banded": it, then Clarabel.
     working : numpy.ndarray, optional
         Row indices likely to be active (e.g. those near a guess). With ProxSuite ("auto" up
         to :data:`PROXSUITE_MAX_VARIABLES` variables, or "dense"), the problem is first solved
@@ -314,9 +331,9 @@ def solve_qp(
     _set_threads()
     t0 = time.perf_counter()
     tried: dict[str, str] = {}
-    if backend not in ("auto", "dense", "sparse", "clarabel"):
+    if backend not in ("auto", "dense", "sparse", "clarabel", "banded"):
         raise SmoothingError(
-            f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel"
+            f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel, banded"
         )
     if prob.n_in and np.any(prob.l > prob.u + tol):  # trivially infeasible rows
         return QSolution(
@@ -330,9 +347,16 @@ def solve_qp(
         )
     prox = "dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"
     if backend == "auto":
-        order = [prox, "clarabel"] if prob.n <= PROXSUITE_MAX_VARIABLES else ["clarabel", prox]
+        if prob.n <= PROXSUITE_MAX_VARIABLES:
+            order = [prox, "clarabel"]
+        elif prob.n < BANDED_MIN_VARIABLES or prob.n_eq:
+            order = ["clarabel", "banded"] if not prob.n_eq else ["clarabel", prox]
+        else:
+            order = ["banded", "clarabel"]
     elif backend == "clarabel":
         order = ["clarabel"]
+    elif backend == "banded":
+        order = ["banded", "clarabel"]
     else:  # an explicit ProxSuite backend, with Clarabel as the fallback
         order = [backend, "clarabel"]
     confirmed_feasible = False
@@ -374,11 +398,13 @@ def solve_qp(
         try:
             if which == "clarabel":
                 ok, x, it, st = _clarabel(prob)
+            elif which == "banded":
+                ok, x, it, st = _banded(prob, tol)
             else:
                 ok, x, it, st = _proxsuite(prob, eps, x0, dense=which == "dense")
         except Exception as e:  # noqa: BLE001 - the backends raise plain RuntimeError/ValueError
             raise SmoothingError(f"{which} failed: {e}") from e
-        name = "clarabel" if which == "clarabel" else f"proxsuite-{which}"
+        name = which if which in ("clarabel", "banded") else f"proxsuite-{which}"
         tried[name] = st
         if x is not None:
             x = _snap(x)
