@@ -172,14 +172,16 @@ def test_pwb_problem_matches_clarabel(corridor):
 
 def test_curvature_variant_matches_clarabel(corridor):
     """The curvature variant appends per-segment variables at the end of the vector (an arrow
-    in the natural order); the reverse Cuthill-McKee order keeps the band narrow."""
+    in the natural order); the reverse Cuthill-McKee order keeps the band narrow. Its linear
+    form (the norm bound as 8-gon rows; the banded method takes no cones)."""
     w, cor = corridor
     plain = _pwb(w, cor, 2)
     ok, x, _, _ = _solve(plain.qp)
     assert ok
     D, ell0 = chord_terms(plain.control_points(x), w.robot.kappa_max)
-    curv = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
+    curv = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3, "sides": 8}
     qp = _pwb(w, cor, 2, curvature=curv).qp
+    assert qp.n_cones == 0
     assert _solve(qp, max_bandwidth=12)[3] == "solved"
     _assert_matches_clarabel(qp, None)
 

@@ -36,3 +36,57 @@ def test_narrow_passage_pwb_driven_closer_than_pwl():
     assert pwb.metrics["max_deviation"] < 0.7 * pwl.metrics["max_deviation"]
     assert pwb.metrics["max_deviation"] < w.safety_margin
     assert pwb.metrics["min_footprint_clearance"] > 0.0
+
+
+def _curvature_subproblems(path):
+    """The first curvature sub-QP of a bundled world as a cone and as an 8-gon."""
+    from hybridplan.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.smoothing.corridor import make_corridor
+    from hybridplan.smoothing.curvature import chord_terms
+    from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+    from hybridplan.smoothing.smoother import pwb_corridor
+
+    w = load_world(path)
+    dec = decompose(w, "merged", w.clearance)
+    s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
+    cor, tries, _ = pwb_corridor(w, make_corridor(dec, cells))
+    args = (cor, w.start.xy, w.goal.xy, w.lam, tries[0], w.start.yaw, w.goal.yaw)
+    hmin = 1.0 / w.robot.kappa_max
+    _, plain = solve_pwb(build_pwb(*args, heading_min=hmin))
+    D, ell0 = chord_terms(plain.control_points, w.robot.kappa_max)
+    spec = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
+    cone = build_pwb(*args, heading_min=hmin, curvature=spec)
+    poly = build_pwb(*args, heading_min=hmin, curvature=spec | {"sides": 8})
+    return w, cone, poly
+
+
+@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
+    from hybridplan.smoothing.qp import solve_qp
+
+    w, cone, poly = _curvature_subproblems(path)
+    assert cone.qp.n_cones == cone.n_segments and poly.qp.n_cones == 0
+    sc, sp_ = solve_qp(cone.qp), solve_qp(poly.qp)
+    assert sc.found and sp_.found and sc.solver == "clarabel"
+    # the 8-gon with apothem R cos(pi/8) + s lies in the disc of radius R + s / cos(pi/8):
+    # the polygon's answer, its slacks so scaled, is a point of the cone problem, which
+    # therefore does no worse
+    S = cone.n_segments
+    x_p = sp_.x.copy()
+    x_p[cone.qp.n - S :] /= np.cos(np.pi / 8)
+    assert max(cone.qp.residuals(x_p)) <= 1e-7
+    fc, fp = cone.qp.objective(sc.x), cone.qp.objective(x_p)
+    assert fc <= fp + 1e-7 * max(1.0, abs(fp))
+    # each cone holds at the answer: |b - a| <= 2 kappa (2 l0 l - l0^2) + slack, recomputed
+    P = cone.control_points(sc.x)
+    bma = np.linalg.norm(P[:, 0] - 2 * P[:, 1] + P[:, 2], axis=1)
+    ell, slack = sc.x[cone.qp.n - 2 * S : cone.qp.n - S], sc.x[cone.qp.n - S :]
+    l0 = np.sqrt(cone.qp.k[0::3] / (-2.0 * w.robot.kappa_max))  # t's constant: -2 kappa l0^2
+    rhs = 2 * w.robot.kappa_max * (2 * l0 * ell - l0**2) + slack
+    assert np.all(bma <= rhs + 1e-6)
+    # a point outside a cone shows up in the residual check
+    x_bad = sc.x.copy()
+    x_bad[cone.qp.n - S :] = -10.0  # slacks far below what the cones need
+    assert cone.qp.residuals(x_bad)[1] > 1.0

@@ -14,25 +14,32 @@ from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.pwb import build_pwb, solve_pwb
 from hybridplan.smoothing.qp import solve_qp
+from hybridplan.smoothing.smoother import pwb_corridor
 
 
 def _dense(M):
     return M.toarray() if sp.issparse(M) else np.asarray(M)
 
 
-def _problem(path, per_cell=2, **kw):
+def _problem(path, per_cell=None, **kw):
+    """The pipeline's problem (safe regions, first segment counts), or the cell corridor's
+    with ``per_cell`` segments per cell."""
     w = load_world(path)
     dec = decompose(w, "merged", w.clearance)
     s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
     cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
     cor = make_corridor(dec, cells)
+    if per_cell is None:
+        cor, tries, _ = pwb_corridor(w, cor)
+        per_cell = tries[0]
     args = (cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw)
-    return cor, args, build_pwb(*args, **kw)
+    hmin = 1.0 / w.robot.kappa_max
+    return cor, args, build_pwb(*args, heading_min=hmin, **kw), hmin
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_screened_solve_is_the_full_optimum(path):
-    cor, args, prob = _problem(path)
+    cor, _, prob, _ = _problem(path)
     qp = prob.qp
     sol, curve = solve_pwb(prob)
     full = solve_qp(qp)  # every row from the start
@@ -57,7 +64,7 @@ def test_screened_solve_is_the_full_optimum(path):
 
 @pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
 def test_screening_from_nothing_still_reaches_the_optimum(path):
-    _, _, prob = _problem(path)
+    _, _, prob, _ = _problem(path)
     empty = solve_qp(prob.qp, working=np.zeros(0, dtype=int))
     ref = solve_qp(prob.qp, backend="clarabel")
     assert empty.found and ref.found
@@ -67,8 +74,8 @@ def test_screening_from_nothing_still_reaches_the_optimum(path):
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_dense_and_sparse_builds_agree(path):
-    _, args, d = _problem(path, dense=True)
-    s = build_pwb(*args, dense=False)
+    _, args, d, hmin = _problem(path, dense=True)
+    s = build_pwb(*args, heading_min=hmin, dense=False)
     assert isinstance(d.qp.P, np.ndarray) and sp.issparse(s.qp.P)
     for a, b in ((d.qp.P, s.qp.P), (d.qp.C, s.qp.C), (d.T, s.T)):
         assert np.allclose(_dense(a), _dense(b), rtol=1e-14, atol=1e-12)
@@ -79,14 +86,14 @@ def test_dense_and_sparse_builds_agree(path):
 
 def test_screened_infeasible_is_confirmed():
     # one segment per cell is infeasible on the field world (an LP says so)
-    _, _, prob = _problem(BUNDLED[0], per_cell=1)
+    _, _, prob, _ = _problem(BUNDLED[0], per_cell=1)
     sol, curve = solve_pwb(prob)
     assert curve is None and sol.status == "infeasible" and sol.solver == "highs-lp"
     assert solve_qp(prob.qp).status == "infeasible"
 
 
 def test_screen_none_has_no_working_set():
-    _, _, prob = _problem(BUNDLED[1], screen=None)
+    _, _, prob, _ = _problem(BUNDLED[1], screen=None)
     assert prob.working is None and prob.guess is None
     sol, _ = solve_pwb(prob)
     assert sol.found and sol.solver != "proxsuite-screened"

@@ -18,10 +18,10 @@ control points.
 
 Optional, for the curvature-limited variant (:mod:`.curvature`): per segment a direction
 ``d`` and a length variable ``l`` with ``d . a >= l``, ``d . b >= l`` (legs ``a = P1 - P0``,
-``b = P2 - P1``) and ``|b - a| <= 2 kappa (2 l0 l - l0^2)`` (an inscribed polygon of the norm
-ball), softened by penalised slacks. Since the hodograph ``2((1 - t) a + t b)`` then has length
-at least ``2 l`` and the second derivative is ``2 (b - a)``, the curvature is at most
-``|b - a| / (2 l^2) <= kappa``.
+``b = P2 - P1``) and ``|b - a| <= 2 kappa (2 l0 l - l0^2)`` (a second-order cone for Clarabel,
+or an inscribed polygon of the norm ball as linear rows), softened by penalised slacks. Since
+the hodograph ``2((1 - t) a + t b)`` then has length at least ``2 l`` and the second
+derivative is ``2 (b - a)``, the curvature is at most ``|b - a| / (2 l^2) <= kappa``.
 """
 
 from __future__ import annotations
@@ -238,8 +238,9 @@ def build_pwb(
         Headings [rad] the first/last leg must follow.
     curvature : dict, optional
         Curvature restriction: ``{"dir": (S, 2) unit directions, "ell0": (S,) linearisation
-        lengths [m], "kappa": bound [1/m], "sides": polygon sides (8), "penalty": slack weight}``
-        (see the module doc).
+        lengths [m], "kappa": bound [1/m], "penalty": slack weight, "sides": None}`` (see the
+        module doc). Without ``sides`` the norm bound is a second-order cone per segment
+        (``QProblem.K``, Clarabel only); with ``sides`` an inscribed polygon of linear rows.
     heading_min : float
         Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
         bound keeps the first/last segment from collapsing into a cusp at the pose).
@@ -337,14 +338,12 @@ def build_pwb(
     if hs or hg:
         direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
 
+    cone_K = cone_k = None
     if curvature is not None:
         D = np.asarray(curvature["dir"], dtype=float)
         ell0 = np.asarray(curvature["ell0"], dtype=float)
         kap = float(curvature["kappa"])
-        sides = int(curvature.get("sides", 8))
-        ang = 2 * np.pi * np.arange(sides) / sides
-        M = np.column_stack([np.cos(ang), np.sin(ang)])
-        lin = 2.0 * kap * np.cos(np.pi / sides)  # inscribed polygon of the radius-R disc
+        sides = curvature.get("sides")
         iS = np.arange(S)
         for k in (0, 1):  # d . leg - l >= 0 with legs a = P1 - P0 (k = 0), b = P2 - P1
             Ak = np.zeros((S, 3, 2))
@@ -354,17 +353,37 @@ def build_pwb(
             lo.append(-sh)
             hi.append(np.full(S, np.inf))
             row += S
-        # M_s . (b - a) - 2 lin l0 l - slack <= -lin l0^2, with b - a = P0 - 2 P1 + P2
-        Am = np.einsum("ks,sd->skd", np.array([1.0, -2.0, 1.0])[:, None] * np.ones(sides), M)
-        Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
-        segs = np.repeat(iS, sides)
-        sh = _point_rows(maps, row, segs, Am, Ct)
-        rr = row + np.arange(S * sides)
-        Ct.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
-        Ct.add(rr, i_sl + segs, -1.0)
-        lo.append(np.full(S * sides, -np.inf))
-        hi.append(-lin * ell0[segs] ** 2 - sh)
-        row += S * sides
+        bma = np.array([1.0, -2.0, 1.0])  # b - a = P0 - 2 P1 + P2
+        if sides:  # |b - a| through an inscribed polygon: M_s . (b - a) <= R cos(pi / sides)
+            ang = 2 * np.pi * np.arange(sides) / sides
+            M = np.column_stack([np.cos(ang), np.sin(ang)])
+            lin = 2.0 * kap * np.cos(np.pi / sides)
+            Am = np.einsum("k,sd->skd", bma, M)
+            Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
+            segs = np.repeat(iS, sides)
+            sh = _point_rows(maps, row, segs, Am, Ct)
+            rr = row + np.arange(S * sides)
+            Ct.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
+            Ct.add(rr, i_sl + segs, -1.0)
+            lo.append(np.full(S * sides, -np.inf))
+            hi.append(-lin * ell0[segs] ** 2 - sh)
+            row += S * sides
+        else:  # the exact cone: |b - a| <= 2 kappa (2 l0 l - l0^2) + slack
+            Av = np.zeros((2 * S, 3, 2))
+            Av[0::2, :, 0] = Av[1::2, :, 1] = bma
+            Vt = _Triplets()
+            kv = _point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
+            t_rows = sp.csr_matrix(
+                (
+                    np.r_[4.0 * kap * ell0, np.ones(S)],
+                    (np.r_[iS, iS], np.r_[i_ell + iS, i_sl + iS]),
+                ),
+                shape=(S, n),
+            )
+            order = np.empty(3 * S, dtype=int)  # (t_i, v_i) per segment
+            order[0::3], order[1::3], order[2::3] = iS, S + 2 * iS, S + 2 * iS + 1
+            cone_K = sp.vstack([t_rows, Vt.matrix((2 * S, n), False)]).tocsr()[order]
+            cone_k = np.r_[-2.0 * kap * ell0**2, kv][order]
         direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
 
     P = P0 + Pt.matrix((n, n), dense)
@@ -386,6 +405,8 @@ def build_pwb(
         C=C,
         l=np.concatenate(lo),
         u=np.concatenate(hi),
+        K=cone_K,
+        k=cone_k,
         build_time=time.perf_counter() - t_start,
     )
     return PWBProblem(

@@ -55,7 +55,9 @@ class QProblem:
     """``min 1/2 x'Px + q'x`` s.t. ``A x = b`` and ``l <= C x <= u``.
 
     ``P`` and ``C`` are sparse CSC matrices, or dense arrays for small problems (the dense
-    ProxSuite backend takes them as they are); ``A`` is sparse."""
+    ProxSuite backend takes them as they are); ``A`` is sparse. Optionally, second-order cones
+    ``K x + k``: every consecutive triple ``(t, v1, v2)`` of its rows has ``|(v1, v2)| <= t``
+    (only Clarabel takes them)."""
 
     P: sp.csc_matrix | np.ndarray
     q: np.ndarray
@@ -64,6 +66,8 @@ class QProblem:
     C: sp.csc_matrix | np.ndarray
     l: np.ndarray  # noqa: E741
     u: np.ndarray
+    K: sp.csr_matrix | None = None
+    k: np.ndarray | None = None
     build_time: float = 0.0
 
     @property
@@ -81,20 +85,33 @@ class QProblem:
         """Number of inequality rows."""
         return self.C.shape[0]
 
+    @property
+    def n_cones(self) -> int:
+        """Number of second-order cones (of dimension 3)."""
+        return 0 if self.K is None else self.K.shape[0] // 3
+
     def sizes(self) -> dict[str, int]:
-        """``n_variables``, ``n_constraints``, ``n_equalities``, ``n_inequalities``."""
-        return {
+        """``n_variables``, ``n_constraints``, ``n_equalities``, ``n_inequalities`` (and
+        ``n_cones`` when there are cones)."""
+        out = {
             "n_variables": self.n,
-            "n_constraints": self.n_eq + self.n_in,
+            "n_constraints": self.n_eq + self.n_in + self.n_cones,
             "n_equalities": self.n_eq,
             "n_inequalities": self.n_in,
         }
+        if self.n_cones:
+            out["n_cones"] = self.n_cones
+        return out
 
     def residuals(self, x: np.ndarray) -> tuple[float, float]:
-        """Largest equality and inequality violations at ``x``."""
+        """Largest equality and inequality violations at ``x`` (the cones count as
+        inequalities: ``|v| - t``)."""
         req = float(np.max(np.abs(self.A @ x - self.b))) if self.n_eq else 0.0
         Cx = self.C @ x
         rin = float(np.max(np.maximum(Cx - self.u, self.l - Cx), initial=0.0)) if self.n_in else 0.0
+        if self.n_cones:
+            tv = (self.K @ x + self.k).reshape(-1, 3)
+            rin = max(rin, float(np.max(np.hypot(tv[:, 1], tv[:, 2]) - tv[:, 0], initial=0.0)))
         return req, rin
 
     def objective(self, x: np.ndarray) -> float:
@@ -163,6 +180,11 @@ def _proxsuite(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bool):
 #: Rounds of the screened solve before it gives way to the full problem.
 SCREEN_MAX_ROUNDS = 8
 
+#: The screened solve runs only while its working set has at most this many rows: ProxSuite
+#: dense without a preconditioner slows down past that (measured on the paper's cell
+#: corridors: 430 working rows took 35 ms against 21 ms for the full sparse solve).
+SCREEN_MAX_ROWS = 160
+
 
 def _dense(M) -> np.ndarray:
     return M.toarray() if sp.issparse(M) else np.asarray(M, dtype=float)
@@ -223,6 +245,8 @@ def _screened(prob: QProblem, eps: float, x0: np.ndarray | None, working: np.nda
         if not new.any():
             return "solved", x, iters, rounds, len(W)
         inW |= new
+        if inW.sum() > SCREEN_MAX_ROWS:
+            return "failed", x, iters, rounds, int(inW.sum())
     return "failed", x, iters, SCREEN_MAX_ROUNDS, int(inW.sum())
 
 
@@ -240,6 +264,9 @@ def _clarabel(prob: QProblem):
     C = sp.csr_matrix(prob.C)
     blocks = [prob.A, C[fin_u], -C[fin_l]]
     rhs = [prob.b, prob.u[fin_u], -prob.l[fin_l]]
+    if prob.n_cones:  # Clarabel's s = b - A x in the cone: A = -K, b = k
+        blocks.append(-prob.K)
+        rhs.append(prob.k)
     Aall = sp.vstack(blocks).tocsc()
     ball = np.concatenate(rhs)
     cones = []
@@ -248,6 +275,7 @@ def _clarabel(prob: QProblem):
     n_nn = int(fin_u.sum() + fin_l.sum())
     if n_nn:
         cones.append(clarabel.NonnegativeConeT(n_nn))
+    cones += [clarabel.SecondOrderConeT(3)] * prob.n_cones
     s = clarabel.DefaultSettings()
     s.verbose = False
     s.tol_gap_abs = s.tol_gap_rel = 1e-9  # a relative gap: the objective grows with the size
@@ -261,7 +289,8 @@ def _clarabel(prob: QProblem):
 
 
 def lp_feasible(prob: QProblem, tol: float = 1e-9) -> bool:
-    """True when the constraints of ``prob`` admit a point (LP with HiGHS, zero objective)."""
+    """True when the linear constraints of ``prob`` admit a point (LP with HiGHS, zero
+    objective). Cones are left out: False then still proves the problem infeasible."""
     from scipy.optimize import linprog
 
     fin_u, fin_l = np.isfinite(prob.u), np.isfinite(prob.l)
@@ -360,7 +389,10 @@ def solve_qp(
     else:  # an explicit ProxSuite backend, with Clarabel as the fallback
         order = [backend, "clarabel"]
     confirmed_feasible = False
-    if working is not None and order[0] in ("dense", "sparse") and prob.n_eq == 0:
+    if prob.n_cones:  # only Clarabel takes second-order cones
+        order = ["clarabel"]
+    screen = working is not None and len(working) <= SCREEN_MAX_ROWS
+    if screen and order[0] in ("dense", "sparse") and prob.n_eq == 0:
         st, x, it, rounds, rows = _screened(prob, eps, x0, working, tol)
         tried["proxsuite-screened"] = f"{st} ({rounds} rounds, {rows} of {prob.n_in} rows)"
         if st == "solved":
