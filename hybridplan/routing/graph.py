@@ -7,6 +7,8 @@ The shortest node path gives both a coarse polyline route and the cell sequence.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
@@ -23,6 +25,14 @@ def portal_points(seg: np.ndarray, spacing: float) -> np.ndarray:
     k = int(np.clip(np.ceil(length / max(spacing, 1e-9)), 1, 7))
     t = (np.arange(k) + 0.5) / k
     return seg[0] + t[:, None] * (seg[1] - seg[0])
+
+
+@functools.lru_cache(maxsize=256)
+def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu_indices(k, 1)``, cached (it was most of the route's time on many cells)."""
+    a, b = np.triu_indices(k, 1)
+    a.flags.writeable = b.flags.writeable = False
+    return a, b
 
 
 def cell_components(dec: Decomposition) -> np.ndarray:
@@ -71,17 +81,19 @@ def graph_route(
             cell_nodes.setdefault(i, []).append(idx)
             cell_nodes.setdefault(j, []).append(idx)
     P = np.array(pts)
-    rows, cols, w, owner = [], [], [], {}
-    for c, nodes in cell_nodes.items():
+    rows, cols, w = [], [], []
+    node_cells: dict[int, list[int]] = {}  # the cells (by position in cell_nodes) of a node
+    for k, nodes in enumerate(cell_nodes.values()):
+        for x in nodes:
+            node_cells.setdefault(x, []).append(k)
+    for nodes in cell_nodes.values():
         nodes = np.array(nodes)
-        a, b = np.triu_indices(len(nodes), 1)
+        a, b = _pairs(len(nodes))
         u, v = nodes[a], nodes[b]
         d = np.linalg.norm(P[u] - P[v], axis=1) + 1e-12
         rows += [u, v]
         cols += [v, u]
         w += [d, d]
-        for x, y in zip(u.tolist(), v.tolist(), strict=True):
-            owner[(x, y)] = owner[(y, x)] = c
     if not rows:
         raise RoutingError("the cell graph has no edges")
     G = sp.csr_matrix(
@@ -94,9 +106,11 @@ def graph_route(
     while path[-1] != 0:
         path.append(int(pred[path[-1]]))
     path.reverse()
+    cell_ids = list(cell_nodes)
     cells: list[int] = []
     for x, y in zip(path[:-1], path[1:], strict=True):
-        c = owner[(x, y)]
+        # the cell of this edge; when two cells hold both nodes, the last one (as before)
+        c = cell_ids[max(set(node_cells[x]) & set(node_cells[y]))]
         if not cells or cells[-1] != c:
             cells.append(c)
     if cells[0] != start_cell:
