@@ -17,7 +17,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from .errors import DecompositionError
-from .geometry import halfspaces, inflate_convex, merge_convex, triangulate
+from .geometry import halfspaces_many, inflate_convex, merge_convex, triangulate
 from .world import World
 
 __all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
@@ -212,15 +212,21 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
 
 
 def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
-    key = lambda q: (int(round(q[0] * 1e9)), int(round(q[1] * 1e9)))  # noqa: E731
+    # vertices as integer nanometre keys (one NumPy rounding per polygon, not per vertex)
+    keys = [list(map(tuple, np.rint(np.asarray(v) * 1e9).astype(np.int64).tolist())) for v in polys]
     owner: dict[tuple, int] = {}
-    for i, v in enumerate(polys):
-        for k in range(len(v)):
-            owner[(key(v[k]), key(v[(k + 1) % len(v)]))] = i
+    for i, ks in enumerate(keys):
+        for a, b in zip(ks, ks[1:] + ks[:1], strict=True):
+            owner[(a, b)] = i
+    # every cell's halfspaces at once (as geometry.halfspaces, row by row the same numbers)
+    sizes = np.array([len(v) for v in polys])
+    Hall, ball = halfspaces_many(np.concatenate(polys) if polys else np.zeros((0, 2)), sizes)
+    cut = np.cumsum(sizes)[:-1]
     cells = []
-    for i, v in enumerate(polys):
-        H, b = halfspaces(v)
-        nb = tuple(owner.get((key(v[(k + 1) % len(v)]), key(v[k])), -1) for k in range(len(v)))
+    for i, (v, ks, H, b) in enumerate(
+        zip(polys, keys, np.split(Hall, cut), np.split(ball, cut), strict=True)
+    ):
+        nb = tuple(owner.get((b_, a), -1) for a, b_ in zip(ks, ks[1:] + ks[:1], strict=True))
         cells.append(Cell(index=i, vertices=v, H=H, b=b, neighbors=nb))
     return tuple(cells)
 

@@ -6,6 +6,8 @@ repeated closing vertex.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
@@ -21,6 +23,7 @@ __all__ = [
     "merge_convex",
     "triangulate",
     "inflate_convex",
+    "halfspaces_many",
 ]
 
 _EPS = 1e-9
@@ -62,6 +65,24 @@ def halfspaces(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     v = np.asarray(vertices, dtype=float)
     e = _next(v) - v
+    n = np.column_stack([e[:, 1], -e[:, 0]])
+    norm = np.linalg.norm(n, axis=1)
+    ok = norm > _EPS
+    H = np.zeros_like(n)
+    H[ok] = n[ok] / norm[ok, None]
+    b = np.einsum("ij,ij->i", H, v)
+    return H, b
+
+
+def halfspaces_many(vertices: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`halfspaces` of many polygons at once: ``vertices`` stacks them, ``sizes`` gives
+    their vertex counts; returns the stacked ``H`` and ``b`` (split them at ``cumsum(sizes)``)."""
+    v = np.asarray(vertices, dtype=float)
+    sizes = np.asarray(sizes, dtype=int)
+    first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    idx = np.arange(len(v))
+    nxt = np.where(idx + 1 - first < np.repeat(sizes, sizes), idx + 1, first)
+    e = v[nxt] - v
     n = np.column_stack([e[:, 1], -e[:, 0]])
     norm = np.linalg.norm(n, axis=1)
     ok = norm > _EPS
@@ -132,10 +153,6 @@ def triangulate(geom) -> list[np.ndarray]:
     return tris
 
 
-def _key(p: np.ndarray, scale: float = 1e9) -> tuple[int, int]:
-    return (int(round(p[0] * scale)), int(round(p[1] * scale)))
-
-
 def _convex_at(ks: list, coords: dict, idx: tuple[int, ...], tol: float = 1e-9) -> bool:
     """True when the polygon ``ks`` turns left (or goes straight) at the vertices ``idx``.
 
@@ -144,10 +161,9 @@ def _convex_at(ks: list, coords: dict, idx: tuple[int, ...], tol: float = 1e-9) 
     """
     n = len(ks)
     for i in idx:
-        p, q, r = coords[ks[i - 1]], coords[ks[i]], coords[ks[(i + 1) % n]]
-        e1, e2 = q - p, r - q
-        cross = e1[0] * e2[1] - e1[1] * e2[0]
-        if cross < -tol * np.hypot(*e1) * np.hypot(*e2):
+        (px, py), (qx, qy), (rx, ry) = coords[ks[i - 1]], coords[ks[i]], coords[ks[(i + 1) % n]]
+        e1x, e1y, e2x, e2y = qx - px, qy - py, rx - qx, ry - qy
+        if e1x * e2y - e1y * e2x < -tol * math.hypot(e1x, e1y) * math.hypot(e2x, e2y):
             return False
     return True
 
@@ -160,13 +176,12 @@ def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
     including collinear ones, so that the result is still conforming.
     """
     cells: dict[int, list[tuple[int, int]]] = {}
-    coords: dict[tuple[int, int], np.ndarray] = {}
+    coords: dict[tuple[int, int], tuple[float, float]] = {}
     for i, p in enumerate(polys):
-        ks = []
-        for q in p:
-            k = _key(q)
-            coords.setdefault(k, np.asarray(q, dtype=float))
-            ks.append(k)
+        p = np.asarray(p, dtype=float)
+        ks = list(map(tuple, np.rint(p * 1e9).astype(np.int64).tolist()))  # nanometre keys
+        for k, q in zip(ks, p.tolist(), strict=True):
+            coords.setdefault(k, tuple(q))  # Python floats: the loops below are scalar
         cells[i] = ks
     edge_owner: dict[tuple, int] = {}
     for i, ks in cells.items():
@@ -174,14 +189,15 @@ def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
             edge_owner[(a, b)] = i
 
     def arr(ks: list) -> np.ndarray:
-        return np.array([coords[k] for k in ks])
+        return np.array([coords[k] for k in ks], dtype=float)
 
     # Process longest shared edges first: removing long diagonals gives fatter cells.
     shared = []
     for (a, b), i in edge_owner.items():
         j = edge_owner.get((b, a))
         if j is not None and i < j:
-            shared.append((float(np.linalg.norm(coords[a] - coords[b])), a, b))
+            (ax, ay), (bx, by) = coords[a], coords[b]
+            shared.append((math.hypot(bx - ax, by - ay), a, b))
     shared.sort(reverse=True)
     for _, a, b in shared:
         i = edge_owner.get((a, b))
