@@ -16,7 +16,8 @@ Sections (``--only``, comma separated, default all):
   LP-feasible number of segments per cell) solved by ProxSuite dense, ProxSuite sparse, OSQP and
   Clarabel at the same absolute tolerance ``--eps`` (default 1e-8): times, ratios to ProxSuite,
   objective agreement; plus the cost of the smoother's attempts (1, 2, 3 segments per cell);
-* ``nl``      PWB-QP (build + solve) against PWB-NL (SLSQP warm-started at the QP optimum);
+* ``nl``      PWB-QP (build + solve) against PWB-NL (SLSQP) on the pipeline's problem, NL
+  started at the QP optimum and at the QP's own guess; and the smooth stage of both methods;
 * ``scaling`` QP build and solve for about 10 ... 10000 cells (``worldgen.corridor_world`` and
   ``field_world``), each solve in a subprocess with a time-out;
 * ``startup`` ``hybridplan --help`` and ``hybridplan validate worlds/sparse.yaml`` (median of 10).
@@ -467,36 +468,54 @@ def bench_qp(args) -> tuple[list[dict], list[dict]]:
     return rows, attempts
 
 
+def _pipeline_problem(path: Path):
+    """The PWB QP of :func:`hybridplan.solve` on a bundled world (graph route, its safe regions,
+    the first segment counts, heading legs of one turning radius): ``(world, args, kwargs)``
+    for :func:`hybridplan.smoothing.pwb.build_pwb`, and the corridor kind."""
+    from hybridplan import load_world
+    from hybridplan.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.smoothing.corridor import make_corridor
+    from hybridplan.smoothing.smoother import pwb_corridor
+
+    w = load_world(path)
+    dec = decompose(w, "merged", w.clearance)
+    s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
+    used, tries, kind = pwb_corridor(w, make_corridor(dec, cells))
+    a = (used, w.start.xy, w.goal.xy, w.lam, tries[0], w.start.yaw, w.goal.yaw)
+    return w, a, {"heading_min": 1.0 / w.robot.kappa_max}, kind
+
+
 def bench_nl(args) -> list[dict]:
+    """PWB-QP against PWB-NL on the same problem (the pipeline's), in the same run."""
     from hybridplan import load_world, solve
+    from hybridplan.curves import BezierCurve
     from hybridplan.smoothing.nonlinear import solve_pwb_nl
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
 
     rows = []
     for path in bundled_worlds():
         try:
-            w, cor, per_cell, prob, _ = world_problem(path)
+            w, a, kw, _ = _pipeline_problem(path)
             tq, curve = [], None
             for _ in range(args.qp_repeats):
                 t = time.perf_counter()
-                p2 = build_pwb(cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw)
-                _, curve = solve_pwb(p2)
+                prob = build_pwb(*a, **kw)
+                _, curve = solve_pwb(prob)
                 tq.append(time.perf_counter() - t)
-            tn, info = [], {}
-            for _ in range(args.nl_repeats):
-                t = time.perf_counter()
-                _, info = solve_pwb_nl(prob, curve)
-                tn.append(time.perf_counter() - t)
-            row = {
-                "world": path.stem,
-                "n": prob.qp.n,
-                "qp_ms": 1e3 * _median(tq),
-                "nl_ms": 1e3 * _median(tn),
-                "nl_iter": info.get("nl_iterations"),
-                "nl_accepted": info.get("nl_accepted"),
-                "nl_status": info.get("nl_status"),
-            }
-            row["nl/qp"] = row["nl_ms"] / row["qp_ms"]
+            guess = BezierCurve(prob.control_points(prob.guess))
+            row = {"world": path.stem, "n": prob.qp.n, "qp_ms": 1e3 * _median(tq)}
+            for tag, warm in (("opt", curve), ("guess", guess)):
+                tn, info = [], {}
+                for _ in range(args.nl_repeats):
+                    t = time.perf_counter()
+                    _, info = solve_pwb_nl(prob, warm)
+                    tn.append(time.perf_counter() - t)
+                row[f"nl_{tag}_ms"] = 1e3 * _median(tn)
+                row[f"nl_{tag}_iter"] = info.get("nl_iterations")
+                row[f"nl_{tag}_accepted"] = info.get("nl_accepted")
+                row[f"nl_{tag}/qp"] = row[f"nl_{tag}_ms"] / row["qp_ms"]
             # the same through the pipeline: smooth stage of method pwb-nl vs pwb
             wl = load_world(path)
             sm = {}
@@ -515,16 +534,20 @@ def bench_nl(args) -> list[dict]:
         except Exception as e:  # noqa: BLE001
             _fail(f"nl on {path.stem}", e)
     table(
-        "(c) PWB-QP (build + solve) vs PWB-NL (SLSQP from the QP optimum) [ms]",
+        "(c) PWB-QP (build + solve) vs PWB-NL (SLSQP) on the pipeline's problem [ms]; NL started "
+        "at the QP optimum (its least possible cost) and at the QP's own guess (the same start)",
         rows,
         [
             "world",
             "n",
             "qp_ms",
-            "nl_ms",
-            "nl/qp",
-            "nl_iter",
-            "nl_accepted",
+            "nl_opt_ms",
+            "nl_opt/qp",
+            "nl_opt_iter",
+            "nl_guess_ms",
+            "nl_guess/qp",
+            "nl_guess_iter",
+            "nl_guess_accepted",
             "smooth_pwb_ms",
             "smooth_pwbnl_ms",
             "pipeline nl/qp",
@@ -893,24 +916,13 @@ def bench_startup(args) -> list[dict]:
 def bench_pwbqp(args) -> list[dict]:
     """The PWB QP as :func:`hybridplan.solve` builds it (graph route, its safe regions, the
     first segment counts): build and screened solve, against full solves of the same QP."""
-    from hybridplan import load_world
-    from hybridplan.decomposition import decompose
-    from hybridplan.routing.graph import graph_route
-    from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
     from hybridplan.smoothing.qp import solve_qp
-    from hybridplan.smoothing.smoother import pwb_corridor
 
     rows = []
     for path in bundled_worlds():
         try:
-            w = load_world(path)
-            dec = decompose(w, "merged", w.clearance)
-            s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
-            cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
-            used, tries, kind = pwb_corridor(w, make_corridor(dec, cells))
-            a = (used, w.start.xy, w.goal.xy, w.lam, tries[0], w.start.yaw, w.goal.yaw)
-            kw = {"heading_min": 1.0 / w.robot.kappa_max}
+            w, a, kw, kind = _pipeline_problem(path)
             tb, ts, tt = [], [], []
             for _ in range(args.qp_repeats):
                 t = time.perf_counter()

@@ -192,6 +192,14 @@ class _Triplets:
 
 
 @functools.lru_cache(maxsize=64)
+def _objective_block(lam: float) -> np.ndarray:
+    """``2 (W + lam WL)`` of one segment on its 6 coordinates ``(P0, P1, P2) x (x, y)``."""
+    W6 = np.kron(2.0 * (_W + lam * _WL), np.eye(2))
+    W6.flags.writeable = False
+    return W6
+
+
+@functools.lru_cache(maxsize=64)
 def _no_rows(n: int) -> sp.csc_matrix:
     """The empty equality matrix ``(0, n)`` (shared: nothing writes to it)."""
     return sp.csc_matrix((0, n))
@@ -272,26 +280,27 @@ def build_pwb(
     i_sl = i_ell + n_cv
 
     # objective: sum_i sum_d p_id' (W + lam WL) p_id, i.e. 1/2 x'Px + q'x with P = 2 T'WT
-    Wl = 2.0 * (_W + lam * _WL)
     c, v = maps.col, maps.val  # (S, 3, 2, 2)
     Tt = _Triplets()
-    rowsT = (6 * np.arange(S)[:, None, None] + 2 * np.arange(3)[None, :, None]) + np.arange(2)
-    Tt.add(np.broadcast_to(rowsT[..., None], c.shape), c, v)
+    Tt.add(np.repeat(np.arange(6 * S), 2), c.reshape(-1), v.reshape(-1))
     T = Tt.matrix((6 * S, n), dense)
     Pt = _Triplets()
+    W6 = _objective_block(float(lam))  # 2 (W + lam WL) on (P0, P1, P2) x (x, y)
     if dense:  # small: two dense products
-        WT = np.einsum("kl,sldn->skdn", Wl, T.reshape(S, 3, 2, n)).reshape(6 * S, n)
+        WT = (W6 @ T.reshape(S, 6, n)).reshape(6 * S, n)
         P0 = T.T @ WT
         q = WT.T @ maps.const.reshape(-1)
     else:  # large: sparse products (T has two entries per row, W is block diagonal)
-        W6 = np.kron(Wl, np.eye(2))  # (P0, P1, P2) x (x, y) of one segment
         WT = (sp.kron(sp.identity(S, format="csr"), W6, format="csr") @ T).tocsc()
         P0 = (T.T @ WT).tocsc()
         q = WT.T @ maps.const.reshape(-1)
     n_aux = int(hs) + int(hg) + 2 * n_cv
     if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
         idx = np.arange(n - n_aux, n)
-        Pt.add(idx, idx, 1e-9)
+        if dense:
+            P0[idx, idx] += 1e-9
+        else:
+            Pt.add(idx, idx, 1e-9)
     if n_cv:
         q[i_sl:] = float(curvature.get("penalty", 1e4))
 
@@ -300,13 +309,13 @@ def build_pwb(
     # inside one cell is the midpoint of two Q's already in that (convex) cell: no rows.
     K = np.array([len(h) for h in corridor.H])
     Hcat = np.concatenate(corridor.H)
-    off = np.r_[0, np.cumsum(K)[:-1]]
+    off = np.cumsum(K) - K
     bin_, bout = np.concatenate(corridor.b_in), np.concatenate(corridor.b_out)
     bmin = np.minimum(bin_, bout)
     cut = np.flatnonzero(seg[1:] != seg[:-1])  # joints between segments i and i+1 of two cells
     # (segment, point, cell) of each block of rows
-    blk_seg = np.r_[np.arange(S), cut, cut + 1]
-    blk_pt = np.r_[np.ones(S, int), np.full(len(cut), 2), np.zeros(len(cut), int)]
+    blk_seg = np.concatenate([np.arange(S), cut, cut + 1])
+    blk_pt = np.repeat(np.array([1, 2, 0]), [S, len(cut), len(cut)])
     blk_cell = seg[blk_seg]
     nb = np.repeat(np.arange(len(blk_seg)), K[blk_cell])  # block of each row
     within = np.arange(len(nb)) - np.repeat(np.cumsum(K[blk_cell]) - K[blk_cell], K[blk_cell])
@@ -327,12 +336,12 @@ def build_pwb(
     hi = [bsrc - shift]
     row = m_reg
 
-    def direct(cols, lower, upper, coef=1.0):  # rows on single variables
+    def direct(cols, lower: float, upper: float):  # rows on single variables
         nonlocal row
-        cols = np.atleast_1d(cols)
-        Ct.add(row + np.arange(len(cols)), cols, coef)
-        lo.append(np.broadcast_to(np.asarray(lower, float), len(cols)))
-        hi.append(np.broadcast_to(np.asarray(upper, float), len(cols)))
+        cols = np.asarray(cols, dtype=int)
+        Ct.add(row + np.arange(len(cols)), cols, np.ones(len(cols)))
+        lo.append(np.full(len(cols), lower, dtype=float))
+        hi.append(np.full(len(cols), upper, dtype=float))
         row += len(cols)
 
     if hs or hg:
@@ -396,7 +405,7 @@ def build_pwb(
             guess[i_ell:i_sl] = curvature["ell0"]
         if screen is not None:
             slack = hi[0] - C[:m_reg] @ guess
-            working = np.r_[np.flatnonzero(slack < screen), np.arange(m_reg, row)]
+            working = np.concatenate([np.flatnonzero(slack < screen), np.arange(m_reg, row)])
     qp = QProblem(
         P=P,
         q=q,
@@ -431,8 +440,8 @@ def _guess_q(corridor: Corridor, seg: np.ndarray, start, goal) -> np.ndarray:
         pts = np.vstack([start, mids, goal])
         a, b = pts[:-1], pts[1:]
     S = len(seg)
-    first = np.r_[0, np.flatnonzero(seg[1:] != seg[:-1]) + 1]
-    run = np.diff(np.r_[first, S])
+    first = np.flatnonzero(np.concatenate([[True], seg[1:] != seg[:-1]]))
+    run = np.diff(np.append(first, S))
     j = np.arange(S) - np.repeat(first, run)
     f = ((j + 0.5) / np.repeat(run, run))[:, None]
     return a[seg] + f * (b[seg] - a[seg])
