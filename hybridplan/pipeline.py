@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -226,8 +227,9 @@ def solve(
         options,
         # with an OMPL route, other cell sequences are tried before more segment counts
         curvature_retries=route == "graph",
+        defer_unlimited=fallback,
     )
-    if fallback and res.ok and res.metrics.get("curvature_limited") is False:
+    if callable(res):
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose): try
         # other cell sequences before giving up, the graph route's (between the lead points)
         # and a Reeds-Shepp route's (OMPL, minimum turning radius), keeping the first that works
@@ -246,6 +248,7 @@ def solve(
             seed,
             verbose,
             (cells, np.asarray(pts)),
+            clock,
         )
     if fallback and track and res.ok:  # drive only the path that is returned
         drive(world, res, clock)
@@ -269,12 +272,15 @@ def _curvature_fallbacks(
     seed,
     verbose,
     first,
+    clock: Clock,
 ):
     """Other cell sequences for the curvature restriction; returns the first admissible result
     (with ``route_fallback`` saying which), else ``res`` with the alternatives recorded.
 
     Order: the graph route's cells, a Reeds-Shepp route's, then (OMPL route) the first route's
-    cells again with more segment counts; ``first`` is that route's ``(cells, points)``."""
+    cells again with more segment counts; ``first`` is that route's ``(cells, points)``.
+    ``res`` is the first route's path still to be checked (a callable giving its result): it
+    is checked only when no alternative works. Their times add to ``clock``'s stages."""
     from .routing.cells import route_to_cells
     from .routing.graph import graph_route
     from .routing.ompl_route import plan_route
@@ -287,6 +293,7 @@ def _curvature_fallbacks(
     if route != "graph":
         candidates.append("more segments")
     for alt_route in candidates:
+        t = time.perf_counter()
         try:
             if alt_route == "more segments":
                 cells, pts = first
@@ -308,9 +315,11 @@ def _curvature_fallbacks(
             if alt_route != "more segments":
                 cells = route_to_cells(dec, pts)
         except (RoutingError, DecompositionError):
+            clock.lap("route", t)
             tried.append(f"{alt_route}: no route")
             continue
-        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, Clock(), {}, options)
+        clock.lap("route", t)
+        alt = _from_cells(world, dec, cells, pts, method, lam, True, False, clock, {}, options)
         if alt.ok and alt.metrics.get("curvature_limited"):
             alt.metrics["route_fallback"] = (
                 f"{alt_route}: the {route} route's cells with the first segment counts admit "
@@ -318,6 +327,7 @@ def _curvature_fallbacks(
             )
             return alt
         tried.append(f"{alt_route}: no admissible path either")
+    res = res()
     res.metrics["curvature_alternatives"] = tried
     return res
 
@@ -358,7 +368,11 @@ def _from_cells(
     metrics,
     options,
     curvature_retries: bool = True,
-) -> Result:
+    defer_unlimited: bool = False,
+):
+    """Smooth in ``cells`` and check the path (:func:`~hybridplan.evaluate.finish`). With
+    ``defer_unlimited``, a path the curvature restriction could not bound is returned
+    unchecked, as a callable giving its result (the caller tries other cells first)."""
     from .smoothing.smoother import smooth_in_cells
 
     t = time.perf_counter()
@@ -389,6 +403,10 @@ def _from_cells(
             cells=cells,
             cell_polygons=polys,
             route=pts,
+        )
+    if defer_unlimited and metrics.get("curvature_limited") is False:
+        return functools.partial(
+            finish, world, method, curve, dec, cells, pts, clock, metrics, track, options
         )
     return finish(world, method, curve, dec, cells, pts, clock, metrics, track, options)
 
