@@ -588,11 +588,18 @@ def _load_qp(path: Path):
     return QProblem(P=M["P"], q=z["q"], A=M["A"], b=z["b"], C=M["C"], l=z["l"], u=z["u"])
 
 
+def _worker_repeats(qp) -> int:
+    """Solves per scaling worker: the median of 3 after a first (warm-up) one below 10 000
+    variables, a single solve above (a first call pays for lazy imports and caches)."""
+    return 4 if qp.n < 10_000 else 1
+
+
 def worker(npz: str, solver: str, eps: float) -> None:
     """Subprocess entry: solve one saved QP, print one JSON line."""
     qp = _load_qp(Path(npz))
     import scipy.optimize  # noqa: F401  - imports outside the timed region
 
+    import hybridplan.smoothing.banded  # noqa: F401
     import hybridplan.smoothing.qp  # noqa: F401
 
     for mod in ("proxsuite", "clarabel", "osqp"):
@@ -618,11 +625,15 @@ def worker(npz: str, solver: str, eps: float) -> None:
     if solver == "lib-auto":
         from hybridplan.smoothing.qp import solve_qp
 
-        sol = solve_qp(qp)
+        times = []
+        for _ in range(_worker_repeats(qp)):
+            t = time.perf_counter()
+            sol = solve_qp(qp)
+            times.append(time.perf_counter() - t)
         print(
             json.dumps(
                 {
-                    "time": time.perf_counter() - t,
+                    "time": _median(times[1:] or times),
                     "status": f"{sol.status}/{sol.solver}",
                     "ok": bool(sol.found),
                     "iterations": sol.iterations,
@@ -631,7 +642,9 @@ def worker(npz: str, solver: str, eps: float) -> None:
             )
         )
         return
-    r = solve_with(solver, qp, eps)
+    runs = [solve_with(solver, qp, eps) for _ in range(_worker_repeats(qp))]
+    r = runs[-1]
+    r["time"] = _median([x["time"] for x in runs[1:] or runs])
     res, _ = _quality(qp, r["x"], 0.0)
     print(
         json.dumps(
