@@ -39,7 +39,8 @@ def test_narrow_passage_pwb_driven_closer_than_pwl():
 
 
 def _curvature_subproblems(path):
-    """The first curvature sub-QP of a bundled world as a cone and as an 8-gon."""
+    """The first curvature sub-QP of a bundled world as a cone and as an 8-gon, and how to
+    build it: ``(world, cone, polygon, build_args, build_kwargs)``."""
     from hybridplan.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
@@ -59,14 +60,14 @@ def _curvature_subproblems(path):
     spec = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
     cone = build_pwb(*args, heading_min=hmin, curvature=spec)
     poly = build_pwb(*args, heading_min=hmin, curvature=spec | {"sides": 8})
-    return w, cone, poly
+    return w, cone, poly, args, {"heading_min": hmin, "curvature": spec}
 
 
 @pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
 def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     from hybridplan.smoothing.qp import solve_qp
 
-    w, cone, poly = _curvature_subproblems(path)
+    w, cone, poly, _, _ = _curvature_subproblems(path)
     assert cone.qp.n_cones == cone.n_segments and poly.qp.n_cones == 0
     sc, sp_ = solve_qp(cone.qp), solve_qp(poly.qp)
     assert sc.found and sp_.found and sc.solver == "clarabel"
@@ -90,3 +91,21 @@ def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     x_bad = sc.x.copy()
     x_bad[cone.qp.n - S :] = -10.0  # slacks far below what the cones need
     assert cone.qp.residuals(x_bad)[1] > 1.0
+
+
+@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+def test_screened_curvature_program_is_the_full_optimum(path):
+    from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+    from hybridplan.smoothing.qp import solve_qp
+
+    _, cone, _, args, kw = _curvature_subproblems(path)
+    # the same program with its working set started at the points of its own optimum
+    P = cone.control_points(solve_qp(cone.qp).x)
+    sub = build_pwb(*args, **kw, guess_points=P)
+    sol, curve = solve_pwb(sub, backend="clarabel")
+    full = solve_qp(sub.qp, backend="clarabel")  # every row from the start
+    assert sol.found and full.found and sol.solver == "clarabel-screened"
+    assert sol.info["working_rows"] < sub.qp.n_in
+    f, f_ref = sub.qp.objective(sol.x), sub.qp.objective(full.x)
+    assert abs(f - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+    assert max(sub.qp.residuals(sol.x)) <= 1e-7

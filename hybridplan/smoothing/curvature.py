@@ -109,6 +109,7 @@ def limit_curvature(
             goal_yaw,
             curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": penalty * scale},
             heading_min=heading_min,
+            guess_points=P,  # the working set starts at the rows near the last iterate
         )
         sol, curve = solve_pwb(prob, **({"backend": "clarabel"} | solve_kw))
         if curve is None:
