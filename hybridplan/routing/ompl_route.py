@@ -256,11 +256,11 @@ def _solve(
     simplify_time = 0.0
     if simplify:
         t0 = time.perf_counter()
-        # vertex reduction only: the route selects cells, and the regions straighten it
-        # again with their own clearance; OMPL's full simplification (shortcuts, B-spline
-        # smoothing, to convergence) took 13 to 28 ms per bundled world and left the
-        # smoothed paths unchanged (measured). Seeded, hence deterministic.
-        og.PathSimplifier(si).reduceVertices(ss.getSolutionPath())
+        # no time limit: simplify to convergence, deterministic. (Vertex reduction alone was
+        # 5 to 19 ms faster per bundled world and left the PWB paths unchanged, but the PWL
+        # baseline, which keeps to the route's cells, came out longer: office 21.41 m instead
+        # of 18.17 m, narrow_passage 20.18 m instead of 19.56 m; so the full simplification.)
+        ss.simplifySolution()
         simplify_time = time.perf_counter() - t0
     path = ss.getSolutionPath()
     if space == "se2":
@@ -308,7 +308,7 @@ def plan_route(
         SE(2) with straight motions, or Reeds-Shepp / Dubins curves of turning radius
         ``robot.wheelbase / tan(robot.max_steering)`` [m].
     simplify : bool
-        Apply OMPL's vertex reduction (``PathSimplifier.reduceVertices``) to the route.
+        Apply OMPL's path simplification (shortcutting and smoothing, run to convergence).
     verbose : bool
         Let OMPL log at Info level (default: warnings and errors only).
 
