@@ -29,17 +29,18 @@ __all__ = [
     "PROXSUITE_MAX_VARIABLES",
 ]
 
-#: Up to this many variables the dense ProxSuite backend is used. Measured on the PWB QPs of the
-#: bundled worlds (48 to 72 variables, 195 to 334 rows, 2 cores, one thread): sparse 1.4 to
-#: 3.0 ms against dense 1.9 to 4.0 ms, so "auto" always picks sparse; "dense" stays available.
+#: Up to this many variables a *full* solve uses the dense ProxSuite backend. Measured on the
+#: PWB QPs of the bundled worlds with all their rows (48 to 72 variables, 195 to 334 rows, 2
+#: cores, one thread): sparse 1.4 to 3.0 ms against dense 1.9 to 4.0 ms, so "auto" picks sparse
+#: for full solves; the screened solve (a few dozen rows, see :func:`_screened`) is dense.
 DENSE_MAX_VARIABLES = 0
 
 #: Above this many variables "auto" solves with Clarabel first. Measured on the cell-corridor
 #: PWB QPs (scripts/bench.py): at 410 variables ProxSuite sparse took 531 ms against Clarabel's
 #: 6.4 ms, at 4130 variables 7.1 s against 71 ms, and at 41 000 ProxSuite did not finish in
 #: 120 s (Clarabel 0.84 s); on large feasible problems ProxSuite also answered
-#: PRIMAL_INFEASIBLE. Below it (the region corridors: 38 to 72 variables) ProxSuite sparse
-#: solves in 1.4 to 2.9 ms.
+#: PRIMAL_INFEASIBLE. Below it (the region corridors: 38 to 72 variables) the screened
+#: ProxSuite solve takes 0.4 to 0.9 ms.
 PROXSUITE_MAX_VARIABLES = 200
 
 #: From this many variables "auto" solves with the banded interior-point method of
