@@ -227,7 +227,9 @@ def _screened(
         qp.settings.eps_rel = 0.0
         qp.settings.max_iter = 4_000
         qp.settings.verbose = False
-        qp.settings.default_mu_in = 1e-2  # measured: 10 to 40 % fewer iterations than 1e-1
+        # measured on the bundled worlds: 1e-2 took 10 to 40 % fewer iterations than the default
+        # 1e-1, and 1e-3 another 12 % fewer (90 against 103 in all)
+        qp.settings.default_mu_in = 1e-3
         if x is not None:
             qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
         k = len(W) > 0
