@@ -256,8 +256,9 @@ def build_pwb(
         Dense NumPy matrices (default up to :data:`DENSE_BUILD_MAX_VARIABLES` variables) or
         sparse CSC ones.
     screen : float, optional
-        Distance [m] from the guess within which a safe-region row starts in the working set
-        (None: no working set, every row from the start). The optimum does not depend on it.
+        Distance [m] from the guess within which a safe-region row of a middle point starts
+        in the working set (twice that for a joint's rows; None: no working set, every row
+        from the start). The optimum does not depend on it.
     guess_points : numpy.ndarray, optional
         ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
         QPs) instead of the corridor's guide.
@@ -405,7 +406,11 @@ def build_pwb(
             guess[i_ell:i_sl] = curvature["ell0"]
         if screen is not None:
             slack = hi[0] - C[:m_reg] @ guess
-            working = np.concatenate([np.flatnonzero(slack < screen), np.arange(m_reg, row)])
+            # joints sit where the route bends, and the optimum cuts those corners most: their
+            # rows start in the set from twice as far (measured on the bundled worlds: one
+            # round instead of two on three of them, 8 % less time in all)
+            near = slack < np.where(kind == 1, screen, 2.0 * screen)
+            working = np.concatenate([np.flatnonzero(near), np.arange(m_reg, row)])
     qp = QProblem(
         P=P,
         q=q,
