@@ -932,50 +932,63 @@ def bench_pwbqp(args) -> list[dict]:
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
     from hybridplan.smoothing.qp import solve_qp
 
-    rows = []
+    cases = []
     for path in bundled_worlds():
         try:
             w, a, kw, kind = _pipeline_problem(path)
-            tb, ts, tt = [], [], []
-            for _ in range(args.qp_repeats):
-                t = time.perf_counter()
-                prob = build_pwb(*a, **kw)
-                t1 = time.perf_counter()
-                sol, _ = solve_pwb(prob)
-                t2 = time.perf_counter()
-                tb.append(t1 - t)
-                ts.append(t2 - t1)
-                tt.append(t2 - t)
-            qp = prob.qp
-            row = {
-                "world": path.stem,
-                "corridor": kind,
-                "n": qp.n,
-                "n_in": qp.n_in,
-                "working": sol.info.get("working_rows"),
-                "rounds": sol.info.get("rounds"),
-                "solver": sol.solver,
-                "build_ms": 1e3 * _median(tb),
-                "solve_ms": 1e3 * _median(ts),
-                "build+solve_ms": 1e3 * _median(tt),
-            }
-            f_ref = qp.objective(sol.x)
-            tf = []
-            for _ in range(args.qp_repeats):
-                t = time.perf_counter()
-                full = solve_qp(qp)
-                tf.append(time.perf_counter() - t)
-            row["lib_full_ms"] = 1e3 * _median(tf)
-            row["lib_full_solver"] = full.solver
-            for name in SOLVERS:
-                runs = [solve_with(name, qp, args.eps) for _ in range(args.qp_repeats)]
-                row[f"{name}_ms"] = 1e3 * _median([r["time"] for r in runs])
-                row[f"{name}_df"] = _quality(qp, runs[-1]["x"], f_ref)[1]
-                row[f"{name}/screened"] = row[f"{name}_ms"] / row["solve_ms"]
-            row["lib_full/screened"] = row["lib_full_ms"] / row["solve_ms"]
-            rows.append(row)
+            prob = build_pwb(*a, **kw)
+            sol, _ = solve_pwb(prob)
+            cases.append({"path": path, "a": a, "kw": kw, "kind": kind, "qp": prob.qp, "sol": sol})
         except Exception as e:  # noqa: BLE001
             _fail(f"pwbqp on {path.stem}", e)
+    # repeats round-robin over the worlds and solvers, so that a slow spell of the machine
+    # spreads over all of them instead of one world's figures
+    keys = ["build", "solve", "total", "lib_full", *SOLVERS]
+    times = [{k: [] for k in keys} for _ in cases]
+    for _ in range(args.qp_repeats):
+        for c, tm in zip(cases, times, strict=True):
+            try:
+                t = time.perf_counter()
+                prob = build_pwb(*c["a"], **c["kw"])
+                t1 = time.perf_counter()
+                solve_pwb(prob)
+                t2 = time.perf_counter()
+                tm["build"].append(t1 - t)
+                tm["solve"].append(t2 - t1)
+                tm["total"].append(t2 - t)
+                t = time.perf_counter()
+                c["full"] = solve_qp(c["qp"])
+                tm["lib_full"].append(time.perf_counter() - t)
+                for name in SOLVERS:
+                    r = solve_with(name, c["qp"], args.eps)
+                    tm[name].append(r["time"])
+                    c[f"{name}_x"] = r["x"]
+            except Exception as e:  # noqa: BLE001
+                _fail(f"pwbqp on {c['path'].stem}", e)
+    rows = []
+    for c, tm in zip(cases, times, strict=True):
+        qp, sol = c["qp"], c["sol"]
+        row = {
+            "world": c["path"].stem,
+            "corridor": c["kind"],
+            "n": qp.n,
+            "n_in": qp.n_in,
+            "working": sol.info.get("working_rows"),
+            "rounds": sol.info.get("rounds"),
+            "solver": sol.solver,
+            "build_ms": 1e3 * _median(tm["build"]),
+            "solve_ms": 1e3 * _median(tm["solve"]),
+            "build+solve_ms": 1e3 * _median(tm["total"]),
+            "lib_full_ms": 1e3 * _median(tm["lib_full"]),
+            "lib_full_solver": c["full"].solver if "full" in c else None,
+        }
+        f_ref = qp.objective(sol.x)
+        for name in SOLVERS:
+            row[f"{name}_ms"] = 1e3 * _median(tm[name])
+            row[f"{name}_df"] = _quality(qp, c.get(f"{name}_x"), f_ref)[1]
+            row[f"{name}/screened"] = row[f"{name}_ms"] / row["solve_ms"]
+        row["lib_full/screened"] = row["lib_full_ms"] / row["solve_ms"]
+        rows.append(row)
     table(
         f"(a) the pipeline's PWB QP: build + screened ProxSuite solve vs full solves [ms], "
         f"median of {args.qp_repeats} (eps_abs {args.eps:g} for the direct calls)",
