@@ -97,3 +97,35 @@ def test_screen_none_has_no_working_set():
     assert prob.working is None and prob.guess is None
     sol, _ = solve_pwb(prob)
     assert sol.found and sol.solver != "proxsuite-screened"
+
+
+def _tiny(rows, lo, hi):
+    from hybridplan.smoothing.qp import QProblem
+
+    C = np.asarray(rows, dtype=float)
+    return QProblem(
+        P=np.eye(2),
+        q=np.array([-1.0, 0.0]),
+        A=sp.csc_matrix((0, 2)),
+        b=np.zeros(0),
+        C=C,
+        l=np.asarray(lo, float),
+        u=np.asarray(hi, float),
+    )
+
+
+@pytest.mark.parametrize("start", [[0, 1], [0], []], ids=["both", "one", "none"])
+def test_screened_infeasible_subset_is_reported_infeasible(start):
+    # x0 <= -1 and x0 >= 1: no point; the working set holds both, one or neither row at first
+    qp = _tiny([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]], [-np.inf, 1.0, -5.0], [-1.0, np.inf, 5.0])
+    sol = solve_qp(qp, working=np.array(start, dtype=int))
+    assert not sol.found and sol.status == "infeasible" and sol.solver == "highs-lp"
+
+
+def test_screened_adds_the_violated_rows():
+    # the unconstrained optimum x = (1, 0) violates x0 <= 0.5 only: one more round adds it
+    qp = _tiny([[1.0, 0.0], [0.0, 1.0]], [-np.inf, -np.inf], [0.5, 3.0])
+    sol = solve_qp(qp, working=np.zeros(0, dtype=int))
+    assert sol.found and sol.solver == "proxsuite-screened"
+    assert sol.info["rounds"] == 2 and sol.info["working_rows"] == 1
+    assert np.allclose(sol.x, [0.5, 0.0], atol=1e-8)
