@@ -129,3 +129,24 @@ def test_screened_adds_the_violated_rows():
     assert sol.found and sol.solver == "proxsuite-screened"
     assert sol.info["rounds"] == 2 and sol.info["working_rows"] == 1
     assert np.allclose(sol.x, [0.5, 0.0], atol=1e-8)
+
+
+def test_screened_clarabel_with_cones():
+    from hybridplan.smoothing.qp import QProblem
+
+    # min |x - (3, 0)|^2 / 2 with |x| <= 1 (a cone: t = 1, v = x) and x0 <= 0.8
+    K = sp.csr_matrix(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    k = np.array([1.0, 0.0, 0.0])
+    base = dict(P=np.eye(2), q=np.array([-3.0, 0.0]), A=sp.csc_matrix((0, 2)), b=np.zeros(0))
+    lo, hi = np.array([-np.inf]), np.array([0.8])
+    qp = QProblem(**base, C=np.array([[1.0, 0.0]]), l=lo, u=hi, K=K, k=k)
+    sol = solve_qp(qp, backend="clarabel", working=np.zeros(0, dtype=int))
+    assert sol.found and sol.solver == "clarabel-screened" and sol.info["rounds"] == 2
+    assert np.allclose(sol.x, [0.8, 0.0], atol=1e-6)
+    # x0 >= 2 instead: outside the unit disc, so no point at all; the linear rows alone have
+    # points, so no LP can prove it: the answer is "failed", never a path
+    bad = QProblem(
+        **base, C=np.array([[1.0, 0.0]]), l=np.array([2.0]), u=np.array([np.inf]), K=K, k=k
+    )
+    out = solve_qp(bad, backend="clarabel", working=np.zeros(0, dtype=int))
+    assert not out.found and out.x is None and out.status == "failed"
