@@ -96,9 +96,11 @@ def graph_route(
         w += [d, d]
     if not rows:
         raise RoutingError("the cell graph has no edges")
-    G = sp.csr_matrix(
-        (np.concatenate(w), (np.concatenate(rows), np.concatenate(cols))), shape=(len(P), len(P))
-    )
+    # two portal points of one shared edge lie in both of its cells: keep their edge once
+    # (a sparse matrix would add the duplicates up and count that distance twice)
+    r_, c_, w_ = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+    _, first = np.unique(r_ * len(P) + c_, return_index=True)
+    G = sp.csr_matrix((w_[first], (r_[first], c_[first])), shape=(len(P), len(P)))
     dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         raise RoutingError(f"cells {start_cell} (start) and {goal_cell} (goal) are not connected")
