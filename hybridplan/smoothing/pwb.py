@@ -276,6 +276,10 @@ def build_pwb(
     n = n_free + int(hs) + int(hg) + 2 * n_cv
     if dense is None:  # dense for ProxSuite's dense backend (plain problems); Clarabel: sparse
         dense = curvature is None and n <= DENSE_BUILD_MAX_VARIABLES
+    out_dense = dense
+    # small problems are computed with dense arrays whatever their output: scipy.sparse's
+    # per-call overhead made the sparse assembly of a curvature program 1.9 ms against 1.0 ms
+    dense = n <= 2 * DENSE_BUILD_MAX_VARIABLES
     maps = _Maps(S, start, goal, hs, hg, start_yaw, goal_yaw)
     i_ell = n_free + int(hs) + int(hg)
     i_sl = i_ell + n_cv
@@ -383,17 +387,16 @@ def build_pwb(
             Av[0::2, :, 0] = Av[1::2, :, 1] = bma
             Vt = _Triplets()
             kv = _point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
-            t_rows = sp.csr_matrix(
-                (
-                    np.r_[4.0 * kap * ell0, np.ones(S)],
-                    (np.r_[iS, iS], np.r_[i_ell + iS, i_sl + iS]),
-                ),
-                shape=(S, n),
-            )
-            order = np.empty(3 * S, dtype=int)  # (t_i, v_i) per segment
-            order[0::3], order[1::3], order[2::3] = iS, S + 2 * iS, S + 2 * iS + 1
-            cone_K = sp.vstack([t_rows, Vt.matrix((2 * S, n), False)]).tocsr()[order]
-            cone_k = np.r_[-2.0 * kap * ell0**2, kv][order]
+            # cone i is rows (3 i, 3 i + 1, 3 i + 2) = (t_i, v_i): t_i = 4 kappa l0 l + s - ...
+            Kt = _Triplets()
+            vr = np.concatenate(Vt.r)
+            Kt.add(3 * (vr // 2) + 1 + vr % 2, np.concatenate(Vt.c), np.concatenate(Vt.v))
+            Kt.add(3 * iS, i_ell + iS, 4.0 * kap * ell0)
+            Kt.add(3 * iS, i_sl + iS, np.ones(S))
+            cone_K = Kt.matrix((3 * S, n), False).tocsr()
+            cone_k = np.empty(3 * S)
+            cone_k[0::3] = -2.0 * kap * ell0**2
+            cone_k[1::3], cone_k[2::3] = kv[0::2], kv[1::2]
         direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
 
     P = P0 + Pt.matrix((n, n), dense)
@@ -411,6 +414,8 @@ def build_pwb(
             # round instead of two on three of them, 8 % less time in all)
             near = slack < np.where(kind == 1, screen, 2.0 * screen)
             working = np.concatenate([np.flatnonzero(near), np.arange(m_reg, row)])
+    if dense and not out_dense:
+        P, C = sp.csc_matrix(P), sp.csc_matrix(C)
     qp = QProblem(
         P=P,
         q=q,
