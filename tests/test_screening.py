@@ -150,3 +150,34 @@ def test_screened_clarabel_with_cones():
     )
     out = solve_qp(bad, backend="clarabel", working=np.zeros(0, dtype=int))
     assert not out.found and out.x is None and out.status == "failed"
+
+
+def test_sparse_assembly_matches_the_dense_one(monkeypatch):
+    """Above 400 variables the matrices are assembled sparse; with the threshold raised the
+    same problem is assembled dense: both give the same numbers (plain and curvature)."""
+    import hybridplan.smoothing.pwb as pwb
+    from hybridplan import world_from_dict
+    from hybridplan.smoothing.curvature import chord_terms
+    from hybridplan.worldgen import corridor_world
+
+    w = world_from_dict(corridor_world(70))
+    dec = decompose(w, "merged", w.clearance)
+    s, g = dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    cells, _ = graph_route(dec, w.start.xy, w.goal.xy, s, g)
+    args = (make_corridor(dec, cells), w.start.xy, w.goal.xy, w.lam, 2, w.start.yaw, w.goal.yaw)
+    plain = build_pwb(*args)
+    assert plain.qp.n > 400 and sp.issparse(plain.qp.P) and sp.issparse(plain.T)
+    D, ell0 = chord_terms(plain.control_points(plain.guess), w.robot.kappa_max)
+    spec = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
+    curv = build_pwb(*args, curvature=spec)
+    monkeypatch.setattr(pwb, "DENSE_BUILD_MAX_VARIABLES", 10_000)
+    plain_d, curv_d = build_pwb(*args, dense=False), build_pwb(*args, curvature=spec)
+    assert isinstance(plain_d.T, np.ndarray)  # computed dense this time
+    for a, b in ((plain, plain_d), (curv, curv_d)):
+        for x, y in ((a.qp.P, b.qp.P), (a.qp.C, b.qp.C), (a.T, b.T)):
+            assert np.allclose(_dense(x), _dense(y), rtol=1e-13, atol=1e-11)
+        for x, y in ((a.qp.q, b.qp.q), (a.qp.l, b.qp.l), (a.qp.u, b.qp.u), (a.guess, b.guess)):
+            assert np.allclose(x, y, rtol=1e-13, atol=1e-11)
+    assert np.allclose(curv.qp.K.toarray(), curv_d.qp.K.toarray()) and np.allclose(
+        curv.qp.k, curv_d.qp.k
+    )
