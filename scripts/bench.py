@@ -318,39 +318,51 @@ def world_problem(path: Path, eps_lp: float = 1e-9):
 def bench_stages(args) -> list[dict]:
     from hybridplan import load_world, solve
 
-    rows = []
+    cases = []
     for path in bundled_worlds():
         for route in ("graph", "ompl"):
             try:
                 w = load_world(path)
                 solve(w, route=route, track=True)  # warm-up: lazy imports, caches
-                runs, wall = [], []
-                for _ in range(args.repeats):
-                    t = time.perf_counter()
-                    res = solve(w, route=route, track=True, seed=0)
-                    wall.append(time.perf_counter() - t)
-                    runs.append(res)
-                row = {
-                    "world": path.stem,
-                    "via": route,
-                    "status": res.status,
-                    "cells": len(res.cells),
-                    "n_var": res.metrics.get("n_variables"),
-                    "solver": res.metrics.get("qp_solver"),
-                }
-                keys = list(STAGES) + sorted(
-                    {k for r in runs for k in r.metrics.get("timings", {})} - set(STAGES)
-                )
-                for k in keys:
-                    row[k] = 1e3 * _median([r.metrics.get("timings", {}).get(k) for r in runs])
-                for k in ("qp_build_time", "qp_solve_time", "curvature_time"):
-                    if any(k in r.metrics for r in runs):
-                        vals = [r.metrics.get(k) for r in runs]
-                        row[k.replace("_time", "")] = 1e3 * _median(vals)
-                row["wall"] = 1e3 * _median(wall)
-                rows.append(row)
+                cases.append({"path": path, "route": route, "world": w, "runs": [], "wall": []})
             except Exception as e:  # noqa: BLE001
                 _fail(f"stages {path.stem} route={route}", e)
+    # repeats round-robin over the worlds and routes: a slow spell of the machine spreads
+    # over all of them instead of one world's figures
+    for _ in range(args.repeats):
+        for c in cases:
+            try:
+                t = time.perf_counter()
+                res = solve(c["world"], route=c["route"], track=True, seed=0)
+                c["wall"].append(time.perf_counter() - t)
+                c["runs"].append(res)
+            except Exception as e:  # noqa: BLE001
+                _fail(f"stages {c['path'].stem} route={c['route']}", e)
+    rows = []
+    for c in cases:
+        runs = c["runs"]
+        if not runs:
+            continue
+        res = runs[-1]
+        row = {
+            "world": c["path"].stem,
+            "via": c["route"],
+            "status": res.status,
+            "cells": len(res.cells),
+            "n_var": res.metrics.get("n_variables"),
+            "solver": res.metrics.get("qp_solver"),
+        }
+        keys = list(STAGES) + sorted(
+            {k for r in runs for k in r.metrics.get("timings", {})} - set(STAGES)
+        )
+        for k in keys:
+            row[k] = 1e3 * _median([r.metrics.get("timings", {}).get(k) for r in runs])
+        for k in ("qp_build_time", "qp_solve_time", "curvature_time"):
+            if any(k in r.metrics for r in runs):
+                vals = [r.metrics.get(k) for r in runs]
+                row[k.replace("_time", "")] = 1e3 * _median(vals)
+        row["wall"] = 1e3 * _median(c["wall"])
+        rows.append(row)
     cols = (
         ["world", "via", "status", "cells", "n_var"]
         + [
