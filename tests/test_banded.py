@@ -9,11 +9,12 @@ import scipy.sparse as sp
 from hybridplan import world_from_dict
 from hybridplan.decomposition import decompose
 from hybridplan.routing.graph import graph_route
+from hybridplan.smoothing.backends import clarabel_solve
 from hybridplan.smoothing.banded import _band_map, _one_sided, solve_banded
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.curvature import chord_terms
 from hybridplan.smoothing.pwb import build_pwb
-from hybridplan.smoothing.qp import QProblem, _clarabel
+from hybridplan.smoothing.qp import QProblem
 from hybridplan.worldgen import corridor_world
 
 TOL = 1e-9
@@ -73,7 +74,7 @@ def _random_qp(
 def _assert_matches_clarabel(qp: QProblem, x_tol: float | None):
     ok, x, it, status = _solve(qp)
     assert ok and status == "solved", status
-    okc, xc, _, stc = _clarabel(qp)
+    okc, xc, _, stc = clarabel_solve(qp)
     assert okc, stc
     fc = qp.objective(xc)
     assert abs(qp.objective(x) - fc) <= 1e-7 * max(1.0, abs(fc))
@@ -190,7 +191,7 @@ def test_infeasible_pwb_problem_is_not_solved(corridor):
     """One segment per cell cannot follow both headings here (Clarabel: PrimalInfeasible)."""
     w, cor = corridor
     qp = _pwb(w, cor, 1).qp
-    assert not _clarabel(qp)[0]
+    assert not clarabel_solve(qp)[0]
     ok, x, _, status = _solve(qp)
     assert not ok and x is None and status != "solved"
 
