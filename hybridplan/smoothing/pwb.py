@@ -12,9 +12,9 @@ With a start (goal) yaw, ``Q_0 = start + s_a u`` (``Q_{S-1} = goal - s_b w``) wi
 
 Constraints are the paper's: ``H P0, H P1 <= b_safe_in`` and ``H P1, H P2 <= b_safe_out`` of
 each segment's cell. Objective (the paper's):
-``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``. Everything is assembled as sparse
-products of small maps (no Python loop per constraint row): ``p = T x + t0`` gives all
-control points.
+``sum ||P1 - P0||^2 + ||P2 - P1||^2 + lam ||P2 - P0||^2``. Everything is assembled from
+arrays (no Python loop per segment or row; the blocks are in :mod:`.assembly`):
+``p = T x + t0`` gives all control points.
 
 Optional, for the curvature-limited variant (:mod:`.curvature`): per segment a direction
 ``d`` and a length variable ``l`` with ``d . a >= l``, ``d . b >= l`` (legs ``a = P1 - P0``,
@@ -26,7 +26,6 @@ derivative is ``2 (b - a)``, the curvature is at most ``|b - a| / (2 l^2) <= kap
 
 from __future__ import annotations
 
-import functools
 import time
 from dataclasses import dataclass
 
@@ -34,14 +33,19 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..curves import BezierCurve
+from .assembly import (
+    PointMaps,
+    Triplets,
+    guess_middle_points,
+    guess_vector,
+    no_rows,
+    objective_block,
+    point_rows,
+)
 from .corridor import Corridor
 from .qp import QProblem, QSolution, solve_qp
 
 __all__ = ["PWBProblem", "build_pwb", "solve_pwb", "segment_cells", "paper_counts"]
-
-#: The paper's objective per segment and coordinate, as a quadratic form over (P0, P1, P2).
-_W = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
-_WL = np.array([[1.0, 0.0, -1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 1.0]])
 
 
 def segment_cells(corridor: Corridor, per_cell: int | np.ndarray) -> np.ndarray:
@@ -113,110 +117,6 @@ class PWBProblem:
 DENSE_BUILD_MAX_VARIABLES = 200
 
 
-def _unit(yaw: float) -> np.ndarray:
-    return np.array([np.cos(yaw), np.sin(yaw)])
-
-
-@functools.lru_cache(maxsize=64)
-def _point_terms(S: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(S, 3, 2)`` indices of the two Q's of each control point and their weights (cached
-    per S; read-only)."""
-    i = np.arange(S)
-    qj = np.empty((S, 3, 2), dtype=int)
-    qj[:, 0, 0], qj[:, 0, 1] = np.maximum(i - 1, 0), i
-    qj[:, 1] = i[:, None]
-    qj[:, 2, 0], qj[:, 2, 1] = i, np.minimum(i + 1, S - 1)
-    w = np.empty((S, 3, 2))
-    w[:, 0], w[:, 1], w[:, 2] = 0.5, (1.0, 0.0), 0.5
-    w[0, 0] = w[S - 1, 2] = 0.0  # the fixed end points
-    qj.flags.writeable = w.flags.writeable = False
-    return qj, w
-
-
-class _Maps:
-    """Every control point as an affine map of ``x``, in arrays (no Python loop per segment).
-
-    Coordinate ``d`` of point ``k`` (P0, P1, P2) of segment ``i`` is
-    ``sum_t val[i, k, d, t] * x[col[i, k, d, t]] + const[i, k, d]`` with two terms ``t``:
-    ``P1 = Q_i``, ``P0 = (Q_{i-1} + Q_i) / 2``, ``P2 = (Q_i + Q_{i+1}) / 2`` (the end points are
-    constants), and each ``Q_j`` is a pair of free variables or a pose plus a heading length
-    times the pose's direction.
-    """
-
-    def __init__(self, S: int, start, goal, hs: bool, hg: bool, start_yaw, goal_yaw):
-        free = np.ones(S, dtype=bool)
-        free[0] &= not hs
-        free[S - 1] &= not hg
-        n_free = 2 * int(free.sum())
-        self.i_sa, self.i_sb = n_free, n_free + int(hs)
-        qc = np.zeros((S, 2), dtype=int)  # column, weight and constant of each Q coordinate
-        qw = np.ones((S, 2))
-        qk = np.zeros((S, 2))
-        qc[free] = 2 * np.arange(free.sum())[:, None] + np.arange(2)
-        if hs:
-            qc[0], qw[0], qk[0] = self.i_sa, _unit(start_yaw), start
-        if hg:
-            qc[S - 1], qw[S - 1], qk[S - 1] = self.i_sb, -_unit(goal_yaw), goal
-        qj, w = _point_terms(S)
-        self.col = qc[qj].transpose(0, 1, 3, 2)  # (S, 3, 2 coordinates, 2 terms)
-        self.val = (w[:, :, :, None] * qw[qj]).transpose(0, 1, 3, 2)
-        self.const = np.einsum("ikt,iktd->ikd", w, qk[qj])
-        self.const[0, 0] += start
-        self.const[S - 1, 2] += goal
-
-
-class _Triplets:
-    """COO triplets of one matrix, turned into a dense array or a CSC matrix at the end."""
-
-    def __init__(self):
-        self.r: list[np.ndarray] = []
-        self.c: list[np.ndarray] = []
-        self.v: list[np.ndarray] = []
-
-    def add(self, r, c, v) -> None:
-        r, c, v = np.asarray(r), np.asarray(c), np.asarray(v, float)
-        if not (r.shape == c.shape == v.shape):
-            r, c, v = np.broadcast_arrays(r, c, v)
-        self.r.append(r.ravel())
-        self.c.append(c.ravel())
-        self.v.append(v.ravel())
-
-    def matrix(self, shape: tuple[int, int], dense: bool):
-        if not self.r:
-            return np.zeros(shape) if dense else sp.csc_matrix(shape)
-        r, c, v = np.concatenate(self.r), np.concatenate(self.c), np.concatenate(self.v)
-        if dense:
-            flat = np.bincount(r * shape[1] + c, weights=v, minlength=shape[0] * shape[1])
-            return flat.reshape(shape)
-        return sp.csc_matrix((v, (r, c)), shape=shape)
-
-
-@functools.lru_cache(maxsize=64)
-def _objective_block(lam: float) -> np.ndarray:
-    """``2 (W + lam WL)`` of one segment on its 6 coordinates ``(P0, P1, P2) x (x, y)``."""
-    W6 = np.kron(2.0 * (_W + lam * _WL), np.eye(2))
-    W6.flags.writeable = False
-    return W6
-
-
-@functools.lru_cache(maxsize=64)
-def _no_rows(n: int) -> sp.csc_matrix:
-    """The empty equality matrix ``(0, n)`` (shared: nothing writes to it)."""
-    return sp.csc_matrix((0, n))
-
-
-def _point_rows(maps: _Maps, row0: int, seg_i: np.ndarray, A: np.ndarray, out: _Triplets):
-    """Rows ``row0 + r``: ``sum_{k,d} A[r, k, d] * point(seg_i[r], k)_d`` as triplets; returns
-    the constant part of each row (to move to the bound)."""
-    R = len(seg_i)
-    cols = maps.col[seg_i]  # (R, 3, 2, 2)
-    vals = A[:, :, :, None] * maps.val[seg_i]
-    rows = np.broadcast_to((row0 + np.arange(R))[:, None, None, None], cols.shape)
-    nz = vals != 0.0
-    out.add(rows[nz], cols[nz], vals[nz])
-    return np.einsum("rkd,rkd->r", A, maps.const[seg_i])
-
-
 def build_pwb(
     corridor: Corridor,
     start: np.ndarray,
@@ -280,17 +180,17 @@ def build_pwb(
     # small problems are computed with dense arrays whatever their output: scipy.sparse's
     # per-call overhead made the sparse assembly of a curvature program 1.9 ms against 1.0 ms
     dense = n <= 2 * DENSE_BUILD_MAX_VARIABLES
-    maps = _Maps(S, start, goal, hs, hg, start_yaw, goal_yaw)
+    maps = PointMaps(S, start, goal, hs, hg, start_yaw, goal_yaw)
     i_ell = n_free + int(hs) + int(hg)
     i_sl = i_ell + n_cv
 
     # objective: sum_i sum_d p_id' (W + lam WL) p_id, i.e. 1/2 x'Px + q'x with P = 2 T'WT
     c, v = maps.col, maps.val  # (S, 3, 2, 2)
-    Tt = _Triplets()
+    Tt = Triplets()
     Tt.add(np.repeat(np.arange(6 * S), 2), c.reshape(-1), v.reshape(-1))
     T = Tt.matrix((6 * S, n), dense)
-    Pt = _Triplets()
-    W6 = _objective_block(float(lam))  # 2 (W + lam WL) on (P0, P1, P2) x (x, y)
+    Pt = Triplets()
+    W6 = objective_block(float(lam))  # 2 (W + lam WL) on (P0, P1, P2) x (x, y)
     if dense:  # small: two dense products
         WT = (W6 @ T.reshape(S, 6, n)).reshape(6 * S, n)
         P0 = T.T @ WT
@@ -328,7 +228,7 @@ def build_pwb(
     kind = blk_pt[nb]
     bsrc = np.where(kind == 1, bmin[ridx], np.where(kind == 2, bout[ridx], bin_[ridx]))
     m_reg = len(ridx)
-    Ct = _Triplets()
+    Ct = Triplets()
     # each row is h . point: two coordinates of two terms each
     rs, hr = blk_seg[nb], Hcat[ridx]
     Ct.add(
@@ -362,7 +262,7 @@ def build_pwb(
         for k in (0, 1):  # d . leg - l >= 0 with legs a = P1 - P0 (k = 0), b = P2 - P1
             Ak = np.zeros((S, 3, 2))
             Ak[:, k], Ak[:, k + 1] = -D, D
-            sh = _point_rows(maps, row, iS, Ak, Ct)
+            sh = point_rows(maps, row, iS, Ak, Ct)
             Ct.add(row + iS, i_ell + iS, -1.0)
             lo.append(-sh)
             hi.append(np.full(S, np.inf))
@@ -375,7 +275,7 @@ def build_pwb(
             Am = np.einsum("k,sd->skd", bma, M)
             Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
             segs = np.repeat(iS, sides)
-            sh = _point_rows(maps, row, segs, Am, Ct)
+            sh = point_rows(maps, row, segs, Am, Ct)
             rr = row + np.arange(S * sides)
             Ct.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
             Ct.add(rr, i_sl + segs, -1.0)
@@ -385,10 +285,10 @@ def build_pwb(
         else:  # the exact cone: |b - a| <= 2 kappa (2 l0 l - l0^2) + slack
             Av = np.zeros((2 * S, 3, 2))
             Av[0::2, :, 0] = Av[1::2, :, 1] = bma
-            Vt = _Triplets()
-            kv = _point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
+            Vt = Triplets()
+            kv = point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
             # cone i is rows (3 i, 3 i + 1, 3 i + 2) = (t_i, v_i): t_i = 4 kappa l0 l + s - ...
-            Kt = _Triplets()
+            Kt = Triplets()
             vr = np.concatenate(Vt.r)
             Kt.add(3 * (vr // 2) + 1 + vr % 2, np.concatenate(Vt.c), np.concatenate(Vt.v))
             Kt.add(3 * iS, i_ell + iS, 4.0 * kap * ell0)
@@ -403,8 +303,11 @@ def build_pwb(
     C = Ct.matrix((row, n), dense)
     guess = working = None
     if screen is not None or guess_points is not None:
-        Qg = _guess_q(corridor, seg, start, goal) if guess_points is None else guess_points[:, 1]
-        guess = _guess_x(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, heading_min)
+        if guess_points is None:
+            Qg = guess_middle_points(corridor, seg, start, goal)
+        else:
+            Qg = guess_points[:, 1]
+        guess = guess_vector(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, heading_min)
         if n_cv:
             guess[i_ell:i_sl] = curvature["ell0"]
         if screen is not None:
@@ -419,7 +322,7 @@ def build_pwb(
     qp = QProblem(
         P=P,
         q=q,
-        A=_no_rows(n),
+        A=no_rows(n),
         b=np.zeros(0),
         C=C,
         l=np.concatenate(lo),
@@ -438,38 +341,6 @@ def build_pwb(
         guess=guess,
         working=working,
     )
-
-
-def _guess_q(corridor: Corridor, seg: np.ndarray, start, goal) -> np.ndarray:
-    """``(S, 2)`` middle points spread along each cell's guide piece (``j + 1/2`` of ``k``)."""
-    if corridor.guide is not None:
-        g = np.asarray(corridor.guide)
-        a, b = g[:, 0], g[:, 1]
-    else:  # start, the portals' midpoints, goal: each leg lies in its (convex) cell
-        mids = np.asarray(corridor.portals).reshape(-1, 2, 2).mean(axis=1)
-        pts = np.vstack([start, mids, goal])
-        a, b = pts[:-1], pts[1:]
-    S = len(seg)
-    first = np.flatnonzero(np.concatenate([[True], seg[1:] != seg[:-1]]))
-    run = np.diff(np.append(first, S))
-    j = np.arange(S) - np.repeat(first, run)
-    f = ((j + 0.5) / np.repeat(run, run))[:, None]
-    return a[seg] + f * (b[seg] - a[seg])
-
-
-def _guess_x(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, hmin) -> np.ndarray:
-    """The vector ``x`` of the guessed middle points ``Qg`` (heading lengths projected)."""
-    x = np.zeros(n)
-    S = len(Qg)
-    free = np.ones(S, dtype=bool)
-    free[0] &= not hs
-    free[S - 1] &= not hg
-    x[maps.col[:, 1, :, 0][free].ravel()] = Qg[free].ravel()
-    if hs:
-        x[maps.i_sa] = max(hmin, float((Qg[0] - start) @ _unit(start_yaw)))
-    if hg:
-        x[maps.i_sb] = max(hmin, float((goal - Qg[S - 1]) @ _unit(goal_yaw)))
-    return x
 
 
 def solve_pwb(
