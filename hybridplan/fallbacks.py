@@ -23,7 +23,6 @@ def curvature_fallbacks(
     method,
     lam,
     options,
-    planner,
     time_limit,
     seed,
     verbose,

@@ -64,14 +64,18 @@ def halfspaces(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     always corresponds to the edge from vertex ``k`` to vertex ``k + 1``.
     """
     v = np.asarray(vertices, dtype=float)
-    e = _next(v) - v
+    return _edge_rows(v, _next(v) - v)
+
+
+def _edge_rows(v: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit outward normals of the edges ``e`` starting at the vertices ``v`` (CCW), and
+    their offsets; a zero-length edge gives a zero row with ``b = 0``."""
     n = np.column_stack([e[:, 1], -e[:, 0]])
     norm = np.linalg.norm(n, axis=1)
     ok = norm > _EPS
     H = np.zeros_like(n)
     H[ok] = n[ok] / norm[ok, None]
-    b = np.einsum("ij,ij->i", H, v)
-    return H, b
+    return H, np.einsum("ij,ij->i", H, v)
 
 
 def halfspaces_many(vertices: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -82,14 +86,7 @@ def halfspaces_many(vertices: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray
     first = np.repeat(np.cumsum(sizes) - sizes, sizes)
     idx = np.arange(len(v))
     nxt = np.where(idx + 1 - first < np.repeat(sizes, sizes), idx + 1, first)
-    e = v[nxt] - v
-    n = np.column_stack([e[:, 1], -e[:, 0]])
-    norm = np.linalg.norm(n, axis=1)
-    ok = norm > _EPS
-    H = np.zeros_like(n)
-    H[ok] = n[ok] / norm[ok, None]
-    b = np.einsum("ij,ij->i", H, v)
-    return H, b
+    return _edge_rows(v, v[nxt] - v)
 
 
 def clip_convex(vertices: np.ndarray, H: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -244,7 +244,6 @@ def solve(
             method,
             lam,
             options,
-            planner,
             time_limit,
             seed,
             verbose,

@@ -125,18 +125,13 @@ def machine_info() -> dict:
         except metadata.PackageNotFoundError:
             info[pkg] = None
     try:
-        rev = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(ROOT), "status", "--porcelain", "hybridplan"],
-            capture_output=True,
-            text=True,
-            timeout=10,
-        ).stdout.strip()
+
+        def git(*argv: str) -> str:
+            cmd = ["git", "-C", str(ROOT), *argv]
+            return subprocess.run(cmd, capture_output=True, text=True, timeout=10).stdout.strip()
+
+        rev = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "hybridplan")
         info["git"] = rev + ("+dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         pass

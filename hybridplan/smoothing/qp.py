@@ -93,6 +93,30 @@ def _set_threads() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+def _infeasible(solver: str, t0: float, tried: dict) -> QSolution:
+    """The "infeasible" outcome, proven by ``solver`` ("highs-lp" or "bounds")."""
+    elapsed = time.perf_counter() - t0
+    return QSolution(False, "infeasible", None, solver, elapsed, 0, {"tried": tried})
+
+
+def _order(prob: QProblem, backend: str) -> list[str]:
+    """The backends to try, in order (see :func:`solve_qp`)."""
+    if prob.n_cones:  # only Clarabel takes second-order cones
+        return ["clarabel"]
+    prox = "dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"
+    if backend == "clarabel":
+        return ["clarabel"]
+    if backend == "banded":
+        return ["banded", "clarabel"]
+    if backend != "auto":  # an explicit ProxSuite backend, with Clarabel as the fallback
+        return [backend, "clarabel"]
+    if prob.n <= PROXSUITE_MAX_VARIABLES:
+        return [prox, "clarabel"]
+    if prob.n_eq:  # the banded method takes no equality rows
+        return ["clarabel", prox]
+    return ["clarabel", "banded"] if prob.n < BANDED_MIN_VARIABLES else ["banded", "clarabel"]
+
+
 def solve_qp(
     prob: QProblem,
     eps: float = 1e-9,
@@ -139,32 +163,9 @@ def solve_qp(
             f"unknown QP backend {backend!r}; valid: auto, dense, sparse, clarabel, banded"
         )
     if prob.n_in and np.any(prob.l > prob.u + tol):  # trivially infeasible rows
-        return QSolution(
-            False,
-            "infeasible",
-            None,
-            "bounds",
-            time.perf_counter() - t0,
-            0,
-            {"tried": {"bounds": "l > u"}},
-        )
-    prox = "dense" if prob.n <= DENSE_MAX_VARIABLES else "sparse"
-    if backend == "auto":
-        if prob.n <= PROXSUITE_MAX_VARIABLES:
-            order = [prox, "clarabel"]
-        elif prob.n < BANDED_MIN_VARIABLES or prob.n_eq:
-            order = ["clarabel", "banded"] if not prob.n_eq else ["clarabel", prox]
-        else:
-            order = ["banded", "clarabel"]
-    elif backend == "clarabel":
-        order = ["clarabel"]
-    elif backend == "banded":
-        order = ["banded", "clarabel"]
-    else:  # an explicit ProxSuite backend, with Clarabel as the fallback
-        order = [backend, "clarabel"]
+        return _infeasible("bounds", t0, {"bounds": "l > u"})
+    order = _order(prob, backend)
     confirmed_feasible = False
-    if prob.n_cones:  # only Clarabel takes second-order cones
-        order = ["clarabel"]
     screen = working is not None and prob.n_eq == 0
     if screen and order[0] == "clarabel" and (prob.n_cones or backend == "clarabel"):
         via = "clarabel"
@@ -183,29 +184,13 @@ def solve_qp(
                     True, "solved", x, f"{via}-screened", time.perf_counter() - t0, it, info
                 )
         elif st == "infeasible" and not lp_feasible(prob):
-            return QSolution(
-                False,
-                "infeasible",
-                None,
-                "highs-lp",
-                time.perf_counter() - t0,
-                0,
-                {"tried": tried},
-            )
+            return _infeasible("highs-lp", t0, tried)
         else:
             confirmed_feasible = st == "infeasible"  # the LP above found a point
     for k, which in enumerate(order):
         if k > 0 and not confirmed_feasible:  # the first backend failed: is there any point?
             if not lp_feasible(prob):
-                return QSolution(
-                    False,
-                    "infeasible",
-                    None,
-                    "highs-lp",
-                    time.perf_counter() - t0,
-                    0,
-                    {"tried": tried},
-                )
+                return _infeasible("highs-lp", t0, tried)
             confirmed_feasible = True
         try:
             if which == "clarabel":
@@ -225,7 +210,5 @@ def solve_qp(
                 True, "solved", x, name, time.perf_counter() - t0, it, {"tried": tried}
             )
     if not confirmed_feasible and not lp_feasible(prob):
-        return QSolution(
-            False, "infeasible", None, "highs-lp", time.perf_counter() - t0, 0, {"tried": tried}
-        )
+        return _infeasible("highs-lp", t0, tried)
     return QSolution(False, "failed", None, "none", time.perf_counter() - t0, 0, {"tried": tried})

@@ -87,20 +87,27 @@ def smooth_in_cells(
         if curve is None:
             return None, f"the PWL QP is {sol.status} in the chosen cells"
         return curve, "ok"
-    from .pwb import build_pwb, solve_pwb
+    from .pwb import build_pwb, paper_counts, solve_pwb
 
     curve = None
     used, tries, corridor_kind = pwb_corridor(
         world, corridor, corridor_kind, segment_length, region_extra, metrics
     )
     kmax = world.robot.kappa_max
+    yaws = (world.start.yaw, world.goal.yaw)
+
+    def build(pc, hmin: float):  # the plain PWB QP of the corridor with counts pc
+        return build_pwb(used, start, goal, lam, pc, *yaws, heading_min=hmin)
+
+    def record_sizes(prob) -> None:  # sizes of the QP and of the paper's formulation
+        pv, pe, pi = paper_counts(used, prob.seg)
+        metrics.update(**prob.qp.sizes(), paper_n_variables=pv, paper_n_constraints=pe + pi)
+
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
         # never 0: a zero-length heading leg would leave the pose in another direction
         for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
-            prob = build_pwb(
-                used, start, goal, lam, per_cell, world.start.yaw, world.goal.yaw, heading_min=hmin
-            )
+            prob = build(per_cell, hmin)
             sol, curve = solve_pwb(prob)
             if curve is not None:
                 break
@@ -116,21 +123,16 @@ def smooth_in_cells(
             f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
             f"corridor; {where}"
         )
-    corridor = used
     per_cell = np.asarray(per_cell).tolist()
     qp = prob.qp
+    record_sizes(prob)
     metrics.update(
-        **qp.sizes(),
         qp_solver=sol.solver,
         segments_per_cell=per_cell,
         qp_build_time=qp.build_time,
         qp_solve_time=sol.solve_time,
         plain_max_curvature=curve.max_curvature,
     )
-    from .pwb import paper_counts
-
-    pv, pe, pi = paper_counts(used, prob.seg)
-    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
     if curvature_limit and curve.max_curvature > kmax * curvature_factor:
         from .curvature import limit_curvature
 
@@ -141,44 +143,31 @@ def smooth_in_cells(
             later = later[:1]
         out = None
         for pc in later:
-            if out is not None:  # the plain optimum with these counts is the start point
-                p2 = build_pwb(
-                    used, start, goal, lam, pc, world.start.yaw, world.goal.yaw, heading_min=hmin
-                )
-                _, c2 = solve_pwb(p2)
+            plain = prob  # the plain QP with these counts; its optimum is the start point
+            if out is not None:
+                plain = build(pc, hmin)
+                _, c2 = solve_pwb(plain)
                 if c2 is None:
                     continue
                 P_start = c2.control_points
             else:
                 P_start = curve.control_points
             out = limit_curvature(
-                corridor,
+                used,
                 start,
                 goal,
                 lam,
                 pc,
-                world.start.yaw,
-                world.goal.yaw,
+                *yaws,
                 kmax * curvature_factor,
                 P_start,
                 heading_min=hmin,
             )
             if out.curve is not None:
                 metrics["segments_per_cell"] = np.asarray(pc).tolist()
-                if out.curve.n_segments != prob.n_segments:  # the plain QP for these counts
-                    prob = build_pwb(
-                        used,
-                        start,
-                        goal,
-                        lam,
-                        pc,
-                        world.start.yaw,
-                        world.goal.yaw,
-                        heading_min=hmin,
-                    )
-                    metrics.update(prob.qp.sizes())
-                    pv, pe, pi = paper_counts(used, prob.seg)
-                    metrics.update(paper_n_variables=pv, paper_n_constraints=pe + pi)
+                if plain is not prob:  # sizes of the QP with these counts (already built)
+                    prob = plain
+                    record_sizes(prob)
                 break
         metrics["curvature_iterations"] = out.iterations
         metrics["curvature_time"] = time.perf_counter() - t1

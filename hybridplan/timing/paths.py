@@ -38,7 +38,23 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-class BezierPath:
+class _Evaluations:
+    """toppra's ``eval``, ``evald``, ``evaldd``: ``__call__`` with order 0, 1, 2."""
+
+    def eval(self, ss: float | np.ndarray) -> np.ndarray:
+        """Position [m]."""
+        return self(ss, 0)
+
+    def evald(self, ss: float | np.ndarray) -> np.ndarray:
+        """First derivative (for a polyline by arc length: the unit tangent)."""
+        return self(ss, 1)
+
+    def evaldd(self, ss: float | np.ndarray) -> np.ndarray:
+        """Second derivative (for a polyline by arc length: zero)."""
+        return self(ss, 2)
+
+
+class BezierPath(_Evaluations):
     """toppra geometric path for a :class:`~hybridplan.curves.BezierCurve`, ``s`` in ``[0, M]``.
 
     Implements the interface of ``toppra.interpolator.AbstractGeometricPath``. At a joint
@@ -53,18 +69,6 @@ class BezierPath:
     def __call__(self, path_positions: float | np.ndarray, order: int = 0) -> np.ndarray:
         """Position [m] or derivative ``d^k p / ds^k`` (``order`` 0, 1, 2), shape (N, 2) or (2,)."""
         return self.curve(path_positions, order)
-
-    def eval(self, ss: float | np.ndarray) -> np.ndarray:
-        """Position [m]."""
-        return self(ss, 0)
-
-    def evald(self, ss: float | np.ndarray) -> np.ndarray:
-        """First derivative [m]."""
-        return self(ss, 1)
-
-    def evaldd(self, ss: float | np.ndarray) -> np.ndarray:
-        """Second derivative [m]."""
-        return self(ss, 2)
 
     @property
     def dof(self) -> int:
@@ -104,7 +108,7 @@ class BezierPath:
         return np.asarray(s, dtype=float)
 
 
-class PolylinePath:
+class PolylinePath(_Evaluations):
     """toppra geometric path for a :class:`~hybridplan.curves.Polyline`, by arc length [m].
 
     The polyline's own parameter (vertex index) would make ``|p'|`` jump at every vertex, hence
@@ -171,18 +175,6 @@ class PolylinePath:
         """Position [m] or derivative (order 1: unit tangent; order 2: 0) at arc length(s)."""
         s = np.clip(np.asarray(path_positions, dtype=float), 0.0, self._cum[-1])
         return self.eval_in_segment(s, self.segment_of(s), order)
-
-    def eval(self, ss: float | np.ndarray) -> np.ndarray:
-        """Position [m]."""
-        return self(ss, 0)
-
-    def evald(self, ss: float | np.ndarray) -> np.ndarray:
-        """Unit tangent."""
-        return self(ss, 1)
-
-    def evaldd(self, ss: float | np.ndarray) -> np.ndarray:
-        """Zero."""
-        return self(ss, 2)
 
     def to_curve_param(self, s: np.ndarray) -> np.ndarray:
         """Polyline parameter (vertex index based) of arc length ``s`` [m]."""
