@@ -1,0 +1,129 @@
+"""Save result.json for a fixed set of cases, or compare two saved sets byte for byte.
+
+A refactoring must not change behaviour. This script pins it down:
+
+* the six bundled worlds x {pwb, pwl} x {graph, ompl} route, tracking on;
+* 50 random worlds of :func:`hybridplan.worldgen.random_world` (seeds 0..49) x {pwb with the
+  OMPL route, pwl with the graph route}.
+
+Usage::
+
+    python scripts/compare_results.py snapshot DIR      # one JSON file per case
+    python scripts/compare_results.py compare DIR_A DIR_B
+
+``compare`` removes the wall-clock fields (``metrics.timings``, ``qp_build_time``,
+``qp_solve_time``, ``curvature_time``, ``nl_time``, the timings inside ``attempts``) and the
+``attempts`` key itself, then compares the rest of each file byte for byte. Exit status 0 when
+every case is identical, 1 otherwise (the differing cases and their first differing key are
+printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WALL_CLOCK = ("timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time")
+#: keys added to result.json after the snapshot format was fixed (not compared)
+NEW_KEYS = ("attempts",)
+
+
+def cases():
+    """(name, world, method, route) of every case, in a fixed order."""
+    from hybridplan.world import load_world, world_from_dict
+    from hybridplan.worldgen import random_world
+
+    for f in sorted((ROOT / "worlds").glob("*.yaml")):
+        try:
+            w = load_world(f)
+        except Exception:  # a map world or another kind that this snapshot does not cover
+            continue
+        for method in ("pwb", "pwl"):
+            for route in ("graph", "ompl"):
+                yield f"{f.stem}-{method}-{route}", w, method, route
+    for seed in range(50):
+        w = world_from_dict(random_world(seed))
+        yield f"random{seed:02d}-pwb-ompl", w, "pwb", "ompl"
+        yield f"random{seed:02d}-pwl-graph", w, "pwl", "graph"
+
+
+def snapshot(out: Path) -> int:
+    """Solve every case and write its result.json as ``out/NAME.json``."""
+    import hybridplan as hp
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = 0
+    for name, w, method, route in cases():
+        res = hp.solve(w, method=method, route=route)
+        (out / f"{name}.json").write_text(json.dumps(res.to_dict(), indent=1))
+        n += 1
+    print(f"wrote {n} results to {out}")
+    return 0
+
+
+def _strip(d):
+    if isinstance(d, dict):
+        return {k: _strip(v) for k, v in d.items() if k not in WALL_CLOCK + NEW_KEYS}
+    if isinstance(d, list):
+        return [_strip(v) for v in d]
+    return d
+
+
+def _first_difference(a, b, path="") -> str:
+    if type(a) is not type(b):
+        return f"{path or '/'}: {type(a).__name__} vs {type(b).__name__}"
+    if isinstance(a, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                return f"{path}/{k}: only in {'B' if k not in a else 'A'}"
+            if a[k] != b[k]:
+                return _first_difference(a[k], b[k], f"{path}/{k}")
+    if isinstance(a, list):
+        if len(a) != len(b):
+            return f"{path}: length {len(a)} vs {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            if x != y:
+                return _first_difference(x, y, f"{path}[{i}]")
+    return f"{path}: {a!r} vs {b!r}"
+
+
+def compare(a_dir: Path, b_dir: Path) -> int:
+    """Compare two snapshots; returns the exit status."""
+    names = sorted(p.name for p in a_dir.glob("*.json"))
+    missing = sorted(set(names) ^ {p.name for p in b_dir.glob("*.json")})
+    bad = []
+    for name in names:
+        if name in missing:
+            continue
+        a = _strip(json.loads((a_dir / name).read_text()))
+        b = _strip(json.loads((b_dir / name).read_text()))
+        if json.dumps(a, indent=1) != json.dumps(b, indent=1):
+            bad.append(f"{name}: {_first_difference(a, b)}")
+    for line in bad:
+        print("DIFFERENT", line)
+    for name in missing:
+        print("MISSING", name)
+    same = len(names) - len(bad) - len([n for n in missing if n in names])
+    print(f"{same} of {len(names)} cases byte-identical (timing fields and attempts removed)")
+    return 0 if not bad and not missing else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("snapshot", help="solve every case, write DIR/NAME.json")
+    s.add_argument("dir", type=Path)
+    c = sub.add_parser("compare", help="compare two snapshots")
+    c.add_argument("a", type=Path)
+    c.add_argument("b", type=Path)
+    args = ap.parse_args(argv)
+    if args.cmd == "snapshot":
+        return snapshot(args.dir)
+    return compare(args.a, args.b)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
