@@ -195,7 +195,7 @@ def write_atomic(path: Path, text: str) -> None:
 
 
 def _cmd_validate(args) -> int:
-    from .world import load_world
+    from .world.model import load_world
 
     w = load_world(args.world)
     yaw = lambda p: "" if p.yaw is None else f", yaw {p.yaw:.2f}"  # noqa: E731
@@ -209,8 +209,8 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_decompose(args) -> int:
-    from .decomposition import decompose
-    from .world import load_world
+    from .cells.decomposition import decompose
+    from .world.model import load_world
 
     w = load_world(args.world)
     dec = decompose(w, args.kind, w.clearance if args.eroded else 0.0)
@@ -230,7 +230,7 @@ def _cmd_decompose(args) -> int:
 
 def _cmd_solve(args) -> int:
     from .pipeline import solve
-    from .world import load_world
+    from .world.model import load_world
 
     w = load_world(args.world)
     if args.lam is not None and not (args.lam >= 0 and args.lam < float("inf")):
@@ -288,7 +288,7 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep
+    from .sweeps.sweep import run_sweep
 
     return run_sweep(
         args.suite,

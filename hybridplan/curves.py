@@ -11,7 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["BezierCurve", "Polyline", "quad_bezier_max_curvature", "quad_bezier_length"]
+__all__ = [
+    "BezierCurve",
+    "Polyline",
+    "gear_runs",
+    "quad_bezier_max_curvature",
+    "quad_bezier_length",
+]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
 
@@ -67,6 +73,25 @@ def quad_bezier_length(P: np.ndarray) -> np.ndarray:
     return total
 
 
+def _directions(d, n: int) -> np.ndarray:
+    """``d`` as an ``(n,)`` array of +1 / -1 (all +1 when ``d`` is None)."""
+    if d is None:
+        return np.ones(n, dtype=int)
+    d = np.asarray(d, dtype=int).reshape(-1)
+    if d.shape != (n,) or not np.all(np.abs(d) == 1):
+        raise ValueError(f"directions must be {n} values of +1 or -1, got {d.tolist()}")
+    return d
+
+
+def gear_runs(directions: np.ndarray) -> list[tuple[int, int, int]]:
+    """Maximal runs of equal direction: ``(first, stop, direction)`` with pieces
+    ``first .. stop - 1`` driven forward (+1) or in reverse (-1)."""
+    d = np.asarray(directions, dtype=int)
+    cut = np.flatnonzero(np.diff(d)) + 1
+    edges = [0, *cut.tolist(), len(d)]
+    return [(a, b, int(d[a])) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
 @dataclass(frozen=True, eq=False)
 class BezierCurve:
     """A piece-wise quadratic Bezier curve.
@@ -75,15 +100,26 @@ class BezierCurve:
     ----------
     control_points : numpy.ndarray
         ``(M, 3, 2)``: ``P0, P1, P2`` of each segment [m].
+    directions : numpy.ndarray
+        ``(M,)``: +1 where the segment is driven forward, -1 in reverse (default all +1). At
+        a cusp (a change of direction) the two segments share the joint and their tangent
+        legs are anti-parallel; the robot's heading is the tangent times the direction.
     """
 
     control_points: np.ndarray
+    directions: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         P = np.asarray(self.control_points, dtype=float)
         if P.ndim != 3 or P.shape[1:] != (3, 2) or len(P) == 0:
             raise ValueError(f"control_points must have shape (M, 3, 2), got {P.shape}")
         object.__setattr__(self, "control_points", P)
+        object.__setattr__(self, "directions", _directions(self.directions, len(P)))
+
+    @property
+    def n_cusps(self) -> int:
+        """Number of changes of direction (cusps)."""
+        return int(np.count_nonzero(np.diff(self.directions)))
 
     @property
     def n_segments(self) -> int:
@@ -164,15 +200,25 @@ class BezierCurve:
 
 @dataclass(frozen=True, eq=False)
 class Polyline:
-    """A piece-wise linear path through ``points`` ``(N, 2)`` [m]."""
+    """A piece-wise linear path through ``points`` ``(N, 2)`` [m].
+
+    ``directions`` ``(N - 1,)``: +1 for an edge driven forward, -1 in reverse (default all +1).
+    """
 
     points: np.ndarray
+    directions: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         P = np.asarray(self.points, dtype=float)
         if P.ndim != 2 or P.shape[1] != 2 or len(P) < 2:
             raise ValueError(f"points must have shape (N >= 2, 2), got {P.shape}")
         object.__setattr__(self, "points", P)
+        object.__setattr__(self, "directions", _directions(self.directions, len(P) - 1))
+
+    @property
+    def n_cusps(self) -> int:
+        """Number of changes of direction (cusps)."""
+        return int(np.count_nonzero(np.diff(self.directions)))
 
     @property
     def n_segments(self) -> int:

@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
+from .cells.decomposition import Decomposition, decompose
 from .clock import Clock
-from .decomposition import Decomposition, decompose
 from .errors import DecompositionError, HybridPlanError, RoutingError
-from .evaluate import drive, finish
+from .evaluation.evaluate import drive, finish
 from .fallbacks import curvature_fallbacks
 from .result import Result
-from .world import World
+from .world.model import World
 
 __all__ = ["solve", "smooth", "METHODS", "ROUTES", "POLYTOPES"]
 
@@ -74,7 +74,7 @@ def _prepare(world: World, kind: str, clock: Clock, polytopes: str = "eroded"):
         return None, f"the {which} is not inside the decomposed free space (a bug: please report)"
     comp = cell_components(dec)
     if comp[s] != comp[g]:
-        from .diagnose import blocking_place
+        from .cells.diagnose import blocking_place
 
         why = blocking_place(world)
         return None, f"no path keeps {world.clearance:.3f} m from obstacles: {why}"
@@ -174,7 +174,7 @@ def solve(
 
         from .routing.cells import route_to_cells
         from .routing.ompl_route import plan_route
-        from .world import Pose
+        from .world.model import Pose
 
         try:
             try:  # plan between the lead poses first (same reason as above)
@@ -296,7 +296,7 @@ def _from_cells(
     curvature_retries: bool = True,
     defer_unlimited: bool = False,
 ):
-    """Smooth in ``cells`` and check the path (:func:`~hybridplan.evaluate.finish`). With
+    """Smooth in ``cells`` and check the path (:func:`~hybridplan.evaluation.evaluate.finish`). With
     ``defer_unlimited``, a path the curvature restriction could not bound is returned
     unchecked, as a callable giving its result (the caller tries other cells first)."""
     from .smoothing.smoother import smooth_in_cells

@@ -273,7 +273,7 @@ def world_problem(path: Path, eps_lp: float = 1e-9):
     tries (1, 2, 3 segments per cell) with their status and ``solve_qp`` time.
     """
     from hybridplan import load_world
-    from hybridplan.decomposition import decompose
+    from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.pwb import build_pwb
@@ -480,7 +480,7 @@ def _pipeline_problem(path: Path):
     the first segment counts, heading legs of one turning radius): ``(world, args, kwargs)``
     for :func:`hybridplan.smoothing.pwb.build_pwb`, and the corridor kind."""
     from hybridplan import load_world
-    from hybridplan.decomposition import decompose
+    from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.smoother import pwb_corridor
@@ -695,7 +695,7 @@ def _run_worker(npz: Path, solver: str, eps: float, timeout: float) -> dict:
 
 
 def _scale_world(gen: str, target: int) -> dict:
-    from hybridplan.worldgen import corridor_world, field_world
+    from hybridplan.world.generators import corridor_world, field_world
 
     if gen == "corridor":  # merged eroded cells ~ 1.45 x the generator's n_cells
         return corridor_world(max(3, round(target / 1.45)))
@@ -705,7 +705,7 @@ def _scale_world(gen: str, target: int) -> dict:
 
 def bench_scaling(args) -> list[dict]:
     from hybridplan import world_from_dict
-    from hybridplan.decomposition import decompose
+    from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.pwb import build_pwb

@@ -13,7 +13,7 @@ from functools import partial
 from pathlib import Path
 
 from hybridplan import load_world
-from hybridplan.decomposition import decompose
+from hybridplan.cells.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.pwb import build_pwb

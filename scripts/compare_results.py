@@ -3,7 +3,7 @@
 A refactoring must not change behaviour. This script pins it down:
 
 * the six bundled worlds x {pwb, pwl} x {graph, ompl} route, tracking on;
-* 50 random worlds of :func:`hybridplan.worldgen.random_world` (seeds 0..49) x {pwb with the
+* 50 random worlds of :func:`hybridplan.world.generators.random_world` (seeds 0..49) x {pwb with the
   OMPL route, pwl with the graph route}.
 
 Usage::
@@ -33,8 +33,8 @@ NEW_KEYS = ("attempts",)
 
 def cases():
     """(name, world, method, route) of every case, in a fixed order."""
-    from hybridplan.world import load_world, world_from_dict
-    from hybridplan.worldgen import random_world
+    from hybridplan.world.generators import random_world
+    from hybridplan.world.model import load_world, world_from_dict
 
     for f in sorted((ROOT / "worlds").glob("*.yaml")):
         try:

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import hybridplan as hp
-from hybridplan.collision import FootprintChecker
-from hybridplan.metrics import tracking_metrics
+from hybridplan.evaluation.metrics import tracking_metrics
+from hybridplan.routing.collision import FootprintChecker
 from hybridplan.tracking.pure_pursuit import track
 
 

@@ -1,4 +1,4 @@
-"""Write a random world (hybridplan.worldgen.random_world) as a YAML world file.
+"""Write a random world (hybridplan.world.generators.random_world) as a YAML world file.
 
 Usage::
 
@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from hybridplan.errors import HybridPlanError
-from hybridplan.worldgen import random_world, world_to_yaml
+from hybridplan.world.generators import random_world, world_to_yaml
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,7 +1,7 @@
 """A factory of small canonical worlds, shared by the tests.
 
 Each function returns a fresh world description (a ``dict`` in the world-file format); pass it
-to :func:`build` for a validated :class:`~hybridplan.world.World`, or to :func:`write` for a
+to :func:`build` for a validated :class:`~hybridplan.world.model.World`, or to :func:`write` for a
 YAML file. All worlds use margin 0.2 m and the default point robot unless stated.
 """
 
@@ -13,7 +13,7 @@ from typing import Any
 
 import yaml
 
-from hybridplan.world import World, world_from_dict
+from hybridplan.world.model import World, world_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS_DIR = ROOT / "worlds"

@@ -7,7 +7,7 @@ import pytest
 import scipy.sparse as sp
 
 from hybridplan import world_from_dict
-from hybridplan.decomposition import decompose
+from hybridplan.cells.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.backends import clarabel_solve
 from hybridplan.smoothing.banded import _band_map, _one_sided, solve_banded
@@ -15,7 +15,7 @@ from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.curvature import chord_terms
 from hybridplan.smoothing.pwb import build_pwb
 from hybridplan.smoothing.qp import QProblem
-from hybridplan.worldgen import corridor_world
+from hybridplan.world.generators import corridor_world
 
 TOL = 1e-9
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
-from hybridplan.decomposition import Cell, Decomposition, decompose
+from hybridplan.cells.decomposition import Cell, Decomposition, decompose
 from hybridplan.errors import RoutingError
 from hybridplan.geometry import halfspaces
 from hybridplan.routing.cells import route_to_cells

@@ -11,9 +11,9 @@ import shapely
 from shapely import affinity
 from shapely.geometry import Point, Polygon, box
 
-from hybridplan.collision import FootprintChecker
 from hybridplan.errors import RoutingError
-from hybridplan.world import world_from_dict
+from hybridplan.routing.collision import FootprintChecker
+from hybridplan.world.model import world_from_dict
 
 CAR = [[-0.1, -0.15], [0.45, -0.15], [0.45, 0.15], [-0.1, 0.15]]
 PENTAGON = [[-0.2, -0.1], [0.3, -0.25], [0.5, 0.0], [0.3, 0.25], [-0.2, 0.1]]

@@ -7,7 +7,7 @@ import pytest
 from factory import BUNDLED, ROOT
 
 from hybridplan import load_world, solve
-from hybridplan.verify import check_path
+from hybridplan.evaluation.verify import check_path
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -41,7 +41,7 @@ def test_narrow_passage_pwb_driven_closer_than_pwl():
 def _curvature_subproblems(path):
     """The first curvature sub-QP of a bundled world as a cone and as an 8-gon, and how to
     build it: ``(world, cone, polygon, build_args, build_kwargs)``."""
-    from hybridplan.decomposition import decompose
+    from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.curvature import chord_terms

@@ -24,12 +24,12 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import unary_union
 
-from hybridplan.decomposition import KINDS, Cell, decompose
+from hybridplan.cells.decomposition import KINDS, Cell, decompose
+from hybridplan.cells.polytopes import safe_polytope
 from hybridplan.errors import DecompositionError
 from hybridplan.geometry import halfspaces, signed_area
-from hybridplan.polytopes import safe_polytope
-from hybridplan.world import load_world, world_from_dict
-from hybridplan.worldgen import random_world
+from hybridplan.world.generators import random_world
+from hybridplan.world.model import load_world, world_from_dict
 
 REL = 1e-9  # relative area tolerance
 TOL = 1e-9  # length tolerance [m]

@@ -1,4 +1,4 @@
-"""Tests of hybridplan.metrics: true distance to a curve (against independent oracles), metrics."""
+"""Tests of hybridplan.evaluation.metrics: true distance to a curve (independent oracles)."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ from scipy.spatial import cKDTree
 
 from hybridplan.curves import BezierCurve, Polyline
 from hybridplan.errors import HybridPlanError
-from hybridplan.metrics import METRIC_KEYS, distance_to_curve, tracking_metrics
+from hybridplan.evaluation.metrics import METRIC_KEYS, distance_to_curve, tracking_metrics
 from hybridplan.tracking.pure_pursuit import Tracking, track
-from hybridplan.world import Robot
+from hybridplan.world.model import Robot
 
 
 def straight_pwb(start=(0.0, 0.0), end=(10.0, 0.0), M=5) -> BezierCurve:

@@ -13,10 +13,10 @@ import factory
 import numpy as np
 import pytest
 
-from hybridplan.collision import FootprintChecker
 from hybridplan.errors import RoutingError
+from hybridplan.routing.collision import FootprintChecker
 from hybridplan.routing.ompl_route import PLANNERS, Route, path_to_array, plan_route
-from hybridplan.world import Pose
+from hybridplan.world.model import Pose
 
 FAST = 0.2  # [s] time limit of the optimising planners
 
@@ -241,7 +241,7 @@ def test_no_leak_messages_and_quiet_stdout():
 def test_import_does_not_load_ompl():
     code = (
         "import sys, hybridplan.routing.ompl_route, hybridplan.routing.cells, "
-        "hybridplan.collision; print('ompl' in sys.modules, 'fcl' in sys.modules)"
+        "hybridplan.routing.collision; print('ompl' in sys.modules, 'fcl' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.split() == ["False", "False"]

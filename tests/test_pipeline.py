@@ -12,7 +12,7 @@ import pytest
 from factory import BUNDLED, ROOT
 
 from hybridplan import load_world, smooth, solve
-from hybridplan.verify import check_path
+from hybridplan.evaluation.verify import check_path
 
 
 def _drop_timings(d):

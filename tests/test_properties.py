@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridplan import solve, world_from_dict
-from hybridplan.worldgen import random_world
+from hybridplan.world.generators import random_world
 
 settings.register_profile(
     "ci", max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow]

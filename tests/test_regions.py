@@ -9,7 +9,7 @@ from factory import BUNDLED, ROOT
 from shapely.geometry import Polygon, box
 
 from hybridplan import load_world, solve
-from hybridplan.decomposition import decompose
+from hybridplan.cells.decomposition import decompose
 from hybridplan.geometry import clip_convex
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor

@@ -22,7 +22,7 @@ import scipy.sparse as sp
 import yaml
 from factory import ROOT
 
-import hybridplan.world as hw
+import hybridplan.world.model as hw
 from hybridplan import WorldError, load_world, world_from_dict
 from hybridplan.smoothing import qp as hqp
 from hybridplan.smoothing.qp import QProblem, lp_feasible, solve_qp
@@ -72,7 +72,7 @@ def grid_world(nx: int, ny: int, side: float = 0.2, pitch: float = 1.0) -> dict:
 _MANY = textwrap.dedent("""
     import json, sys, time
     from hybridplan import load_world, solve
-    from hybridplan.verify import check_path
+    from hybridplan.evaluation.verify import check_path
     t = time.perf_counter()
     w = load_world(sys.argv[1])
     t_load = time.perf_counter() - t
@@ -288,7 +288,7 @@ class _FakeProxQP:
 
 def _feasible_pwb():
     from hybridplan import load_world
-    from hybridplan.decomposition import decompose
+    from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
     from hybridplan.smoothing.pwb import build_pwb

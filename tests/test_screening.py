@@ -9,7 +9,7 @@ import scipy.sparse as sp
 from factory import BUNDLED
 
 from hybridplan import load_world
-from hybridplan.decomposition import decompose
+from hybridplan.cells.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.pwb import build_pwb, solve_pwb
@@ -158,7 +158,7 @@ def test_sparse_assembly_matches_the_dense_one(monkeypatch):
     import hybridplan.smoothing.pwb as pwb
     from hybridplan import world_from_dict
     from hybridplan.smoothing.curvature import chord_terms
-    from hybridplan.worldgen import corridor_world
+    from hybridplan.world.generators import corridor_world
 
     w = world_from_dict(corridor_world(70))
     dec = decompose(w, "merged", w.clearance)

@@ -14,8 +14,8 @@ import scipy.sparse as sp
 from factory import BUNDLED, DATA_DIR
 
 from hybridplan import load_world, solve
+from hybridplan.cells.decomposition import decompose
 from hybridplan.curves import BezierCurve, quad_bezier_length, quad_bezier_max_curvature
-from hybridplan.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.pwb import build_pwb, solve_pwb

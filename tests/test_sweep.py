@@ -15,7 +15,7 @@ import pytest
 from factory import WORLDS_DIR
 
 from hybridplan.cli import main
-from hybridplan.sweep import SuiteError, load_suite, read_rows, run_case, run_sweep
+from hybridplan.sweeps.sweep import SuiteError, load_suite, read_rows, run_case, run_sweep
 
 SMALL = f"""
 name: small
@@ -271,7 +271,7 @@ CRASHY = """
 import os
 import sys
 
-from hybridplan import sweep
+from hybridplan.sweeps import sweep
 
 
 def run_case(case):

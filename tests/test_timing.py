@@ -18,7 +18,7 @@ from hybridplan.timing import (
     time_parameterize,
     toppra_path,
 )
-from hybridplan.world import Robot
+from hybridplan.world.model import Robot
 
 # --------------------------------------------------------------------------- canonical curves
 

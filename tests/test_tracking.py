@@ -12,7 +12,7 @@ from hybridplan.errors import TrackingError
 from hybridplan.timing import time_parameterize
 from hybridplan.tracking.pure_pursuit import Tracking, resample_by_arc_length, start_pose, track
 from hybridplan.tracking.vehicle import BicycleModel, bicycle_step
-from hybridplan.world import Robot
+from hybridplan.world.model import Robot
 
 
 def straight_pwb(start=(0.0, 0.0), end=(10.0, 0.0), M=5) -> BezierCurve:

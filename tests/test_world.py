@@ -22,18 +22,18 @@ import yaml
 from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
-import hybridplan.world as world_mod
-from hybridplan.decomposition import decompose
+import hybridplan.world.model as world_mod
+from hybridplan.cells.decomposition import decompose
 from hybridplan.errors import HybridPlanError, WorldError
 from hybridplan.geometry import is_convex, polygons_of, signed_area
-from hybridplan.world import load_world, world_from_dict
-from hybridplan.worldgen import (
+from hybridplan.world.generators import (
     corridor_world,
     field_world,
     random_world,
     start_goal_connected,
     world_to_yaml,
 )
+from hybridplan.world.model import load_world, world_from_dict
 
 ROOT = factory.ROOT
 

@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from ..curves import BezierCurve, Polyline
     from ..timing import Trajectory
     from ..tracking.pure_pursuit import Tracking
-    from ..world import Robot
+    from ..world.model import Robot
 
 __all__ = ["plot_profiles", "plot_tracking"]
 

@@ -123,7 +123,7 @@ def plot_decomposition(world, dec, path: Path) -> None:
             # safe_out variants a route can use): the margin stays on obstacle/boundary edges
             b = c.b - r
             b[np.array(c.neighbors) >= 0] = c.b[np.array(c.neighbors) >= 0]
-            from ..polytopes import SafePolytope, polytope_vertices
+            from ..cells.polytopes import SafePolytope, polytope_vertices
 
             sp = SafePolytope(c.H, b, polytope_vertices(c, b))
             if sp.is_empty:

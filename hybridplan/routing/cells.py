@@ -17,7 +17,7 @@ from collections import deque
 
 import numpy as np
 
-from ..decomposition import Decomposition
+from ..cells.decomposition import Decomposition
 from ..errors import RoutingError
 
 __all__ = ["route_to_cells"]

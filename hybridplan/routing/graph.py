@@ -13,7 +13,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from ..decomposition import Decomposition
+from ..cells.decomposition import Decomposition
 from ..errors import RoutingError
 
 __all__ = ["graph_route", "cell_components", "portal_points"]

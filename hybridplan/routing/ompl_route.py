@@ -1,6 +1,6 @@
 """A coarse, collision-free route from start to goal with OMPL (sampling-based planning).
 
-The robot's real footprint is checked with :class:`~hybridplan.collision.FootprintChecker`
+The robot's real footprint is checked with :class:`~hybridplan.routing.collision.FootprintChecker`
 (python-fcl) at ``world.safety_margin``. OMPL is imported only when a route is planned, and
 every OMPL object lives inside one function call, so that none is alive at interpreter exit
 (nanobind would print "leaked" warnings then).
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import FootprintChecker
 from ..errors import HybridPlanError, RoutingError
-from ..world import World
+from ..world.model import World
+from .collision import FootprintChecker
 
 __all__ = ["Route", "plan_route", "path_to_array", "PLANNERS", "SPACES"]
 

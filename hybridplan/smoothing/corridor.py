@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..decomposition import Decomposition
+from ..cells.decomposition import Decomposition
 
 __all__ = ["Corridor", "make_corridor"]
 

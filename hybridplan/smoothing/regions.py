@@ -22,7 +22,7 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 
 from ..geometry import clip_convex, halfspaces
-from ..world import World
+from ..world.model import World
 from .corridor import Corridor
 
 __all__ = ["shortcut", "safe_region", "region_corridor"]

@@ -7,8 +7,8 @@ import time
 
 import numpy as np
 
-from ..decomposition import Decomposition
-from ..world import World
+from ..cells.decomposition import Decomposition
+from ..world.model import World
 
 __all__ = ["smooth_in_cells", "pwb_corridor", "region_vertices", "infeasible_cell"]
 

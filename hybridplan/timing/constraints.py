@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TimingError
-from ..world import Robot
+from ..world.model import Robot
 from .paths import BezierPath, PolylinePath, _cross, interval_lengths, interval_segments
 
 __all__ = [

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..curves import BezierCurve, Polyline
 from ..errors import TimingError
-from ..world import Robot
+from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..curves import BezierCurve, Polyline
 from ..errors import TrackingError
-from ..world import Robot
+from ..world.model import Robot
 from .vehicle import BicycleModel
 
 if TYPE_CHECKING:

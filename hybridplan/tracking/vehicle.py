@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import TrackingError
-from ..world import Robot
+from ..world.model import Robot
 
 __all__ = ["BicycleModel", "bicycle_step"]
 

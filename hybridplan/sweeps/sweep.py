@@ -1,7 +1,7 @@
 """Evaluation sweeps: run a suite's cases, one durable row per case, then a table and a figure.
 
 The suite (a YAML file of worlds x methods x parameters) is read and expanded into cases by
-:mod:`hybridplan.suite`; see its docstring for the format. :func:`load_suite`, :class:`Case`
+:mod:`hybridplan.sweeps.suite`; see its docstring for the format. :func:`load_suite`, :class:`Case`
 and :class:`SuiteError` are re-exported here.
 
 Each case becomes one row of ``DIR/rows.jsonl``, appended and fsync'ed as the case finishes;
@@ -13,7 +13,7 @@ does not recompute the old rows, but warns that the table mixes versions.
 
 Cases run on local worker processes (``concurrent.futures``, fork server or spawn: a script
 that calls :func:`run_sweep` needs the usual ``if __name__ == "__main__":`` guard) or on a Dask
-``distributed`` cluster (:mod:`hybridplan.sweep_exec`; Dask is imported only then). A case
+``distributed`` cluster (:mod:`hybridplan.sweeps.executors`; Dask is imported only then). A case
 that raises becomes a row with status ``"error"``; a case that kills its worker (a crash in a
 native library) is found by rerunning the cases then in flight one at a time, and becomes such
 a row too; the sweep goes on.
@@ -34,11 +34,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from .executors import WARM_MODULES as WARM_MODULES
+from .executors import Progress, run_dask, run_local
 from .suite import MAX_CASES as MAX_CASES
 from .suite import MAX_SUITE_BYTES as MAX_SUITE_BYTES
 from .suite import PARAMS, Case, SuiteError, build_world, load_suite
-from .sweep_exec import WARM_MODULES as WARM_MODULES
-from .sweep_exec import Progress, run_dask, run_local
 
 __all__ = ["Case", "SuiteError", "load_suite", "run_case", "run_sweep", "export_csv"]
 
@@ -117,7 +117,7 @@ def run_case(case: Case) -> dict[str, Any]:
         ``message``, ``route_cells``), the result's metrics (timings as ``time_<stage>`` [s]),
         ``wall_time`` [s] and ``code_hash``; plain JSON values.
     """
-    from .pipeline import solve
+    from ..pipeline import solve
 
     t0 = time.perf_counter()
     row = _row(case)
@@ -427,7 +427,7 @@ def run_sweep(
         export_csv(rows, out / "results.csv")
         figure = None
         if any(r["status"] == "ok" for r in rows):
-            from .plotting.sweeps import plot_sweep
+            from ..plotting.sweeps import plot_sweep
 
             figure = out / "sweep.png"
             plot_sweep(out / "results.csv", figure)

@@ -18,8 +18,8 @@ import yaml
 from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
-from .errors import WorldError
-from .geometry import convex_pieces, orient_ccw, polygons_of
+from ..errors import WorldError
+from ..geometry import convex_pieces, orient_ccw, polygons_of
 from .yamlsafe import load_strict
 
 __all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
@@ -286,7 +286,7 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
         kw["radius"] = _number(ctx, "robot.radius", d["radius"], nonneg=True)
     if "footprint" in d:
         fp = _polygon(ctx, "robot.footprint", d["footprint"])
-        from .geometry import is_convex
+        from ..geometry import is_convex
 
         if not is_convex(fp):
             raise ctx.fail("robot.footprint", d["footprint"], "footprint must be convex")

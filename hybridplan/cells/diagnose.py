@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import DecompositionError
+from ..world.model import World
 from .decomposition import decompose
-from .errors import DecompositionError
-from .world import World
 
 __all__ = ["blocking_place"]
 
@@ -15,7 +15,7 @@ def blocking_place(world: World) -> str:
     """The bottleneck between start and goal: the widest possible passage (a maximin path over
     the exact free space's cells, by the room on their shared edges) and where it is narrowest.
     """
-    from .routing.graph import cell_components
+    from ..routing.graph import cell_components
 
     r = world.clearance
     try:

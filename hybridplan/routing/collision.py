@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 
-from .errors import RoutingError
-from .world import World
+from ..errors import RoutingError
+from ..world.model import World
 
 __all__ = ["FootprintChecker"]
 

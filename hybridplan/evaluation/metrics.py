@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .curves import BezierCurve, Polyline
-from .errors import HybridPlanError
-from .tracking.pure_pursuit import path_heading
-from .world import Robot
+from ..curves import BezierCurve, Polyline
+from ..errors import HybridPlanError
+from ..tracking.pure_pursuit import path_heading
+from ..world.model import Robot
 
 if TYPE_CHECKING:
-    from .tracking.pure_pursuit import Tracking
+    from ..tracking.pure_pursuit import Tracking
 
 __all__ = ["distance_to_curve", "tracking_metrics", "METRIC_KEYS"]
 

@@ -3,7 +3,7 @@
 Both executors take the function that runs one case (``run``, which must be picklable by
 reference: a module-level function) and the function that makes a case's "error" row
 (``error_row``), and hand each row to ``emit`` as its case finishes, in completion order.
-:func:`hybridplan.sweep.run_sweep` passes :func:`hybridplan.sweep.run_case`.
+:func:`hybridplan.sweeps.sweep.run_sweep` passes :func:`hybridplan.sweeps.sweep.run_case`.
 
 Local workers are ``concurrent.futures`` processes started by a fork server, or spawned where
 there is none (a script that runs a sweep needs the usual ``if __name__ == "__main__":``
@@ -40,11 +40,11 @@ WARM_MODULES = (
     "hybridplan.smoothing.pwl",
     "hybridplan.smoothing.nonlinear",
     "hybridplan.smoothing.curvature",
-    "hybridplan.verify",
+    "hybridplan.evaluation.verify",
     "hybridplan.timing",
     "hybridplan.tracking.pure_pursuit",
-    "hybridplan.metrics",
-    "hybridplan.collision",
+    "hybridplan.evaluation.metrics",
+    "hybridplan.routing.collision",
     "scipy.optimize",
     "toppra",
 )

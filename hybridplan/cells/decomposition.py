@@ -16,9 +16,9 @@ import numpy as np
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
-from .errors import DecompositionError
-from .geometry import halfspaces_many, inflate_convex, merge_convex, triangulate
-from .world import World
+from ..errors import DecompositionError
+from ..geometry import halfspaces_many, inflate_convex, merge_convex, triangulate
+from ..world.model import World
 
 __all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
 
@@ -162,7 +162,7 @@ def _tangent_patch(world: World, p: np.ndarray, r: float):
         rows.append((-n, -(float(n @ q) + r)))
     H = np.array([row[0] for row in rows])
     b = np.array([row[1] for row in rows])
-    from .geometry import clip_convex
+    from ..geometry import clip_convex
 
     big = np.array(
         [[p[0] - h, p[1] - h], [p[0] + h, p[1] - h], [p[0] + h, p[1] + h], [p[0] - h, p[1] + h]]

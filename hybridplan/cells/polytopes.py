@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import clip_convex
 from .decomposition import Cell
-from .geometry import clip_convex
 
 __all__ = ["SafePolytope", "safe_polytope", "polytope_vertices"]
 

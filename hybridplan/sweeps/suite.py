@@ -7,7 +7,7 @@ A suite file (paths relative to the suite file)::
       - file: ../../worlds/sparse.yaml     # a world file
       - generator: random                  # or generated worlds, one per seed:
         seeds: 0..49                       #   an inclusive range "first..last" or a list [3, 7]
-        n_obstacles: 12                    #   keywords of hybridplan.worldgen.random_world
+        n_obstacles: 12                    #   keywords of hybridplan.world.generators.random_world
     methods: [pwb, pwl]                    # pwb, pwl, pwb-nl, pwl-nl
     grid:                                  # each key a value or a list (the Cartesian product)
       route: graph                         # route, planner, space, time_limit, seed, kind,
@@ -17,14 +17,14 @@ A suite file (paths relative to the suite file)::
 ``grid`` may also be a list of such mappings (their expansions are joined). ``margin``
 overrides the world's ``safety_margin`` after loading or generating it (same obstacles, start
 and goal); ``lambda`` overrides the world's lambda. Generators: ``random``
-(:func:`~hybridplan.worldgen.random_world`) and ``field``
-(:func:`~hybridplan.worldgen.field_world`).
+(:func:`~hybridplan.world.generators.random_world`) and ``field``
+(:func:`~hybridplan.world.generators.field_world`).
 
 :func:`load_suite` validates the file (a :class:`SuiteError` names the file, the key and the
 bad value) and returns one :class:`Case` per world x method x parameter set. A case's
 ``case_id`` is a hash of its content (world content or generator arguments, method,
 parameters), so that a rerun of the same suite recognises the cases already done. The cases
-are run by :mod:`hybridplan.sweep`.
+are run by :mod:`hybridplan.sweeps.sweep`.
 """
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
-from .errors import HybridPlanError
-from .yamlsafe import load_strict
+from ..errors import HybridPlanError
+from ..world.yamlsafe import load_strict
 
 if TYPE_CHECKING:
-    from .world import World
+    from ..world.model import World
 
 __all__ = ["Case", "SuiteError", "load_suite", "build_world"]
 
@@ -70,7 +70,7 @@ PARAMS = (
 
 def _defaults() -> dict[str, Any]:
     """The defaults of the grid parameters, read from :func:`hybridplan.solve`'s signature."""
-    from .pipeline import solve
+    from ..pipeline import solve
 
     sig = inspect.signature(solve).parameters
     return {
@@ -134,8 +134,8 @@ def _seeds(src: str, key: str, v: Any) -> list[int]:
 
 def _param(src: str, key: str, name: str, v: Any) -> Any:
     """Validate one grid value; returns it normalised (floats as float)."""
-    from .decomposition import KINDS
-    from .routing.ompl_route import PLANNERS, SPACES
+    from ..cells.decomposition import KINDS
+    from ..routing.ompl_route import PLANNERS, SPACES
 
     choices = {
         "route": ("ompl", "graph"),
@@ -190,7 +190,7 @@ def _grid(src: str, key: str, g: Any) -> list[dict[str, Any]]:
 
 
 def _generator(name: str) -> Callable[..., dict]:
-    from . import worldgen
+    from ..world import generators as worldgen
 
     return {"random": worldgen.random_world, "field": worldgen.field_world}[name]
 
@@ -215,7 +215,7 @@ def _arg_ok(name: str, v: Any, default: Any) -> bool:
 
 def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
     """Validate ``worlds``; one entry per concrete world (a file, or a generator and a seed)."""
-    from .world import load_world
+    from ..world.model import load_world
 
     if not isinstance(worlds, list) or not worlds:
         raise _fail(
@@ -319,7 +319,7 @@ def load_suite(path: str | Path) -> list[Case]:
     SuiteError
         When the file is unreadable, malformed or invalid (the message names file, key, value).
     """
-    from .pipeline import METHODS
+    from ..pipeline import METHODS
 
     p = Path(path)
     src = str(path)
@@ -405,7 +405,7 @@ def build_world(case: Case) -> World:
     WorldError
         When the generator cannot draw the world, or the data is not a valid world.
     """
-    from .world import world_from_dict
+    from ..world.model import world_from_dict
 
     if case.world_data is not None:
         data = dict(case.world_data)

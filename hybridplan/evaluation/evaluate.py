@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import time
 
-from .clock import Clock
-from .result import Result
-from .world import World
+from ..clock import Clock
+from ..result import Result
+from ..world.model import World
 
 __all__ = ["finish", "drive"]
 
@@ -94,10 +94,10 @@ def finish(
 def drive(world: World, res: Result, clock: Clock) -> None:
     """Time-parameterise ``res.curve`` (TOPPRA) and drive it (pure pursuit); adds the
     trajectory, the tracking and their metrics to ``res``."""
-    from .collision import FootprintChecker
+    from ..routing.collision import FootprintChecker
+    from ..timing import time_parameterize
+    from ..tracking.pure_pursuit import track as pp_track
     from .metrics import tracking_metrics
-    from .timing import time_parameterize
-    from .tracking.pure_pursuit import track as pp_track
 
     t = time.perf_counter()
     traj = time_parameterize(res.curve, world.robot)

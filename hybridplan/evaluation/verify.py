@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .world import World
+from ..world.model import World
 
 __all__ = ["check_path", "sample_density"]
 

@@ -1,7 +1,7 @@
 """Generators of world descriptions: random obstacle fields and scalable benchmark worlds.
 
 Every generator returns a plain ``dict`` in the world-file format, accepted by
-:func:`~hybridplan.world.world_from_dict` and written to YAML by :func:`world_to_yaml`.
+:func:`~hybridplan.world.model.world_from_dict` and written to YAML by :func:`world_to_yaml`.
 All lengths are in metres. Generation is deterministic: the same arguments give the same world.
 """
 
@@ -16,7 +16,7 @@ import shapely
 import yaml
 from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 
-from .errors import WorldError
+from ..errors import WorldError
 
 __all__ = [
     "random_convex_polygon",
@@ -98,10 +98,10 @@ def start_goal_connected(world) -> bool:
     """True when start and goal lie in one connected component of the eroded free space.
 
     The region is the one the smoother decomposes: the free space eroded by
-    ``world.clearance`` (:func:`hybridplan.decomposition.eroded_free_space`).
+    ``world.clearance`` (:func:`hybridplan.cells.decomposition.eroded_free_space`).
     """
-    from .decomposition import eroded_free_space
-    from .geometry import polygons_of
+    from ..cells.decomposition import eroded_free_space
+    from ..geometry import polygons_of
 
     region = eroded_free_space(world, world.clearance) if world.clearance > 0 else world.free_space
     s, g = Point(world.start.x, world.start.y), Point(world.goal.x, world.goal.y)
@@ -237,14 +237,14 @@ def random_world(
     Returns
     -------
     dict
-        A world description for :func:`~hybridplan.world.world_from_dict`.
+        A world description for :func:`~hybridplan.world.model.world_from_dict`.
 
     Raises
     ------
     WorldError
         On invalid parameters, or when no connected world was drawn in ``max_attempts``.
     """
-    from .world import world_from_dict
+    from .model import world_from_dict
 
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     if not (xmin < xmax and ymin < ymax):
