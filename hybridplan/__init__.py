@@ -25,6 +25,8 @@ _LAZY = {
     "solve": "hybridplan.pipeline",
     "smooth": "hybridplan.pipeline",
     "Result": "hybridplan.result",
+    "Options": "hybridplan.options",
+    "OptionsError": "hybridplan.options",
     "plan_route": "hybridplan.routing.ompl_route",
     "route_to_cells": "hybridplan.routing.cells",
     "FootprintChecker": "hybridplan.routing.collision",

@@ -36,7 +36,6 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version="hybridplan 0.1.0")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-
     p = sub.add_parser(
         "validate",
         help="load and check a world file",
@@ -44,7 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
         "check a world file; print a one-line summary. Exit 0 if valid, 2 if not.",
     )
     _world_arg(p)
+    _decompose_parser(sub)
+    _solve_parser(sub)
+    _sweep_parser(sub)
+    return ap
 
+
+def _decompose_parser(sub) -> None:
     p = sub.add_parser(
         "decompose",
         help="convex cell decomposition of free space",
@@ -71,6 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print cells and adjacency as JSON")
 
+
+def _solve_parser(sub) -> None:
+    """Options of ``solve``: names and values are checked by :class:`hybridplan.Options`
+    (case-insensitive), so that the CLI, the API and suites accept the same ones."""
+    from .options import KINDS, METHODS, PLANNERS, POLYTOPES, ROUTES, SPACES
+
     p = sub.add_parser(
         "solve",
         help="plan, smooth, time and drive a path",
@@ -78,44 +89,27 @@ def build_parser() -> argparse.ArgumentParser:
         "time-parameterise it and drive it with pure pursuit.",
     )
     _world_arg(p)
+    names = lambda v: "|".join(v)  # noqa: E731
     p.add_argument(
         "--method",
         default="pwb",
-        choices=["pwb", "pwl", "pwb-nl", "pwl-nl"],
+        metavar=names(METHODS),
         help="pwb: the paper's piece-wise Bezier QP (default); pwl: piece-wise linear "
         "QP baseline; pwb-nl / pwl-nl: nonlinear baselines",
     )
     p.add_argument(
         "--route",
         default="ompl",
-        choices=["ompl", "graph"],
+        metavar=names(ROUTES),
         help="coarse route: OMPL sampling planner (default) or graph search over cells",
     )
+    p.add_argument("--planner", default="rrtconnect", metavar=names(PLANNERS), help="OMPL planner")
+    p.add_argument("--space", default="se2", metavar=names(SPACES), help="OMPL state space")
     p.add_argument(
-        "--planner",
-        default="rrtconnect",
-        help="OMPL planner: rrtconnect (default), rrtstar, bitstar, prmstar",
-    )
-    p.add_argument(
-        "--space",
-        default="se2",
-        choices=["se2", "reedsshepp", "dubins"],
-        help="OMPL state space (default: se2)",
-    )
-    p.add_argument(
-        "--time-limit",
-        type=float,
-        default=1.0,
-        metavar="S",
-        help="OMPL time limit [s] (default: 1.0)",
+        "--time-limit", type=float, default=1.0, metavar="S", help="OMPL time limit [s] (1.0)"
     )
     p.add_argument("--seed", type=int, default=0, help="random seed of the planner (default: 0)")
-    p.add_argument(
-        "--kind",
-        choices=["triangular", "merged"],
-        default="merged",
-        help="cell decomposition (default: merged)",
-    )
+    p.add_argument("--kind", default="merged", metavar=names(KINDS), help="cell decomposition")
     p.add_argument(
         "--lambda",
         dest="lam",
@@ -130,21 +124,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--polytopes",
-        choices=["eroded", "paper"],
         default="eroded",
+        metavar=names(POLYTOPES),
         help="safe cells: of the eroded free space (default) or the paper's literal safe "
         "polytopes (no clearance guarantee: the independent check reports it)",
     )
-    p.add_argument(
-        "--out",
-        metavar="DIR",
-        default="out",
-        help="output folder for result.json and plot.png (default: ./out)",
-    )
-    p.add_argument(
-        "--plot", metavar="FILE.png", help="where to save the plot (default: DIR/plot.png)"
-    )
-    p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
     p.add_argument(
         "--lookahead-distance",
         type=float,
@@ -155,9 +139,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--no-track", action="store_true", help="skip time-parameterisation and tracking"
     )
-    p.add_argument("--json", action="store_true", help="print result.json to stdout")
-    p.add_argument("--verbose", action="store_true", help="show OMPL's log")
+    _output_args(p)
 
+
+def _output_args(p) -> None:
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        default="out",
+        help="output folder for result.json and plot.png (default: ./out)",
+    )
+    p.add_argument(
+        "--plot", metavar="FILE.png", help="where to save the plot (default: DIR/plot.png)"
+    )
+    p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
+    p.add_argument("--json", action="store_true", help="print result.json to stdout")
+    p.add_argument("--verbose", action="store_true", help="print the attempts and show OMPL's log")
+
+
+def _sweep_parser(sub) -> None:
     p = sub.add_parser(
         "sweep",
         help="run an evaluation suite",
@@ -179,7 +179,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the cases on an existing Dask distributed scheduler",
     )
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    return ap
 
 
 def _err(msg: str) -> None:
@@ -228,22 +227,11 @@ def _cmd_decompose(args) -> int:
     return EXIT_OK
 
 
-def _cmd_solve(args) -> int:
-    from .pipeline import solve
-    from .world.model import load_world
+def _solve_options(args):
+    """The :class:`hybridplan.Options` of a ``solve`` command line (OptionsError if invalid)."""
+    from .options import Options
 
-    w = load_world(args.world)
-    if args.lam is not None and not (args.lam >= 0 and args.lam < float("inf")):
-        _err(f"--lambda must be a finite number >= 0 (got {args.lam})")
-        return EXIT_INPUT
-    if not (args.time_limit > 0 and args.time_limit < float("inf")):
-        _err(f"--time-limit must be a finite number > 0 (got {args.time_limit})")
-        return EXIT_INPUT
-    if args.lookahead_distance is not None and not (0 < args.lookahead_distance < float("inf")):
-        _err(f"--lookahead-distance must be a finite number > 0 (got {args.lookahead_distance})")
-        return EXIT_INPUT
-    res = solve(
-        w,
+    return Options(
         method=args.method,
         route=args.route,
         planner=args.planner,
@@ -258,29 +246,86 @@ def _cmd_solve(args) -> int:
         lookahead_distance=args.lookahead_distance,
         polytopes=args.polytopes,
     )
+
+
+def _writable(path: Path, what: str, folder: bool) -> str | None:
+    """Why ``path`` cannot be written (as a folder or a file), or None."""
+    if path.exists():
+        if folder and not path.is_dir():
+            return f"{what} {path} exists and is not a folder"
+        if not folder and path.is_dir():
+            return f"{what} {path} is a folder"
+        return None if os.access(path, os.W_OK) else f"{what} {path} is not writable"
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"{what} {path}: {parent} is not a folder"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"{what} {path}: {parent} is not writable"
+    return None
+
+
+def _check_outputs(args) -> str | None:
+    """Why the outputs of ``solve`` cannot be written, checked before any work."""
     out = Path(args.out)
+    why = _writable(out, "--out", folder=True)
+    if why is None and args.plot and not args.no_plot:
+        why = _writable(Path(args.plot), "--plot", folder=False)
+    return why
+
+
+def _print_attempts(res) -> None:
+    for a in res.attempts:
+        why = f": {a['reason']}" if a["reason"] else ""
+        ms = 1e3 * a["seconds"]
+        print(f"  attempt [{a['stage']}] {a['what']}: {a['outcome']}{why} ({ms:.1f} ms)")
+
+
+def _write_outputs(args, w, res, text: str):
+    """result.json, then the plots; returns what was written (for the summary line)."""
+    out = Path(args.out)
+    write_atomic(out / "result.json", text)
+    if args.no_plot:
+        return None
+    from .plotting.world import plot_result
+
+    plot_path = Path(args.plot) if args.plot else out / "plot.png"
+    plot_result(w, res, plot_path)
+    if res.trajectory is not None:  # speed and curvature against the robot's limits
+        from .plotting.profiles import plot_profiles
+
+        prof = plot_path.with_name(plot_path.stem + "_profiles.png")
+        plot_profiles(res.trajectory, w.robot, prof)
+        return f"{plot_path} and {prof}"
+    return str(plot_path)
+
+
+def _cmd_solve(args) -> int:
+    from .world.model import load_world
+
+    opts = _solve_options(args)  # every option checked before any work
+    why = _check_outputs(args)
+    if why:
+        _err(why)
+        return EXIT_INPUT
+    w = load_world(args.world)
+    from .pipeline import solve
+
+    res = solve(w, opts)
     text = json.dumps(res.to_dict(), indent=1)
     try:
-        write_atomic(out / "result.json", text)
+        plot_path = _write_outputs(args, w, res, text)
     except OSError as e:
-        _err(f"cannot write {out / 'result.json'}: {e.strerror or e}")
+        _err(f"cannot write to {args.out}: {e.strerror or e}")
         return EXIT_INPUT
-    plot_path = None
-    if not args.no_plot:
-        from .plotting.world import plot_result
-
-        plot_path = Path(args.plot) if args.plot else out / "plot.png"
-        plot_result(w, res, plot_path)
-        if res.trajectory is not None:  # speed and curvature against the robot's limits
-            from .plotting.profiles import plot_profiles
-
-            prof = plot_path.with_name(plot_path.stem + "_profiles.png")
-            plot_profiles(res.trajectory, w.robot, prof)
-            plot_path = f"{plot_path} and {prof}"
+    out = Path(args.out)
     if args.json:
         print(text)
     else:
         print(res.summary())
+        if args.verbose:
+            _print_attempts(res)
         print(f"wrote {out / 'result.json'}" + (f" and {plot_path}" if plot_path else ""))
     return {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}.get(
         res.status, EXIT_INTERNAL
@@ -303,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hybridplan`` command; returns the exit status."""
     args = build_parser().parse_args(argv)
     from .errors import DecompositionError, HybridPlanError, WorldError
+    from .options import OptionsError
 
     cmd = {
         "validate": _cmd_validate,
@@ -312,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     }[args.command]
     try:
         return cmd(args)
-    except WorldError as e:
+    except (WorldError, OptionsError) as e:
         _err(str(e))
         return EXIT_INPUT
     except DecompositionError as e:

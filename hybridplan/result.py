@@ -15,8 +15,8 @@ __all__ = ["Result", "STATUSES"]
 #: ``no_route``: the route planner found none; ``error``: a stage failed (see message).
 STATUSES = ("ok", "infeasible", "no_route", "error")
 
-#: Keys of ``metrics`` that hold wall-clock times (excluded from determinism comparisons).
-TIMING_KEYS = ("timings",)
+#: Keys that hold wall-clock times (``metrics.timings``, each attempt's ``seconds``):
+TIMING_KEYS = ("timings", "seconds")
 
 
 def _jsonable(x: Any) -> Any:
@@ -65,7 +65,12 @@ class Result:
         ``n_constraints``, ``timings`` and, with tracking, the tracking metrics.
     trajectory, tracking : objects with ``to_dict()``, or None
     options : dict
-        The options that produced the result.
+        The options that produced the result (:meth:`hybridplan.Options.to_dict`).
+    world : str
+        The world's name.
+    attempts : list of dict
+        What the pipeline tried, in order (:class:`hybridplan.pipeline.attempts.Attempt`):
+        routes planned and cell sequences smoothed, each with its outcome, reason and time.
     """
 
     status: str
@@ -80,6 +85,7 @@ class Result:
     tracking: Any = None
     options: dict = field(default_factory=dict)
     world: str = ""
+    attempts: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -99,6 +105,7 @@ class Result:
             "cell_indices": list(self.cells),
             "route": self.route.tolist() if self.route is not None else [],
             "metrics": self.metrics,
+            "attempts": self.attempts,
         }
         if self.trajectory is not None:
             d["trajectory"] = self.trajectory.to_dict()

@@ -32,32 +32,56 @@ NEW_KEYS = ("attempts",)
 
 
 def cases():
-    """(name, world, method, route) of every case, in a fixed order."""
+    """(name, function, world, keyword arguments) of every case, in a fixed order."""
+    from dataclasses import replace
+
+    import hybridplan as hp
     from hybridplan.world.generators import random_world
     from hybridplan.world.model import load_world, world_from_dict
 
+    bundled = []
     for f in sorted((ROOT / "worlds").glob("*.yaml")):
         try:
-            w = load_world(f)
+            bundled.append((f.stem, load_world(f)))
         except Exception:  # a map world or another kind that this snapshot does not cover
             continue
+    for stem, w in bundled:
         for method in ("pwb", "pwl"):
             for route in ("graph", "ompl"):
-                yield f"{f.stem}-{method}-{route}", w, method, route
+                yield f"{stem}-{method}-{route}", hp.solve, w, dict(method=method, route=route)
     for seed in range(50):
         w = world_from_dict(random_world(seed))
-        yield f"random{seed:02d}-pwb-ompl", w, "pwb", "ompl"
-        yield f"random{seed:02d}-pwl-graph", w, "pwl", "graph"
+        yield f"random{seed:02d}-pwb-ompl", hp.solve, w, dict(method="pwb", route="ompl")
+        yield f"random{seed:02d}-pwl-graph", hp.solve, w, dict(method="pwl", route="graph")
+    for seed in range(30):
+        w = world_from_dict(random_world(seed, n_obstacles=25))
+        yield f"crowded{seed:02d}-pwb-ompl", hp.solve, w, {}
+    for stem, w in bundled:
+        yield f"{stem}-paper-pwb", hp.solve, w, dict(route="graph", polytopes="paper")
+        yield f"{stem}-paper-pwl", hp.solve, w, dict(method="pwl", route="graph", polytopes="paper")
+        yield f"{stem}-nobound", hp.solve, w, dict(route="graph", curvature_limit=False)
+        wide = replace(w, safety_margin=2.0)
+        yield f"{stem}-wide-margin", hp.solve, wide, dict(route="graph", track=False)
+        g = hp.solve(w, route="graph", method="pwl", track=False)
+        if g.ok:
+            user = g.curve.points
+            yield f"{stem}-smooth-user", _smooth_user, w, dict(path=user)
+    for stem, w in bundled[:2]:
+        yield f"{stem}-pwb-nl", hp.solve, w, dict(method="pwb-nl", route="graph", track=False)
+
+
+def _smooth_user(world, path):
+    import hybridplan as hp
+
+    return hp.smooth(path, world)
 
 
 def snapshot(out: Path) -> int:
     """Solve every case and write its result.json as ``out/NAME.json``."""
-    import hybridplan as hp
-
     out.mkdir(parents=True, exist_ok=True)
     n = 0
-    for name, w, method, route in cases():
-        res = hp.solve(w, method=method, route=route)
+    for name, fn, w, kw in cases():
+        res = fn(w, **kw)
         (out / f"{name}.json").write_text(json.dumps(res.to_dict(), indent=1))
         n += 1
     print(f"wrote {n} results to {out}")

@@ -28,6 +28,7 @@ def _drop_timings(d):
                 "curvature_time",
                 "nl_time",
                 "plan_time",
+                "seconds",
             )
         }
     if isinstance(d, list):

@@ -182,7 +182,7 @@ _DETERMINISM = textwrap.dedent("""
 
     def strip(d):
         if isinstance(d, dict):
-            return {k: strip(v) for k, v in d.items() if k != "timings"
+            return {k: strip(v) for k, v in d.items() if k not in ("timings", "seconds")
                     and not (k.endswith("_time") and k != "execution_time")}
         if isinstance(d, list):
             return [strip(v) for v in d]

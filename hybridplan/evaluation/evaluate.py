@@ -1,37 +1,85 @@
-"""Checking a path the way a robot would use it: independent verification, then timing and
-driving (TOPPRA, pure pursuit on the bicycle model) with their metrics."""
+"""Checking a path the way a robot would use it: the independent check, then timing and
+driving (TOPPRA, pure pursuit on the bicycle model) with their metrics. Each returns a value;
+nothing is written into a result."""
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
+from typing import Any
 
-from ..clock import Clock
-from ..result import Result
+from ..curves import BezierCurve, Polyline
 from ..world.model import World
 
-__all__ = ["finish", "drive"]
+__all__ = ["Checked", "Driven", "check", "drive"]
 
 
-def finish(
-    world: World,
-    method: str,
-    curve,
-    dec,
-    cells,
-    route,
-    clock: Clock,
-    metrics: dict,
-    track: bool,
-    options: dict,
-) -> Result:
-    """Check ``curve`` independently (clearance, continuity, end points, headings), build the
-    result (``error`` if a check fails) and, with ``track``, time and drive it."""
+@dataclass(frozen=True, eq=False)
+class Checked:
+    """The independent check of one path.
+
+    Attributes
+    ----------
+    status : {"ok", "error"}
+        ``error`` when the path breaks the clearance or (PWB) a pose's heading.
+    message : str
+    metrics : dict
+        ``path_length`` [m], ``max_curvature`` [1/m], ``kappa_limit``, ``min_clearance`` and
+        ``required_clearance`` [m], the C0/C1/end-point/heading residuals, ``n_segments``,
+        ``n_cells``.
+    seconds : float
+        Wall time of the check [s].
+    """
+
+    status: str
+    message: str
+    metrics: dict
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class Driven:
+    """A path timed (TOPPRA) and driven (pure pursuit).
+
+    Attributes
+    ----------
+    trajectory : hybridplan.timing.Trajectory
+    tracking : hybridplan.tracking.pure_pursuit.Tracking
+    metrics : dict
+        The tracking metrics (deviation, execution time, driven curvature, footprint
+        clearance, ...), ``trajectory_duration`` [s] and ``curvature_violations``.
+    times : dict
+        Wall time [s] of the ``timing``, ``tracking`` and ``metrics`` steps.
+    """
+
+    trajectory: Any
+    tracking: Any
+    metrics: dict
+    times: dict = field(default_factory=dict)
+
+
+def check(
+    world: World, method: str, curve: BezierCurve | Polyline, n_cells: int, paper: bool = False
+) -> Checked:
+    """Check ``curve`` independently (clearance, continuity, end points, headings).
+
+    Parameters
+    ----------
+    world : World
+    method : str
+        A PWB path must also leave and reach the poses along their yaw.
+    curve : BezierCurve or Polyline
+    n_cells : int
+        Cells of the decomposition (recorded in the metrics).
+    paper : bool
+        The path was smoothed in the paper's safe polytopes (named in the message when the
+        clearance fails).
+    """
     from .verify import check_path
 
     t = time.perf_counter()
     chk = check_path(world, curve)
-    clock.lap("verify", t)
-    metrics.update(
+    metrics = dict(
         path_length=curve.length,
         max_curvature=curve.max_curvature,
         kappa_limit=world.robot.kappa_max,
@@ -44,69 +92,60 @@ def finish(
         start_heading_error=chk["start_heading_error"],
         goal_heading_error=chk["goal_heading_error"],
         n_segments=curve.n_segments,
-        n_cells=len(dec.cells),
+        n_cells=n_cells,
     )
-    polys = [dec.cells[c].vertices for c in cells]
-
-    def result(status: str, message: str, path) -> Result:
-        return Result(
-            status,
-            message,
-            method,
-            path,
-            cells,
-            polys,
-            route,
-            metrics,
-            options=options,
-            world=world.name,
-        )
-
+    status, message = "ok", "verified path"
     if not chk["clearance_ok"]:
         why = (
             " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
-            if options.get("polytopes") == "paper"
+            if paper
             else " (a bug: please report)"
         )
-        return result(
-            "error",
+        status = "error"
+        message = (
             f"independent check failed: clearance {chk['min_clearance']:.4f}"
-            f" m < {world.clearance:.4f} m{why}",
-            None,
+            f" m < {world.clearance:.4f} m{why}"
         )
-    if method.startswith("pwb"):  # a PWB path must leave and reach the poses along their yaw
+    elif method.startswith("pwb"):
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
         if bad:
             err = chk[bad[0] + "_heading_error"]
-            return result(
-                "error",
+            status = "error"
+            message = (
                 f"independent check failed: the {bad[0]} heading is off by "
-                f"{err:.4f} rad (a bug: please report)",
-                None,
+                f"{err:.4f} rad (a bug: please report)"
             )
-    res = result("ok", "verified path", curve)
-    if track:
-        drive(world, res, clock)
-    metrics["timings"] = clock.total()
-    return res
+    return Checked(status, message, metrics, time.perf_counter() - t)
 
 
-def drive(world: World, res: Result, clock: Clock) -> None:
-    """Time-parameterise ``res.curve`` (TOPPRA) and drive it (pure pursuit); adds the
-    trajectory, the tracking and their metrics to ``res``."""
+def drive(
+    world: World, curve: BezierCurve | Polyline, lookahead_distance: float | None = None
+) -> Driven:
+    """Time-parameterise ``curve`` (TOPPRA) and drive it (pure pursuit).
+
+    Parameters
+    ----------
+    world : World
+    curve : BezierCurve or Polyline
+    lookahead_distance : float, optional
+        Pure-pursuit look-ahead [m] (default: the paper's 15 reference samples).
+    """
     from ..routing.collision import FootprintChecker
     from ..timing import time_parameterize
     from ..tracking.pure_pursuit import track as pp_track
     from .metrics import tracking_metrics
 
+    times = {}
     t = time.perf_counter()
-    traj = time_parameterize(res.curve, world.robot)
-    t = clock.lap("timing", t)
-    tr = pp_track(res.curve, world.robot, lookahead_distance=res.options.get("lookahead_distance"))
-    t = clock.lap("tracking", t)
+    traj = time_parameterize(curve, world.robot)
+    times["timing"] = time.perf_counter() - t
+    t = time.perf_counter()
+    tr = pp_track(curve, world.robot, lookahead_distance=lookahead_distance)
+    times["tracking"] = time.perf_counter() - t
+    t = time.perf_counter()
     checker = FootprintChecker(world)
-    res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))
-    res.metrics["trajectory_duration"] = traj.duration
-    res.metrics["curvature_violations"] = len(traj.curvature_violations)
-    clock.lap("metrics", t)
-    res.trajectory, res.tracking = traj, tr
+    metrics = tracking_metrics(curve, tr, world.robot, checker.clearances)
+    metrics["trajectory_duration"] = traj.duration
+    metrics["curvature_violations"] = len(traj.curvature_violations)
+    times["metrics"] = time.perf_counter() - t
+    return Driven(traj, tr, metrics, times)

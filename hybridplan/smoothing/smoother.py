@@ -4,13 +4,22 @@ restriction and the nonlinear baselines. Used by :mod:`hybridplan.pipeline`."""
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..cells.decomposition import Decomposition
+from ..curves import BezierCurve, Polyline
 from ..world.model import World
 
-__all__ = ["smooth_in_cells", "pwb_corridor", "region_vertices", "infeasible_cell"]
+__all__ = [
+    "SmoothSettings",
+    "Smoothing",
+    "smooth_in_cells",
+    "pwb_corridor",
+    "region_vertices",
+    "infeasible_cell",
+]
 
 
 def region_vertices(H: np.ndarray, b: np.ndarray) -> list:
@@ -21,93 +30,158 @@ def region_vertices(H: np.ndarray, b: np.ndarray) -> list:
     return clip_convex(big, H, b).tolist()
 
 
+#: About one Bezier segment per this many metres of safe region [m].
+SEGMENT_LENGTH = 1.0
+#: Extra clearance, in turning radii, that the straightened route keeps where it can.
+REGION_EXTRA = 1.0
+
+
+@dataclass(frozen=True)
+class SmoothSettings:
+    """What the smoother is asked for.
+
+    Attributes
+    ----------
+    method : {"pwb", "pwl", "pwb-nl", "pwl-nl"}
+    lam : float
+        Weight lambda of the PWB objective.
+    curvature_limit : bool
+        Bound the PWB curvature by ``kappa_max`` when the plain QP exceeds it.
+    paper : bool
+        The paper's safe polytopes: the cells themselves as the corridor, their exact rows
+        shifted by the margin (released on entry/exit edges); else overlapping safe regions
+        along the route through cells of the eroded free space.
+    curvature_retries : bool
+        When the curvature restriction fails with the first segment counts, try the later
+        ones too.
+    """
+
+    method: str
+    lam: float
+    curvature_limit: bool
+    paper: bool = False
+    curvature_retries: bool = True
+
+
+@dataclass(frozen=True, eq=False)
+class Smoothing:
+    """The smoother's answer for one cell sequence.
+
+    Attributes
+    ----------
+    curve : BezierCurve or Polyline or None
+        The path (None when the QP is infeasible in these cells).
+    message : str
+        ``"ok"``, or why there is no path (names the place).
+    info : dict
+        Sizes of the QP (and of the paper's formulation), solver, build/solve times [s],
+        corridor kind and regions, the curvature outcome (``plain_max_curvature``,
+        ``curvature_limited``, ``curvature_blocked_at``, ...): the ``metrics`` keys of
+        ``result.json`` that this stage owns.
+    """
+
+    curve: BezierCurve | Polyline | None
+    message: str
+    info: dict
+
+    @property
+    def unbounded(self) -> bool:
+        """The curvature restriction ran and found no admissible path."""
+        return self.info.get("curvature_limited") is False
+
+
 def smooth_in_cells(
-    world: World,
-    dec: Decomposition,
-    cells: list[int],
-    method: str,
-    lam: float,
-    curvature_limit: bool,
-    metrics: dict,
-    corridor_kind: str = "regions",
-    segment_length: float = 1.0,
-    curvature_factor: float = 1.0,
-    region_extra: float = 1.0,
-    margin: float = 0.0,
-    curvature_retries: bool = True,
-):
+    world: World, dec: Decomposition, cells: list[int], settings: SmoothSettings
+) -> Smoothing:
     """Smooth a path through the cell sequence ``cells`` of ``dec``.
 
     Parameters
     ----------
     world, dec, cells
-        The problem, its (eroded) decomposition and the route's cell sequence.
-    method : {"pwb", "pwl", "pwb-nl", "pwl-nl"}
-    lam : float
-        Weight lambda of the PWB objective.
-    curvature_limit : bool
-        Bound the PWB curvature by ``curvature_factor * kappa_max`` when the plain QP exceeds it.
-    metrics : dict
-        Filled with sizes, solver, timings and curvature outcomes.
-    corridor_kind : {"regions", "cells"}
-        Overlapping convex regions along the route (default) or the cells themselves.
-    segment_length : float
-        About one Bezier segment per this many metres of region [m].
-    region_extra : float
-        Extra clearance, in turning radii, that the straightened route keeps where it can.
-    margin : float
-        0 for cells of the eroded free space; otherwise the paper's safe polytopes: the rows
-        of exact cells shifted by this margin [m] (released on entry/exit edges).
-    curvature_retries : bool
-        When the curvature restriction fails, try it again with the other segment counts.
+        The problem, its decomposition (of the eroded free space, or of the exact free space
+        with ``settings.paper``) and the route's cell sequence.
+    settings : SmoothSettings
 
     Returns
     -------
-    (curve or None, message)
+    Smoothing
     """
     from .corridor import make_corridor
 
+    margin = world.clearance if settings.paper else 0.0
     corridor = make_corridor(dec, cells, margin)
+    info: dict = {}
+    if settings.method in ("pwl", "pwl-nl"):
+        curve, msg = _smooth_pwl(world, corridor, settings.method, margin, info)
+    else:
+        curve, msg = _smooth_pwb(world, dec, corridor, settings, info)
+    return Smoothing(curve, msg, info)
+
+
+def _smooth_pwl(world: World, corridor, method: str, margin: float, info: dict):
+    from .pwl import solve_pwl
+
     start, goal = world.start.xy, world.goal.xy
-    if method in ("pwl", "pwl-nl"):
-        from .pwl import solve_pwl
-
-        sol, curve, qp = solve_pwl(corridor, start, goal, margin)
-        metrics.update(
-            **qp.sizes(),
-            qp_solver=sol.solver,
-            qp_build_time=qp.build_time,
-            qp_solve_time=sol.solve_time,
-        )
-        if method == "pwl-nl" and curve is not None:
-            from .nonlinear import solve_pwl_nl
-
-            curve, info = solve_pwl_nl(corridor, start, goal, curve)
-            metrics.update(info)
-        if curve is None:
-            return None, f"the PWL QP is {sol.status} in the chosen cells"
-        return curve, "ok"
-    from .pwb import build_pwb, paper_counts, solve_pwb
-
-    curve = None
-    used, tries, corridor_kind = pwb_corridor(
-        world, corridor, corridor_kind, segment_length, region_extra, metrics
+    sol, curve, qp = solve_pwl(corridor, start, goal, margin)
+    info.update(
+        **qp.sizes(),
+        qp_solver=sol.solver,
+        qp_build_time=qp.build_time,
+        qp_solve_time=sol.solve_time,
     )
+    if method == "pwl-nl" and curve is not None:
+        from .nonlinear import solve_pwl_nl
+
+        curve, nl = solve_pwl_nl(corridor, start, goal, curve)
+        info.update(nl)
+    if curve is None:
+        return None, f"the PWL QP is {sol.status} in the chosen cells"
+    return curve, "ok"
+
+
+@dataclass(frozen=True, eq=False)
+class _PWBSetup:
+    """The PWB problem family of one corridor: the corridor used, the segment counts to try
+    and the fixed data of every build."""
+
+    world: World
+    used: object  # Corridor
+    tries: list
+    lam: float
+
+    def build(self, per_cell, hmin: float):
+        """The plain PWB QP with segment counts ``per_cell`` and heading legs >= ``hmin``."""
+        from .pwb import build_pwb
+
+        w = self.world
+        return build_pwb(
+            self.used, w.start.xy, w.goal.xy, self.lam, per_cell, w.start.yaw, w.goal.yaw,
+            heading_min=hmin,
+        )  # fmt: skip
+
+    def record_sizes(self, prob, info: dict) -> None:
+        """Sizes of the QP and of the paper's formulation of the same curve."""
+        from .pwb import paper_counts
+
+        pv, pe, pi = paper_counts(self.used, prob.seg)
+        info.update(**prob.qp.sizes(), paper_n_variables=pv, paper_n_constraints=pe + pi)
+
+
+def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSettings, info):
+    from .pwb import solve_pwb
+
     kmax = world.robot.kappa_max
-    yaws = (world.start.yaw, world.goal.yaw)
-
-    def build(pc, hmin: float):  # the plain PWB QP of the corridor with counts pc
-        return build_pwb(used, start, goal, lam, pc, *yaws, heading_min=hmin)
-
-    def record_sizes(prob) -> None:  # sizes of the QP and of the paper's formulation
-        pv, pe, pi = paper_counts(used, prob.seg)
-        metrics.update(**prob.qp.sizes(), paper_n_variables=pv, paper_n_constraints=pe + pi)
-
+    used, tries, kind = pwb_corridor(world, corridor, "cells" if settings.paper else "regions")
+    if kind == "regions":
+        info["regions"] = [region_vertices(h, b) for h, b in zip(used.H, used.b_in, strict=True)]
+        info["n_regions"] = len(used)
+    setup = _PWBSetup(world, used, tries, settings.lam)
+    curve = None
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
         # never 0: a zero-length heading leg would leave the pose in another direction
         for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
-            prob = build(per_cell, hmin)
+            prob = setup.build(per_cell, hmin)
             sol, curve = solve_pwb(prob)
             if curve is not None:
                 break
@@ -115,97 +189,90 @@ def smooth_in_cells(
                 break
         if curve is not None:
             break
-    metrics["heading_min"] = hmin
-    metrics["corridor"] = corridor_kind
+    info["heading_min"] = hmin
+    info["corridor"] = kind
     if curve is None:
         where = infeasible_cell(corridor, dec)
         return None, (
-            f"the PWB QP is {sol.status} (confirmed by an LP) in the {corridor_kind} "
-            f"corridor; {where}"
+            f"the PWB QP is {sol.status} (confirmed by an LP) in the {kind} corridor; {where}"
         )
     per_cell = np.asarray(per_cell).tolist()
-    qp = prob.qp
-    record_sizes(prob)
-    metrics.update(
+    setup.record_sizes(prob, info)
+    info.update(
         qp_solver=sol.solver,
         segments_per_cell=per_cell,
-        qp_build_time=qp.build_time,
+        qp_build_time=prob.qp.build_time,
         qp_solve_time=sol.solve_time,
         plain_max_curvature=curve.max_curvature,
     )
-    if curvature_limit and curve.max_curvature > kmax * curvature_factor:
-        from .curvature import limit_curvature
-
-        t1 = time.perf_counter()
-        # more segments give the chain more room to turn: try the later counts too
-        later = [np.asarray(pc) for pc in tries[tries_index(tries, per_cell) :]]
-        if not curvature_retries:
-            later = later[:1]
-        out = None
-        for pc in later:
-            plain = prob  # the plain QP with these counts; its optimum is the start point
-            if out is not None:
-                plain = build(pc, hmin)
-                _, c2 = solve_pwb(plain)
-                if c2 is None:
-                    continue
-                P_start = c2.control_points
-            else:
-                P_start = curve.control_points
-            out = limit_curvature(
-                used,
-                start,
-                goal,
-                lam,
-                pc,
-                *yaws,
-                kmax * curvature_factor,
-                P_start,
-                heading_min=hmin,
-            )
-            if out.curve is not None:
-                metrics["segments_per_cell"] = np.asarray(pc).tolist()
-                if plain is not prob:  # sizes of the QP with these counts (already built)
-                    prob = plain
-                    record_sizes(prob)
-                break
-        metrics["curvature_iterations"] = out.iterations
-        metrics["curvature_time"] = time.perf_counter() - t1
-        if out.curve is not None:
-            curve = out.curve
-            metrics["curvature_limited"] = True
-        else:
-            metrics["curvature_limited"] = False
-            if out.where is not None:
-                metrics["curvature_blocked_at"] = list(out.where)
-    if method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's path
+    if settings.curvature_limit and curve.max_curvature > kmax:
+        curve, prob = _bound_curvature(setup, prob, curve, per_cell, hmin, settings, info)
+    if settings.method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's
         from .nonlinear import solve_pwb_nl
 
-        curve, info = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
-        metrics.update(info)
+        curve, nl = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
+        info.update(nl)
     return curve, "ok"
 
 
-def pwb_corridor(
-    world: World,
-    corridor,
-    corridor_kind: str = "regions",
-    segment_length: float = 1.0,
-    region_extra: float = 1.0,
-    metrics: dict | None = None,
-):
+def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, info):
+    """The curvature restriction from the plain optimum ``curve`` (segment counts
+    ``per_cell``), then (with ``settings.curvature_retries``) the later counts; returns the
+    bounded curve and its plain problem, or the plain ones when no count works."""
+    from .curvature import limit_curvature
+    from .pwb import solve_pwb
+
+    w = setup.world
+    kmax = w.robot.kappa_max
+    t1 = time.perf_counter()
+    # more segments give the chain more room to turn: try the later counts too
+    later = [np.asarray(pc) for pc in setup.tries[tries_index(setup.tries, per_cell) :]]
+    if not settings.curvature_retries:
+        later = later[:1]
+    out = None
+    for pc in later:
+        plain = prob  # the plain QP with these counts; its optimum is the start point
+        if out is not None:
+            plain = setup.build(pc, hmin)
+            _, c2 = solve_pwb(plain)
+            if c2 is None:
+                continue
+            P_start = c2.control_points
+        else:
+            P_start = curve.control_points
+        out = limit_curvature(
+            setup.used, w.start.xy, w.goal.xy, setup.lam, pc, w.start.yaw, w.goal.yaw,
+            kmax, P_start, heading_min=hmin,
+        )  # fmt: skip
+        if out.curve is not None:
+            info["segments_per_cell"] = np.asarray(pc).tolist()
+            if plain is not prob:  # sizes of the QP with these counts (already built)
+                prob = plain
+                setup.record_sizes(prob, info)
+            break
+    info["curvature_iterations"] = out.iterations
+    info["curvature_time"] = time.perf_counter() - t1
+    if out.curve is not None:
+        info["curvature_limited"] = True
+        return out.curve, prob
+    info["curvature_limited"] = False
+    if out.where is not None:
+        info["curvature_blocked_at"] = list(out.where)
+    return curve, prob
+
+
+def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
     """The corridor the PWB QP runs in and the segment counts to try, in order.
 
     With ``corridor_kind="regions"``: overlapping safe regions along the route through the
-    shared edges' midpoints of ``corridor`` (about one segment per ``segment_length`` metres,
-    2 to 12 per region); otherwise, or when no region can be built, the cells themselves with
-    1, 2 and 3 segments each.
+    shared edges' midpoints of ``corridor`` (about one segment per :data:`SEGMENT_LENGTH`
+    metres, 2 to 12 per region); otherwise, or when no region can be built, the cells
+    themselves with 1, 2 and 3 segments each.
 
     Returns
     -------
     (Corridor, list of segment counts, kind)
-        ``kind`` is ``"regions"`` or ``"cells"``; ``metrics`` (when given) receives the
-        regions' vertices and count.
+        ``kind`` is ``"regions"`` or ``"cells"``.
     """
     from .regions import region_corridor
 
@@ -218,22 +285,17 @@ def pwb_corridor(
             pts_r,
             world.clearance,
             heading_length=1.0 / world.robot.kappa_max,
-            extra=region_extra / world.robot.kappa_max,
+            extra=REGION_EXTRA / world.robot.kappa_max,
         )
         if rc is not None:
             rcor, rroute, heading = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)
-            base = np.clip(np.ceil(lens / segment_length), 2, 12).astype(int)
+            base = np.clip(np.ceil(lens / SEGMENT_LENGTH), 2, 12).astype(int)
             # one segment along a heading lets its first leg follow the yaw without folding
             # back; two give the chain more room to turn: the curvature stage tries both
             single = base.copy()
             single[heading] = 1
             tries = [base, single, 2 * base] if heading.any() else [base, 2 * base]
-            if metrics is not None:
-                metrics["regions"] = [
-                    region_vertices(h, b) for h, b in zip(rcor.H, rcor.b_in, strict=True)
-                ]
-                metrics["n_regions"] = len(rcor)
             return rcor, tries, "regions"
     # the paper's corridor: the cells themselves, 1..3 segments each
     return corridor, [1, 2, 3], "cells"

@@ -69,13 +69,11 @@ PARAMS = (
 
 
 def _defaults() -> dict[str, Any]:
-    """The defaults of the grid parameters, read from :func:`hybridplan.solve`'s signature."""
-    from ..pipeline import solve
+    """The defaults of the grid parameters: those of :class:`hybridplan.Options`."""
+    from ..options import Options
 
-    sig = inspect.signature(solve).parameters
-    return {
-        k: None if k == "margin" else sig["lam" if k == "lambda" else k].default for k in PARAMS
-    }
+    o = Options()
+    return {k: None if k == "margin" else getattr(o, "lam" if k == "lambda" else k) for k in PARAMS}
 
 
 class SuiteError(HybridPlanError, ValueError):
@@ -133,40 +131,21 @@ def _seeds(src: str, key: str, v: Any) -> list[int]:
 
 
 def _param(src: str, key: str, name: str, v: Any) -> Any:
-    """Validate one grid value; returns it normalised (floats as float)."""
-    from ..cells.decomposition import KINDS
-    from ..routing.ompl_route import PLANNERS, SPACES
+    """Validate one grid value with :class:`hybridplan.Options` (``margin``: a number >= 0 or
+    null); returns it normalised (names in lower case, floats as float)."""
+    from ..options import Options, OptionsError
 
-    choices = {
-        "route": ("ompl", "graph"),
-        "planner": tuple(PLANNERS),
-        "space": SPACES,
-        "kind": KINDS,
-    }
-    if name in choices:
-        if v not in choices[name]:
-            raise _fail(src, key, f"valid: {', '.join(choices[name])}", v)
-        return v
-    if name in ("curvature_limit", "track"):
-        if not isinstance(v, bool):
-            raise _fail(src, key, "expected true or false", v)
-        return v
-    if name == "seed":
-        if type(v) is not int or v < 0:
-            raise _fail(src, key, "expected an integer >= 0", v)
-        return v
-    if name in ("lambda", "margin") and v is None:
-        return None
-    if (
-        isinstance(v, bool)
-        or not isinstance(v, (int, float))
-        or not math.isfinite(v)
-        or v < 0
-        or (name == "time_limit" and v == 0)
-    ):
-        need = "> 0" if name == "time_limit" else ">= 0"
-        raise _fail(src, key, f"expected a finite number {need}", v)
-    return float(v)
+    if name == "margin":
+        if v is None:
+            return None
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise _fail(src, key, "expected a finite number >= 0", v)
+        return float(v)
+    attr = "lam" if name == "lambda" else name
+    try:
+        return getattr(Options(**{attr: v}), attr)
+    except OptionsError as e:
+        raise _fail(src, key, str(e)) from None
 
 
 def _grid(src: str, key: str, g: Any) -> list[dict[str, Any]]:

@@ -117,6 +117,7 @@ def run_case(case: Case) -> dict[str, Any]:
         ``message``, ``route_cells``), the result's metrics (timings as ``time_<stage>`` [s]),
         ``wall_time`` [s] and ``code_hash``; plain JSON values.
     """
+    from ..options import Options
     from ..pipeline import solve
 
     t0 = time.perf_counter()
@@ -124,8 +125,8 @@ def run_case(case: Case) -> dict[str, Any]:
     try:
         world = build_world(case)
         row["margin"] = world.safety_margin
-        q = {k: v for k, v in case.params.items() if k not in ("margin", "lambda")}
-        res = solve(world, method=case.method, lam=case.params["lambda"], **q)
+        q = {k: v for k, v in case.params.items() if k != "margin"}
+        res = solve(world, Options.from_mapping(q, method=case.method))
         row.update(
             status=res.status,
             message=res.message,

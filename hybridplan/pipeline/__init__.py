@@ -1,0 +1,17 @@
+"""The whole pipeline as a sequence of typed stages: decompose, route, smooth, check, time and
+drive.
+
+* :mod:`~hybridplan.pipeline.stages`: the stage values (:class:`Prepared`, :class:`RouteStage`)
+  and the functions that make them;
+* :mod:`~hybridplan.pipeline.attempts`: the fallback chain as data, one :class:`Attempt` per
+  cell sequence tried;
+* :mod:`~hybridplan.pipeline.solve`: :func:`solve` and :func:`smooth`, which run the stages
+  and assemble the :class:`~hybridplan.result.Result` from their values.
+"""
+
+from __future__ import annotations
+
+from ..options import METHODS, POLYTOPES, ROUTES
+from .solve import smooth, solve
+
+__all__ = ["solve", "smooth", "METHODS", "ROUTES", "POLYTOPES"]

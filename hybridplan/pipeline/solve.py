@@ -1,0 +1,304 @@
+"""Run the stages and assemble the :class:`~hybridplan.result.Result` from their values.
+
+:func:`solve` plans from a world; :func:`smooth` post-smooths a user's own route (an OMPL
+``PathGeometric`` or an array of waypoints). Both take an :class:`~hybridplan.options.Options`
+(or its fields as keywords).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import DecompositionError, RoutingError
+from ..evaluation.evaluate import Checked, Driven, drive
+from ..options import Options
+from ..result import Result
+from ..world.model import World
+from .attempts import Attempt, Candidate, check_candidate, fallback_routes, smooth_route
+from .stages import (
+    Prepared,
+    RouteStage,
+    Stop,
+    graph_cells,
+    prepare,
+    primary_route,
+    reeds_shepp_cells,
+    user_cells,
+)
+
+__all__ = ["solve", "smooth"]
+
+
+@dataclass
+class _Ledger:
+    """What the orchestrator records while the stages run: stage timings [s] (summed over
+    attempts, in the order the stages first ran) and the attempts. Owned by one call of
+    :func:`solve` / :func:`smooth`; no stage sees it."""
+
+    world: World
+    options: Options
+    user_route: bool = False
+    timings: dict[str, float] = field(default_factory=dict)
+    attempts: list[Attempt] = field(default_factory=list)
+    t0: float = field(default_factory=time.perf_counter)
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.timings[stage] = self.timings.get(stage, 0.0) + seconds
+
+    def closed_timings(self) -> dict[str, float]:
+        return {**self.timings, "total": time.perf_counter() - self.t0}
+
+    def result(self, status: str, message: str, metrics: dict, **fields: Any) -> Result:
+        metrics = {**metrics, "timings": self.closed_timings()}
+        return Result(
+            status,
+            message,
+            self.options.method,
+            metrics=metrics,
+            options=self.options.to_dict(self.world, self.user_route),
+            world=self.world.name,
+            attempts=[a.to_dict() for a in self.attempts],
+            **fields,
+        )
+
+    def stopped(self, stop: Stop, route: np.ndarray | None = None) -> Result:
+        self.add(stop.stage, stop.seconds)
+        self.attempts.append(Attempt(stop.stage, stop.stage, stop.status, stop.message, 0.0))
+        pts = stop.route if stop.route is not None else route
+        return self.result(stop.status, stop.message, dict(stop.metrics), route=pts)
+
+
+def preload(options: Options) -> float:
+    """Import the modules that ``options`` will use, so that the stage timings measure work
+    and not imports; returns the wall time [s] (``timings.import`` of a first solve).
+
+    The route planner (OMPL), the footprint checker (FCL) and TOPPRA load only when the
+    options need them; a module already loaded costs nothing.
+    """
+    import importlib
+
+    t = time.perf_counter()
+    names = [
+        "hybridplan.cells.decomposition",
+        "hybridplan.routing.graph",
+        "hybridplan.routing.cells",
+        "hybridplan.smoothing.regions",
+        "hybridplan.smoothing.pwb",
+        "hybridplan.smoothing.pwl",
+        "hybridplan.evaluation.verify",
+        "proxsuite",
+    ]
+    if options.curvature_limit and options.method.startswith("pwb"):
+        names += ["hybridplan.smoothing.curvature", "clarabel"]
+    if options.route == "ompl":
+        names += ["hybridplan.routing.ompl_route", "ompl.base", "ompl.geometric", "fcl"]
+    if options.track:
+        names += ["hybridplan.timing", "hybridplan.tracking.pure_pursuit", "fcl"]
+        names += ["hybridplan.evaluation.metrics", "toppra", "toppra.algorithm"]
+    for name in names:
+        importlib.import_module(name)
+    return time.perf_counter() - t
+
+
+def _cells_fields(prep: Prepared, route: RouteStage) -> dict[str, Any]:
+    return {
+        "cells": route.cells,
+        "cell_polygons": [prep.dec.cells[c].vertices for c in route.cells],
+        "route": route.points,
+    }
+
+
+def _smooth(ledger: _Ledger, world, prep, route: RouteStage, retries: bool) -> Candidate:
+    cand = smooth_route(world, prep, route, ledger.options, retries)
+    ledger.add("smooth", cand.seconds)
+    return cand
+
+
+def _check(ledger: _Ledger, world, prep, cand: Candidate) -> Checked:
+    chk = check_candidate(world, prep, cand, ledger.options)
+    ledger.add("verify", chk.seconds)
+    return chk
+
+
+def _attempt(ledger: _Ledger, cand: Candidate, outcome: str, reason: str, extra: float = 0.0):
+    what = cand.describe(ledger.options)
+    ledger.attempts.append(Attempt("smooth", what, outcome, reason, cand.seconds + extra))
+
+
+def _finish(
+    ledger: _Ledger,
+    world: World,
+    prep: Prepared,
+    cand: Candidate,
+    chk: Checked,
+    lead: dict,
+    extra: dict,
+) -> Result:
+    """The result of a checked candidate, driven when it is ok and tracking is on."""
+    metrics = {**lead, **cand.smoothing.info, **chk.metrics, **extra}
+    driven: Driven | None = None
+    if chk.status == "ok" and ledger.options.track:
+        driven = drive(world, cand.smoothing.curve, ledger.options.lookahead_distance)
+        for k, v in driven.times.items():
+            ledger.add(k, v)
+        metrics.update(driven.metrics)
+    res = ledger.result(
+        chk.status,
+        chk.message,
+        metrics,
+        curve=cand.smoothing.curve if chk.status == "ok" else None,
+        **_cells_fields(prep, cand.route),
+    )
+    if driven is not None:
+        res.trajectory, res.tracking = driven.trajectory, driven.tracking
+    return res
+
+
+def _no_path(ledger: _Ledger, prep: Prepared, cand: Candidate, lead: dict) -> Result:
+    """The QP is infeasible in the candidate's cells."""
+    _attempt(ledger, cand, "infeasible", cand.smoothing.message)
+    metrics = {**lead, **cand.smoothing.info}
+    fields_ = _cells_fields(prep, cand.route)
+    return ledger.result("infeasible", cand.smoothing.message, metrics, **fields_)
+
+
+def _alternative(ledger: _Ledger, world, prep, first: Candidate, name: str) -> RouteStage:
+    """The cell sequence of fallback ``name`` (raises when it has no route)."""
+    if name == "more segments":
+        return first.route
+    if name == "graph":
+        return graph_cells(world, prep)
+    return reeds_shepp_cells(world, prep, ledger.options)
+
+
+def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Result:
+    """Other cell sequences for the curvature restriction, tried in the order of
+    :func:`fallback_routes`; the first verified, curvature-bounded path is returned, else
+    the first route's path (checked only now) with the alternatives recorded."""
+    opts = ledger.options
+    tried = []
+    for name in fallback_routes(opts):
+        t = time.perf_counter()
+        try:
+            route = _alternative(ledger, world, prep, first, name)
+        except (RoutingError, DecompositionError) as e:
+            ledger.add("route", time.perf_counter() - t)
+            ledger.attempts.append(Attempt("route", name, "no_route", str(e), 0.0))
+            tried.append(f"{name}: no route")
+            continue
+        if name != "more segments":
+            ledger.add("route", route.seconds)
+        cand = _smooth(ledger, world, prep, route, retries=True)
+        if cand.smoothing.curve is None:
+            _attempt(ledger, cand, "infeasible", cand.smoothing.message)
+            tried.append(f"{name}: no admissible path either")
+            continue
+        chk = _check(ledger, world, prep, cand)
+        if chk.status == "ok" and cand.smoothing.info.get("curvature_limited"):
+            _attempt(ledger, cand, "ok", "", chk.seconds)
+            why = (
+                f"{name}: the {opts.route} route's cells with the first segment counts admit "
+                "no path within the curvature limit"
+            )
+            return _finish(ledger, world, prep, cand, chk, {}, {"route_fallback": why})
+        outcome = "error" if chk.status != "ok" else "unbounded"
+        reason = chk.message if chk.status != "ok" else "no path within the curvature limit"
+        _attempt(ledger, cand, outcome, reason, chk.seconds)
+        tried.append(f"{name}: no admissible path either")
+    chk = _check(ledger, world, prep, first)
+    _attempt(ledger, first, "kept", "no alternative gives a path within the curvature limit")
+    return _finish(ledger, world, prep, first, chk, lead, {"curvature_alternatives": tried})
+
+
+def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Result:
+    """Plan a smooth, safe path in ``world``.
+
+    Parameters
+    ----------
+    world : World
+    options : Options or dict, optional
+        How to plan (defaults: :class:`~hybridplan.options.Options`).
+    **kw
+        Fields of :class:`~hybridplan.options.Options` (``method="pwl"``, ``lam=5`` or
+        ``**{"lambda": 5}``, ...), applied on top of ``options``.
+
+    Returns
+    -------
+    Result
+        ``status`` is ``"ok"``, ``"infeasible"`` (message names where), ``"no_route"`` or
+        ``"error"`` (the independent check failed); ``attempts`` lists what was tried.
+
+    Raises
+    ------
+    OptionsError
+        For an unknown or invalid option (before any work).
+    """
+    opts = Options.build(options, **kw)
+    ledger = _Ledger(world, opts)
+    ledger.add("import", preload(opts))
+    prep = prepare(world, opts)
+    if isinstance(prep, Stop):
+        return ledger.stopped(prep)
+    ledger.add("decompose", prep.seconds)
+    route = primary_route(world, prep, opts)
+    if isinstance(route, Stop):
+        return ledger.stopped(route)
+    ledger.add("route", route.seconds)
+    ledger.attempts.append(Attempt("route", route.source, "ok", "", route.seconds))
+    lead = {"route_length": route.length} if route.length is not None else {}
+    first = _smooth(ledger, world, prep, route, retries=opts.route == "graph")
+    if first.smoothing.curve is None:
+        return _no_path(ledger, prep, first, lead)
+    if opts.curvature_limit and opts.method == "pwb" and first.smoothing.unbounded:
+        # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose)
+        _attempt(ledger, first, "unbounded", "no path within the curvature limit")
+        return _fallbacks(ledger, world, prep, first, lead)
+    chk = _check(ledger, world, prep, first)
+    _attempt(ledger, first, chk.status, "" if chk.status == "ok" else chk.message, chk.seconds)
+    return _finish(ledger, world, prep, first, chk, lead, {})
+
+
+def smooth(path, world: World, options: Options | dict | None = None, **kw: Any) -> Result:
+    """Post-smooth a user's route (e.g. from their own OMPL planner) inside safe cells.
+
+    Parameters
+    ----------
+    path : ompl.geometric.PathGeometric or array-like
+        SE2 or 2-D real-vector path, or ``(N, 2)`` / ``(N, 3)`` waypoints [m, rad]. Its first and
+        last points should be the world's start and goal; the world's start/goal are used as the
+        curve's end points.
+    world : World
+    options : Options or dict, optional
+        As for :func:`solve` (the route options do not apply: the route is ``path``).
+    **kw
+        Fields of :class:`~hybridplan.options.Options`.
+
+    Returns
+    -------
+    Result
+        The same result object as :func:`solve` (``route`` holds the given waypoints).
+    """
+    from ..routing.ompl_route import path_to_array
+
+    opts = Options.build(options, **kw)
+    ledger = _Ledger(world, opts, user_route=True)
+    ledger.add("import", preload(opts))
+    pts = np.asarray(path_to_array(path), dtype=float)[:, :2]
+    prep = prepare(world, opts)
+    if isinstance(prep, Stop):
+        return ledger.stopped(prep, route=pts)
+    ledger.add("decompose", prep.seconds)
+    route = user_cells(world, prep, pts)
+    if isinstance(route, Stop):
+        return ledger.stopped(route)
+    ledger.add("route", route.seconds)
+    cand = _smooth(ledger, world, prep, route, retries=True)
+    if cand.smoothing.curve is None:
+        return _no_path(ledger, prep, cand, {})
+    chk = _check(ledger, world, prep, cand)
+    _attempt(ledger, cand, chk.status, "" if chk.status == "ok" else chk.message, chk.seconds)
+    return _finish(ledger, world, prep, cand, chk, {}, {})

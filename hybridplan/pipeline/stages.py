@@ -1,0 +1,250 @@
+"""The stages before smoothing, as values: the decomposition with the start's and goal's cells
+(:class:`Prepared`) and the coarse routes that select a cell sequence (:class:`RouteStage`).
+
+A stage that cannot go on returns a :class:`Stop` (a status, a message and what is known so
+far) instead of raising: infeasible and no-route are outcomes the caller acts on.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..cells.decomposition import Decomposition, decompose
+from ..errors import DecompositionError, RoutingError
+from ..options import Options
+from ..world.model import Pose, World
+
+__all__ = [
+    "Stop",
+    "Prepared",
+    "RouteStage",
+    "prepare",
+    "lead_points",
+    "primary_route",
+    "graph_cells",
+    "reeds_shepp_cells",
+    "user_cells",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Stop:
+    """A stage ended the plan without a path.
+
+    Attributes
+    ----------
+    status : {"infeasible", "no_route"}
+    message : str
+        Why (names the place where the free space is too narrow, or the planner's verdict).
+    stage : str
+        The stage that stopped (``decompose`` or ``route``).
+    seconds : float
+        Its wall time [s].
+    route : numpy.ndarray or None
+        The coarse route, when one was found.
+    metrics : dict
+        What the stage measured before it stopped (e.g. ``route_length``).
+    """
+
+    status: str
+    message: str
+    stage: str
+    seconds: float
+    route: np.ndarray | None = None
+    metrics: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Prepared:
+    """The decomposition the smoother runs in, with the cells of the start and the goal.
+
+    Attributes
+    ----------
+    dec : Decomposition
+        Cells of the free space eroded by ``world.clearance`` (or of the exact free space for
+        the paper's safe polytopes).
+    start_cell, goal_cell : int
+    seconds : float
+        Wall time of the decomposition [s].
+    """
+
+    dec: Decomposition
+    start_cell: int
+    goal_cell: int
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class RouteStage:
+    """A coarse route and the cell sequence it selects.
+
+    Attributes
+    ----------
+    source : str
+        ``ompl``, ``graph``, ``reedsshepp`` or ``user``.
+    points : numpy.ndarray
+        ``(N, 2)`` route polyline [m] (what ``result.json`` calls ``route``).
+    cells : list of int
+        The cell sequence (indices into the decomposition).
+    seconds : float
+        Wall time of planning and locating the cells [s].
+    length : float or None
+        The planner's route length [m] (OMPL routes).
+    """
+
+    source: str
+    points: np.ndarray
+    cells: list[int]
+    seconds: float
+    length: float | None = None
+
+
+def prepare(world: World, options: Options) -> Prepared | Stop:
+    """Decompose the free space and locate the start and the goal in it.
+
+    Returns a :class:`Stop` (``infeasible``, naming the narrowest gap) when the eroded free
+    space does not connect them.
+    """
+    from ..routing.graph import cell_components
+
+    t = time.perf_counter()
+    try:
+        # the paper's way decomposes the exact free space and shifts the cells' rows instead
+        eroded = options.polytopes == "eroded"
+        dec = decompose(world, options.kind, world.clearance if eroded else 0.0)
+    except DecompositionError as e:
+        msg = f"no path keeps {world.clearance:.3f} m from obstacles: {e}"
+        return Stop("infeasible", msg, "decompose", time.perf_counter() - t)
+    s, g = dec.locate(world.start.xy), dec.locate(world.goal.xy)
+    if s is None or g is None:
+        which = "start" if s is None else "goal"
+        msg = f"the {which} is not inside the decomposed free space (a bug: please report)"
+        return Stop("infeasible", msg, "decompose", time.perf_counter() - t)
+    comp = cell_components(dec)
+    if comp[s] != comp[g]:
+        from ..cells.diagnose import blocking_place
+
+        why = blocking_place(world)
+        msg = f"no path keeps {world.clearance:.3f} m from obstacles: {why}"
+        return Stop("infeasible", msg, "decompose", time.perf_counter() - t)
+    return Prepared(dec, s, g, time.perf_counter() - t)
+
+
+def lead_points(world: World, dec: Decomposition) -> tuple[np.ndarray, np.ndarray]:
+    """Points one turning radius ahead of the start and behind the goal along their headings,
+    when that straight piece keeps the clearance (else the pose itself)."""
+    import shapely
+
+    from ..smoothing.regions import _clearance_ok
+
+    h = 1.0 / world.robot.kappa_max
+    out = []
+    for pose, sign in ((world.start, 1.0), (world.goal, -1.0)):
+        p = pose.xy
+        if pose.yaw is not None:
+            u = sign * np.array([np.cos(pose.yaw), np.sin(pose.yaw)])
+            for f in (1.0, 0.5):
+                q = p + f * h * u
+                seg = shapely.linestrings(np.array([p, q])[None])
+                if _clearance_ok(world, seg, world.clearance)[0] and dec.locate(q) is not None:
+                    p = q
+                    break
+        out.append(p)
+    return out[0], out[1]
+
+
+def graph_cells(world: World, prep: Prepared) -> RouteStage:
+    """The shortest portal route over the cells between the lead points (so that the cells
+    let the robot leave the start and reach the goal along their headings: no hairpin at
+    either end), with the poses themselves at its ends."""
+    from ..routing.cells import route_to_cells
+    from ..routing.graph import graph_route
+
+    t = time.perf_counter()
+    dec = prep.dec
+    lead_out, lead_in = lead_points(world, dec)
+    _, pts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in))
+    pts = np.vstack([world.start.xy, pts, world.goal.xy])
+    cells = route_to_cells(dec, pts)
+    return RouteStage("graph", pts, cells, time.perf_counter() - t)
+
+
+def _ompl_route(world: World, prep: Prepared, options: Options, space: str):
+    """An OMPL route between the lead poses (the poses at its ends), else between the poses;
+    raises RoutingError when neither is found."""
+    from ..routing.ompl_route import plan_route
+
+    kw = dict(
+        planner=options.planner,
+        time_limit=options.time_limit,
+        seed=options.seed,
+        space=space,
+        verbose=options.verbose,
+    )
+    lead_out, lead_in = lead_points(world, prep.dec)
+    try:
+        leads = replace(
+            world,
+            start=Pose(*lead_out, world.start.yaw),
+            goal=Pose(*lead_in, world.goal.yaw),
+        )
+        r = plan_route(leads, **kw)
+        return r, np.vstack([world.start.xy, r.points, world.goal.xy])
+    except RoutingError:
+        r = plan_route(world, **kw)
+        return r, r.points
+
+
+def primary_route(world: World, prep: Prepared, options: Options) -> RouteStage | Stop:
+    """The route of ``options.route``: graph search over the cells, or the OMPL planner
+    (``no_route`` when it finds none; ``infeasible`` when its route leaves the cells)."""
+    from ..routing.cells import route_to_cells
+
+    if options.route == "graph":
+        return graph_cells(world, prep)
+    t = time.perf_counter()
+    try:
+        r, pts = _ompl_route(world, prep, options, options.space)
+    except RoutingError as e:
+        return Stop("no_route", str(e), "route", time.perf_counter() - t)
+    try:
+        cells = route_to_cells(prep.dec, pts)
+    except RoutingError as e:
+        dt = time.perf_counter() - t
+        return Stop("infeasible", str(e), "route", dt, pts, {"route_length": r.length})
+    return RouteStage("ompl", pts, cells, time.perf_counter() - t, r.length)
+
+
+def reeds_shepp_cells(world: World, prep: Prepared, options: Options) -> RouteStage:
+    """A route of RRTConnect in the Reeds-Shepp space (the robot's minimum turning radius)
+    and its cells; raises RoutingError or DecompositionError when there is none."""
+    from ..routing.cells import route_to_cells
+    from ..routing.ompl_route import plan_route
+
+    t = time.perf_counter()
+    rr = plan_route(
+        world,
+        planner="rrtconnect",
+        time_limit=options.time_limit,
+        seed=options.seed,
+        space="reedsshepp",
+        verbose=options.verbose,
+    )
+    cells = route_to_cells(prep.dec, rr.points)
+    return RouteStage("reedsshepp", rr.points, cells, time.perf_counter() - t, rr.length)
+
+
+def user_cells(world: World, prep: Prepared, points: np.ndarray) -> RouteStage | Stop:
+    """The cells of a user's route (its points, with the world's start and goal at its ends;
+    ``points`` is what ``result.json`` keeps as the route)."""
+    from ..routing.cells import route_to_cells
+
+    t = time.perf_counter()
+    try:
+        cells = route_to_cells(prep.dec, np.vstack([world.start.xy, points, world.goal.xy]))
+    except RoutingError as e:
+        return Stop("infeasible", str(e), "route", time.perf_counter() - t, points)
+    return RouteStage("user", points, cells, time.perf_counter() - t)
