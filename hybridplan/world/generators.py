@@ -178,6 +178,46 @@ def _base(name, bounds, obstacles, start, goal, margin, robot_radius, lam) -> di
     }
 
 
+def _check_random_args(bounds, n_obstacles, size, margin, robot_radius, extra, lead):
+    """The bounds of :func:`random_world` as floats, after checking its arguments."""
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    if not (xmin < xmax and ymin < ymax):
+        raise WorldError(f"random_world: need xmin < xmax and ymin < ymax (got {list(bounds)})")
+    if n_obstacles < 0:
+        raise WorldError(f"random_world: n_obstacles must be >= 0 (got {n_obstacles})")
+    if not (0 < size[0] <= size[1]):
+        raise WorldError(f"random_world: need 0 < size[0] <= size[1] (got {size})")
+    for key, v in (
+        ("margin", margin),
+        ("robot_radius", robot_radius),
+        ("extra", extra),
+        ("lead", lead),
+    ):
+        if not (math.isfinite(v) and v >= 0):
+            raise WorldError(f"random_world: {key} must be a finite number >= 0 (got {v})")
+    return xmin, ymin, xmax, ymax
+
+
+def _draw_obstacles(rng, n_obstacles: int, bounds, size, separation) -> list[np.ndarray]:
+    """``n_obstacles`` random convex polygons in ``bounds`` (with ``separation``: at least
+    that gap from one another and from the bounds; fewer if they do not fit)."""
+    xmin, ymin, xmax, ymax = bounds
+    obstacles: list[np.ndarray] = []
+    for _ in range(n_obstacles if separation is None else 20 * n_obstacles):
+        if len(obstacles) == n_obstacles:
+            break
+        s = rng.uniform(*size)
+        c = rng.uniform([xmin, ymin], [xmax, ymax])
+        poly = random_convex_polygon(rng, c, s)
+        if separation is not None:
+            p = Polygon(poly)
+            inner = box(xmin + separation, ymin + separation, xmax - separation, ymax - separation)
+            if not inner.contains(p) or any(p.distance(Polygon(o)) < separation for o in obstacles):
+                continue
+        obstacles.append(poly)
+    return obstacles
+
+
 def random_world(
     seed: int,
     n_obstacles: int = 12,
@@ -246,43 +286,15 @@ def random_world(
     """
     from .model import world_from_dict
 
-    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
-    if not (xmin < xmax and ymin < ymax):
-        raise WorldError(f"random_world: need xmin < xmax and ymin < ymax (got {list(bounds)})")
-    if n_obstacles < 0:
-        raise WorldError(f"random_world: n_obstacles must be >= 0 (got {n_obstacles})")
-    if not (0 < size[0] <= size[1]):
-        raise WorldError(f"random_world: need 0 < size[0] <= size[1] (got {size})")
-    for key, v in (
-        ("margin", margin),
-        ("robot_radius", robot_radius),
-        ("extra", extra),
-        ("lead", lead),
-    ):
-        if not (math.isfinite(v) and v >= 0):
-            raise WorldError(f"random_world: {key} must be a finite number >= 0 (got {v})")
+    xmin, ymin, xmax, ymax = _check_random_args(
+        bounds, n_obstacles, size, margin, robot_radius, extra, lead
+    )
     r = margin + robot_radius
     band = 0.15 * (xmax - xmin)
     name = name or f"random-{seed}"
     for attempt in range(max_attempts):
         rng = np.random.default_rng(seed if attempt == 0 else [seed, attempt])
-        obstacles: list[np.ndarray] = []
-        for _ in range(n_obstacles if separation is None else 20 * n_obstacles):
-            if len(obstacles) == n_obstacles:
-                break
-            s = rng.uniform(*size)
-            c = rng.uniform([xmin, ymin], [xmax, ymax])
-            poly = random_convex_polygon(rng, c, s)
-            if separation is not None:
-                p = Polygon(poly)
-                inner = box(
-                    xmin + separation, ymin + separation, xmax - separation, ymax - separation
-                )
-                if not inner.contains(p) or any(
-                    p.distance(Polygon(o)) < separation for o in obstacles
-                ):
-                    continue
-            obstacles.append(poly)
+        obstacles = _draw_obstacles(rng, n_obstacles, (xmin, ymin, xmax, ymax), size, separation)
         start, goal = _start_goal(rng, (xmin, ymin, xmax, ymax), obstacles, band, r, extra, lead)
         if start is None or goal is None:
             continue
