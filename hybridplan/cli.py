@@ -6,7 +6,8 @@ A thin layer over the library. Exit statuses:
 * 1: internal error (a bug: please report it);
 * 2: invalid input (world file, suite file or option);
 * 3: infeasible: no path keeps the margin (the message names where);
-* 4: no route: the route planner found none in its time limit.
+* 4: no route: the route planner found none in its time limit, or the solve's deadline ran
+  out (status ``timeout``).
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="hybridplan",
         description="Smooth, provably safe piece-wise Bezier paths for mobile robots.",
-        epilog="Exit status: 0 ok, 1 internal error, 2 invalid input, 3 infeasible, 4 no route.",
+        epilog="Exit status: 0 ok, 1 internal error, 2 invalid input, 3 infeasible, "
+        "4 no route or deadline out.",
     )
     ap.add_argument("--version", action="version", version="hybridplan 0.1.0")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
@@ -139,6 +141,13 @@ def _solve_parser(sub) -> None:
     p.add_argument(
         "--no-track", action="store_true", help="skip time-parameterisation and tracking"
     )
+    p.add_argument(
+        "--deadline",
+        type=float,
+        default=30.0,
+        metavar="S",
+        help="total time budget of the solve [s] (default: 30); status timeout when it runs out",
+    )
     _output_args(p)
 
 
@@ -245,6 +254,7 @@ def _solve_options(args):
         verbose=args.verbose,
         lookahead_distance=args.lookahead_distance,
         polytopes=args.polytopes,
+        deadline=args.deadline,
     )
 
 
@@ -327,9 +337,8 @@ def _cmd_solve(args) -> int:
         if args.verbose:
             _print_attempts(res)
         print(f"wrote {out / 'result.json'}" + (f" and {plot_path}" if plot_path else ""))
-    return {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}.get(
-        res.status, EXIT_INTERNAL
-    )
+    codes = {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}
+    return codes.get(res.status, EXIT_NO_ROUTE if res.status == "timeout" else EXIT_INTERNAL)
 
 
 def _cmd_sweep(args) -> int:

@@ -49,6 +49,8 @@ MAX_SEED = 2**31 - 2
 #: Longest OMPL time limit accepted [s] (a judgement: a route that needs longer is better
 #: found with the graph route).
 MAX_TIME_LIMIT = 600.0
+#: Longest total time budget of one solve accepted [s].
+MAX_DEADLINE = 3600.0
 
 _CHOICES = {
     "method": METHODS,
@@ -119,6 +121,10 @@ class Options:
     polytopes : {"eroded", "paper"}
         Safe cells: of the eroded free space (default), or the paper's literal safe polytopes
         (no clearance guarantee: the independent check then reports an ``error``).
+    deadline : float
+        Total time budget of one solve [s], in (0, 3600] (default 30). Checked between the
+        stages and between the attempts; OMPL's time limit is cut to what remains. When it
+        runs out the result's status is ``timeout`` and its message names the stage.
     """
 
     method: str = "pwb"
@@ -134,6 +140,7 @@ class Options:
     verbose: bool = False
     lookahead_distance: float | None = None
     polytopes: str = "eroded"
+    deadline: float = 30.0
 
     def __post_init__(self) -> None:
         for name, valid in _CHOICES.items():
@@ -148,6 +155,7 @@ class Options:
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
             raise OptionsError(f"seed must be an integer in [0, {MAX_SEED}] (got {seed!r})")
         self._number("time_limit", 0.0, MAX_TIME_LIMIT, open_low=True)
+        self._number("deadline", 0.0, MAX_DEADLINE, open_low=True)
         if self.lam is not None:
             self._number("lam", 0.0, 1e6, label="lambda")
         if self.lookahead_distance is not None:
@@ -217,6 +225,7 @@ class Options:
                 "track": self.track,
                 "lookahead_distance": self.lookahead_distance,
                 "polytopes": self.polytopes,
+                "deadline": self.deadline,
             }
         return {
             "method": self.method,
@@ -231,4 +240,5 @@ class Options:
             "track": self.track,
             "lookahead_distance": self.lookahead_distance,
             "polytopes": self.polytopes,
+            "deadline": self.deadline,
         }

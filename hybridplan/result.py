@@ -12,8 +12,9 @@ from .curves import BezierCurve, Polyline
 __all__ = ["Result", "STATUSES"]
 
 #: ``ok``: a verified path; ``infeasible``: no path keeps the margin (message names where);
-#: ``no_route``: the route planner found none; ``error``: a stage failed (see message).
-STATUSES = ("ok", "infeasible", "no_route", "error")
+#: ``no_route``: the route planner found none; ``error``: a stage failed (see message);
+#: ``timeout``: the solve's deadline ran out (the message names the stage).
+STATUSES = ("ok", "infeasible", "no_route", "error", "timeout")
 
 #: Keys that hold wall-clock times (``metrics.timings``, each attempt's ``seconds``):
 TIMING_KEYS = ("timings", "seconds")
@@ -71,6 +72,9 @@ class Result:
     attempts : list of dict
         What the pipeline tried, in order (:class:`hybridplan.pipeline.attempts.Attempt`):
         routes planned and cell sequences smoothed, each with its outcome, reason and time.
+    warnings : list of str
+        What the pipeline repaired or replaced (e.g. a user's route that crosses an obstacle,
+        an OMPL route replaced by the graph route), each naming where.
     """
 
     status: str
@@ -86,6 +90,7 @@ class Result:
     options: dict = field(default_factory=dict)
     world: str = ""
     attempts: list = field(default_factory=list)
+    warnings: list = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -106,6 +111,7 @@ class Result:
             "route": self.route.tolist() if self.route is not None else [],
             "metrics": self.metrics,
             "attempts": self.attempts,
+            "warnings": self.warnings,
         }
         if self.trajectory is not None:
             d["trajectory"] = self.trajectory.to_dict()
@@ -117,6 +123,7 @@ class Result:
         """A few lines for the CLI."""
         m = self.metrics
         lines = [f"{self.world}: {self.method}: {self.status}: {self.message}"]
+        lines += [f"  warning: {w}" for w in self.warnings]
         if self.ok:
             kmax = m.get("kappa_limit")
             within = kmax and m["max_curvature"] <= kmax * (1 + 1e-6)

@@ -8,7 +8,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ from .stages import (
     primary_route,
     reeds_shepp_cells,
     user_cells,
+    user_route_warnings,
 )
 
 __all__ = ["solve", "smooth"]
@@ -44,10 +45,34 @@ class _Ledger:
     user_route: bool = False
     timings: dict[str, float] = field(default_factory=dict)
     attempts: list[Attempt] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
     t0: float = field(default_factory=time.perf_counter)
 
     def add(self, stage: str, seconds: float) -> None:
         self.timings[stage] = self.timings.get(stage, 0.0) + seconds
+
+    def remaining(self) -> float:
+        """Seconds left of the options' deadline."""
+        return self.options.deadline - (time.perf_counter() - self.t0)
+
+    def budgeted(self) -> Options:
+        """The options with OMPL's time limit cut to what remains of the deadline."""
+        left = max(self.remaining(), 1e-3)
+        if left >= self.options.time_limit:
+            return self.options
+        return replace(self.options, time_limit=left)
+
+    def timeout(self, before: str) -> Result | None:
+        """A ``timeout`` result when the deadline has run out before stage ``before``."""
+        if self.remaining() > 0:
+            return None
+        spent = time.perf_counter() - self.t0
+        msg = (
+            f"the deadline of {self.options.deadline:g} s ran out before the {before} stage "
+            f"({spent:.2f} s spent); raise it with --deadline / Options(deadline=...)"
+        )
+        self.attempts.append(Attempt(before, before, "timeout", msg, 0.0))
+        return self.result("timeout", msg, {})
 
     def closed_timings(self) -> dict[str, float]:
         return {**self.timings, "total": time.perf_counter() - self.t0}
@@ -62,6 +87,7 @@ class _Ledger:
             options=self.options.to_dict(self.world, self.user_route),
             world=self.world.name,
             attempts=[a.to_dict() for a in self.attempts],
+            warnings=list(self.warnings),
             **fields,
         )
 
@@ -141,7 +167,9 @@ def _finish(
     """The result of a checked candidate, driven when it is ok and tracking is on."""
     metrics = {**lead, **cand.smoothing.info, **chk.metrics, **extra}
     driven: Driven | None = None
-    if chk.status == "ok" and ledger.options.track:
+    if chk.status == "ok" and ledger.options.track and ledger.remaining() <= 0:
+        ledger.warnings.append("the deadline ran out before the path was timed and driven")
+    elif chk.status == "ok" and ledger.options.track:
         driven = drive(world, cand.smoothing.curve, ledger.options.lookahead_distance)
         for k, v in driven.times.items():
             ledger.add(k, v)
@@ -172,7 +200,7 @@ def _alternative(ledger: _Ledger, world, prep, first: Candidate, name: str) -> R
         return first.route
     if name == "graph":
         return graph_cells(world, prep)
-    return reeds_shepp_cells(world, prep, ledger.options)
+    return reeds_shepp_cells(world, prep, ledger.budgeted())
 
 
 def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Result:
@@ -182,6 +210,10 @@ def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Re
     opts = ledger.options
     tried = []
     for name in fallback_routes(opts):
+        if ledger.remaining() <= 0:
+            tried.append(f"{name}: not tried (deadline)")
+            ledger.attempts.append(Attempt("smooth", name, "timeout", "deadline ran out", 0.0))
+            continue
         t = time.perf_counter()
         try:
             route = _alternative(ledger, world, prep, first, name)
@@ -244,22 +276,49 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
     if isinstance(prep, Stop):
         return ledger.stopped(prep)
     ledger.add("decompose", prep.seconds)
-    route = primary_route(world, prep, opts)
-    if isinstance(route, Stop):
-        return ledger.stopped(route)
-    ledger.add("route", route.seconds)
-    ledger.attempts.append(Attempt("route", route.source, "ok", "", route.seconds))
+    route = _route(ledger, world, prep)
+    if not isinstance(route, RouteStage):
+        return route
     lead = {"route_length": route.length} if route.length is not None else {}
-    first = _smooth(ledger, world, prep, route, retries=opts.route == "graph")
+    if ledger.warnings and route.source == "graph" and opts.route == "ompl":
+        lead["route_fallback"] = ledger.warnings[-1]
+    first = _smooth(ledger, world, prep, route, retries=route.source == "graph")
     if first.smoothing.curve is None:
         return _no_path(ledger, prep, first, lead)
     if opts.curvature_limit and opts.method == "pwb" and first.smoothing.unbounded:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose)
         _attempt(ledger, first, "unbounded", "no path within the curvature limit")
         return _fallbacks(ledger, world, prep, first, lead)
+    late = ledger.timeout("verify")
+    if late is not None:
+        return late
     chk = _check(ledger, world, prep, first)
     _attempt(ledger, first, chk.status, "" if chk.status == "ok" else chk.message, chk.seconds)
     return _finish(ledger, world, prep, first, chk, lead, {})
+
+
+def _route(ledger: _Ledger, world: World, prep: Prepared) -> RouteStage | Result:
+    """The first route: the options' own; when OMPL finds none within its time limit (the
+    decomposition already connects start and goal), the graph route over the cells, with a
+    warning (``route_fallback``) and both attempts recorded."""
+    late = ledger.timeout("route")
+    if late is not None:
+        return late
+    route = primary_route(world, prep, ledger.budgeted())
+    if isinstance(route, Stop) and route.status == "no_route":
+        ledger.add("route", route.seconds)
+        why = route.message
+        ledger.attempts.append(Attempt("route", "ompl", "no_route", why, route.seconds))
+        route = graph_cells(world, prep)
+        ledger.warnings.append(
+            f"graph: OMPL found no route ({why}); the graph route over the cells (which "
+            "connect start and goal) is used instead"
+        )
+    if isinstance(route, Stop):
+        return ledger.stopped(route)
+    ledger.add("route", route.seconds)
+    ledger.attempts.append(Attempt("route", route.source, "ok", "", route.seconds))
+    return route
 
 
 def smooth(path, world: World, options: Options | dict | None = None, **kw: Any) -> Result:
@@ -296,6 +355,10 @@ def smooth(path, world: World, options: Options | dict | None = None, **kw: Any)
     if isinstance(route, Stop):
         return ledger.stopped(route)
     ledger.add("route", route.seconds)
+    repairs = user_route_warnings(world, pts)
+    ledger.warnings.extend(repairs)
+    outcome = "repaired" if repairs else "ok"
+    ledger.attempts.append(Attempt("route", "user", outcome, "; ".join(repairs), route.seconds))
     cand = _smooth(ledger, world, prep, route, retries=True)
     if cand.smoothing.curve is None:
         return _no_path(ledger, prep, cand, {})

@@ -27,6 +27,7 @@ __all__ = [
     "graph_cells",
     "reeds_shepp_cells",
     "user_cells",
+    "user_route_warnings",
 ]
 
 
@@ -248,3 +249,70 @@ def user_cells(world: World, prep: Prepared, points: np.ndarray) -> RouteStage |
     except RoutingError as e:
         return Stop("infeasible", str(e), "route", time.perf_counter() - t, points)
     return RouteStage("user", points, cells, time.perf_counter() - t)
+
+
+def user_route_warnings(world: World, points: np.ndarray) -> list[str]:
+    """What is wrong with a user's route (the pipeline repairs it: the curve runs from the
+    world's start to its goal through the cells the route selects), each naming where.
+
+    Reported: fewer than two points, a first (last) point away from the start (goal), a
+    route that runs from the goal to the start, points outside the bounds, and a route whose
+    straight pieces cross an obstacle or come closer to one than the required clearance.
+    """
+    import shapely
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    out = []
+    s, g = world.start.xy, world.goal.xy
+    ordered = pts
+    tol = max(1e-3, 0.5 * world.clearance)
+    if len(pts) < 2:
+        out.append(f"the given path has {len(pts)} point(s); it is routed as start - path - goal")
+    if len(pts):
+        ds, dg = np.linalg.norm(pts[0] - s), np.linalg.norm(pts[-1] - g)
+        if len(pts) >= 2 and np.linalg.norm(pts[0] - g) < ds and np.linalg.norm(pts[-1] - s) < dg:
+            out.append(
+                "the given path runs from the goal to the start (reversed); it is routed "
+                "from the world's start to its goal"
+            )
+            ordered = pts[::-1]
+        else:
+            if ds > tol:
+                out.append(
+                    f"the given path starts {ds:.3f} m from the start ({s[0]:.3f}, {s[1]:.3f}); "
+                    "the curve starts at the start"
+                )
+            if dg > tol:
+                out.append(
+                    f"the given path ends {dg:.3f} m from the goal ({g[0]:.3f}, {g[1]:.3f}); "
+                    "the curve ends at the goal"
+                )
+        xmin, ymin, xmax, ymax = world.bounds
+        outside = np.flatnonzero(
+            (pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin) | (pts[:, 1] > ymax)
+        )
+        if len(outside):
+            i = int(outside[0])
+            out.append(
+                f"{len(outside)} waypoint(s) of the given path lie outside the bounds (first: "
+                f"#{i} at ({pts[i, 0]:.3f}, {pts[i, 1]:.3f}))"
+            )
+    line_pts = np.vstack([s, ordered, g])
+    line = shapely.LineString(line_pts)
+    obst = world.obstacle_region
+    if not obst.is_empty:
+        hit = line.intersection(obst)
+        if not hit.is_empty:
+            c = hit.representative_point()
+            out.append(
+                f"the given path crosses an obstacle near ({c.x:.3f}, {c.y:.3f}): it is not "
+                "collision-free; the curve keeps the margin through the cells it selects"
+            )
+        else:
+            d = float(line.distance(obst))
+            if d < world.clearance - 1e-9:
+                out.append(
+                    f"the given path comes {d:.3f} m from an obstacle, closer than the required "
+                    f"{world.clearance:.3f} m"
+                )
+    return out
