@@ -124,9 +124,13 @@ def preload(options: Options) -> float:
         names += ["hybridplan.routing.ompl_route", "ompl.base", "ompl.geometric", "fcl"]
     if options.track:
         names += ["hybridplan.timing", "hybridplan.tracking.pure_pursuit", "fcl"]
-        names += ["hybridplan.evaluation.metrics", "toppra", "toppra.algorithm"]
+        names += ["hybridplan.evaluation.metrics", "hybridplan.timing.loader"]
     for name in names:
         importlib.import_module(name)
+    if options.track:
+        from ..timing.loader import import_toppra
+
+        import_toppra()
     return time.perf_counter() - t
 
 

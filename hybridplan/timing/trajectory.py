@@ -139,7 +139,9 @@ def time_parameterize(
         raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
     path = toppra_path(curve)
     try:
-        import toppra.algorithm as ta
+        from .loader import import_toppra
+
+        ta = import_toppra().algorithm
     except ImportError as e:  # pragma: no cover - toppra is a dependency
         raise TimingError(f"toppra is not importable: {e}") from e
     t0 = time.perf_counter()
