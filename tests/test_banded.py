@@ -10,7 +10,8 @@ from hybridplan import world_from_dict
 from hybridplan.cells.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.backends import clarabel_solve
-from hybridplan.smoothing.banded import _band_map, _one_sided, solve_banded
+from hybridplan.smoothing.banded import solve_banded
+from hybridplan.smoothing.bandsystem import _band_map, _one_sided
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.curvature import chord_terms
 from hybridplan.smoothing.pwb import build_pwb
