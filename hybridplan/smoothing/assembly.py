@@ -23,6 +23,12 @@ __all__ = [
     "guess_middle_points",
     "guess_vector",
     "unit",
+    "Rows",
+    "objective_terms",
+    "region_rows",
+    "leg_rows",
+    "polygon_rows",
+    "curvature_cones",
 ]
 
 #: The paper's objective per segment and coordinate, as a quadratic form over (P0, P1, P2).
@@ -167,3 +173,147 @@ def guess_vector(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, hmin) ->
     if hg:
         x[maps.i_sb] = max(hmin, float((goal - Qg[S - 1]) @ unit(goal_yaw)))
     return x
+
+
+#: ``b - a = P0 - 2 P1 + P2`` as weights on the control points.
+_BMA = np.array([1.0, -2.0, 1.0])
+
+
+class Rows:
+    """Rows ``lo <= C x <= hi`` of a QP, appended block by block (triplets and bounds)."""
+
+    def __init__(self):
+        self.C = Triplets()
+        self.lo: list[np.ndarray] = []
+        self.hi: list[np.ndarray] = []
+        self.n = 0  # rows so far
+
+    def bounds(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Close a block of rows whose entries are in ``C``: their bounds."""
+        self.lo.append(lower)
+        self.hi.append(upper)
+        self.n += len(lower)
+
+    def direct(self, cols, lower: float, upper: float) -> None:
+        """One row ``lower <= x_c <= upper`` per column ``c`` of ``cols``."""
+        cols = np.asarray(cols, dtype=int)
+        self.C.add(self.n + np.arange(len(cols)), cols, np.ones(len(cols)))
+        self.bounds(np.full(len(cols), lower, dtype=float), np.full(len(cols), upper, dtype=float))
+
+
+def objective_terms(maps: PointMaps, S: int, n: int, n_aux: int, lam: float, dense: bool):
+    """``T`` (all control points ``p = T x + t0``), the Hessian ``P`` and linear term ``q`` of
+    the paper's objective ``sum_i sum_d p_id' (W + lam WL) p_id`` (``1/2 x'Px + q'x`` with
+    ``P = 2 T'WT``), and the triplets of the tiny regularisation of the last ``n_aux``
+    variables (heading lengths, leg bounds, slacks), which keeps them determined."""
+    c, v = maps.col, maps.val  # (S, 3, 2, 2)
+    Tt = Triplets()
+    Tt.add(np.repeat(np.arange(6 * S), 2), c.reshape(-1), v.reshape(-1))
+    T = Tt.matrix((6 * S, n), dense)
+    Pt = Triplets()
+    W6 = objective_block(float(lam))  # 2 (W + lam WL) on (P0, P1, P2) x (x, y)
+    if dense:  # small: two dense products
+        WT = (W6 @ T.reshape(S, 6, n)).reshape(6 * S, n)
+        P0 = T.T @ WT
+        q = WT.T @ maps.const.reshape(-1)
+    else:  # large: sparse products (T has two entries per row, W is block diagonal)
+        WT = (sp.kron(sp.identity(S, format="csr"), W6, format="csr") @ T).tocsc()
+        P0 = (T.T @ WT).tocsc()
+        q = WT.T @ maps.const.reshape(-1)
+    if n_aux:
+        idx = np.arange(n - n_aux, n)
+        if dense:
+            P0[idx, idx] += 1e-9
+        else:
+            Pt.add(idx, idx, 1e-9)
+    return T, P0, q, Pt
+
+
+def region_rows(corridor: Corridor, seg: np.ndarray, maps: PointMaps, rows: Rows):
+    """The safe-polytope rows (the first block of ``rows``); returns the control point
+    (0, 1, 2) each row is on.
+
+    ``P1 = Q_i`` of every segment gets ``b_in`` and ``b_out``; a joint between two cells gets
+    the rows of both (``b_out`` of the first as P2, ``b_in`` of the second as P0). A joint
+    inside one cell is the midpoint of two Q's already in that (convex) cell: no rows.
+    """
+    S = len(seg)
+    K = np.array([len(h) for h in corridor.H])
+    Hcat = np.concatenate(corridor.H)
+    off = np.cumsum(K) - K
+    bin_, bout = np.concatenate(corridor.b_in), np.concatenate(corridor.b_out)
+    bmin = np.minimum(bin_, bout)
+    cut = np.flatnonzero(seg[1:] != seg[:-1])  # joints between segments i and i+1 of two cells
+    # (segment, point, cell) of each block of rows
+    blk_seg = np.concatenate([np.arange(S), cut, cut + 1])
+    blk_pt = np.repeat(np.array([1, 2, 0]), [S, len(cut), len(cut)])
+    blk_cell = seg[blk_seg]
+    nb = np.repeat(np.arange(len(blk_seg)), K[blk_cell])  # block of each row
+    within = np.arange(len(nb)) - np.repeat(np.cumsum(K[blk_cell]) - K[blk_cell], K[blk_cell])
+    ridx = off[blk_cell][nb] + within  # row of the concatenated cells' H
+    kind = blk_pt[nb]
+    bsrc = np.where(kind == 1, bmin[ridx], np.where(kind == 2, bout[ridx], bin_[ridx]))
+    m_reg = len(ridx)
+    # each row is h . point: two coordinates of two terms each
+    rs, hr = blk_seg[nb], Hcat[ridx]
+    rows.C.add(
+        np.repeat(np.arange(m_reg), 4),
+        maps.col[rs, kind].reshape(-1),
+        (hr[:, :, None] * maps.val[rs, kind]).reshape(-1),
+    )
+    shift = np.einsum("rd,rd->r", hr, maps.const[rs, kind])
+    rows.bounds(np.full(m_reg, -np.inf), bsrc - shift)
+    return kind
+
+
+def leg_rows(maps: PointMaps, D: np.ndarray, i_ell: int, rows: Rows) -> None:
+    """``d . leg - l >= 0`` for the legs ``a = P1 - P0`` and ``b = P2 - P1`` of every
+    segment (directions ``D``, length variables from column ``i_ell``)."""
+    S = len(D)
+    iS = np.arange(S)
+    for k in (0, 1):
+        Ak = np.zeros((S, 3, 2))
+        Ak[:, k], Ak[:, k + 1] = -D, D
+        sh = point_rows(maps, rows.n, iS, Ak, rows.C)
+        rows.C.add(rows.n + iS, i_ell + iS, -1.0)
+        rows.bounds(-sh, np.full(S, np.inf))
+
+
+def polygon_rows(maps, ell0, kap: float, sides: int, i_ell: int, i_sl: int, rows: Rows):
+    """``|b - a|`` bounded through an inscribed polygon of ``sides`` edges:
+    ``M_s . (b - a) <= 2 kappa cos(pi / sides) (2 l0 l - l0^2) + slack``."""
+    S = len(ell0)
+    iS = np.arange(S)
+    ang = 2 * np.pi * np.arange(sides) / sides
+    M = np.column_stack([np.cos(ang), np.sin(ang)])
+    lin = 2.0 * kap * np.cos(np.pi / sides)
+    Am = np.einsum("k,sd->skd", _BMA, M)
+    Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
+    segs = np.repeat(iS, sides)
+    sh = point_rows(maps, rows.n, segs, Am, rows.C)
+    rr = rows.n + np.arange(S * sides)
+    rows.C.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
+    rows.C.add(rr, i_sl + segs, -1.0)
+    rows.bounds(np.full(S * sides, -np.inf), -lin * ell0[segs] ** 2 - sh)
+
+
+def curvature_cones(maps, ell0, kap: float, n: int, i_ell: int, i_sl: int):
+    """The exact cones ``|b - a| <= 2 kappa (2 l0 l - l0^2) + slack`` as ``K x + k`` in
+    ``(t_i, v_i)`` triples (``QProblem.K``, ``QProblem.k``)."""
+    S = len(ell0)
+    iS = np.arange(S)
+    Av = np.zeros((2 * S, 3, 2))
+    Av[0::2, :, 0] = Av[1::2, :, 1] = _BMA
+    Vt = Triplets()
+    kv = point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
+    # cone i is rows (3 i, 3 i + 1, 3 i + 2) = (t_i, v_i): t_i = 4 kappa l0 l + s - ...
+    Kt = Triplets()
+    vr = np.concatenate(Vt.r)
+    Kt.add(3 * (vr // 2) + 1 + vr % 2, np.concatenate(Vt.c), np.concatenate(Vt.v))
+    Kt.add(3 * iS, i_ell + iS, 4.0 * kap * ell0)
+    Kt.add(3 * iS, i_sl + iS, np.ones(S))
+    cone_K = Kt.matrix((3 * S, n), False).tocsr()
+    cone_k = np.empty(3 * S)
+    cone_k[0::3] = -2.0 * kap * ell0**2
+    cone_k[1::3], cone_k[2::3] = kv[0::2], kv[1::2]
+    return cone_K, cone_k

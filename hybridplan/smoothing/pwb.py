@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -35,12 +36,15 @@ import scipy.sparse as sp
 from ..curves import BezierCurve
 from .assembly import (
     PointMaps,
-    Triplets,
+    Rows,
+    curvature_cones,
     guess_middle_points,
     guess_vector,
+    leg_rows,
     no_rows,
-    objective_block,
-    point_rows,
+    objective_terms,
+    polygon_rows,
+    region_rows,
 )
 from .corridor import Corridor
 from .qp import QProblem, QSolution, solve_qp
@@ -117,6 +121,80 @@ class PWBProblem:
 DENSE_BUILD_MAX_VARIABLES = 200
 
 
+class _Layout(NamedTuple):
+    """Variables of a PWB problem: ``x = (free middle points, heading lengths, curvature
+    lengths l from i_ell, slacks from i_sl)``."""
+
+    seg: np.ndarray  # (S,) corridor position of each segment
+    n: int  # variables
+    n_cv: int  # curvature lengths (= slacks): S or 0
+    i_ell: int
+    i_sl: int
+    dense: bool  # compute with dense arrays
+    out_dense: bool  # return dense matrices
+
+
+def _layout(corridor, per_cell, hs: bool, hg: bool, curved: bool, dense: bool | None):
+    """The variable layout and the dense / sparse choices (see :func:`build_pwb`)."""
+    seg = segment_cells(corridor, per_cell)
+    if len(seg) == 1 and hs and hg:  # one segment cannot follow two headings: split it
+        seg = np.repeat(seg, 2)
+    S = len(seg)
+    n_free = 2 * (S - int(hs) - int(hg))
+    n_cv = S if curved else 0
+    n = n_free + int(hs) + int(hg) + 2 * n_cv
+    if dense is None:  # dense for ProxSuite's dense backend (plain problems); Clarabel: sparse
+        dense = not curved and n <= DENSE_BUILD_MAX_VARIABLES
+    # small problems are computed with dense arrays whatever their output: scipy.sparse's
+    # per-call overhead made the sparse assembly of a curvature program 1.9 ms against 1.0 ms
+    i_ell = n_free + int(hs) + int(hg)
+    return _Layout(seg, n, n_cv, i_ell, i_ell + n_cv, n <= 2 * DENSE_BUILD_MAX_VARIABLES, dense)
+
+
+def _curvature_rows(maps: PointMaps, curvature: dict, lay: _Layout, rows: Rows):
+    """The rows of the curvature restriction (legs, the polygon's rows if ``sides``, slacks
+    ``>= 0``); returns the cones ``(K, k)`` of the exact norm bound or ``(None, None)``."""
+    ell0 = np.asarray(curvature["ell0"], dtype=float)
+    kap = float(curvature["kappa"])
+    sides = curvature.get("sides")
+    cones = (None, None)
+    leg_rows(maps, np.asarray(curvature["dir"], dtype=float), lay.i_ell, rows)
+    if sides:
+        polygon_rows(maps, ell0, kap, sides, lay.i_ell, lay.i_sl, rows)
+    else:
+        cones = curvature_cones(maps, ell0, kap, lay.n, lay.i_ell, lay.i_sl)
+    rows.direct(lay.i_sl + np.arange(len(lay.seg)), 0.0, np.inf)  # slack >= 0
+    return cones
+
+
+def _guess_and_working(corridor, maps, lay, ends, headings, curvature, guess_points):
+    """The guess (the corridor's guide or ``guess_points``, with the curvature variant's
+    lengths ``ell0``) as a vector; ``ends`` is ``(start, goal)``, ``headings``
+    ``(hs, hg, start_yaw, goal_yaw, heading_min)``."""
+    start, goal = ends
+    hs, hg, start_yaw, goal_yaw, heading_min = headings
+    if guess_points is None:
+        Qg = guess_middle_points(corridor, lay.seg, start, goal)
+    else:
+        Qg = guess_points[:, 1]
+    guess = guess_vector(maps, Qg, lay.n, start, goal, hs, hg, start_yaw, goal_yaw, heading_min)
+    if lay.n_cv:
+        guess[lay.i_ell : lay.i_sl] = curvature["ell0"]
+    return guess
+
+
+def _working_set(rows: Rows, C, guess: np.ndarray, kind: np.ndarray, screen: float):
+    """Rows to start the screened solve with: the safe-region rows (``len(kind)`` first rows)
+    within ``screen`` of ``guess`` (twice that for a joint's rows) and every other row."""
+    m_reg = len(kind)
+    slack = rows.hi[0] - C[:m_reg] @ guess
+    # joints sit where the route bends, and the optimum cuts those corners most: their
+    # rows start in the set from twice as far (measured on the bundled worlds: one
+    # round instead of two on three of them, 8 % less time in all)
+    near = slack < np.where(kind == 1, screen, 2.0 * screen)
+    return np.concatenate([np.flatnonzero(near), np.arange(m_reg, rows.n)])
+
+
 def build_pwb(
     corridor: Corridor,
     start: np.ndarray,
@@ -166,158 +244,32 @@ def build_pwb(
     t_start = time.perf_counter()
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
-    seg = segment_cells(corridor, per_cell)
     hs, hg = start_yaw is not None, goal_yaw is not None
-    if len(seg) == 1 and hs and hg:  # one segment cannot follow two headings: split it
-        seg = np.repeat(seg, 2)
+    lay = _layout(corridor, per_cell, hs, hg, curvature is not None, dense)
+    seg, n, n_cv = lay.seg, lay.n, lay.n_cv
     S = len(seg)
-    n_free = 2 * (S - int(hs) - int(hg))
-    n_cv = S if curvature is not None else 0
-    n = n_free + int(hs) + int(hg) + 2 * n_cv
-    if dense is None:  # dense for ProxSuite's dense backend (plain problems); Clarabel: sparse
-        dense = curvature is None and n <= DENSE_BUILD_MAX_VARIABLES
-    out_dense = dense
-    # small problems are computed with dense arrays whatever their output: scipy.sparse's
-    # per-call overhead made the sparse assembly of a curvature program 1.9 ms against 1.0 ms
-    dense = n <= 2 * DENSE_BUILD_MAX_VARIABLES
     maps = PointMaps(S, start, goal, hs, hg, start_yaw, goal_yaw)
-    i_ell = n_free + int(hs) + int(hg)
-    i_sl = i_ell + n_cv
-
-    # objective: sum_i sum_d p_id' (W + lam WL) p_id, i.e. 1/2 x'Px + q'x with P = 2 T'WT
-    c, v = maps.col, maps.val  # (S, 3, 2, 2)
-    Tt = Triplets()
-    Tt.add(np.repeat(np.arange(6 * S), 2), c.reshape(-1), v.reshape(-1))
-    T = Tt.matrix((6 * S, n), dense)
-    Pt = Triplets()
-    W6 = objective_block(float(lam))  # 2 (W + lam WL) on (P0, P1, P2) x (x, y)
-    if dense:  # small: two dense products
-        WT = (W6 @ T.reshape(S, 6, n)).reshape(6 * S, n)
-        P0 = T.T @ WT
-        q = WT.T @ maps.const.reshape(-1)
-    else:  # large: sparse products (T has two entries per row, W is block diagonal)
-        WT = (sp.kron(sp.identity(S, format="csr"), W6, format="csr") @ T).tocsc()
-        P0 = (T.T @ WT).tocsc()
-        q = WT.T @ maps.const.reshape(-1)
-    n_aux = int(hs) + int(hg) + 2 * n_cv
-    if n_aux:  # tiny regularisation keeps heading lengths, leg bounds and slacks determined
-        idx = np.arange(n - n_aux, n)
-        if dense:
-            P0[idx, idx] += 1e-9
-        else:
-            Pt.add(idx, idx, 1e-9)
+    T, P0, q, Pt = objective_terms(maps, S, n, int(hs) + int(hg) + 2 * n_cv, lam, lay.dense)
     if n_cv:
-        q[i_sl:] = float(curvature.get("penalty", 1e4))
-
-    # safe-polytope rows: P1 = Q_i of every segment (b_in and b_out); a joint between two
-    # cells gets the rows of both (b_out of the first as P2, b_in of the second as P0). A joint
-    # inside one cell is the midpoint of two Q's already in that (convex) cell: no rows.
-    K = np.array([len(h) for h in corridor.H])
-    Hcat = np.concatenate(corridor.H)
-    off = np.cumsum(K) - K
-    bin_, bout = np.concatenate(corridor.b_in), np.concatenate(corridor.b_out)
-    bmin = np.minimum(bin_, bout)
-    cut = np.flatnonzero(seg[1:] != seg[:-1])  # joints between segments i and i+1 of two cells
-    # (segment, point, cell) of each block of rows
-    blk_seg = np.concatenate([np.arange(S), cut, cut + 1])
-    blk_pt = np.repeat(np.array([1, 2, 0]), [S, len(cut), len(cut)])
-    blk_cell = seg[blk_seg]
-    nb = np.repeat(np.arange(len(blk_seg)), K[blk_cell])  # block of each row
-    within = np.arange(len(nb)) - np.repeat(np.cumsum(K[blk_cell]) - K[blk_cell], K[blk_cell])
-    ridx = off[blk_cell][nb] + within  # row of the concatenated cells' H
-    kind = blk_pt[nb]
-    bsrc = np.where(kind == 1, bmin[ridx], np.where(kind == 2, bout[ridx], bin_[ridx]))
-    m_reg = len(ridx)
-    Ct = Triplets()
-    # each row is h . point: two coordinates of two terms each
-    rs, hr = blk_seg[nb], Hcat[ridx]
-    Ct.add(
-        np.repeat(np.arange(m_reg), 4),
-        maps.col[rs, kind].reshape(-1),
-        (hr[:, :, None] * maps.val[rs, kind]).reshape(-1),
-    )
-    shift = np.einsum("rd,rd->r", hr, maps.const[rs, kind])
-    lo = [np.full(m_reg, -np.inf)]
-    hi = [bsrc - shift]
-    row = m_reg
-
-    def direct(cols, lower: float, upper: float):  # rows on single variables
-        nonlocal row
-        cols = np.asarray(cols, dtype=int)
-        Ct.add(row + np.arange(len(cols)), cols, np.ones(len(cols)))
-        lo.append(np.full(len(cols), lower, dtype=float))
-        hi.append(np.full(len(cols), upper, dtype=float))
-        row += len(cols)
-
+        q[lay.i_sl :] = float(curvature.get("penalty", 1e4))
+    rows = Rows()
+    kind = region_rows(corridor, seg, maps, rows)
     if hs or hg:
-        direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
-
-    cone_K = cone_k = None
+        rows.direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
+    cone_K, cone_k = (None, None)
     if curvature is not None:
-        D = np.asarray(curvature["dir"], dtype=float)
-        ell0 = np.asarray(curvature["ell0"], dtype=float)
-        kap = float(curvature["kappa"])
-        sides = curvature.get("sides")
-        iS = np.arange(S)
-        for k in (0, 1):  # d . leg - l >= 0 with legs a = P1 - P0 (k = 0), b = P2 - P1
-            Ak = np.zeros((S, 3, 2))
-            Ak[:, k], Ak[:, k + 1] = -D, D
-            sh = point_rows(maps, row, iS, Ak, Ct)
-            Ct.add(row + iS, i_ell + iS, -1.0)
-            lo.append(-sh)
-            hi.append(np.full(S, np.inf))
-            row += S
-        bma = np.array([1.0, -2.0, 1.0])  # b - a = P0 - 2 P1 + P2
-        if sides:  # |b - a| through an inscribed polygon: M_s . (b - a) <= R cos(pi / sides)
-            ang = 2 * np.pi * np.arange(sides) / sides
-            M = np.column_stack([np.cos(ang), np.sin(ang)])
-            lin = 2.0 * kap * np.cos(np.pi / sides)
-            Am = np.einsum("k,sd->skd", bma, M)
-            Am = np.broadcast_to(Am[None], (S, sides, 3, 2)).reshape(S * sides, 3, 2)
-            segs = np.repeat(iS, sides)
-            sh = point_rows(maps, row, segs, Am, Ct)
-            rr = row + np.arange(S * sides)
-            Ct.add(rr, i_ell + segs, -2.0 * lin * ell0[segs])
-            Ct.add(rr, i_sl + segs, -1.0)
-            lo.append(np.full(S * sides, -np.inf))
-            hi.append(-lin * ell0[segs] ** 2 - sh)
-            row += S * sides
-        else:  # the exact cone: |b - a| <= 2 kappa (2 l0 l - l0^2) + slack
-            Av = np.zeros((2 * S, 3, 2))
-            Av[0::2, :, 0] = Av[1::2, :, 1] = bma
-            Vt = Triplets()
-            kv = point_rows(maps, 0, np.repeat(iS, 2), Av, Vt)  # v_i = (b - a)_i = V x + kv
-            # cone i is rows (3 i, 3 i + 1, 3 i + 2) = (t_i, v_i): t_i = 4 kappa l0 l + s - ...
-            Kt = Triplets()
-            vr = np.concatenate(Vt.r)
-            Kt.add(3 * (vr // 2) + 1 + vr % 2, np.concatenate(Vt.c), np.concatenate(Vt.v))
-            Kt.add(3 * iS, i_ell + iS, 4.0 * kap * ell0)
-            Kt.add(3 * iS, i_sl + iS, np.ones(S))
-            cone_K = Kt.matrix((3 * S, n), False).tocsr()
-            cone_k = np.empty(3 * S)
-            cone_k[0::3] = -2.0 * kap * ell0**2
-            cone_k[1::3], cone_k[2::3] = kv[0::2], kv[1::2]
-        direct(i_sl + iS, 0.0, np.inf)  # slack >= 0
-
-    P = P0 + Pt.matrix((n, n), dense)
-    C = Ct.matrix((row, n), dense)
+        cone_K, cone_k = _curvature_rows(maps, curvature, lay, rows)
+    P = P0 + Pt.matrix((n, n), lay.dense)
+    C = rows.C.matrix((rows.n, n), lay.dense)
     guess = working = None
     if screen is not None or guess_points is not None:
-        if guess_points is None:
-            Qg = guess_middle_points(corridor, seg, start, goal)
-        else:
-            Qg = guess_points[:, 1]
-        guess = guess_vector(maps, Qg, n, start, goal, hs, hg, start_yaw, goal_yaw, heading_min)
-        if n_cv:
-            guess[i_ell:i_sl] = curvature["ell0"]
+        headings = (hs, hg, start_yaw, goal_yaw, heading_min)
+        guess = _guess_and_working(
+            corridor, maps, lay, (start, goal), headings, curvature, guess_points
+        )
         if screen is not None:
-            slack = hi[0] - C[:m_reg] @ guess
-            # joints sit where the route bends, and the optimum cuts those corners most: their
-            # rows start in the set from twice as far (measured on the bundled worlds: one
-            # round instead of two on three of them, 8 % less time in all)
-            near = slack < np.where(kind == 1, screen, 2.0 * screen)
-            working = np.concatenate([np.flatnonzero(near), np.arange(m_reg, row)])
-    if dense and not out_dense:
+            working = _working_set(rows, C, guess, kind, screen)
+    if lay.dense and not lay.out_dense:
         P, C = sp.csc_matrix(P), sp.csc_matrix(C)
     qp = QProblem(
         P=P,
@@ -325,8 +277,8 @@ def build_pwb(
         A=no_rows(n),
         b=np.zeros(0),
         C=C,
-        l=np.concatenate(lo),
-        u=np.concatenate(hi),
+        l=np.concatenate(rows.lo),
+        u=np.concatenate(rows.hi),
         K=cone_K,
         k=cone_k,
         build_time=time.perf_counter() - t_start,
