@@ -5,7 +5,8 @@ graph search over the cells, as in the paper) on ``worlds/sparse.yaml`` and
 ``worlds/narrow_passage.yaml`` and prints, for each world, the rows of the paper's table with
 the measured value first and the paper's in brackets. The paper's four columns use the plain
 PWB QP (``curvature_limit=False``); an extra column shows the library's default PWB, the QP
-followed by the sequential convex curvature restriction.
+followed by the sequential convex curvature restriction. All columns use the paper's
+objective (``objective: paper``: no smoothness term).
 
 * computing time [s]: the smooth stage (QP assembly and solve, plus the NLP for the gradient
   methods), median of ``--repeat`` runs after one warm-up run (imports, caches);
@@ -23,6 +24,7 @@ Exit status 0 when all eight runs return a verified path, 1 otherwise.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 from pathlib import Path
@@ -239,7 +241,11 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1 (got {args.repeat})")
-    worlds = {n: hp.load_world(ROOT / "worlds" / f"{n}.yaml") for n in PAPER}
+    # the paper's objective (no smoothness term), whatever the world files say
+    worlds = {
+        n: dataclasses.replace(hp.load_world(ROOT / "worlds" / f"{n}.yaml"), objective="paper")
+        for n in PAPER
+    }
     runs = {
         n: run_world(w, args.route, args.seed, args.repeat, not args.no_extra)
         for n, w in worlds.items()

@@ -24,7 +24,13 @@ from ..world.model import Robot
 if TYPE_CHECKING:
     from ..tracking.pure_pursuit import Tracking
 
-__all__ = ["distance_to_curve", "tracking_metrics", "METRIC_KEYS"]
+__all__ = [
+    "distance_to_curve",
+    "tracking_metrics",
+    "smoothness_metrics",
+    "METRIC_KEYS",
+    "SMOOTHNESS_KEYS",
+]
 
 #: The keys of :func:`tracking_metrics`, in order.
 METRIC_KEYS = (
@@ -38,6 +44,14 @@ METRIC_KEYS = (
     "min_footprint_clearance",
     "reached_goal",
     "timed_out",
+)
+
+#: The keys of :func:`smoothness_metrics`, in order.
+SMOOTHNESS_KEYS = (
+    "kappa_sign_changes_per_10m",
+    "max_kappa_jump",
+    "mean_kappa_jump",
+    "integral_kappa2",
 )
 
 _N_BRACKET = 16  # sub-intervals per Bezier segment for bracketing the stationary points
@@ -223,3 +237,66 @@ def tracking_metrics(
         "timed_out": bool(tracking.timed_out),
     }
     return {k: out[k] for k in METRIC_KEYS}
+
+
+def smoothness_metrics(
+    curve: BezierCurve | Polyline, samples: int = 200, threshold: float = 0.05
+) -> dict[str, float | None]:
+    """How smooth the curvature of a path is, as a driver feels it (the steering wheel).
+
+    The curvature is sampled at ``samples`` uniform local parameters per segment (both ends
+    included) and signed as the steering sees it: the geometric curvature times the segment's
+    direction (+1 forward, -1 reverse; equal to the geometric curvature on forward paths).
+
+    Parameters
+    ----------
+    curve : BezierCurve or Polyline
+        A Polyline's curvature is concentrated at its corners: every value is None.
+    samples : int
+        Samples per segment (at least 2).
+    threshold : float
+        Curvature [1/m] below which a sample is treated as straight when counting sign
+        changes.
+
+    Returns
+    -------
+    dict
+        ``kappa_sign_changes_per_10m``: changes of sign between consecutive samples with
+        ``|kappa| > threshold`` (samples below it are skipped), per 10 m of path length;
+        ``max_kappa_jump``, ``mean_kappa_jump`` [1/m]: ``|kappa_{i+1}(0) - kappa_i(1)|`` over
+        the joints (0 for one segment); ``integral_kappa2`` [1/m]: ``int kappa^2 ds`` by the
+        trapezoidal rule on the samples (``ds = |B'(t)| dt``). A zero-length hodograph makes
+        the curvature infinite there.
+    """
+    keys = SMOOTHNESS_KEYS
+    if isinstance(curve, Polyline):
+        return dict.fromkeys(keys)
+    if not isinstance(curve, BezierCurve):
+        raise HybridPlanError(f"expected a BezierCurve or Polyline, got {type(curve).__name__}")
+    if samples < 2:
+        raise HybridPlanError(f"samples must be at least 2 per segment, got {samples}")
+    P = curve.control_points
+    t = np.linspace(0.0, 1.0, samples)[None, :, None]
+    a = (P[:, 1] - P[:, 0])[:, None, :]
+    b = (P[:, 2] - P[:, 1])[:, None, :]
+    d1 = 2.0 * ((1.0 - t) * a + t * b)  # (M, samples, 2)
+    d2 = 2.0 * (b - a)
+    speed = np.linalg.norm(d1, axis=2)
+    cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = cross / speed**3
+    kappa = np.where(np.isnan(kappa), np.inf, kappa) * curve.directions[:, None]
+    seq = kappa.ravel()
+    signs = np.sign(seq[np.abs(seq) > threshold])
+    changes = int(np.count_nonzero(signs[1:] != signs[:-1]))
+    length = curve.length
+    jumps = np.abs(kappa[1:, 0] - kappa[:-1, -1])
+    with np.errstate(invalid="ignore"):
+        f = kappa**2 * speed
+        integral = float(np.sum(0.5 * (f[:, 1:] + f[:, :-1]))) / (samples - 1)
+    return {
+        "kappa_sign_changes_per_10m": 10.0 * changes / length if length > 0 else 0.0,
+        "max_kappa_jump": float(jumps.max()) if jumps.size else 0.0,
+        "mean_kappa_jump": float(jumps.mean()) if jumps.size else 0.0,
+        "integral_kappa2": integral if np.isfinite(integral) else float("inf"),
+    }

@@ -5,6 +5,7 @@ matplotlib is imported inside the functions (Agg backend), never at module impor
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -17,7 +18,7 @@ if TYPE_CHECKING:
     from ..tracking.pure_pursuit import Tracking
     from ..world.model import Robot
 
-__all__ = ["plot_profiles", "plot_tracking"]
+__all__ = ["plot_profiles", "plot_tracking", "joint_times"]
 
 
 def _pyplot():
@@ -29,8 +30,22 @@ def _pyplot():
     return plt
 
 
+def joint_times(trajectory: Trajectory) -> np.ndarray:
+    """Times [s] at which the trajectory passes the joints between segments (the integer
+    curve parameters strictly inside its range), interpolated in the samples."""
+    s = np.asarray(trajectory.s, dtype=float)
+    t = np.asarray(trajectory.t, dtype=float)
+    if len(s) < 2:
+        return np.zeros(0)
+    lo, hi = float(s.min()), float(s.max())
+    joints = np.arange(math.floor(lo) + 1, math.ceil(hi))
+    order = np.argsort(s, kind="stable")
+    return np.interp(joints, s[order], t[order]) if joints.size else np.zeros(0)
+
+
 def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None = None) -> Any:
-    """Speed [m/s] and curvature [1/m] against time [s], with the robot's limits.
+    """Speed [m/s] and curvature [1/m] against time [s], with the robot's limits; the curvature
+    panel marks the joints between segments (thin grey lines at :func:`joint_times`).
 
     A third panel shows the lateral acceleration ``v^2 kappa`` [m/s^2] when the robot has a
     ``max_lat_accel``.
@@ -62,6 +77,9 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
     ax = axes[1]
     kmax = robot.kappa_max
     ax.plot(t, trajectory.kappa, color="tab:green", label="curvature")
+    tj = joint_times(trajectory)
+    for k, tt in enumerate(tj):
+        ax.axvline(tt, color="0.6", lw=0.6, zorder=0, label="joints" if k == 0 else None)
     for sgn in (1, -1):
         ax.axhline(sgn * kmax, color="tab:red", ls="--", lw=1)
     nv = len(trajectory.curvature_violations)

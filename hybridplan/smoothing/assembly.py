@@ -25,6 +25,8 @@ __all__ = [
     "unit",
     "Rows",
     "objective_terms",
+    "joint_jumps",
+    "add_smoothness",
     "region_rows",
     "leg_rows",
     "polygon_rows",
@@ -205,7 +207,9 @@ def objective_terms(maps: PointMaps, S: int, n: int, n_aux: int, lam: float, den
     """``T`` (all control points ``p = T x + t0``), the Hessian ``P`` and linear term ``q`` of
     the paper's objective ``sum_i sum_d p_id' (W + lam WL) p_id`` (``1/2 x'Px + q'x`` with
     ``P = 2 T'WT``), and the triplets of the tiny regularisation of the last ``n_aux``
-    variables (heading lengths, leg bounds, slacks), which keeps them determined."""
+    variables (heading lengths, leg bounds, slacks), which keeps them determined.
+
+    The smoothness term is added separately (:func:`add_smoothness`)."""
     c, v = maps.col, maps.val  # (S, 3, 2, 2)
     Tt = Triplets()
     Tt.add(np.repeat(np.arange(6 * S), 2), c.reshape(-1), v.reshape(-1))
@@ -227,6 +231,41 @@ def objective_terms(maps: PointMaps, S: int, n: int, n_aux: int, lam: float, den
         else:
             Pt.add(idx, idx, 1e-9)
     return T, P0, q, Pt
+
+
+def joint_jumps(S: int, dense: bool):
+    """``(2 (S - 1), 6 S)`` map from the control points (flattened ``(S, 3, 2)``) to the jump
+    of the second derivative across each joint, ``B''_{i+1} - B''_i`` with
+    ``B''_i = 2 (P0 - 2 P1 + P2)_i`` [m] (x and y rows of each joint)."""
+    j = np.arange(S - 1)
+    r = (2 * j[:, None] + np.arange(2)[None, :]).reshape(-1)  # rows (joint, coordinate)
+    d = np.tile(np.arange(2), S - 1)
+    jr = np.repeat(j, 2)
+    Jt = Triplets()
+    for k, w in enumerate(2.0 * _BMA):  # + segment i + 1, - segment i, point k
+        Jt.add(r, 6 * (jr + 1) + 2 * k + d, np.full(r.size, w))
+        Jt.add(r, 6 * jr + 2 * k + d, np.full(r.size, -w))
+    return Jt.matrix((2 * (S - 1), 6 * S), dense)
+
+
+def add_smoothness(T, t0: np.ndarray, P0, q: np.ndarray, weight: float, dense: bool):
+    """Add ``weight * sum_joints ||B''_{i+1} - B''_i||^2`` to the objective ``1/2 x'Px + q'x``
+    (``P += 2 w E'E``, ``q += 2 w E'e`` with ``E x + e`` the jumps; a constant is dropped).
+
+    Along the uniform quadratic B-spline the jump is the third difference of its control
+    polygon ``start, Q_0, ..., Q_{S-1}, goal``; at a joint, where the tangent ``B'`` is shared,
+    the curvature jumps by ``(B' x (B''_{i+1} - B''_i)) / |B'|^3``. Returns ``(P0, q)``.
+    """
+    S = T.shape[0] // 6
+    if S < 2 or weight == 0.0:
+        return P0, q
+    J = joint_jumps(S, dense)
+    E = J @ T
+    e = J @ t0
+    if dense:
+        return P0 + 2.0 * weight * (E.T @ E), q + 2.0 * weight * (E.T @ e)
+    E = sp.csc_matrix(E)
+    return (P0 + 2.0 * weight * (E.T @ E)).tocsc(), q + 2.0 * weight * (E.T @ e)
 
 
 def region_rows(corridor: Corridor, seg: np.ndarray, maps: PointMaps, rows: Rows):

@@ -79,6 +79,7 @@ def limit_curvature(
     iterations: int = 12,
     penalty: float = 1e3,
     heading_min: float = 0.0,
+    smoothness: float = 0.0,
     **solve_kw,
 ) -> CurvatureOutcome:
     """Convex-concave sequence of QPs bounding every segment's curvature by ``kappa_max``
@@ -88,6 +89,9 @@ def limit_curvature(
     8-gon rows, ProxSuite needed 150 to 1700 iterations (0.2 to 1.1 s) on them against
     Clarabel's 20 (6 to 8 ms), measured on the bundled worlds. Returns the admissible iterate of
     lowest objective, or ``curve=None`` when none was found within ``iterations``.
+    ``smoothness`` is the weight of the smoothness term of the objective (see
+    :func:`~hybridplan.smoothing.pwb.build_pwb`; 0: the paper's objective), the same as the
+    plain QP's so that the bounded path is smooth too.
     """
     P = np.asarray(P_init, dtype=float)
     D = None
@@ -110,6 +114,7 @@ def limit_curvature(
             curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": penalty * scale},
             heading_min=heading_min,
             guess_points=P,  # the working set starts at the rows near the last iterate
+            smoothness=smoothness,
         )
         sol, curve = solve_pwb(prob, **({"backend": "clarabel"} | solve_kw))
         if curve is None:

@@ -37,6 +37,7 @@ from ..curves import BezierCurve
 from .assembly import (
     PointMaps,
     Rows,
+    add_smoothness,
     curvature_cones,
     guess_middle_points,
     guess_vector,
@@ -208,6 +209,7 @@ def build_pwb(
     dense: bool | None = None,
     screen: float | None = 0.5,
     guess_points: np.ndarray | None = None,
+    smoothness: float = 0.0,
 ) -> PWBProblem:
     """Assemble the PWB QP for ``corridor`` (vectorised: no Python loop per segment or row).
 
@@ -240,6 +242,11 @@ def build_pwb(
     guess_points : numpy.ndarray, optional
         ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
         QPs) instead of the corridor's guide.
+    smoothness : float
+        Weight ``w`` [dimensionless] of ``w sum_joints ||B''_{i+1} - B''_i||^2`` added to the
+        objective (:func:`~hybridplan.smoothing.assembly.add_smoothness`): the jumps of the
+        second derivative across the joints, which make the curvature jump. 0: the paper's
+        objective exactly (the same matrices, bit for bit).
     """
     t_start = time.perf_counter()
     start = np.asarray(start, dtype=float)
@@ -250,6 +257,8 @@ def build_pwb(
     S = len(seg)
     maps = PointMaps(S, start, goal, hs, hg, start_yaw, goal_yaw)
     T, P0, q, Pt = objective_terms(maps, S, n, int(hs) + int(hg) + 2 * n_cv, lam, lay.dense)
+    if smoothness:
+        P0, q = add_smoothness(T, maps.const.reshape(-1), P0, q, float(smoothness), lay.dense)
     if n_cv:
         q[lay.i_sl :] = float(curvature.get("penalty", 1e4))
     rows = Rows()

@@ -95,9 +95,10 @@ def smooth_in_cells(
     )
     kmax = world.robot.kappa_max
     yaws = (world.start.yaw, world.goal.yaw)
+    wsm = world.smoothness_weight
 
     def build(pc, hmin: float):  # the plain PWB QP of the corridor with counts pc
-        return build_pwb(used, start, goal, lam, pc, *yaws, heading_min=hmin)
+        return build_pwb(used, start, goal, lam, pc, *yaws, heading_min=hmin, smoothness=wsm)
 
     def record_sizes(prob) -> None:  # sizes of the QP and of the paper's formulation
         pv, pe, pi = paper_counts(used, prob.seg)
@@ -162,6 +163,7 @@ def smooth_in_cells(
                 kmax * curvature_factor,
                 P_start,
                 heading_min=hmin,
+                smoothness=wsm,
             )
             if out.curve is not None:
                 metrics["segments_per_cell"] = np.asarray(pc).tolist()

@@ -41,7 +41,12 @@ _ROBOT_KEYS = {
     "max_lat_accel",
     "max_steering_rate_deg",
 }
-_SMOOTHER_KEYS = {"lambda"}
+_SMOOTHER_KEYS = {"lambda", "objective", "smoothness"}
+#: PWB objectives: "paper" (squared legs plus lambda times squared chords) and "smooth" (the
+#: paper's plus ``smoothness`` times the squared jumps of B'' across the joints).
+OBJECTIVES = ("smooth", "paper")
+#: Weight of the smoothness term with ``objective: smooth`` (chosen by measurement, README).
+DEFAULT_SMOOTHNESS = 5.0
 
 
 @dataclass(frozen=True)
@@ -141,6 +146,10 @@ class World:
         The paper's epsilon [m].
     lam : float
         Weight lambda of the PWB objective.
+    objective : {"smooth", "paper"}
+        PWB objective: the paper's, or the paper's plus the smoothness term.
+    smoothness : float
+        Weight of the smoothness term (used with ``objective="smooth"``).
     name : str
     source : str
         File the world came from ("<dict>" when built in memory).
@@ -153,8 +162,15 @@ class World:
     robot: Robot = field(default_factory=Robot)
     safety_margin: float = 0.2
     lam: float = 10.0
+    objective: str = "smooth"
+    smoothness: float = DEFAULT_SMOOTHNESS
     name: str = "world"
     source: str = "<dict>"
+
+    @property
+    def smoothness_weight(self) -> float:
+        """Weight of the PWB smoothness term: 0 with the paper's objective."""
+        return 0.0 if self.objective == "paper" else self.smoothness
 
     @property
     def clearance(self) -> float:
@@ -199,7 +215,11 @@ class World:
             "goal": self.goal.to_list(),
             "robot": self.robot.to_dict(),
             "safety_margin": self.safety_margin,
-            "smoother": {"lambda": self.lam},
+            "smoother": {
+                "lambda": self.lam,
+                "objective": self.objective,
+                "smoothness": self.smoothness,
+            },
         }
 
 
@@ -352,6 +372,12 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         raise ctx.fail("smoother", sm, "expected a mapping")
     _check_keys(ctx, "smoother", sm, _SMOOTHER_KEYS)
     lam = _number(ctx, "smoother.lambda", sm.get("lambda", 10.0), nonneg=True)
+    objective = sm.get("objective", "smooth")
+    if objective not in OBJECTIVES:
+        raise ctx.fail("smoother.objective", objective, f"expected one of {', '.join(OBJECTIVES)}")
+    weight = _number(
+        ctx, "smoother.smoothness", sm.get("smoothness", DEFAULT_SMOOTHNESS), nonneg=True
+    )
     robot = _robot(ctx, data.get("robot"))
 
     raw = data.get("obstacles")
@@ -386,6 +412,8 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         robot=robot,
         safety_margin=margin,
         lam=lam,
+        objective=objective,
+        smoothness=weight,
         name=name,
         source=source,
     )
