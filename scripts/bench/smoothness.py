@@ -112,10 +112,10 @@ def random_worlds(weights: list[float], n: int) -> None:
     print(f"\nRandom worlds (seeds 0..{n - 1}), medians over the worlds solved by both:")
     print(
         "| objective | ok | sign changes / 10 m | max jump [1/m] | mean jump [1/m] | "
-        "int kappa^2 ds | length ratio | clearance [m] | within bound | smooth [ms] | "
-        "max dev. [m] | mean dev. [m] | worse max dev. |"
+        "int kappa^2 ds | int kappa^2 ratio | length ratio | clearance [m] | within bound | "
+        "smooth [ms] | smooth time ratio | max dev. [m] | mean dev. [m] | worse max dev. |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for label, _ in cfg:
         pairs = [
             (a, b)
@@ -128,14 +128,19 @@ def random_worlds(weights: list[float], n: int) -> None:
             return float(np.median([b[k] for _, b in pairs]))
 
         ratio = float(np.median([b["path_length"] / a["path_length"] for a, b in pairs]))
+        k2 = float(
+            np.median([b["integral_kappa2"] / max(a["integral_kappa2"], 1e-12) for a, b in pairs])
+        )
+        tr = float(np.median([b["smooth_ms"] / a["smooth_ms"] for a, b in pairs]))
         bounded = sum(b["bounded"] for _, b in pairs)
         worse = sum(b["max_deviation"] > a["max_deviation"] + 1e-9 for a, b in pairs)
         print(
             f"| {label} | {ok}/{n} | {med('kappa_sign_changes_per_10m'):.1f} | "
             f"{med('max_kappa_jump'):.2f} | {med('mean_kappa_jump'):.2f} | "
-            f"{med('integral_kappa2'):.2f} | {ratio:.4f} | {med('min_clearance'):.3f} | "
-            f"{bounded}/{len(pairs)} | {med('smooth_ms'):.1f} | {med('max_deviation'):.3f} | "
-            f"{med('mean_deviation'):.3f} | {worse}/{len(pairs)} |"
+            f"{med('integral_kappa2'):.2f} | {k2:.2f} | {ratio:.4f} | "
+            f"{med('min_clearance'):.3f} | {bounded}/{len(pairs)} | {med('smooth_ms'):.1f} | "
+            f"{tr:.2f} | {med('max_deviation'):.3f} | {med('mean_deviation'):.3f} | "
+            f"{worse}/{len(pairs)} |"
         )
 
 
