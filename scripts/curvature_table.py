@@ -2,11 +2,13 @@
 
 For every bundled world: peak curvature, and the tracking of both paths with the paper's
 look-ahead (15 samples of 0.1 s at 1 m/s) and with a short 0.5 m look-ahead (where steering
-saturation shows). Run by hand: ``OMP_NUM_THREADS=1 python scripts/curvature_table.py``.
+saturation shows), both with the paper's objective (``objective: paper``). Run by hand:
+``OMP_NUM_THREADS=1 python scripts/curvature_table.py``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import hybridplan as hp
@@ -23,7 +25,7 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|")
     for path in sorted(root.glob("*.yaml")):
-        w = hp.load_world(path)
+        w = dataclasses.replace(hp.load_world(path), objective="paper")  # the paper's QP
         checker = FootprintChecker(w)
         for label, limit in (("plain", False), ("bounded", True)):
             r = hp.solve(w, route="graph", track=False, curvature_limit=limit)

@@ -255,3 +255,23 @@ def test_profile_plot_marks_the_joints(tmp_path):
     assert len(lines) == len(tj)
     fig.savefig(tmp_path / "p.png")
     assert (tmp_path / "p.png").stat().st_size > 1000
+
+
+def test_large_smooth_problem_stays_banded():
+    """The term couples four consecutive middle points: the banded interior-point method still
+    solves the long corridor's QP, to Clarabel's objective."""
+    from hybridplan.smoothing.backends import clarabel_solve
+    from hybridplan.smoothing.banded import solve_banded
+    from hybridplan.world.generators import corridor_world
+
+    w = world_from_dict(corridor_world(70))
+    cor = _corridor(w)
+    prob = build_pwb(cor, w.start.xy, w.goal.xy, w.lam, 2, w.start.yaw, w.goal.yaw, smoothness=5.0)
+    qp = prob.qp
+    assert qp.n > 300
+    ok, x, _, status = solve_banded(qp.P, qp.q, qp.C, qp.l, qp.u, max_bandwidth=12)
+    assert ok, status
+    okc, xc, _, stc = clarabel_solve(qp)
+    assert okc, stc
+    assert qp.objective(x) == pytest.approx(qp.objective(xc), rel=1e-7, abs=1e-7)
+    assert max(qp.residuals(x)) <= 1e-9
