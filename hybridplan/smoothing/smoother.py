@@ -156,7 +156,7 @@ class _PWBSetup:
         w = self.world
         return build_pwb(
             self.used, w.start.xy, w.goal.xy, self.lam, per_cell, w.start.yaw, w.goal.yaw,
-            heading_min=hmin,
+            heading_min=hmin, smoothness=w.smoothness_weight,
         )  # fmt: skip
 
     def record_sizes(self, prob, info: dict) -> None:
@@ -242,7 +242,7 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
             P_start = curve.control_points
         out = limit_curvature(
             setup.used, w.start.xy, w.goal.xy, setup.lam, pc, w.start.yaw, w.goal.yaw,
-            kmax, P_start, heading_min=hmin,
+            kmax, P_start, heading_min=hmin, smoothness=w.smoothness_weight,
         )  # fmt: skip
         if out.curve is not None:
             info["segments_per_cell"] = np.asarray(pc).tolist()
