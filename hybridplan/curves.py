@@ -194,8 +194,12 @@ class BezierCurve:
         return float(c0), float(c1)
 
     def to_dict(self) -> dict:
-        """``{"type": "pwb", "control_points": [...]}``."""
-        return {"type": "pwb", "control_points": self.control_points.tolist()}
+        """``{"type": "pwb", "control_points": [...], "directions": [+1 | -1, ...]}``."""
+        return {
+            "type": "pwb",
+            "control_points": self.control_points.tolist(),
+            "directions": self.directions.tolist(),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,5 +265,9 @@ class Polyline:
         return float("inf") if np.any(turn) else 0.0
 
     def to_dict(self) -> dict:
-        """``{"type": "pwl", "points": [...]}``."""
-        return {"type": "pwl", "points": self.points.tolist()}
+        """``{"type": "pwl", "points": [...], "directions": [+1 | -1, ...]}`` (one per edge)."""
+        return {
+            "type": "pwl",
+            "points": self.points.tolist(),
+            "directions": self.directions.tolist(),
+        }

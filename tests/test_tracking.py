@@ -90,7 +90,7 @@ def test_reference_samples_every_v_dt():
 
 
 def test_straight_line_zero_deviation_and_duration():
-    tk = track(straight_pwb(), Robot())
+    tk = track(straight_pwb(), Robot(), lookahead="paper")  # constant speed: length / v
     assert isinstance(tk, Tracking)
     assert tk.reached_goal and not tk.timed_out
     assert np.max(np.abs(tk.y)) < 1e-12 and np.max(np.abs(tk.steer)) < 1e-12

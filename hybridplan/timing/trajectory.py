@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 
 from ..curves import BezierCurve, Polyline
 from ..errors import TimingError
+from ..gears import split_gears
 from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
@@ -43,11 +44,14 @@ class Trajectory:
     x, y : numpy.ndarray
         Position of the reference point (rear axle) [m].
     yaw : numpy.ndarray
-        Heading [rad], the path tangent's angle, unwrapped (continuous).
+        Body heading [rad], unwrapped (continuous): the path tangent's angle, turned by pi on
+        reverse segments.
     v : numpy.ndarray
-        Speed, the norm of the velocity [m/s].
+        Signed speed [m/s]: the norm of the velocity, negative in reverse.
     kappa : numpy.ndarray
-        Signed path curvature [1/m] (0 on a polyline's straight pieces).
+        Signed path curvature [1/m] in the direction of travel (0 on a polyline's straight
+        pieces); the bicycle model's steering angle is ``atan(L kappa)`` forward and
+        ``-atan(L kappa)`` in reverse.
     s : numpy.ndarray
         Curve parameter at each sample (``curve(s)`` gives ``x, y``).
     duration : float
@@ -65,7 +69,10 @@ class Trajectory:
         Wall time [s] of grid refinement, constraint set-up and TOPPRA (not the import of
         toppra, ~0.5 to 1 s on first use, nor the sampling of the arrays).
     n_gridpoints : int
-        Number of TOPPRA gridpoints.
+        Number of TOPPRA gridpoints (all gear segments).
+    cusp_times : tuple of float
+        Times [s] at which the robot is at rest at a cusp and switches gear (empty for a
+        forward-only path).
     """
 
     t: np.ndarray
@@ -80,9 +87,10 @@ class Trajectory:
     limit_ratios: dict[str, float] = field(default_factory=dict)
     solve_time: float = 0.0
     n_gridpoints: int = 0
+    cusp_times: tuple[float, ...] = ()
 
     def speed_at_time(self, t: float | np.ndarray) -> np.ndarray:
-        """Speed [m/s] at time(s) ``t`` [s] (linear interpolation; 0 outside the trajectory)."""
+        """Signed speed [m/s] at time(s) ``t`` [s] (linear interpolation; 0 outside)."""
         return np.interp(t, self.t, self.v, left=0.0, right=0.0)
 
     def to_dict(self) -> dict[str, list[float]]:
@@ -100,10 +108,16 @@ def time_parameterize(
 ) -> Trajectory:
     """Time-optimal speed profile along ``curve`` under ``robot``'s limits (TOPPRA).
 
-    The robot starts and ends at rest. The limits used are ``robot.max_speed`` (on the norm of
-    the velocity) and, when given, ``max_accel`` (longitudinal), ``max_lat_accel`` and
-    ``max_steering_rate``. The steering-angle limit is geometric: where the curvature exceeds
-    ``robot.kappa_max`` it is reported in ``curvature_violations``, not fixed.
+    The robot starts and ends at rest. A curve with reverse segments (``curve.directions``) is
+    split at its cusps and each gear segment is timed on its own: the robot comes to rest at
+    every cusp, reverse segments are held to ``robot.reverse_speed_limit``, the returned ``v``
+    is negative in reverse and ``yaw`` is the body heading (tangent turned by pi in reverse),
+    on one time axis. A forward-only curve is timed in one run, as before.
+
+    The limits used are ``robot.max_speed`` (on the norm of the velocity) and, when given,
+    ``max_accel`` (longitudinal), ``max_lat_accel`` and ``max_steering_rate``. The
+    steering-angle limit is geometric: where the curvature exceeds ``robot.kappa_max`` it is
+    reported in ``curvature_violations``, not fixed.
 
     Parameters
     ----------
@@ -128,7 +142,8 @@ def time_parameterize(
     Raises
     ------
     TimingError
-        On invalid parameters, or when TOPPRA finds no parameterisation.
+        On invalid parameters, when TOPPRA finds no parameterisation, or when the curve has
+        reverse segments and the robot may not reverse (``robot.reverse`` false).
     """
     if not (dt > 0 and math.isfinite(dt)):
         raise TimingError(f"dt must be a positive number of seconds, got {dt}")
@@ -137,6 +152,27 @@ def time_parameterize(
     blend = robot.wheelbase if blend_length is None else float(blend_length)
     if not blend > 0:
         raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
+    if not isinstance(curve, (BezierCurve, Polyline)):
+        toppra_path(curve)  # raises the TimingError that names the type
+    pieces = split_gears(curve)
+    if len(pieces) == 1 and pieces[0].direction > 0:
+        return _time_run(curve, robot, n_per_segment, dt, corners, blend)
+    if not robot.reverse:
+        raise TimingError(
+            f"the path has {len(pieces) - 1} cusp(s) / reverse segments but the robot may not"
+            " reverse (robot.reverse: false)"
+        )
+    from .gearing import join_runs
+
+    runs = []
+    for pc in pieces:
+        r = robot if pc.direction > 0 else replace(robot, max_speed=robot.reverse_speed_limit)
+        runs.append(_time_run(pc.curve, r, n_per_segment, dt, corners, blend))
+    return join_runs(runs, pieces)
+
+
+def _time_run(curve, robot: Robot, n_per_segment: int, dt: float, corners: str, blend: float):
+    """One TOPPRA run over the whole of ``curve``, from rest to rest (one gear)."""
     path = toppra_path(curve)
     try:
         import toppra.algorithm as ta

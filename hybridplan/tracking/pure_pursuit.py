@@ -1,4 +1,4 @@
-"""Pure-pursuit tracking of a planned path by an Ackermann robot, as in the paper's evaluation.
+"""Pure-pursuit tracking of a planned path by an Ackermann robot, forward and in reverse.
 
 The paper drives its paths with the pure-pursuit controller of RMTool (``rmt_pure_pursuit.m``):
 the reference is the path re-sampled every ``T`` seconds at the robot's speed (every
@@ -11,6 +11,18 @@ in a window, so progress is monotone and a path that passes near itself cannot m
 jump ahead or back (RMTool searches all samples with the L1 distance); the bicycle model is
 integrated exactly rather than by an Euler step; the run ends at the goal or at a timeout
 (RMTool stops after as many steps as reference samples).
+
+Two look-ahead rules: ``lookahead="paper"`` is RMTool's (a fixed number of reference samples,
+or a fixed distance with ``lookahead_distance``); ``lookahead="adaptive"`` (the default)
+regulates the speed by the curvature of the path ahead and by the distance to the next stop,
+and scales the look-ahead distance with the speed (:mod:`hybridplan.tracking.lookahead`).
+
+Gears: a path with reverse segments (``curve.directions``) is driven one gear segment at a
+time. In reverse the look-ahead point lies behind the robot, the bearing is measured from the
+direction of travel (the heading turned by pi) and the bicycle model is driven with a negative
+speed, so the steering angle is ``-atan(2 L sin(alpha) / l_d)``. At each cusp the robot stops
+(one control period at rest, longer while a steering-rate limit turns the wheels to the next
+gear's first command) and switches gear; the stops count in the execution time.
 """
 
 from __future__ import annotations
@@ -24,17 +36,24 @@ import numpy as np
 
 from ..curves import BezierCurve, Polyline
 from ..errors import TrackingError
+from ..gears import GearPiece, body_yaw, split_gears
 from ..world.model import Robot
+from .drive import CREEP_FRACTION, DriveSetup, DriveState, GearReference, drive_gear, stop_at_cusp
+from .lookahead import AdaptiveLookahead
 from .vehicle import BicycleModel
 
 if TYPE_CHECKING:
     from ..timing import Trajectory
 
-__all__ = ["Tracking", "track", "resample_by_arc_length", "start_pose", "path_heading"]
-
-#: Speed used after the end of a followed speed profile, while the goal is not reached yet,
-#: as a fraction of ``robot.max_speed``.
-CREEP_FRACTION = 0.1
+__all__ = [
+    "Tracking",
+    "track",
+    "resample_by_arc_length",
+    "start_pose",
+    "path_heading",
+    "body_heading",
+    "CREEP_FRACTION",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,7 +67,8 @@ class Tracking:
     x, y, yaw : numpy.ndarray
         Rear-axle pose [m], [m], [rad] (yaw unwrapped) at each time.
     v : numpy.ndarray
-        Speed [m/s] commanded from each time to the next (0 at the final sample).
+        Signed speed [m/s] commanded from each time to the next (negative in reverse, 0 at the
+        final sample and during the stops at cusps).
     steer : numpy.ndarray
         Steering angle [rad] applied from each time to the next (the last one repeated).
     reached_goal : bool
@@ -59,6 +79,8 @@ class Tracking:
         The reference samples ``(K, 2)`` [m] the controller pursued.
     wall_time : float
         Wall time of the simulation [s].
+    stop_times : tuple of float
+        Times [s] at which the robot stopped at a cusp to switch gear.
     """
 
     t: np.ndarray
@@ -71,6 +93,7 @@ class Tracking:
     timed_out: bool
     reference: np.ndarray
     wall_time: float = 0.0
+    stop_times: tuple[float, ...] = ()
 
     @property
     def execution_time(self) -> float:
@@ -144,10 +167,19 @@ def path_heading(curve: BezierCurve | Polyline, s: float) -> float:
     return math.atan2(d[1], d[0])
 
 
+def body_heading(curve: BezierCurve | Polyline, s: float) -> float:
+    """Heading [rad] of the robot body at parameter ``s``: the tangent (:func:`path_heading`)
+    turned by pi where the segment is driven in reverse (at a joint, the right-hand segment;
+    at the end, the last one)."""
+    i = min(int(math.floor(s)), curve.n_segments - 1) if s > 0 else 0
+    return body_yaw(path_heading(curve, s), int(curve.directions[i]))
+
+
 def start_pose(curve: BezierCurve | Polyline) -> np.ndarray:
-    """``(x, y, yaw)`` at the start of ``curve``, yaw along its initial tangent [m, m, rad]."""
+    """``(x, y, yaw)`` at the start of ``curve`` [m, m, rad]: yaw along the initial tangent,
+    turned by pi when the first segment is driven in reverse."""
     p0 = curve(0.0)
-    return np.array([p0[0], p0[1], path_heading(curve, 0.0)])
+    return np.array([p0[0], p0[1], body_heading(curve, 0.0)])
 
 
 def track(
@@ -160,34 +192,48 @@ def track(
     follow_speed_profile: bool = False,
     goal_tolerance: float = 0.05,
     timeout: float | None = None,
+    lookahead: str | AdaptiveLookahead = "adaptive",
 ) -> Tracking:
-    """Drive ``curve`` with pure pursuit and the bicycle model (the paper's RMTool setting).
+    """Drive ``curve`` with pure pursuit and the bicycle model, forward and in reverse.
 
     Parameters
     ----------
     curve : BezierCurve or Polyline
-        The planned path; the robot starts at its start, along its initial tangent.
+        The planned path; the robot starts at its start, heading along its initial tangent
+        (turned by pi when the first segment is driven in reverse). Reverse segments
+        (``curve.directions``) are driven backwards; the robot stops at every cusp.
     robot : Robot
-        Wheelbase, ``max_speed``, steering (and steering-rate) limits.
+        Wheelbase, ``max_speed`` (forward), ``reverse_speed_limit``, steering (and
+        steering-rate) limits.
     trajectory : Trajectory, optional
         TOPPRA speed profile; needed when ``follow_speed_profile`` is set.
     dt : float
         Control and sampling period T [s]; the reference is sampled every ``max_speed * dt`` m.
     lookahead_steps : int
-        Look-ahead in reference samples (paper: 15, i.e. 1.5 m at 1 m/s and T = 0.1 s).
+        "paper" rule: look-ahead in reference samples (paper: 15, i.e. 1.5 m at 1 m/s and
+        T = 0.1 s).
     lookahead_distance : float, optional
-        If given [m], use the classical distance look-ahead instead: the first reference
-        sample, forward of the nearest one, at least this far from the robot.
+        If given [m], a fixed look-ahead distance (with either rule): the first reference
+        sample, forward of the nearest one, at least this far from the robot; the speed is
+        then not regulated.
     follow_speed_profile : bool
-        Command the speed of ``trajectory`` (time-indexed: the mean profile speed over each
-        step) instead of the constant ``max_speed``. After the profile ends, and until the
-        goal is reached, the robot creeps at ``CREEP_FRACTION * max_speed``.
+        Command the speed of ``trajectory`` (time-indexed within each gear segment: the mean
+        profile speed over each step) instead of the gear's speed limit. After a segment's
+        profile ends, and until its end is reached, the robot creeps at
+        ``CREEP_FRACTION * max_speed``. With the adaptive rule the regulated speed caps it.
     goal_tolerance : float
         Distance [m] to the path's end at which the run stops, once the nearest reference
-        sample lies within the final look-ahead of the end.
+        sample lies within the final look-ahead of the end. A cusp counts as reached within
+        the same distance or once the robot has passed it along the path.
     timeout : float, optional
         Simulated time limit [s]; default 3 x nominal duration + 10 s (nominal: the profile's
-        duration, or length / max_speed).
+        duration, or the sum of length / speed limit over the gear segments; with the
+        adaptive rule divided by its ``min_speed_fraction``).
+    lookahead : {"adaptive", "paper"} or AdaptiveLookahead
+        "adaptive" (default): speed regulated by the path's curvature ahead and the distance
+        to the next stop, look-ahead distance scaled by the speed
+        (:class:`~hybridplan.tracking.lookahead.AdaptiveLookahead` with its defaults, or the
+        one given). "paper": RMTool's rule, ``lookahead_steps`` samples at constant speed.
 
     Returns
     -------
@@ -196,8 +242,62 @@ def track(
     Raises
     ------
     TrackingError
-        On invalid parameters, or a missing trajectory when it is needed.
+        On invalid parameters, a missing trajectory when it is needed, or reverse segments
+        for a robot that may not reverse.
     """
+    adaptive = _check_args(dt, lookahead_steps, lookahead_distance, goal_tolerance, lookahead)
+    if follow_speed_profile and trajectory is None:
+        raise TrackingError("follow_speed_profile=True needs the trajectory (time_parameterize)")
+    pieces = split_gears(curve)
+    if not robot.reverse and any(pc.reverse for pc in pieces):
+        raise TrackingError("the path has reverse segments but the robot may not reverse")
+    if lookahead_distance is not None:
+        adaptive = None
+    t_wall = time.perf_counter()
+    spacing = robot.max_speed * dt
+    gears = _gear_references(pieces, robot, spacing, trajectory if follow_speed_profile else None)
+    profile = None
+    if follow_speed_profile and trajectory is not None:
+        prof_t = np.asarray(trajectory.t, dtype=float)
+        speed = np.abs(np.asarray(trajectory.v, dtype=float))
+        prof_s = np.concatenate(
+            [[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(prof_t))]
+        )
+        profile = (prof_t, prof_s)
+        nominal = float(trajectory.duration)
+    else:
+        nominal = sum(float((len(g.ref) - 1) * spacing) / g.v_limit for g in gears)
+    if adaptive is not None:
+        nominal /= adaptive.min_speed_fraction
+    t_end = 3.0 * nominal + 10.0 if timeout is None else float(timeout)
+    if not t_end > 0:
+        raise TrackingError(f"timeout must be > 0 [s], got {timeout}")
+    setup = DriveSetup(
+        robot=robot,
+        model=BicycleModel.from_robot(robot),
+        dt=dt,
+        spacing=spacing,
+        n_ahead=int(lookahead_steps),
+        fixed_distance=lookahead_distance,
+        adaptive=adaptive,
+        goal_tolerance=goal_tolerance,
+        n_max=int(math.ceil(t_end / dt - 1e-9)),
+        profile=profile,
+    )
+    pose = start_pose(curve)
+    state = DriveState(pose=pose, poses=[pose])
+    reached = False
+    for k, g in enumerate(gears):
+        if k:
+            stop_at_cusp(setup, state, g)
+        reached = drive_gear(setup, state, g)
+        if not reached:
+            break
+    return _tracking(state, reached, np.vstack([g.ref for g in gears]), dt, t_wall)
+
+
+def _check_args(dt, lookahead_steps, lookahead_distance, goal_tolerance, lookahead):
+    """Validate :func:`track`'s parameters; the adaptive rule or None ("paper")."""
     if not (dt > 0 and math.isfinite(dt)):
         raise TrackingError(f"dt must be a positive number of seconds, got {dt}")
     if int(lookahead_steps) < 1:
@@ -206,80 +306,45 @@ def track(
         raise TrackingError(f"lookahead_distance must be > 0 [m], got {lookahead_distance}")
     if not goal_tolerance > 0:
         raise TrackingError(f"goal_tolerance must be > 0 [m], got {goal_tolerance}")
-    if follow_speed_profile and trajectory is None:
-        raise TrackingError("follow_speed_profile=True needs the trajectory (time_parameterize)")
-    t_wall = time.perf_counter()
-    model = BicycleModel.from_robot(robot)
-    L = robot.wheelbase
-    spacing = robot.max_speed * dt
-    ref = resample_by_arc_length(curve, spacing)
-    K = len(ref)
-    goal = ref[-1]
-    n_ahead = int(lookahead_steps)
-    ld_nominal = lookahead_distance if lookahead_distance is not None else n_ahead * spacing
-    window = int(math.ceil(ld_nominal / spacing)) + 10
-    near_end = max(0, K - 1 - int(math.ceil(ld_nominal / spacing)))
+    if isinstance(lookahead, AdaptiveLookahead):
+        return lookahead
+    if lookahead == "adaptive":
+        return AdaptiveLookahead()
+    if lookahead == "paper":
+        return None
+    raise TrackingError(
+        f"lookahead must be 'adaptive', 'paper' or an AdaptiveLookahead, got {lookahead!r}"
+    )
 
-    if follow_speed_profile and trajectory is not None:
-        prof_t = np.asarray(trajectory.t, dtype=float)
-        prof_s = np.concatenate(
-            [[0.0], np.cumsum(0.5 * (trajectory.v[1:] + trajectory.v[:-1]) * np.diff(prof_t))]
+
+def _gear_references(
+    pieces: list[GearPiece], robot: Robot, spacing: float, trajectory: Trajectory | None
+) -> list[GearReference]:
+    """Reference samples, speed limit and profile time window of each gear segment."""
+    cusps = list(trajectory.cusp_times) if trajectory is not None else []
+    if trajectory is not None and len(cusps) != len(pieces) - 1:
+        raise TrackingError(
+            f"the trajectory has {len(cusps)} cusps, the path {len(pieces) - 1}: not its timing"
         )
-        nominal = float(trajectory.duration)
-    else:
-        nominal = float((K - 1) * spacing) / robot.max_speed
-    t_end = 3.0 * nominal + 10.0 if timeout is None else float(timeout)
-    if not t_end > 0:
-        raise TrackingError(f"timeout must be > 0 [s], got {timeout}")
-    n_max = int(math.ceil(t_end / dt - 1e-9))
+    bounds = [0.0, *cusps, float(trajectory.t[-1]) if trajectory is not None else math.inf]
+    out = []
+    for k, pc in enumerate(pieces):
+        out.append(
+            GearReference(
+                ref=resample_by_arc_length(pc.curve, spacing),
+                direction=pc.direction,
+                v_limit=robot.max_speed if pc.direction > 0 else robot.reverse_speed_limit,
+                last=k == len(pieces) - 1,
+                window=(bounds[k], bounds[k + 1]),
+            )
+        )
+    return out
 
-    pose = start_pose(curve)
-    poses = [pose]
-    vs: list[float] = []
-    steers: list[float] = []
-    idx = 0
-    steer = 0.0
-    reached = False
-    for i in range(n_max):
-        t = i * dt
-        # nearest reference sample, forward of the previous one
-        hi = min(K, idx + window + 1)
-        d2 = np.sum((ref[idx:hi] - pose[:2]) ** 2, axis=1)
-        idx = idx + int(np.argmin(d2))
-        if idx >= near_end and math.hypot(*(pose[:2] - goal)) < goal_tolerance:
-            reached = True
-            break
-        if lookahead_distance is None:
-            j = min(idx + n_ahead, K - 1)
-        else:
-            dist = np.linalg.norm(ref[idx:] - pose[:2], axis=1)
-            far = np.flatnonzero(dist >= lookahead_distance)
-            j = idx + int(far[0]) if len(far) else K - 1
-        dx, dy = ref[j] - pose[:2]
-        ld = math.hypot(dx, dy)
-        if ld > 1e-9:
-            alpha = math.atan2(dy, dx) - pose[2]
-            cmd = math.atan(2.0 * L * math.sin(alpha) / ld)
-        else:
-            cmd = 0.0
-        steer = model.saturate(cmd, steer, dt)
-        if follow_speed_profile:
-            s0, s1 = np.interp([t, t + dt], prof_t, prof_s)
-            v = (s1 - s0) / dt
-            if t + dt > prof_t[-1]:
-                v = max(v, CREEP_FRACTION * robot.max_speed)
-        else:
-            v = robot.max_speed
-        vs.append(float(v))
-        steers.append(steer)
-        pose = model.step(pose, v, steer, dt)
-        poses.append(pose)
-    if not reached:  # the last step may have ended at the goal
-        idx += int(np.argmin(np.sum((ref[idx : min(K, idx + window + 1)] - pose[:2]) ** 2, 1)))
-        reached = idx >= near_end and math.hypot(*(pose[:2] - goal)) < goal_tolerance
-    P = np.array(poses)
-    vs.append(0.0)
-    steers.append(steers[-1] if steers else 0.0)
+
+def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wall) -> Tracking:
+    P = np.array(state.poses)
+    vs = [*state.vs, 0.0]
+    steers = [*state.steers, state.steers[-1] if state.steers else 0.0]
     return Tracking(
         t=np.arange(len(P)) * dt,
         x=P[:, 0],
@@ -291,4 +356,5 @@ def track(
         timed_out=not reached,
         reference=ref,
         wall_time=time.perf_counter() - t_wall,
+        stop_times=tuple(state.stop_times),
     )

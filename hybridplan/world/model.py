@@ -40,6 +40,8 @@ _ROBOT_KEYS = {
     "max_accel",
     "max_lat_accel",
     "max_steering_rate_deg",
+    "reverse",
+    "max_reverse_speed",
 }
 _SMOOTHER_KEYS = {"lambda"}
 
@@ -64,6 +66,11 @@ class Robot:
         Longitudinal and lateral acceleration limits [m/s^2], when given.
     max_steering_rate : float or None
         Steering-rate limit [rad/s], when given.
+    reverse : bool
+        The robot may drive in reverse (default True); False: forward only.
+    max_reverse_speed : float or None
+        Speed limit in reverse [m/s]; None (default): half of ``max_speed``
+        (:attr:`reverse_speed_limit`).
     """
 
     radius: float = 0.0
@@ -74,6 +81,15 @@ class Robot:
     max_accel: float | None = None
     max_lat_accel: float | None = None
     max_steering_rate: float | None = None
+    reverse: bool = True
+    max_reverse_speed: float | None = None
+
+    @property
+    def reverse_speed_limit(self) -> float:
+        """Speed limit in reverse [m/s]: ``max_reverse_speed``, default ``max_speed / 2``."""
+        if self.max_reverse_speed is not None:
+            return float(self.max_reverse_speed)
+        return 0.5 * self.max_speed
 
     @property
     def circumradius(self) -> float:
@@ -103,6 +119,10 @@ class Robot:
                 d[k] = getattr(self, k)
         if self.max_steering_rate is not None:
             d["max_steering_rate_deg"] = math.degrees(self.max_steering_rate)
+        if not self.reverse:  # written only when not the default (keeps old files identical)
+            d["reverse"] = False
+        if self.max_reverse_speed is not None:
+            d["max_reverse_speed"] = self.max_reverse_speed
         return d
 
 
@@ -306,6 +326,14 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
     if d.get("max_steering_rate_deg") is not None:
         kw["max_steering_rate"] = math.radians(
             _number(ctx, "robot.max_steering_rate_deg", d["max_steering_rate_deg"], positive=True)
+        )
+    if "reverse" in d:
+        if not isinstance(d["reverse"], bool):
+            raise ctx.fail("robot.reverse", d["reverse"], "expected true or false")
+        kw["reverse"] = d["reverse"]
+    if d.get("max_reverse_speed") is not None:
+        kw["max_reverse_speed"] = _number(
+            ctx, "robot.max_reverse_speed", d["max_reverse_speed"], positive=True
         )
     return Robot(**kw)
 
