@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 
 import hybridplan as hp
+from hybridplan.clock import Clock
+from hybridplan.evaluation.evaluate import drive
 
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("pwl", "pwl-nl", "pwb", "pwb-nl")
@@ -94,10 +96,12 @@ TITLE = {"sparse": "Table I: sparse environment", "narrow_passage": "Table II: n
 
 
 def _solve(world, m: str, route: str, seed: int, track: bool):
+    """Solve; with ``track``, drive the path with the paper's 15-sample look-ahead."""
     method, limit = ("pwb", True) if m == EXTRA else (m, False)
-    return hp.solve(
-        world, method=method, route=route, seed=seed, track=track, curvature_limit=limit
-    )
+    res = hp.solve(world, method=method, route=route, seed=seed, track=False, curvature_limit=limit)
+    if track and res.ok:
+        drive(world, res, Clock(), lookahead="paper")
+    return res
 
 
 def run_world(world, route: str, seed: int, repeat: int, extra: bool) -> dict[str, dict]:

@@ -91,9 +91,10 @@ def finish(
     return res
 
 
-def drive(world: World, res: Result, clock: Clock) -> None:
-    """Time-parameterise ``res.curve`` (TOPPRA) and drive it (pure pursuit); adds the
-    trajectory, the tracking and their metrics to ``res``."""
+def drive(world: World, res: Result, clock: Clock, lookahead: str = "adaptive") -> None:
+    """Time-parameterise ``res.curve`` (TOPPRA) and drive it (pure pursuit with the look-ahead
+    rule ``res.options["lookahead"]`` if set, else ``lookahead``: "adaptive" or "paper");
+    adds the trajectory, the tracking and their metrics to ``res``."""
     from ..routing.collision import FootprintChecker
     from ..timing import time_parameterize
     from ..tracking.pure_pursuit import track as pp_track
@@ -102,7 +103,12 @@ def drive(world: World, res: Result, clock: Clock) -> None:
     t = time.perf_counter()
     traj = time_parameterize(res.curve, world.robot)
     t = clock.lap("timing", t)
-    tr = pp_track(res.curve, world.robot, lookahead_distance=res.options.get("lookahead_distance"))
+    tr = pp_track(
+        res.curve,
+        world.robot,
+        lookahead_distance=res.options.get("lookahead_distance"),
+        lookahead=res.options.get("lookahead", lookahead),
+    )
     t = clock.lap("tracking", t)
     checker = FootprintChecker(world)
     res.metrics.update(tracking_metrics(res.curve, tr, world.robot, checker.clearances))

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..curves import BezierCurve, Polyline
 from ..errors import HybridPlanError
-from ..tracking.pure_pursuit import path_heading
+from ..tracking.pure_pursuit import body_heading
 from ..world.model import Robot
 
 if TYPE_CHECKING:
@@ -186,10 +186,12 @@ def tracking_metrics(
     dict
         ``execution_time`` [s]: time of the last sample; ``max_deviation``,
         ``mean_deviation`` [m]: distance of the driven positions from the curve (mean over
-        the samples, i.e. over time); ``max_driven_curvature`` [1/m]: largest
+        the samples, i.e. over time; on reverse segments too, the distance to the path);
+        ``max_driven_curvature`` [1/m]: largest
         ``|tan(steer)| / L``; ``steering_saturation``: share of the time with ``|steer|`` at
         the limit; ``final_position_error`` [m]: distance to the curve's end;
-        ``final_heading_error`` [rad]: ``|yaw - end tangent|`` wrapped to [0, pi];
+        ``final_heading_error`` [rad]: ``|yaw - end heading|`` wrapped to [0, pi] (the end
+        heading is the tangent turned by pi when the last segment is driven in reverse);
         ``min_footprint_clearance`` [m] or None without ``clearance_fn``; ``reached_goal``,
         ``timed_out`` (bool).
     """
@@ -205,7 +207,7 @@ def tracking_metrics(
         saturation = 0.0
     end = curve(curve.s_max)
     heading_err = abs(
-        math.remainder(float(tracking.yaw[-1]) - path_heading(curve, curve.s_max), math.tau)
+        math.remainder(float(tracking.yaw[-1]) - body_heading(curve, curve.s_max), math.tau)
     )
     clearance = None
     if clearance_fn is not None:

@@ -30,10 +30,11 @@ def _pyplot():
 
 
 def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None = None) -> Any:
-    """Speed [m/s] and curvature [1/m] against time [s], with the robot's limits.
+    """Signed speed [m/s] and curvature [1/m] against time [s], with the robot's limits.
 
-    A third panel shows the lateral acceleration ``v^2 kappa`` [m/s^2] when the robot has a
-    ``max_lat_accel``.
+    The speed is negative on reverse segments (with the reverse speed limit drawn then); the
+    stops at cusps are dotted vertical lines. A third panel shows the lateral acceleration
+    ``v^2 kappa`` [m/s^2] when the robot has a ``max_lat_accel``.
 
     Parameters
     ----------
@@ -53,11 +54,21 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
     fig, axes = plt.subplots(n, 1, figsize=(8.0, 2.4 * n), sharex=True)
     t = trajectory.t
     ax = axes[0]
-    ax.plot(t, trajectory.v, color="tab:blue", label="speed")
+    ax.plot(t, trajectory.v, color="tab:blue", label="speed (signed)")
     ax.axhline(robot.max_speed, color="tab:red", ls="--", lw=1, label="max speed")
+    v_lo = float(np.min(trajectory.v))
+    if v_lo < 0:
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.axhline(-robot.reverse_speed_limit, color="m", ls="--", lw=1, label="max reverse")
+        lo = -1.15 * max(robot.reverse_speed_limit, -v_lo)
+    else:
+        lo = 0.0
     ax.set_ylabel("v [m/s]")
-    ax.set_ylim(0.0, 1.15 * max(robot.max_speed, float(np.max(trajectory.v))))
-    ax.set_title(f"duration {trajectory.duration:.2f} s")
+    ax.set_ylim(lo, 1.15 * max(robot.max_speed, float(np.max(trajectory.v))))
+    cusps = tuple(getattr(trajectory, "cusp_times", ()))
+    ax.set_title(
+        f"duration {trajectory.duration:.2f} s" + (f", {len(cusps)} cusp stop(s)" if cusps else "")
+    )
     ax.legend(loc="lower right", fontsize=8)
     ax = axes[1]
     kmax = robot.kappa_max
@@ -79,6 +90,8 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
     axes[-1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
+        for tc in cusps:
+            ax.axvline(tc, color="k", ls=":", lw=1)
     fig.tight_layout()
     if path is not None:
         _save(fig, Path(path))

@@ -14,6 +14,9 @@ __all__ = [
     "save",
     "fill_polygon",
     "plot_margin_zone",
+    "plot_gears",
+    "plot_footprints",
+    "plot_gap",
 ]
 
 
@@ -200,10 +203,10 @@ def plot_result(world, result, path: Path) -> None:
             cp = np.concatenate([P[:, :2].reshape(-1, 2), P[-1:, 2]])
             ax.plot(cp[:, 0], cp[:, 1], ":", color="tab:orange", lw=0.8, label="control polygon")
             ax.plot(poly[:, 0], poly[:, 1], ".", color="tab:orange", ms=4)
-        pts = curve.sample(40)
-        ax.plot(
-            pts[:, 0], pts[:, 1], color="tab:red", lw=2, zorder=5, label=f"{result.method} path"
-        )
+        plot_gears(ax, curve, result.method)
+        plot_footprints(ax, curve, world.robot)
+    elif result.status != "ok":
+        plot_gap(ax, world, result)
     if result.tracking is not None:
         tr = result.tracking
         ax.plot(tr.x, tr.y, color="k", lw=1, zorder=5, label="driven (pure pursuit)")
@@ -233,3 +236,111 @@ def plot_result(world, result, path: Path) -> None:
             zorder=10,
         )
     save(fig, path)
+
+
+def plot_gears(ax, curve, label: str = "path") -> None:
+    """Draw ``curve`` by gear segment: forward solid red, reverse dashed magenta, cusps as
+    black-edged yellow crosses."""
+    from ..curves import gear_runs
+
+    seen = set()
+    for a, b, d in gear_runs(curve.directions):
+        pts = curve(np.linspace(float(a), float(b), 40 * (b - a) + 1))
+        fwd = d > 0
+        key = "fwd" if fwd else "rev"
+        ax.plot(
+            pts[:, 0],
+            pts[:, 1],
+            color="tab:red" if fwd else "m",
+            ls="-" if fwd else "--",
+            lw=2,
+            zorder=5,
+            label=(f"{label} path" if fwd else f"{label} path, reverse")
+            if key not in seen
+            else None,
+        )
+        seen.add(key)
+    cusps = [float(a) for a, _, _ in gear_runs(curve.directions)[1:]]
+    if cusps:
+        c = curve(np.array(cusps))
+        ax.plot(
+            c[:, 0],
+            c[:, 1],
+            "X",
+            color="gold",
+            mec="k",
+            ms=10,
+            zorder=7,
+            label=f"cusp ({len(cusps)}): stop, change gear",
+        )
+
+
+def plot_footprints(ax, curve, robot, spacing: float = 1.0, max_count: int = 40) -> None:
+    """Draw the robot's outline (footprint polygon, or disc; a heading tick for a point robot)
+    at poses every ``spacing`` metres [m] along ``curve`` (at most ``max_count``), heading =
+    tangent times the segment's direction."""
+    from ..tracking.pure_pursuit import body_heading
+
+    n = int(min(max_count, max(2, np.ceil(curve.length / spacing) + 1)))
+    s = np.linspace(0.0, curve.s_max, 40 * curve.n_segments + 1)
+    pts = curve(s)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    s_at = np.interp(np.linspace(0.0, arc[-1], n), arc, s)
+    size = max(robot.circumradius, 0.15)
+    for k, sk in enumerate(s_at):
+        x, y = curve(float(sk))
+        yaw = body_heading(curve, float(sk))
+        c, si = np.cos(yaw), np.sin(yaw)
+        lab = "robot outline along the path" if k == 0 else None
+        if robot.footprint is not None:
+            fp = robot.footprint @ np.array([[c, si], [-si, c]]) + [x, y]
+            fp = np.vstack([fp, fp[:1]])
+            ax.plot(fp[:, 0], fp[:, 1], color="tab:olive", lw=0.6, zorder=4, label=lab)
+        elif robot.radius > 0:
+            t = np.linspace(0.0, 2 * np.pi, 33)
+            ax.plot(
+                x + robot.radius * np.cos(t),
+                y + robot.radius * np.sin(t),
+                color="tab:olive",
+                lw=0.6,
+                zorder=4,
+                label=lab,
+            )
+            lab = None
+        ax.plot(
+            [x, x + size * c], [y, y + size * si], color="tab:olive", lw=1.0, zorder=4, label=lab
+        )
+
+
+def plot_gap(ax, world, result) -> None:
+    """Mark the narrowest gap that an ``infeasible`` result's message names: a circle of the
+    gap's width around its point, labelled with the width and the width a path needs. Uses
+    ``metrics["blocking_point"]`` / ``["blocking_width"]`` when the result carries them, else
+    recomputes the gap (:func:`hybridplan.cells.diagnose.blocking_gap`) and draws it only if
+    the message names it."""
+    m = result.metrics or {}
+    point, width = m.get("blocking_point"), m.get("blocking_width")
+    required = 2 * world.clearance
+    if point is None:
+        if result.status != "infeasible":
+            return
+        from ..cells.diagnose import blocking_gap
+
+        gap = blocking_gap(world)
+        if gap.point is None or gap.text not in (result.message or ""):
+            return
+        point, width, required = gap.point, gap.width, gap.required
+    x, y = float(point[0]), float(point[1])
+    r = 0.5 * max(float(width or 0.0), 0.05)
+    t = np.linspace(0.0, 2 * np.pi, 65)
+    ax.plot(x + r * np.cos(t), y + r * np.sin(t), color="tab:red", lw=2, zorder=8)
+    ax.plot(
+        x,
+        y,
+        "x",
+        color="tab:red",
+        ms=12,
+        mew=2.5,
+        zorder=8,
+        label=f"blocking gap: {width or 0.0:.2f} m wide ({required:.2f} m needed)",
+    )

@@ -39,8 +39,8 @@ class AdaptiveLookahead:
     lookahead_time : float
         Look-ahead distance per unit speed [s] (distance = ``|v| * lookahead_time``).
     min_distance, max_distance : float
-        Bounds of the look-ahead distance [turning radii]; default 1 and 3 (0.5 m and 1.5 m,
-        the paper's 15 samples, for the paper's robot).
+        Bounds of the look-ahead distance [turning radii]; default 0.8 and 3 (0.4 m and
+        1.5 m, the paper's 15 samples, for the paper's robot).
     regulation_radius : float
         Radius of curvature [turning radii] below which the speed is reduced in proportion.
     min_speed_fraction : float
@@ -51,11 +51,11 @@ class AdaptiveLookahead:
         Lowest approach speed, as a fraction of the gear's speed limit.
     """
 
-    lookahead_time: float = 1.5
-    min_distance: float = 1.0
+    lookahead_time: float = 0.8
+    min_distance: float = 0.8
     max_distance: float = 3.0
-    regulation_radius: float = 3.0
-    min_speed_fraction: float = 0.25
+    regulation_radius: float = 2.0
+    min_speed_fraction: float = 0.35
     approach_distance: float = 1.0
     approach_min_fraction: float = 0.1
 

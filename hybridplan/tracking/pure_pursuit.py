@@ -326,7 +326,10 @@ def _gear_references(
         raise TrackingError(
             f"the trajectory has {len(cusps)} cusps, the path {len(pieces) - 1}: not its timing"
         )
-    bounds = [0.0, *cusps, float(trajectory.t[-1]) if trajectory is not None else math.inf]
+    if trajectory is not None:
+        bounds = [0.0, *cusps, float(trajectory.t[-1])]
+    else:
+        bounds = [0.0] + [math.inf] * len(pieces)
     out = []
     for k, pc in enumerate(pieces):
         out.append(
