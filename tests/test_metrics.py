@@ -98,7 +98,7 @@ def test_distance_input_shapes():
 def test_metrics_on_a_straight_line():
     c = straight_pwb()
     robot = Robot()
-    tk = track(c, robot)
+    tk = track(c, robot, lookahead="paper")  # constant speed: length / v
     m = tracking_metrics(c, tk, robot)
     assert tuple(m) == METRIC_KEYS
     assert m["max_deviation"] < 1e-12 and m["mean_deviation"] < 1e-12
@@ -147,7 +147,7 @@ def test_metrics_known_values_from_a_synthetic_run():
 def test_metrics_pwl_corner_deviation():
     pl = Polyline(np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0]]))
     robot = Robot()
-    m = tracking_metrics(pl, track(pl, robot), robot)
+    m = tracking_metrics(pl, track(pl, robot, lookahead="paper"), robot)
     assert m["reached_goal"]
     assert 0.05 < m["max_deviation"] < 1.0  # pure pursuit cuts the corner
     # a 1.5 m look-ahead turns the 90 degree corner at curvature <= 2 sin(45 deg) / 1.5

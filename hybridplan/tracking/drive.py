@@ -156,12 +156,16 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     return reached
 
 
-def _first_beyond(ref: np.ndarray, idx: int, pose: np.ndarray, dist: float) -> int:
+def _first_beyond(ref: np.ndarray, idx: int, pose: np.ndarray, dist: float, n: int = 64) -> int:
     """First reference sample from ``idx`` on at least ``dist`` [m] from the robot (else the
-    last one)."""
-    d = np.linalg.norm(ref[idx:] - pose[:2], axis=1)
-    far = np.flatnonzero(d >= dist)
-    return idx + int(far[0]) if len(far) else len(ref) - 1
+    last one). The next ``n`` samples are searched first, then the rest (same answer)."""
+    for lo, hi in ((idx, min(len(ref), idx + n)), (min(len(ref), idx + n), len(ref))):
+        if lo >= hi:
+            continue
+        far = np.flatnonzero(np.linalg.norm(ref[lo:hi] - pose[:2], axis=1) >= dist)
+        if len(far):
+            return lo + int(far[0])
+    return len(ref) - 1
 
 
 def _at_end(pose, goal, end_dir, tol: float, last: bool) -> bool:
