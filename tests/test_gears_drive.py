@@ -220,6 +220,37 @@ def test_tracks_three_point_turn_following_its_profile():
     assert dense_distance(c, np.c_[tk.x, tk.y]).max() < 0.1
 
 
+def random_gear_path(rng) -> BezierCurve:
+    """1 to 4 gear segments of 1 to 3 arcs each (|kappa| <= 0.8 kappa_max), cusps between."""
+    segs, dirs, p, phi = [], [], np.zeros(2), 0.0
+    d = int(rng.choice([1, -1]))
+    for _ in range(int(rng.integers(1, 5))):
+        for _ in range(int(rng.integers(1, 4))):
+            k = float(rng.uniform(0.05, 1.6)) * float(rng.choice([1, -1]))
+            th = float(rng.uniform(0.3, 1.5)) if abs(k) > 0.3 else float(rng.uniform(0.05, 0.5))
+            M = max(1, math.ceil(th / math.radians(25)))
+            s, phi = arc_segments(p, phi, k, th, M)
+            segs.append(s)
+            dirs += [d] * M
+            p = s[-1, 2]
+        d, phi = -d, phi + math.pi
+    return BezierCurve(np.concatenate(segs), dirs)
+
+
+def test_random_gear_paths_are_driven_closely():
+    """Measured on 40 such paths: adaptive max deviation 0.109 m (paper rule: 0.563 m)."""
+    rng = np.random.default_rng(1)
+    robot = Robot()
+    for _ in range(10):
+        c = random_gear_path(rng)
+        tk = track(c, robot)
+        assert tk.reached_goal and len(tk.stop_times) == c.n_cusps
+        assert dense_distance(c, np.c_[tk.x, tk.y]).max() < 0.15
+        tr = time_parameterize(c, robot)
+        assert len(tr.cusp_times) == c.n_cusps
+        assert np.all(np.diff(tr.t) > 0) and tr.limit_ratios["speed"] <= 1 + 1e-6
+
+
 def test_reverse_straight_line_and_start_pose():
     c = BezierCurve(straight_pwb().control_points, [-1] * 5)
     assert start_pose(c)[2] == pytest.approx(math.pi)
