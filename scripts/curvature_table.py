@@ -30,10 +30,12 @@ def main() -> None:
             if not r.ok:
                 print(f"| {w.name} | {label} | {r.status} | | | | | |")
                 continue
-            m1 = tracking_metrics(r.curve, track(r.curve, w.robot), w.robot, checker.clearances)
+            m1 = tracking_metrics(
+                r.curve, track(r.curve, w.robot, lookahead="paper"), w.robot, checker.clearances
+            )
             m2 = tracking_metrics(
                 r.curve,
-                track(r.curve, w.robot, lookahead_distance=0.5),
+                track(r.curve, w.robot, lookahead="paper", lookahead_distance=0.5),
                 w.robot,
                 checker.clearances,
             )
