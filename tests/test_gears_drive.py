@@ -268,6 +268,19 @@ def test_reverse_straight_line_and_start_pose():
               follow_speed_profile=True)  # fmt: skip
 
 
+def test_polyline_gears_and_reverse_end_heading():
+    pl = Polyline(np.array([[0, 0], [3, 0], [4, 1], [1, 1.5], [-1, 1.5]]), [1, 1, -1, -1])
+    tr = time_parameterize(pl, Robot())
+    assert len(tr.cusp_times) == 1 and tr.v.min() < 0 < tr.v.max()
+    assert [s for s, _ in tr.curvature_violations] == [1.0, 3.0]  # corners, not the cusp
+    tk = track(pl, Robot())
+    assert tk.reached_goal and len(tk.stop_times) == 1
+    m = hp.tracking_metrics(pl, tk, Robot())
+    # the last edge points -x and is driven in reverse: the robot ends facing +x
+    assert abs(math.remainder(float(tk.yaw[-1]), math.tau)) < 0.1
+    assert m["final_heading_error"] < 0.1 and m["final_position_error"] < 0.05
+
+
 def test_forward_paper_tracking_unchanged():
     """Known answers of the paper's tracker, recorded before the gears were added."""
     cases = (
