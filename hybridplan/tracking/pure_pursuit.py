@@ -256,22 +256,9 @@ def track(
     t_wall = time.perf_counter()
     spacing = robot.max_speed * dt
     gears = _gear_references(pieces, robot, spacing, trajectory if follow_speed_profile else None)
-    profile = None
-    if follow_speed_profile and trajectory is not None:
-        prof_t = np.asarray(trajectory.t, dtype=float)
-        speed = np.abs(np.asarray(trajectory.v, dtype=float))
-        prof_s = np.concatenate(
-            [[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(prof_t))]
-        )
-        profile = (prof_t, prof_s)
-        nominal = float(trajectory.duration)
-    else:
-        nominal = sum(float((len(g.ref) - 1) * spacing) / g.v_limit for g in gears)
-    if adaptive is not None:
-        nominal /= adaptive.min_speed_fraction
-    t_end = 3.0 * nominal + 10.0 if timeout is None else float(timeout)
-    if not t_end > 0:
-        raise TrackingError(f"timeout must be > 0 [s], got {timeout}")
+    profile, t_end = _profile_and_time_limit(
+        trajectory if follow_speed_profile else None, gears, spacing, adaptive, timeout
+    )
     setup = DriveSetup(
         robot=robot,
         model=BicycleModel.from_robot(robot),
@@ -294,6 +281,34 @@ def track(
         if not reached:
             break
     return _tracking(state, reached, np.vstack([g.ref for g in gears]), dt, t_wall)
+
+
+def _profile_and_time_limit(
+    trajectory: Trajectory | None,
+    gears: list[GearReference],
+    spacing: float,
+    adaptive: AdaptiveLookahead | None,
+    timeout: float | None,
+) -> tuple[tuple[np.ndarray, np.ndarray] | None, float]:
+    """The followed profile ``(t, cumulative |v| distance)`` (or None) and the simulated time
+    limit [s] (see :func:`track`)."""
+    profile = None
+    if trajectory is not None:
+        prof_t = np.asarray(trajectory.t, dtype=float)
+        speed = np.abs(np.asarray(trajectory.v, dtype=float))
+        prof_s = np.concatenate(
+            [[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(prof_t))]
+        )
+        profile = (prof_t, prof_s)
+        nominal = float(trajectory.duration)
+    else:
+        nominal = sum(float((len(g.ref) - 1) * spacing) / g.v_limit for g in gears)
+    if adaptive is not None:
+        nominal /= adaptive.min_speed_fraction
+    t_end = 3.0 * nominal + 10.0 if timeout is None else float(timeout)
+    if not t_end > 0:
+        raise TrackingError(f"timeout must be > 0 [s], got {timeout}")
+    return profile, t_end
 
 
 def _check_args(dt, lookahead_steps, lookahead_distance, goal_tolerance, lookahead):
