@@ -64,7 +64,9 @@ class Trajectory:
     limit_ratios : dict
         Largest value / limit on the TOPPRA grid for ``"speed"``, ``"lat_accel"``, ``"accel"``,
         ``"steering_rate"`` (within segments) and ``"steering_jump"`` (joint blends); only the
-        limits the robot gives. Values up to 1 (plus round-off) mean the limit holds.
+        limits the robot gives. Values up to 1 (plus round-off) mean the limit holds. With
+        reverse segments ``"speed"`` is taken against each gear's own limit and
+        ``"reverse_speed"`` is the largest reverse speed over ``robot.reverse_speed_limit``.
     solve_time : float
         Wall time [s] of grid refinement, constraint set-up and TOPPRA (not the import of
         toppra, ~0.5 to 1 s on first use, nor the sampling of the arrays).
