@@ -132,11 +132,18 @@ def _solve_parser(sub) -> None:
         "polytopes (no clearance guarantee: the independent check reports it)",
     )
     p.add_argument(
+        "--lookahead",
+        default="adaptive",
+        metavar="adaptive|paper",
+        help="pure-pursuit look-ahead rule: regulated by curvature and speed (default) or the "
+        "paper's 15 samples",
+    )
+    p.add_argument(
         "--lookahead-distance",
         type=float,
         default=None,
         metavar="M",
-        help="pure-pursuit look-ahead [m] (default: the paper's 15 samples)",
+        help="a fixed pure-pursuit look-ahead [m] (overrides --lookahead)",
     )
     p.add_argument(
         "--no-track", action="store_true", help="skip time-parameterisation and tracking"
@@ -253,6 +260,7 @@ def _solve_options(args):
         track=not args.no_track,
         verbose=args.verbose,
         lookahead_distance=args.lookahead_distance,
+        lookahead=args.lookahead,
         polytopes=args.polytopes,
         deadline=args.deadline,
     )

@@ -185,17 +185,36 @@ class BezierCurve:
         return float(np.max(quad_bezier_max_curvature(self.control_points)))
 
     def continuity_residuals(self) -> tuple[float, float]:
-        """Largest C0 and C1 joint residuals [m] (``|P2^i - P0^{i+1}|`` and the leg mismatch)."""
+        """Largest C0 and C1 joint residuals [m].
+
+        C0: ``|P2^i - P0^{i+1}|``. C1, where the gear stays: the leg mismatch
+        ``|(P2^i - P1^i) - (P1^{i+1} - P0^{i+1})|``; at a cusp (the direction changes) the
+        legs must be anti-parallel instead: the outgoing leg's distance from the incoming
+        tangent line (its whole length when it points the same way).
+        """
         P = self.control_points
         if len(P) < 2:
             return 0.0, 0.0
         c0 = np.linalg.norm(P[:-1, 2] - P[1:, 0], axis=1).max()
-        c1 = np.linalg.norm((P[:-1, 2] - P[:-1, 1]) - (P[1:, 1] - P[1:, 0]), axis=1).max()
-        return float(c0), float(c1)
+        a_in = P[:-1, 2] - P[:-1, 1]
+        b_out = P[1:, 1] - P[1:, 0]
+        res = np.linalg.norm(a_in - b_out, axis=1)
+        cusp = self.directions[:-1] != self.directions[1:]
+        if cusp.any():
+            a, b = a_in[cusp], b_out[cusp]
+            na = np.maximum(np.linalg.norm(a, axis=1), 1e-300)
+            off = np.abs(_cross(a, b)) / na
+            same_way = np.einsum("ij,ij->i", a, b) > 0
+            res[cusp] = np.where(same_way, np.linalg.norm(b, axis=1), off)
+        return float(c0), float(res.max())
 
     def to_dict(self) -> dict:
-        """``{"type": "pwb", "control_points": [...]}``."""
-        return {"type": "pwb", "control_points": self.control_points.tolist()}
+        """``{"type": "pwb", "control_points": [...], "directions": [+1 | -1, ...]}``."""
+        return {
+            "type": "pwb",
+            "control_points": self.control_points.tolist(),
+            "directions": self.directions.tolist(),
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,5 +280,9 @@ class Polyline:
         return float("inf") if np.any(turn) else 0.0
 
     def to_dict(self) -> dict:
-        """``{"type": "pwl", "points": [...]}``."""
-        return {"type": "pwl", "points": self.points.tolist()}
+        """``{"type": "pwl", "points": [...], "directions": [+1 | -1, ...]}`` (one per edge)."""
+        return {
+            "type": "pwl",
+            "points": self.points.tolist(),
+            "directions": self.directions.tolist(),
+        }

@@ -27,6 +27,7 @@ __all__ = [
     "SPACES",
     "KINDS",
     "POLYTOPES",
+    "LOOKAHEADS",
     "MAX_SEED",
 ]
 
@@ -44,6 +45,9 @@ KINDS = ("merged", "triangular")
 #: ``eroded``: cells of the free space eroded by the margin (safe by construction, default);
 #: ``paper``: the paper's safe polytopes, rows of the exact cells shifted by the margin.
 POLYTOPES = ("eroded", "paper")
+#: Pure-pursuit look-ahead rules: ``adaptive`` (regulated by the path's curvature and the
+#: speed, default) or ``paper`` (the paper's 15 reference samples).
+LOOKAHEADS = ("adaptive", "paper")
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
 #: Longest OMPL time limit accepted [s] (a judgement: a route that needs longer is better
@@ -59,6 +63,7 @@ _CHOICES = {
     "space": SPACES,
     "kind": KINDS,
     "polytopes": POLYTOPES,
+    "lookahead": LOOKAHEADS,
 }
 
 
@@ -115,9 +120,12 @@ class Options:
         Time-parameterise (TOPPRA) and drive (pure pursuit) the path, adding the metrics.
     verbose : bool
         Show OMPL's log (and, on the CLI, the attempts).
+    lookahead : {"adaptive", "paper"}
+        Pure-pursuit look-ahead rule: regulated by the path's curvature and the speed
+        (default; keeps the driven path within the margin on the bundled worlds), or the
+        paper's 15 reference samples (1.5 m at 1 m/s and 0.1 s).
     lookahead_distance : float or None
-        Pure-pursuit look-ahead [m] (None: the paper's 15 reference samples, 1.5 m at 1 m/s
-        and 0.1 s).
+        A fixed pure-pursuit look-ahead [m] (overrides ``lookahead``).
     polytopes : {"eroded", "paper"}
         Safe cells: of the eroded free space (default), or the paper's literal safe polytopes
         (no clearance guarantee: the independent check then reports an ``error``).
@@ -140,6 +148,7 @@ class Options:
     verbose: bool = False
     lookahead_distance: float | None = None
     polytopes: str = "eroded"
+    lookahead: str = "adaptive"
     deadline: float = 30.0
 
     def __post_init__(self) -> None:
@@ -223,6 +232,7 @@ class Options:
                 "lambda": lam,
                 "curvature_limit": self.curvature_limit,
                 "track": self.track,
+                "lookahead": self.lookahead,
                 "lookahead_distance": self.lookahead_distance,
                 "polytopes": self.polytopes,
                 "deadline": self.deadline,
@@ -238,6 +248,7 @@ class Options:
             "lambda": lam,
             "curvature_limit": self.curvature_limit,
             "track": self.track,
+            "lookahead": self.lookahead,
             "lookahead_distance": self.lookahead_distance,
             "polytopes": self.polytopes,
             "deadline": self.deadline,

@@ -96,9 +96,16 @@ TITLE = {"sparse": "Table I: sparse environment", "narrow_passage": "Table II: n
 
 
 def _solve(world, m: str, route: str, seed: int, track: bool):
+    """Solve; with ``track``, drive the path with the paper's 15-sample look-ahead."""
     method, limit = ("pwb", True) if m == EXTRA else (m, False)
     return hp.solve(
-        world, method=method, route=route, seed=seed, track=track, curvature_limit=limit
+        world,
+        method=method,
+        route=route,
+        seed=seed,
+        track=track,
+        curvature_limit=limit,
+        lookahead="paper",
     )
 
 

@@ -75,6 +75,7 @@ def check(
         The path was smoothed in the paper's safe polytopes (named in the message when the
         clearance fails).
     """
+    from .metrics import smoothness_metrics
     from .verify import check_path
 
     t = time.perf_counter()
@@ -93,6 +94,8 @@ def check(
         goal_heading_error=chk["goal_heading_error"],
         n_segments=curve.n_segments,
         n_cells=n_cells,
+        n_cusps=curve.n_cusps,
+        **smoothness_metrics(curve),
     )
     status, message = "ok", "verified path"
     if not chk["clearance_ok"]:
@@ -119,16 +122,22 @@ def check(
 
 
 def drive(
-    world: World, curve: BezierCurve | Polyline, lookahead_distance: float | None = None
+    world: World,
+    curve: BezierCurve | Polyline,
+    lookahead_distance: float | None = None,
+    lookahead: str = "adaptive",
 ) -> Driven:
-    """Time-parameterise ``curve`` (TOPPRA) and drive it (pure pursuit).
+    """Time-parameterise ``curve`` (TOPPRA, per gear segment) and drive it (pure pursuit).
 
     Parameters
     ----------
     world : World
     curve : BezierCurve or Polyline
     lookahead_distance : float, optional
-        Pure-pursuit look-ahead [m] (default: the paper's 15 reference samples).
+        A fixed pure-pursuit look-ahead [m] (overrides ``lookahead``).
+    lookahead : {"adaptive", "paper"}
+        The look-ahead rule: regulated by the path's curvature and the speed (default), or
+        the paper's 15 reference samples.
     """
     from ..routing.collision import FootprintChecker
     from ..timing import time_parameterize
@@ -140,7 +149,7 @@ def drive(
     traj = time_parameterize(curve, world.robot)
     times["timing"] = time.perf_counter() - t
     t = time.perf_counter()
-    tr = pp_track(curve, world.robot, lookahead_distance=lookahead_distance)
+    tr = pp_track(curve, world.robot, lookahead_distance=lookahead_distance, lookahead=lookahead)
     times["tracking"] = time.perf_counter() - t
     t = time.perf_counter()
     checker = FootprintChecker(world)

@@ -60,7 +60,9 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         if pose.yaw is None:
             out[f"{key}_heading_error"] = None
             continue
-        t = _end_tangent(curve, key == "start")
+        # the body's heading is the tangent times the gear (reverse: the tangent turned by pi)
+        gear = curve.directions[0 if key == "start" else -1]
+        t = gear * _end_tangent(curve, key == "start")
         ang = np.arctan2(t[1], t[0])
         out[f"{key}_heading_error"] = float(
             abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi)

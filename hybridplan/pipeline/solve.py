@@ -174,7 +174,8 @@ def _finish(
     if chk.status == "ok" and ledger.options.track and ledger.remaining() <= 0:
         ledger.warnings.append("the deadline ran out before the path was timed and driven")
     elif chk.status == "ok" and ledger.options.track:
-        driven = drive(world, cand.smoothing.curve, ledger.options.lookahead_distance)
+        opts = ledger.options
+        driven = drive(world, cand.smoothing.curve, opts.lookahead_distance, opts.lookahead)
         for k, v in driven.times.items():
             ledger.add(k, v)
         metrics.update(driven.metrics)
