@@ -159,6 +159,44 @@ def _attempt(ledger: _Ledger, cand: Candidate, outcome: str, reason: str, extra:
     ledger.attempts.append(Attempt("smooth", what, outcome, reason, cand.seconds + extra))
 
 
+def _drivable(world: World, opts: Options, curve, chk: Checked) -> str:
+    """Why a checked PWB path is not drivable with the curvature limit on (its exact peak
+    curvature above ``kappa_max``), or ``""``."""
+    if not (opts.curvature_limit and opts.method.startswith("pwb")):
+        return ""
+    kmax = world.robot.kappa_max
+    if curve.max_curvature <= kmax * (1.0 + 1e-6):
+        return ""
+    k = np.asarray(_segment_peaks(curve))
+    i = int(np.argmax(k))
+    p = curve.control_points[i, 1]
+    return (
+        f"curvature: the best path found has peak curvature {k[i]:.3g} 1/m at segment {i} "
+        f"near ({p[0]:.2f}, {p[1]:.2f}) m, above the robot's limit {kmax:.3f} 1/m (turning "
+        f"radius {1.0 / kmax:.2f} m); the robot cannot drive it"
+    )
+
+
+def _segment_peaks(curve):
+    from ..curves import quad_bezier_max_curvature
+
+    return quad_bezier_max_curvature(curve.control_points)
+
+
+def _driven_badly(metrics: dict) -> str:
+    """Why the driven run breaks the promise of ``ok`` (footprint touching an obstacle, goal
+    not reached), or ``""``."""
+    c = metrics.get("min_footprint_clearance")
+    if c is not None and c < 0:
+        return (
+            f"driving: the tracked robot's footprint entered an obstacle (clearance {c:.3f} m) "
+            "although the path keeps the margin"
+        )
+    if metrics.get("reached_goal") is False:
+        return "driving: the tracked robot did not reach the goal within its time-out"
+    return ""
+
+
 def _finish(
     ledger: _Ledger,
     world: World,
@@ -168,22 +206,36 @@ def _finish(
     lead: dict,
     extra: dict,
 ) -> Result:
-    """The result of a checked candidate, driven when it is ok and tracking is on."""
+    """The result of a checked candidate, driven when it is ok and tracking is on.
+
+    ``ok`` is a promise to the robot: the path keeps the margin (the independent check), its
+    curvature is within the limit (PWB with the limit on) and, with tracking, the robot
+    drove it without touching an obstacle and reached the goal. A path that keeps the margin
+    but breaks one of the others is ``infeasible`` with ``metrics.infeasible_reason``
+    (``curvature`` or ``driving``), and the curve is kept in the result for inspection.
+    """
+    opts = ledger.options
     metrics = {**lead, **cand.smoothing.info, **chk.metrics, **extra}
+    curve = cand.smoothing.curve
+    status, message = chk.status, chk.message
+    why = _drivable(world, opts, curve, chk) if status == "ok" else ""
     driven: Driven | None = None
-    if chk.status == "ok" and ledger.options.track and ledger.remaining() <= 0:
+    if status == "ok" and not why and opts.track and ledger.remaining() <= 0:
         ledger.warnings.append("the deadline ran out before the path was timed and driven")
-    elif chk.status == "ok" and ledger.options.track:
-        opts = ledger.options
-        driven = drive(world, cand.smoothing.curve, opts.lookahead_distance, opts.lookahead)
+    elif status == "ok" and not why and opts.track:
+        driven = drive(world, curve, opts.lookahead_distance, opts.lookahead)
         for k, v in driven.times.items():
             ledger.add(k, v)
         metrics.update(driven.metrics)
+        why = _driven_badly(driven.metrics)
+    if why:
+        status, message = "infeasible", why
+        metrics["infeasible_reason"] = why.split(":", 1)[0]
     res = ledger.result(
-        chk.status,
-        chk.message,
+        status,
+        message,
         metrics,
-        curve=cand.smoothing.curve if chk.status == "ok" else None,
+        curve=curve if chk.status == "ok" else None,
         **_cells_fields(prep, cand.route),
     )
     if driven is not None:
