@@ -19,16 +19,21 @@ from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import WorldError
-from ..geometry import convex_pieces, orient_ccw, polygons_of
+from ..geometry import convex_pieces, polygons_of
+from .ranges import check_conflicts, check_range
+from .values import Ctx as _Ctx
+from .values import as_list, check_keys
+from .values import number as _number
+from .values import point_list as _point_list
+from .values import polygon as _polygon
 from .yamlsafe import load_strict
 
 __all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
 
 #: Largest world file accepted [bytes]; larger inputs are refused before parsing.
 MAX_FILE_BYTES = 20_000_000
-#: Largest number of obstacles and of vertices per obstacle accepted.
+#: Largest number of obstacles accepted (vertices per obstacle: ``values.MAX_VERTICES``).
 MAX_OBSTACLES = 50_000
-MAX_VERTICES = 10_000
 
 _TOP_KEYS = {"name", "bounds", "obstacles", "start", "goal", "robot", "safety_margin", "smoother"}
 _ROBOT_KEYS = {
@@ -206,79 +211,11 @@ class World:
 # --------------------------------------------------------------------------- validation
 
 
-class _Ctx:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value: Any, problem: str) -> WorldError:
-        v = repr(value)
-        if len(v) > 80:
-            v = v[:77] + "..."
-        return WorldError(f"{self.source}: key '{key}': {problem} (got {v})")
-
-
-def _number(ctx: _Ctx, key: str, value: Any, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ctx.fail(key, value, "expected a number")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise WorldError(
-            f"{ctx.source}: key '{key}': number too large (not a finite float)"
-        ) from None
-    if not math.isfinite(x):
-        raise ctx.fail(key, value, "must be finite (NaN and infinity are not allowed)")
-    if positive and x <= 0:
-        raise ctx.fail(key, value, "must be > 0")
-    if nonneg and x < 0:
-        raise ctx.fail(key, value, "must be >= 0")
-    return x
-
-
-def _point_list(ctx: _Ctx, key: str, value: Any, lengths=(2,)) -> list[list[float]]:
-    if not isinstance(value, (list, tuple)):
-        raise ctx.fail(key, value, "expected a list")
-    if len(value) not in lengths:
-        want = " or ".join(str(n) for n in lengths)
-        raise ctx.fail(key, value, f"expected a list of {want} numbers")
-    return [_number(ctx, f"{key}[{i}]", v) for i, v in enumerate(value)]
-
-
-def _polygon(ctx: _Ctx, key: str, value: Any) -> np.ndarray:
-    if not isinstance(value, (list, tuple)):
-        raise ctx.fail(key, value, "expected a list of [x, y] vertices")
-    if len(value) > MAX_VERTICES:
-        raise ctx.fail(key, f"<{len(value)} vertices>", f"at most {MAX_VERTICES} vertices allowed")
-    pts = np.array([_point_list(ctx, f"{key}[{i}]", p) for i, p in enumerate(value)]).reshape(-1, 2)
-    # Drop a repeated closing vertex and consecutive duplicates.
-    keep = [i for i in range(len(pts)) if not np.allclose(pts[i], pts[i - 1], atol=1e-12)]
-    pts = pts[keep] if len(pts) > 1 else pts
-    if len(np.unique(np.round(pts, 12), axis=0)) < 3:
-        raise ctx.fail(key, value, "a polygon needs at least 3 distinct vertices")
-    poly = Polygon(pts)
-    if not poly.is_valid:
-        if shapely.make_valid(poly).area < 1e-12:
-            raise ctx.fail(key, value, "polygon has zero area")
-        reason = shapely.is_valid_reason(poly)
-        raise ctx.fail(key, value, f"polygon is not simple ({reason})")
-    if abs(poly.area) < 1e-12:
-        raise ctx.fail(key, value, "polygon has zero area")
-    return orient_ccw(pts)
-
-
-def _check_keys(ctx: _Ctx, where: str, d: dict, allowed: set[str]) -> None:
-    for k in d:
-        if k not in allowed:
-            name = f"{where}.{k}" if where else str(k)
-            raise ctx.fail(name, d[k], f"unknown key; valid keys: {', '.join(sorted(allowed))}")
-
-
 def _robot(ctx: _Ctx, d: Any) -> Robot:
     if d is None:
         return Robot()
     if not isinstance(d, dict):
         raise ctx.fail("robot", d, "expected a mapping")
-    _check_keys(ctx, "robot", d, _ROBOT_KEYS)
     kw: dict[str, Any] = {}
     if "radius" in d and "footprint" in d:
         raise ctx.fail("robot", d, "give either 'radius' or 'footprint', not both")
@@ -332,7 +269,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         raise WorldError(
             f"{source}: expected a mapping of keys at top level, got {type(data).__name__}"
         )
-    _check_keys(ctx, "", data, _TOP_KEYS)
+    check_keys(ctx, data, _TOP_KEYS, {"robot": _ROBOT_KEYS, "smoother": _SMOOTHER_KEYS})
     for req in ("bounds", "start", "goal"):
         if req not in data:
             raise WorldError(
@@ -345,19 +282,22 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     xmin, ymin, xmax, ymax = bounds
     if not (xmin < xmax and ymin < ymax):
         raise ctx.fail("bounds", data["bounds"], "need xmin < xmax and ymin < ymax")
+    check_range(source, "bounds (width)", xmax - xmin, table_key="world_size")
+    check_range(source, "bounds (height)", ymax - ymin, table_key="world_size")
     margin = _number(ctx, "safety_margin", data.get("safety_margin", 0.2), nonneg=True)
     sm = data.get("smoother")
     sm = {} if sm is None else sm
     if not isinstance(sm, dict):
         raise ctx.fail("smoother", sm, "expected a mapping")
-    _check_keys(ctx, "smoother", sm, _SMOOTHER_KEYS)
     lam = _number(ctx, "smoother.lambda", sm.get("lambda", 10.0), nonneg=True)
     robot = _robot(ctx, data.get("robot"))
+    turning_radius = robot.wheelbase / math.tan(robot.max_steering)
+    check_conflicts(source, tuple(bounds), margin + robot.circumradius, turning_radius)
 
     raw = data.get("obstacles")
-    raw = [] if raw is None else raw
-    if not isinstance(raw, list):
-        raise ctx.fail("obstacles", raw, "expected a list of polygons")
+    raw = [] if raw is None else as_list(raw)
+    if raw is None:
+        raise ctx.fail("obstacles", data["obstacles"], "expected a list of polygons")
     if len(raw) > MAX_OBSTACLES:
         raise ctx.fail("obstacles", f"<{len(raw)} polygons>", f"at most {MAX_OBSTACLES} allowed")
     polys = [Polygon(_polygon(ctx, f"obstacles[{i}]", p)) for i, p in enumerate(raw)]
