@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from factory import BUNDLED, ROOT
+from oracle import assert_safe
 
 from hybridplan import load_world, solve
-from hybridplan.evaluation.verify import check_path
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -21,8 +21,7 @@ def test_bounded_curvature_on_bundled_worlds(path):
     )
     k = np.abs(res.curve.curvature(np.clip(s, 0, res.curve.s_max)))
     assert np.nanmax(k) <= w.robot.kappa_max * (1 + 1e-6), res.metrics.get("curvature_blocked_at")
-    chk = check_path(w, res.curve, spacing=0.005)
-    assert chk["clearance_ok"] and chk["c0"] < 1e-7 and chk["c1"] < 1e-6
+    assert_safe(path, res.curve, kappa_max=w.robot.kappa_max)
 
 
 def test_narrow_passage_pwb_driven_closer_than_pwl():

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 from factory import BUNDLED, ROOT
+from oracle import assert_safe
 
 from hybridplan import load_world, smooth, solve
-from hybridplan.evaluation.verify import check_path
 
 
 def _drop_timings(d):
@@ -37,10 +37,7 @@ def _drop_timings(d):
 
 def _assert_verified(world, res):
     assert res.status == "ok", res.message
-    chk = check_path(world, res.curve, spacing=0.005)
-    assert chk["clearance_ok"], chk
-    assert chk["start_error"] < 1e-9 and chk["goal_error"] < 1e-7
-    assert chk["c0"] < 1e-7 and (chk["c1"] is None or chk["c1"] < 1e-6)
+    assert_safe(world, res.curve)
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import shapely
 from factory import BUNDLED, ROOT
+from oracle import assert_safe
 from shapely.geometry import Polygon, box
 
 from hybridplan import load_world, solve
@@ -54,14 +55,10 @@ def test_regions_are_safe_convex_and_chained(path):
 
 def test_curvature_limit_holds_where_reported():
     """Where the restriction reports success, dense sampling confirms kappa <= kappa_max."""
-    w = load_world(ROOT / "worlds" / "sparse.yaml")
+    path = ROOT / "worlds" / "sparse.yaml"
+    w = load_world(path)
     res = solve(w, route="graph", track=False, curvature_limit=True)
-    assert res.status == "ok"
-    if not res.metrics.get("curvature_limited"):
-        pytest.skip("restriction did not reach an admissible iterate on this world")
-    s = np.linspace(0, res.curve.s_max, 200001)
-    k = np.abs(res.curve.curvature(s))
-    assert np.nanmax(k) <= w.robot.kappa_max * (1 + 1e-6)
-    c0, c1 = res.curve.continuity_residuals()
-    assert c0 < 1e-7 and c1 < 1e-6
-    assert res.metrics["min_clearance"] >= w.clearance - 1e-6
+    assert res.status == "ok", res.message
+    # sparse's plain path peaks at 4.7 1/m (limit 2.0): the restriction must have acted
+    assert res.metrics.get("curvature_limited") is True, res.metrics.get("curvature_blocked_at")
+    assert_safe(path, res.curve, kappa_max=w.robot.kappa_max, spacing=0.001)

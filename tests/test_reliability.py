@@ -13,7 +13,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -21,19 +20,16 @@ import pytest
 import scipy.sparse as sp
 import yaml
 from factory import ROOT
+from oracle import assert_safe
 
 import hybridplan.world.model as hw
-from hybridplan import WorldError, load_world, world_from_dict
+from hybridplan import WorldError, load_world, solve, world_from_dict
 from hybridplan.smoothing import qp as hqp
 from hybridplan.smoothing.qp import QProblem, lp_feasible, solve_qp
 
-#: Grid of small squares for the many-obstacles test: NX x NY obstacles. Measured on the 2-core
-#: machine, ``solve(route="graph", track=False)`` on 3000 (60 x 50) took from 20 s (ed4cee4:
-#: decompose 3.5 s, smooth 13 s) to 154 s (fb6a701) as the smoother changed, so the test uses
-#: 1000 (40 x 25: 3.6 s at ed4cee4, 39 s at its slowest, fb6a701). The subprocess time-out is
-#: the stated bound within which it must complete or fail cleanly.
+#: Grid of small squares for the many-obstacles test: NX x NY obstacles (1000). How long it
+#: takes is measured by the benchmarks, not asserted here.
 NX, NY = 40, 25
-MANY_TIMEOUT = 45.0
 
 
 def _env(**extra: str) -> dict[str, str]:
@@ -69,55 +65,16 @@ def grid_world(nx: int, ny: int, side: float = 0.2, pitch: float = 1.0) -> dict:
 
 
 # ----------------------------------------------------------------------------- sizes
-_MANY = textwrap.dedent("""
-    import json, sys, time
-    from hybridplan import load_world, solve
-    from hybridplan.evaluation.verify import check_path
-    t = time.perf_counter()
-    w = load_world(sys.argv[1])
-    t_load = time.perf_counter() - t
-    res = solve(w, route="graph", track=False)
-    out = {"status": res.status, "message": res.message, "n_obstacles": len(w.obstacles),
-           "load_s": t_load, "solve_s": time.perf_counter() - t - t_load}
-    if res.curve is not None:
-        chk = check_path(w, res.curve)
-        out.update(clearance_ok=chk["clearance_ok"], min_clearance=chk["min_clearance"],
-                   required=w.clearance, c0=chk["c0"], start_error=chk["start_error"],
-                   goal_error=chk["goal_error"])
-    print(json.dumps(out))
-""")
-
-
-def test_many_obstacles_complete_or_fail_cleanly_within_the_stated_time(tmp_path):
+def test_many_obstacles_are_solved_and_the_path_is_safe(tmp_path):
+    data = grid_world(NX, NY)
     path = tmp_path / "grid.yaml"
-    path.write_text(yaml.safe_dump(grid_world(NX, NY)))
-    t = time.perf_counter()
-    try:
-        p = subprocess.run(
-            [sys.executable, "-c", _MANY, str(path)],
-            capture_output=True,
-            text=True,
-            timeout=MANY_TIMEOUT,
-            env=_env(),
-        )
-    except subprocess.TimeoutExpired:
-        pytest.fail(f"solve on {NX * NY} obstacles did not finish within {MANY_TIMEOUT:g} s")
-    wall = time.perf_counter() - t
-    assert p.returncode == 0, p.stderr[-2000:]
-    assert "Traceback" not in p.stderr
-    out = json.loads(p.stdout.strip().splitlines()[-1])
-    print(
-        f"{NX * NY} obstacles: {out['status']} in {wall:.1f} s (load {out['load_s']:.1f} s, "
-        f"solve {out['solve_s']:.1f} s)"
-    )
-    assert out["n_obstacles"] == NX * NY
-    assert out["status"] in ("ok", "infeasible", "no_route"), out
-    if out["status"] == "ok":
-        assert out["clearance_ok"], out
-        assert out["min_clearance"] >= out["required"] - 1e-6
-        assert out["c0"] < 1e-7 and out["start_error"] < 1e-9 and out["goal_error"] < 1e-7
-    else:
-        assert out["message"].strip(), "a non-ok status must say why"
+    path.write_text(yaml.safe_dump(data))
+    w = load_world(path)
+    assert len(w.obstacles) == NX * NY
+    res = solve(w, route="graph", track=False)
+    # every gap between the squares is 0.8 m, four times the margin: a path exists
+    assert res.status == "ok", res.message
+    assert_safe(data, res.curve)
 
 
 def _small_world(n_obstacles: int = 3) -> dict:
@@ -310,7 +267,7 @@ def _feasible_pwb():
         ).qp
         if lp_feasible(prob):
             return prob
-    pytest.skip("no feasible PWB problem on sparse.yaml")
+    raise AssertionError("no feasible PWB problem on sparse.yaml with 1 to 3 segments per cell")
 
 
 @pytest.mark.parametrize("behaviour", ["max_iter", "primal_infeasible", "solved_but_wrong"])

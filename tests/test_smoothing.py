@@ -12,6 +12,7 @@ import osqp
 import pytest
 import scipy.sparse as sp
 from factory import BUNDLED, DATA_DIR
+from oracle import assert_safe
 
 from hybridplan import load_world, solve
 from hybridplan.cells.decomposition import decompose
@@ -114,27 +115,7 @@ def test_solve_graph_route_verified_independently(path, method):
     w = load_world(path)
     res = solve(w, method=method, route="graph", track=False)
     assert res.status == "ok", res.message
-    curve = res.curve
-    # clearance: dense samples, exact distances by shapely (not the code that built the path)
-    pts = curve.sample(200)
-    import shapely
-    from shapely.geometry import box
-
-    d_obs = shapely.distance(shapely.points(pts), w.obstacle_region) if w.obstacles else np.inf
-    d_bnd = shapely.distance(shapely.points(pts), box(*w.bounds).exterior)
-    assert np.all(shapely.contains_xy(box(*w.bounds), pts))
-    assert np.min(np.minimum(d_obs, d_bnd)) >= w.clearance - 1e-6
-    assert np.allclose(pts[0], w.start.xy, atol=1e-9)
-    assert np.allclose(pts[-1], w.goal.xy, atol=1e-7)
-    if method == "pwb":
-        c0, c1 = curve.continuity_residuals()
-        assert c0 < 1e-7 and c1 < 1e-6
-        for pose, s in ((w.start, 0.0), (w.goal, curve.s_max)):
-            if pose.yaw is not None:
-                t = curve(np.array([s]), 1)[0]
-                if np.linalg.norm(t) > 1e-6:
-                    ang = np.arctan2(t[1], t[0])
-                    assert abs(np.remainder(ang - pose.yaw + np.pi, 2 * np.pi) - np.pi) < 1e-4
+    assert_safe(path, res.curve)
 
 
 def test_infeasible_gap_names_where():
@@ -237,8 +218,7 @@ def test_paper_polytopes_never_return_an_unsafe_path(path, method):
     res = solve(w, method=method, route="graph", track=False, polytopes="paper")
     assert res.status in ("ok", "infeasible", "error")
     if res.status == "ok":
-        pts = res.curve.sample(200)
-        assert w.distance_to_obstacles(pts).min() >= w.clearance - 1e-6
+        assert_safe(path, res.curve)
     else:
         assert res.curve is None
         assert "paper's safe polytopes" in res.message or "confirmed by an LP" in res.message

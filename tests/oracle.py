@@ -1,0 +1,216 @@
+"""An independent test oracle for returned paths: it shares no code with hybridplan.
+
+It reads the world description itself (the YAML file with ``yaml.safe_load``, or the dict a
+test built), takes the obstacles as the user wrote them (shapely polygons, unioned), evaluates
+the quadratic Bezier segments by their own formula
+``B(t) = (1 - t)^2 P0 + 2 t (1 - t) P1 + t^2 P2`` at samples at most ``spacing`` apart, and
+measures with shapely:
+
+* clearance: every sample keeps ``safety_margin + robot size`` (radius, or the largest vertex
+  norm of the footprint) from every obstacle and from the bounds' boundary;
+* C0 (``P2`` of a segment is ``P0`` of the next) and C1 (the legs meeting at a joint are equal;
+  at a change of gear, given by ``directions``, they point in opposite directions);
+* end points and, where the world gives a yaw, end headings (the tangent times the gear);
+* the largest sampled curvature ``|B' x B''| / |B'|^3``.
+
+Use :func:`assert_safe` wherever a test asserts a path safe.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import yaml
+from shapely.geometry import Polygon, box
+from shapely.ops import unary_union
+
+__all__ = ["Report", "check", "assert_safe", "describe"]
+
+
+@dataclass(frozen=True)
+class Report:
+    """What the oracle measured; ``problems`` lists every failed property (empty: all hold)."""
+
+    min_clearance: float
+    required_clearance: float
+    c0: float
+    c1: float
+    start_error: float
+    goal_error: float
+    start_heading_error: float | None
+    goal_heading_error: float | None
+    max_curvature: float
+    n_samples: int
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """Every property holds."""
+        return not self.problems
+
+
+def describe(world: Any) -> dict:
+    """The raw world description: from a YAML path, a dict, or an object whose ``source`` is
+    a readable YAML file (a loaded world)."""
+    if isinstance(world, dict):
+        return world
+    if isinstance(world, (str, Path)):
+        return yaml.safe_load(Path(world).read_text())
+    src = getattr(world, "source", None)
+    if src and Path(src).is_file():
+        return yaml.safe_load(Path(src).read_text())
+    raise TypeError(f"the oracle needs the world's own description, not {type(world).__name__}")
+
+
+def _as_array(v: Any) -> np.ndarray:
+    return np.asarray(v.tolist() if hasattr(v, "tolist") else v, dtype=float)
+
+
+def _clearance_needed(desc: dict, margin: float | None) -> float:
+    robot = desc.get("robot") or {}
+    if robot.get("footprint") is not None:
+        size = float(np.max(np.hypot(*_as_array(robot["footprint"]).T)))
+    else:
+        size = float(robot.get("radius", 0.0) or 0.0)
+    eps = desc.get("safety_margin", 0.2) if margin is None else margin
+    return float(eps) + size
+
+
+def _samples_bezier(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points and curvatures at samples at most ``spacing`` apart (by control-polygon length)."""
+    pts, kap = [], []
+    for P0, P1, P2 in P:
+        n = int(math.ceil((np.linalg.norm(P1 - P0) + np.linalg.norm(P2 - P1)) / spacing)) + 2
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        pts.append((1 - t) ** 2 * P0 + 2 * t * (1 - t) * P1 + t**2 * P2)
+        d1 = 2 * ((1 - t) * (P1 - P0) + t * (P2 - P1))
+        d2 = np.broadcast_to(2 * (P2 - 2 * P1 + P0), d1.shape)
+        speed = np.hypot(d1[:, 0], d1[:, 1])
+        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(cross < 1e-14, 0.0, cross / speed**3)
+        kap.append(np.nan_to_num(k, nan=np.inf))
+    return np.vstack(pts), np.concatenate(kap)
+
+
+def _samples_polyline(Q: np.ndarray, spacing: float) -> np.ndarray:
+    out = [Q[:1]]
+    for a, b in zip(Q[:-1], Q[1:], strict=True):
+        n = int(math.ceil(np.linalg.norm(b - a) / spacing)) + 1
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+def _signed_clearance(desc: dict, pts: np.ndarray) -> np.ndarray:
+    """Distance of each point to the nearest obstacle or bound; negative inside one."""
+    xmin, ymin, xmax, ymax = (float(v) for v in _as_array(desc["bounds"]))
+    frame = box(xmin, ymin, xmax, ymax)
+    geo = shapely.points(pts)
+    d = shapely.distance(geo, frame.exterior)
+    d = np.where(shapely.contains_xy(frame, pts[:, 0], pts[:, 1]), d, -d)
+    polys = [Polygon(_as_array(o)) for o in (desc.get("obstacles") or [])]
+    if polys:
+        obst = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
+        d_o = shapely.distance(geo, obst)
+        inside = shapely.intersects(geo, obst)
+        d_o = np.where(inside, -shapely.distance(geo, obst.boundary), d_o)
+        d = np.minimum(d, d_o)
+    return d
+
+
+def _angle_error(v: np.ndarray, yaw: float) -> float:
+    ang = math.atan2(v[1], v[0])
+    return abs(math.remainder(ang - yaw, 2 * math.pi))
+
+
+def _leg(P: np.ndarray, first: bool) -> np.ndarray:
+    """Tangent direction at the start (``first``) or the end of one segment."""
+    v = P[1] - P[0] if first else P[2] - P[1]
+    return v if np.linalg.norm(v) > 1e-9 else P[2] - P[0]
+
+
+def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | None = None) -> Report:
+    """Measure ``curve`` (anything with ``control_points`` ``(M, 3, 2)`` or ``points``
+    ``(N, 2)``, optionally ``directions``) in ``world`` (see :func:`describe`).
+
+    ``margin`` overrides the world's ``safety_margin`` (a sweep's grid can do that).
+    """
+    desc = describe(world)
+    need = _clearance_needed(desc, margin)
+    start, goal = _as_array(desc["start"]), _as_array(desc["goal"])
+    problems: list[str] = []
+    if hasattr(curve, "control_points"):
+        P = np.asarray(curve.control_points, dtype=float).reshape(-1, 3, 2)
+        gears = getattr(curve, "directions", None)
+        gears = np.ones(len(P), dtype=int) if gears is None else np.asarray(gears, dtype=int)
+        if gears.shape != (len(P),):
+            problems.append(f"{gears.shape[0]} directions for {len(P)} segments")
+            gears = np.ones(len(P), dtype=int)
+        pts, kap = _samples_bezier(P, spacing)
+        c0 = float(np.max(np.linalg.norm(P[1:, 0] - P[:-1, 2], axis=1), initial=0.0))
+        c1 = 0.0
+        for i in range(len(P) - 1):
+            a, b = P[i, 2] - P[i, 1], P[i + 1, 1] - P[i + 1, 0]
+            if gears[i] == gears[i + 1]:
+                c1 = max(c1, float(np.linalg.norm(a - b)))
+            else:  # a cusp: legs anti-parallel
+                cos = np.dot(a, b) / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
+                c1 = max(c1, float(1.0 + cos))
+        t_start, t_goal = _leg(P[0], True) * gears[0], _leg(P[-1], False) * gears[-1]
+    else:
+        Q = np.asarray(curve.points, dtype=float).reshape(-1, 2)
+        pts, kap = _samples_polyline(Q, spacing), np.array([np.inf])
+        c0, c1 = 0.0, 0.0
+        t_start, t_goal = None, None
+    d = _signed_clearance(desc, pts)
+    heading = {}
+    for key, pose, tangent in (("start", start, t_start), ("goal", goal, t_goal)):
+        heading[key] = None
+        if len(pose) == 3 and tangent is not None:
+            heading[key] = _angle_error(tangent, float(pose[2]))
+    rep = dict(
+        min_clearance=float(d.min()),
+        required_clearance=need,
+        c0=c0,
+        c1=c1,
+        start_error=float(np.linalg.norm(pts[0] - start[:2])),
+        goal_error=float(np.linalg.norm(pts[-1] - goal[:2])),
+        start_heading_error=heading["start"],
+        goal_heading_error=heading["goal"],
+        max_curvature=float(np.max(kap)),
+        n_samples=len(pts),
+    )
+    if not np.all(np.isfinite(pts)):
+        problems.append("non-finite points")
+    if rep["min_clearance"] < need - 1e-6:
+        i = int(np.argmin(d))
+        problems.append(
+            f"clearance {rep['min_clearance']:.6f} m < {need:.6f} m at "
+            f"({pts[i, 0]:.3f}, {pts[i, 1]:.3f})"
+        )
+    if c0 > 1e-7:
+        problems.append(f"C0 residual {c0:.3g} m")
+    if c1 > 1e-6:
+        problems.append(f"C1 residual {c1:.3g}")
+    for key in ("start", "goal"):
+        if rep[f"{key}_error"] > 1e-6:
+            problems.append(f"{key} missed by {rep[f'{key}_error']:.3g} m")
+        he = rep[f"{key}_heading_error"]
+        if he is not None and he > 1e-5:
+            problems.append(f"{key} heading off by {he:.3g} rad")
+    return Report(**rep, problems=problems)
+
+
+def assert_safe(world: Any, curve: Any, *, kappa_max: float | None = None, **kw: Any) -> Report:
+    """Assert every property of :func:`check` (and a curvature bound [1/m] when given)."""
+    rep = check(world, curve, **kw)
+    assert rep.ok, rep.problems
+    if kappa_max is not None:
+        assert rep.max_curvature <= kappa_max * (1 + 1e-6), (rep.max_curvature, kappa_max)
+    return rep
