@@ -8,13 +8,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from factory import WORLDS_DIR
 
 from hybridplan.cli import main
+from hybridplan.sweeps.executors import Progress
 from hybridplan.sweeps.sweep import SuiteError, load_suite, read_rows, run_case, run_sweep
 
 SMALL = f"""
@@ -202,48 +202,84 @@ grid: {{route: graph, track: true, margin: [0.2], curvature_limit: false}}
     )
     ids = [c.case_id for c in load_suite(suite)]
     assert len(ids) == 12
-    out = tmp_path / "out"
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybridplan.cli",
-        "sweep",
-        str(suite),
-        "--out",
-        str(out),
-        "--workers",
-        "1",
-        "--no-progress",
-    ]
+    out, full = tmp_path / "out", tmp_path / "full"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    p = subprocess.Popen(
-        cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    n_kill = 3
+    p = subprocess.run(
+        [sys.executable, "-c", KILL_AFTER, str(suite), str(out), str(n_kill)],
+        env=env,
+        start_new_session=True,  # the kill takes the sweep's own process group only
+        capture_output=True,
+        timeout=300,
     )
+    assert p.returncode == -signal.SIGKILL, p.stderr.decode()[-2000:]
     rows = out / "rows.jsonl"
-    t0 = time.monotonic()
-    try:
-        while time.monotonic() - t0 < 60 and p.poll() is None:
-            if rows.exists() and rows.read_bytes().count(b"\n") >= 3:
-                break
-            time.sleep(0.01)
-    finally:
-        os.killpg(p.pid, signal.SIGKILL)  # the sweep, its fork server and its worker
-        p.wait(timeout=30)
-    n_killed = rows.read_bytes().count(b"\n")
-    assert 3 <= n_killed < len(ids), "the sweep was not killed mid-run"
+    assert rows.read_bytes().count(b"\n") == n_kill  # killed right after its third row
     with open(rows, "ab") as f:  # and as if the kill had cut a row in half
         f.write(b'{"case_id": "' + ids[-1].encode() + b'", "sta')
-    r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    cmd = [sys.executable, "-m", "hybridplan.cli", "sweep", str(suite), "--out", str(out)]
+    r = subprocess.run([*cmd, "--workers", "1"], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert f"({len(ids) - n_killed} run now, {n_killed} from an earlier run)" in r.stdout
+    assert f"({len(ids) - n_kill} run now, {n_kill} from an earlier run)" in r.stdout
+    assert "\r" not in r.stderr  # stderr is a pipe: plain progress lines
+    assert "sweep: 12/12 cases" in r.stderr
+    assert not any(p.name.startswith(".") for p in out.iterdir()), list(out.iterdir())
     lines = rows.read_bytes().splitlines()
     got = [json.loads(line)["case_id"] for line in lines]  # every line whole
     assert sorted(got) == sorted(ids)
-    assert sorted(r["case_id"] for r in _csv(out / "results.csv")) == sorted(ids)
+    # the resumed rows equal those of an uninterrupted run, but for the timings
+    assert run_sweep(suite, full, workers=2, progress=False) == 0
+    resumed = {r["case_id"]: _untimed(r) for r in read_rows(rows)}
+    whole = {r["case_id"]: _untimed(r) for r in read_rows(full / "rows.jsonl")}
+    assert resumed == whole
+
+
+def _untimed(row: dict) -> dict:
+    return {k: v for k, v in row.items() if not k.startswith("time_") and not k.endswith("_time")}
+
+
+#: Runs a sweep with one worker and kills its whole process group right after the N-th row
+#: is written and fsynced: a kill at a known place, whatever the machine's speed.
+KILL_AFTER = """
+import os, signal, sys
+from hybridplan.sweeps import sweep
+
+n = int(sys.argv[3])
+write = sweep._RowWriter.write
+count = [0]
+
+
+def write_then_die(self, row):
+    write(self, row)
+    count[0] += 1
+    if count[0] == n:
+        os.killpg(os.getpgrp(), signal.SIGKILL)
+
+
+sweep._RowWriter.write = write_then_die
+if __name__ == "__main__":
+    sys.exit(sweep.run_sweep(sys.argv[1], sys.argv[2], workers=1, progress=False))
+"""
+
+
+@pytest.mark.parametrize("tty", [False, True])
+def test_progress_is_plain_lines_off_a_terminal(tty, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "tqdm", None)  # the built-in counter, not tqdm
+    bar = Progress(45, 5, True, tty=tty)
+    for i in range(40):
+        bar.update("ok" if i % 4 else "infeasible")
+    bar.close()
+    err = capsys.readouterr().err
+    assert "sweep: 45/45 cases (infeasible 10, ok 30)" in err
+    if tty:
+        assert err.count("\r") == 41  # redrawn in place
+    else:
+        assert "\r" not in err and err.count("\n") == 20  # every 2 cases of 40, one per line
 
 
 def test_dask_local_cluster_gives_the_same_rows(small, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a declared test dependency: its absence is a failure
+
     suite, out, _ = small
     with distributed.LocalCluster(
         n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1", dashboard_address=":0"
@@ -256,8 +292,9 @@ def test_dask_local_cluster_gives_the_same_rows(small, tmp_path):
 
 
 def test_dask_unreachable_scheduler_exits_2(tmp_path, capsys):
-    dask = pytest.importorskip("dask")
-    pytest.importorskip("distributed")
+    import dask
+    import distributed  # noqa: F401 - a declared test dependency
+
     suite = _write(tmp_path, SMALL)
     with dask.config.set({"distributed.comm.timeouts.connect": "2s"}):
         assert (

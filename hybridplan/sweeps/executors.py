@@ -208,8 +208,9 @@ def run_dask(
 
 
 class Progress:
-    """A sweep's progress on stderr: tqdm when it is installed, else a one-line counter
-    redrawn with ``\\r``; per status, the count of rows so far.
+    """A sweep's progress on stderr. On a terminal: a bar redrawn in place (tqdm when it is
+    installed, else a counter redrawn with ``\\r``). Otherwise (a log file, a pipe): plain
+    lines, one about every 5 % of the cases and one at the end, never a ``\\r``.
 
     Parameters
     ----------
@@ -218,15 +219,19 @@ class Progress:
     done : int
         Cases already done (rows from an earlier run).
     enabled : bool
-        Draw anything at all (nothing is drawn either when ``done == total``).
+        Report anything at all (nothing is reported either when ``done == total``).
+    tty : bool, optional
+        Whether stderr is a terminal (default: ``sys.stderr.isatty()``).
     """
 
-    def __init__(self, total: int, done: int, enabled: bool) -> None:
+    def __init__(self, total: int, done: int, enabled: bool, tty: bool | None = None) -> None:
         self.total, self.n, self.enabled = total, done, enabled and total > done
+        self.tty = _isatty(sys.stderr) if tty is None else tty
+        self.step = max(1, (total - done) // 20)
         self.counts: dict[str, int] = {}
         self.t0 = time.perf_counter()
         self.bar = None
-        if self.enabled:
+        if self.enabled and self.tty:
             try:
                 from tqdm import tqdm
             except ImportError:
@@ -250,24 +255,33 @@ class Progress:
         if self.bar is not None:
             self.bar.set_postfix(self.counts, refresh=False)
             self.bar.update(1)
-        else:
+        elif self.tty:
             self._draw()
+        elif sum(self.counts.values()) % self.step == 0 or self.n == self.total:
+            print(self._line(), file=sys.stderr, flush=True)
 
-    def _draw(self) -> None:
+    def _line(self) -> str:
         dt = time.perf_counter() - self.t0
         tally = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        print(
-            f"\rsweep: {self.n}/{self.total} cases"
+        return (
+            f"sweep: {self.n}/{self.total} cases"
             + (f" ({tally})" if tally else "")
-            + f", {dt:.0f} s",
-            end="",
-            file=sys.stderr,
-            flush=True,
+            + (f", {dt:.0f} s")
         )
+
+    def _draw(self) -> None:
+        print("\r" + self._line(), end="", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         """End the bar (or the counter's line)."""
         if self.bar is not None:
             self.bar.close()
-        elif self.enabled:
+        elif self.enabled and self.tty:
             print(file=sys.stderr, flush=True)
+
+
+def _isatty(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):  # a replaced or closed stream
+        return False

@@ -335,19 +335,29 @@ def summary_table(rows: list[dict[str, Any]]) -> str:
 # ----------------------------------------------------------------------------- the sweep
 
 
-def _lock(out: Path):
-    """An exclusive lock on ``out`` (two sweeps appending to one rows.jsonl would duplicate)."""
-    f = open(out / ".sweep.lock", "a")  # noqa: SIM115 - held for the sweep
+def _lock(out: Path) -> int | None:
+    """An exclusive lock on the folder ``out`` itself (two sweeps appending to one rows.jsonl
+    would duplicate rows); no lock file is created, so nothing is left behind. Returns the
+    folder's descriptor, to pass to :func:`_unlock` (None where locking is not available)."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
-        return f
+        return None
     try:
-        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fd = os.open(out, os.O_RDONLY)
     except OSError as e:
-        f.close()
+        raise SuiteError(f"--out {out}: cannot open the folder ({e.strerror})") from e
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        os.close(fd)
         raise SuiteError(f"--out {out}: another sweep is writing to this folder") from e
-    return f
+    return fd
+
+
+def _unlock(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)  # closing the last descriptor releases the lock
 
 
 def run_sweep(
@@ -371,7 +381,8 @@ def run_sweep(
     dask_address : str, optional
         Address of an existing Dask distributed scheduler to run the cases on.
     progress : bool
-        Show a progress bar on stderr.
+        Report progress on stderr: a bar redrawn in place when stderr is a terminal, plain
+        lines (about every 5 % of the cases) otherwise.
 
     Returns
     -------
@@ -432,7 +443,7 @@ def run_sweep(
             figure = out / "sweep.png"
             plot_sweep(out / "results.csv", figure)
     finally:
-        lock.close()
+        _unlock(lock)
     print(summary_table(rows))
     hashes = {h for r in rows if (h := r.get("code_hash"))}
     if len(hashes) > 1:
