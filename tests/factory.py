@@ -19,8 +19,17 @@ ROOT = Path(__file__).resolve().parents[1]
 WORLDS_DIR = ROOT / "worlds"
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
-#: The bundled example worlds (worlds/*.yaml).
+#: The bundled example worlds (worlds/*.yaml), for tests that mean every one of them.
 BUNDLED = sorted(WORLDS_DIR.glob("*.yaml"))
+
+
+def bundled(*names: str) -> list[Path]:
+    """The bundled worlds of those names (e.g. ``bundled("sparse", "office")``), checked to
+    exist: a test names the worlds it means instead of relying on their alphabetical order."""
+    paths = [WORLDS_DIR / f"{n}.yaml" for n in names]
+    missing = [str(p) for p in paths if not p.is_file()]
+    assert not missing, f"no bundled world {missing}"
+    return paths
 
 
 def square(x0: float, y0: float, side: float) -> list[list[float]]:

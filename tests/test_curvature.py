@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from factory import BUNDLED, ROOT
+from factory import BUNDLED, ROOT, bundled
 from oracle import assert_safe
 
 from hybridplan import load_world, solve
+
+#: Worlds whose plain paths turn tighter than the robot can (narrow passage, office, parking).
+TURNING = bundled("narrow_passage", "office", "parking")
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -62,7 +65,9 @@ def _curvature_subproblems(path):
     return w, cone, poly, args, {"heading_min": hmin, "curvature": spec}
 
 
-@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", bundled("narrow_passage", "office", "parking"), ids=lambda p: p.stem
+)
 def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     from hybridplan.smoothing.qp import solve_qp
 
@@ -92,7 +97,9 @@ def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     assert cone.qp.residuals(x_bad)[1] > 1.0
 
 
-@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", bundled("narrow_passage", "office", "parking"), ids=lambda p: p.stem
+)
 def test_screened_curvature_program_is_the_full_optimum(path):
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
     from hybridplan.smoothing.qp import solve_qp

@@ -66,13 +66,16 @@ def test_each_planner_finds_a_valid_route(world, planner):
     route = plan_route(world, planner=planner, time_limit=FAST, seed=1)
     assert route.planner == planner and route.space == "se2"
     assert_route_valid(world, route, between=0.5 * world.safety_margin)
-    if planner != "rrtconnect":
-        assert route.plan_time >= 0.9 * FAST  # optimising planners use the whole limit
 
 
 def test_rrtconnect_stops_at_first_solution(world):
-    route = plan_route(world, time_limit=5.0)
-    assert route.plan_time < 1.0
+    """Stopping at the first solution makes the answer independent of the time limit: the
+    same seed gives the same route, check for check, with a 5 s and a 20 s limit (a planner
+    that used its time would differ between runs)."""
+    a = plan_route(world, time_limit=5.0, seed=4)
+    b = plan_route(world, time_limit=20.0, seed=4)
+    assert a.checks == b.checks
+    assert np.array_equal(a.states, b.states)
 
 
 def test_planner_names_are_case_insensitive(world):

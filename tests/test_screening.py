@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from factory import BUNDLED
+from factory import BUNDLED, bundled
 
 from hybridplan import load_world
 from hybridplan.cells.decomposition import decompose
@@ -62,7 +62,7 @@ def test_screened_solve_is_the_full_optimum(path):
         assert np.all(H @ P[i, ks].T <= b[:, None] + 1e-7)
 
 
-@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", bundled("field", "narrow_passage", "office"), ids=lambda p: p.stem)
 def test_screening_from_nothing_still_reaches_the_optimum(path):
     _, _, prob, _ = _problem(path)
     empty = solve_qp(prob.qp, working=np.zeros(0, dtype=int))
@@ -86,14 +86,14 @@ def test_dense_and_sparse_builds_agree(path):
 
 def test_screened_infeasible_is_confirmed():
     # one segment per cell is infeasible on the field world (an LP says so)
-    _, _, prob, _ = _problem(BUNDLED[0], per_cell=1)
+    _, _, prob, _ = _problem(bundled("field")[0], per_cell=1)
     sol, curve = solve_pwb(prob)
     assert curve is None and sol.status == "infeasible" and sol.solver == "highs-lp"
     assert solve_qp(prob.qp).status == "infeasible"
 
 
 def test_screen_none_has_no_working_set():
-    _, _, prob, _ = _problem(BUNDLED[1], screen=None)
+    _, _, prob, _ = _problem(bundled("narrow_passage")[0], screen=None)
     assert prob.working is None and prob.guess is None
     sol, _ = solve_pwb(prob)
     assert sol.found and sol.solver != "proxsuite-screened"

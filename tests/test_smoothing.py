@@ -11,7 +11,7 @@ import numpy as np
 import osqp
 import pytest
 import scipy.sparse as sp
-from factory import BUNDLED, DATA_DIR
+from factory import BUNDLED, DATA_DIR, bundled
 from oracle import assert_safe
 
 from hybridplan import load_world, solve
@@ -54,7 +54,7 @@ def _corridor(world):
     return dec, make_corridor(dec, cells)
 
 
-@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", bundled("field", "narrow_passage", "office"), ids=lambda p: p.stem)
 def test_pwb_optimum_matches_second_solver(path):
     w = load_world(path)
     _, cor = _corridor(w)
@@ -71,7 +71,7 @@ def test_pwb_optimum_matches_second_solver(path):
     assert eq < 1e-7 and ineq < 1e-7
 
 
-@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", bundled("field", "narrow_passage", "office"), ids=lambda p: p.stem)
 def test_pwl_optimum_matches_second_solver(path):
     w = load_world(path)
     _, cor = _corridor(w)
@@ -83,7 +83,7 @@ def test_pwl_optimum_matches_second_solver(path):
 
 def test_pwb_objective_is_the_papers():
     """The assembled quadratic form equals sum |P1-P0|^2 + |P2-P1|^2 + lam |P2-P0|^2."""
-    w = load_world(BUNDLED[0])
+    w = load_world(bundled("field")[0])
     _, cor = _corridor(w)
     prob = build_pwb(cor, w.start.xy, w.goal.xy, 7.0, 2)
     rng = np.random.default_rng(0)
@@ -150,7 +150,7 @@ def test_infeasible_gap_cli_exit_status(tmp_path):
 
 
 def test_lp_feasibility_check_detects_conflict():
-    w = load_world(BUNDLED[0])
+    w = load_world(bundled("field")[0])
     _, cor = _corridor(w)
     prob = build_pwb(cor, w.start.xy, w.goal.xy, 10.0, 2)
     assert lp_feasible(prob.qp)
@@ -199,7 +199,7 @@ def test_curve_math_against_sampling_and_finite_differences():
 
 
 def test_pwl_solution_lies_on_portals():
-    w = load_world(BUNDLED[0])
+    w = load_world(bundled("field")[0])
     _, cor = _corridor(w)
     sol, poly, _ = solve_pwl(cor, w.start.xy, w.goal.xy)
     assert sol.found
@@ -210,7 +210,7 @@ def test_pwl_solution_lies_on_portals():
 
 
 @pytest.mark.parametrize("method", ["pwb", "pwl"])
-@pytest.mark.parametrize("path", BUNDLED[:3], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", bundled("field", "narrow_passage", "office"), ids=lambda p: p.stem)
 def test_paper_polytopes_never_return_an_unsafe_path(path, method):
     """The paper's literal safe polytopes: infeasible or unsafe here, and said so; an ``ok``
     path (if any) passes the same independent clearance check."""

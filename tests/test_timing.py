@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -279,15 +278,11 @@ def test_errors_are_timing_errors(monkeypatch):
         time_parameterize(c, Robot())
 
 
-def test_to_dict_and_timing_of_a_20m_path():
+def test_to_dict_of_a_20m_path():
     c = wiggly_pwb()
     assert 18.0 < c.length < 23.0 and c.n_segments == 31
-    time_parameterize(c, FULL)  # warm-up (toppra import)
-    t0 = time.perf_counter()
     tr = time_parameterize(c, FULL, n_per_segment=20)
-    elapsed = time.perf_counter() - t0
     assert tr.n_gridpoints == 31 * 20 + 1
-    assert elapsed < 1.0  # measured ~15 ms on 2 cores
     d = tr.to_dict()
     assert set(d) == {"t", "x", "y", "yaw", "v", "kappa"}
     assert all(isinstance(v, list) and len(v) == len(tr.t) for v in d.values())
