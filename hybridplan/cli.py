@@ -275,13 +275,15 @@ def _cmd_solve(args) -> int:
             from .plotting.profiles import plot_profiles
 
             prof = plot_path.with_name(plot_path.stem + "_profiles.png")
-            plot_profiles(res.trajectory, w.robot, prof)
+            plot_profiles(res.trajectory, w.robot, prof, title=f"{w.name}: {res.method}")
             plot_path = f"{plot_path} and {prof}"
     if args.json:
         print(text)
     else:
         print(res.summary())
         print(f"wrote {out / 'result.json'}" + (f" and {plot_path}" if plot_path else ""))
+    if res.status != "ok":  # the reason on stderr too, where scripts and logs look for it
+        _err(f"{res.status}: {res.message}")
     return {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}.get(
         res.status, EXIT_INTERNAL
     )
@@ -299,6 +301,22 @@ def _cmd_sweep(args) -> int:
     )
 
 
+def _quiet(cmd, args) -> int:
+    """Run ``cmd(args)`` with every Python warning (NumPy, shapely, the solvers) caught: none
+    reaches the terminal; with ``HYBRIDPLAN_DEBUG=1`` they are listed on stderr at the end."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            return cmd(args)
+        finally:
+            if os.environ.get("HYBRIDPLAN_DEBUG"):
+                for w in caught:
+                    msg = f"{w.category.__name__}: {w.message} ({w.filename}:{w.lineno})"
+                    print(f"hybridplan: warning: {msg}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``hybridplan`` command; returns the exit status."""
     args = build_parser().parse_args(argv)
@@ -311,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
         "sweep": _cmd_sweep,
     }[args.command]
     try:
-        return cmd(args)
+        return _quiet(cmd, args)
     except WorldError as e:
         _err(str(e))
         return EXIT_INPUT

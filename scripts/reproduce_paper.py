@@ -25,11 +25,15 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import hybridplan as hp
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The paper's robot: constant speed 1 m/s, no acceleration limit (the library's default
+#: robot accelerates at most at DEFAULT_MAX_ACCEL).
+PAPER_ROBOT = {"max_speed": 1.0, "max_accel": None, "max_lat_accel": None}
 METHODS = ("pwl", "pwl-nl", "pwb", "pwb-nl")
 HEADER = ("PWL QP", "PWL gradient", "PWB QP", "PWB gradient")
 #: The extra column: the library's default PWB, the paper's QP followed by the sequential
@@ -239,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1 (got {args.repeat})")
-    worlds = {n: hp.load_world(ROOT / "worlds" / f"{n}.yaml") for n in PAPER}
+    worlds = {n: paper_robot(hp.load_world(ROOT / "worlds" / f"{n}.yaml")) for n in PAPER}
     runs = {
         n: run_world(w, args.route, args.seed, args.repeat, not args.no_extra)
         for n, w in worlds.items()
@@ -250,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
     figure(worlds, runs, args.out)
     print(f"wrote {args.out}")
     return 0 if all(rs[m]["result"].ok for rs in runs.values() for m in METHODS) else 1
+
+
+def paper_robot(world: hp.World) -> hp.World:
+    """``world`` with the paper's constant-speed robot (:data:`PAPER_ROBOT`)."""
+    return replace(world, robot=replace(world.robot, **PAPER_ROBOT))
 
 
 if __name__ == "__main__":

@@ -121,7 +121,7 @@ def test_gridpoints_aligned_to_joints():
 
 def test_straight_line_duration_without_accel_limit():
     L, v, n = 10.0, 1.0, 20
-    tr = time_parameterize(straight_pwb(M=5), Robot(max_speed=v), n_per_segment=n)
+    tr = time_parameterize(straight_pwb(M=5), Robot(max_speed=v, max_accel=None), n_per_segment=n)
     delta = L / (5 * n)  # first and last grid intervals ramp from and to rest: + 2 delta / v
     assert tr.duration == pytest.approx((L + 2 * delta) / v, abs=1e-5)
     assert np.allclose(tr.y, 0.0) and tr.x[-1] == pytest.approx(L)
@@ -140,7 +140,7 @@ def test_straight_line_duration_with_accel_limit():
 def test_speed_limit_is_on_the_norm_on_a_diagonal():
     """A per-axis box would let |v| reach 1.41 on a 45 degree line."""
     c = straight_pwb(end=(7.0, 7.0), M=4)
-    tr = time_parameterize(c, Robot(max_speed=1.0), dt=0.001)
+    tr = time_parameterize(c, Robot(max_speed=1.0, max_accel=None), dt=0.001)
     v = fd_speed(tr)
     assert v.max() <= 1.0 + 1e-6
     assert tr.v.max() == pytest.approx(1.0, abs=1e-6)
@@ -236,6 +236,8 @@ def test_plot_profiles_smoke(tmp_path):
     out = tmp_path / "profiles.png"
     plot_profiles(tr, FULL, path=out)
     assert out.stat().st_size > 1000
+    fig = plot_profiles(tr, FULL, title="sparse: pwb")
+    assert fig.axes[0].get_title() == f"sparse: pwb: duration {tr.duration:.2f} s"
 
 
 def test_polyline_corners_reported_and_handled():
@@ -249,7 +251,7 @@ def test_polyline_corners_reported_and_handled():
     stop = time_parameterize(pl, robot, corners="stop", dt=0.001)
     assert stop.v[np.abs(stop.s - 1.0) < 1e-3].min() < 0.05
     assert stop.duration > arc.duration
-    free = time_parameterize(pl, Robot(), n_per_segment=10)  # paper setting: no slow-down
+    free = time_parameterize(pl, Robot(max_accel=None), n_per_segment=10)  # the paper's
     assert free.duration == pytest.approx((15.0 + 2 * 0.5) / 1.0, abs=1e-5)
 
 
@@ -286,3 +288,21 @@ def test_to_dict_of_a_20m_path():
     d = tr.to_dict()
     assert set(d) == {"t", "x", "y", "yaw", "v", "kappa"}
     assert all(isinstance(v, list) and len(v) == len(tr.t) for v in d.values())
+
+
+def test_the_default_robot_accelerates_gently_and_null_means_none():
+    """A world without ``max_accel`` gets DEFAULT_MAX_ACCEL (no jump from 0 to full speed);
+    ``max_accel: null`` is the paper's unlimited setting."""
+    from factory import base
+
+    from hybridplan.world.model import DEFAULT_MAX_ACCEL, world_from_dict
+
+    w = world_from_dict(base())
+    assert w.robot.max_accel == DEFAULT_MAX_ACCEL
+    tr = time_parameterize(straight_pwb(M=5), w.robot, dt=0.01)
+    acc = np.diff(tr.v) / np.diff(tr.t)
+    assert np.max(np.abs(acc)) <= DEFAULT_MAX_ACCEL * (1 + 1e-3)
+    assert tr.v[np.searchsorted(tr.t, 0.1)] <= DEFAULT_MAX_ACCEL * 0.1 + 1e-3
+    free = world_from_dict(base(robot={"max_accel": None}))
+    assert free.robot.max_accel is None
+    assert world_from_dict(free.to_dict()).robot.max_accel is None  # round trip keeps "none"

@@ -29,7 +29,13 @@ def _pyplot():
     return plt
 
 
-def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None = None) -> Any:
+def plot_profiles(
+    trajectory: Trajectory,
+    robot: Robot,
+    path: str | Path | None = None,
+    *,
+    title: str | None = None,
+) -> Any:
     """Speed [m/s] and curvature [1/m] against time [s], with the robot's limits.
 
     A third panel shows the lateral acceleration ``v^2 kappa`` [m/s^2] when the robot has a
@@ -43,6 +49,8 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
         For ``max_speed``, ``kappa_max`` and ``max_lat_accel``.
     path : str or Path, optional
         Where to save the figure (PNG); the figure is then closed.
+    title : str, optional
+        What the profiles are of (e.g. ``"sparse: pwb"``), put before the duration.
 
     Returns
     -------
@@ -57,7 +65,8 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
     ax.axhline(robot.max_speed, color="tab:red", ls="--", lw=1, label="max speed")
     ax.set_ylabel("v [m/s]")
     ax.set_ylim(0.0, 1.15 * max(robot.max_speed, float(np.max(trajectory.v))))
-    ax.set_title(f"duration {trajectory.duration:.2f} s")
+    head = f"{title}: " if title else ""
+    ax.set_title(f"{head}duration {trajectory.duration:.2f} s")
     ax.legend(loc="lower right", fontsize=8)
     ax = axes[1]
     kmax = robot.kappa_max

@@ -32,6 +32,10 @@ __all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_
 
 #: Largest world file accepted [bytes]; larger inputs are refused before parsing.
 MAX_FILE_BYTES = 20_000_000
+#: Default longitudinal acceleration limit [m/s^2] of the robot: 0 to 1 m/s in 2 s, a
+#: warehouse robot's gentle start. ``max_accel: null`` (``Robot(max_accel=None)``) removes the
+#: limit, the paper's constant-speed setting.
+DEFAULT_MAX_ACCEL = 0.5
 #: Largest number of obstacles accepted (vertices per obstacle: ``values.MAX_VERTICES``).
 MAX_OBSTACLES = 50_000
 
@@ -65,8 +69,11 @@ class Robot:
         Speed limit [m/s].
     max_steering : float
         Steering-angle limit delta_max [rad].
-    max_accel, max_lat_accel : float or None
-        Longitudinal and lateral acceleration limits [m/s^2], when given.
+    max_accel : float or None
+        Longitudinal acceleration limit [m/s^2]; default :data:`DEFAULT_MAX_ACCEL`, None for
+        none (the paper's constant speed).
+    max_lat_accel : float or None
+        Lateral acceleration limit [m/s^2], when given.
     max_steering_rate : float or None
         Steering-rate limit [rad/s], when given.
     """
@@ -76,7 +83,7 @@ class Robot:
     wheelbase: float = 0.35
     max_speed: float = 1.0
     max_steering: float = math.radians(35.0)
-    max_accel: float | None = None
+    max_accel: float | None = DEFAULT_MAX_ACCEL
     max_lat_accel: float | None = None
     max_steering_rate: float | None = None
 
@@ -103,9 +110,9 @@ class Robot:
             d["footprint"] = self.footprint.tolist()
         else:
             d["radius"] = self.radius
-        for k in ("max_accel", "max_lat_accel"):
-            if getattr(self, k) is not None:
-                d[k] = getattr(self, k)
+        d["max_accel"] = self.max_accel  # None written too: it means "no limit"
+        if self.max_lat_accel is not None:
+            d["max_lat_accel"] = self.max_lat_accel
         if self.max_steering_rate is not None:
             d["max_steering_rate_deg"] = math.degrees(self.max_steering_rate)
         return d
@@ -237,9 +244,11 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
         if s >= 90:
             raise ctx.fail("robot.max_steering_deg", s, "must be in (0, 90)")
         kw["max_steering"] = math.radians(s)
-    for k in ("max_accel", "max_lat_accel"):
-        if k in d and d[k] is not None:
-            kw[k] = _number(ctx, f"robot.{k}", d[k], positive=True)
+    if "max_accel" in d:  # null: no limit (the paper's constant-speed setting)
+        a = d["max_accel"]
+        kw["max_accel"] = None if a is None else _number(ctx, "robot.max_accel", a, positive=True)
+    if d.get("max_lat_accel") is not None:
+        kw["max_lat_accel"] = _number(ctx, "robot.max_lat_accel", d["max_lat_accel"], positive=True)
     if d.get("max_steering_rate_deg") is not None:
         kw["max_steering_rate"] = math.radians(
             _number(ctx, "robot.max_steering_rate_deg", d["max_steering_rate_deg"], positive=True)
