@@ -349,3 +349,38 @@ def test_suite_yaml_aliases_and_huge_ranges_are_refused(tmp_path):
         load_suite(_write(tmp_path, "a: &x [1, 2]\nworlds: *x\n"))
     with pytest.raises(SuiteError, match="worlds\\[0\\].seeds"):
         load_suite(_write(tmp_path, "worlds: [{generator: random, seeds: 0..999999999}]\n"))
+
+
+def test_sweep_figure_is_titled_after_the_suite_and_small_groups_are_points(tmp_path, monkeypatch):
+    import hybridplan.plotting.world as pw
+    from hybridplan.plotting.sweeps import plot_sweep
+
+    rows = [("pwb", 10.0 + i, 0.1 + 0.01 * i, 5 + i) for i in range(6)]
+    rows += [("pwl", 12.0, 0.3, 5), ("pwl", 13.0, 0.2, 6)]  # two rows: drawn as points
+    csv_path = tmp_path / "results.csv"
+    with open(csv_path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(
+            [
+                "status",
+                "method",
+                "margin",
+                "path_length",
+                "max_deviation",
+                "route_cells",
+                "time_smooth",
+            ]
+        )
+        for m, length, dev, cells in rows:
+            w.writerow(["ok", m, 0.2, length, dev, cells, 0.01])
+    figs = []
+    monkeypatch.setattr(pw, "save", lambda fig, path: figs.append(fig))
+    assert plot_sweep(csv_path, tmp_path / "sweep.png", title="my-suite")
+    fig = figs[0]
+    assert fig._suptitle.get_text() == "my-suite: 8 ok rows of 8"
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert {"median", "mean", "each run (groups of < 5)"} <= set(labels)
+    points = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and len(ln.get_xdata()) == 2]
+    assert len(points) == 1 and sorted(points[0].get_ydata()) == [12.0, 13.0]
+    assert "safety margin(s)" in [t.get_text() for t in fig.axes[1].get_legend().get_texts()]

@@ -47,7 +47,7 @@ from ..world.yamlsafe import load_strict
 if TYPE_CHECKING:
     from ..world.model import World
 
-__all__ = ["Case", "SuiteError", "load_suite", "build_world"]
+__all__ = ["Case", "SuiteError", "load_suite", "build_world", "suite_title"]
 
 #: Suite files larger than this [bytes] are refused; suites expanding to more cases too.
 MAX_SUITE_BYTES = 1_000_000
@@ -297,6 +297,17 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
                 }
             )
     return out
+
+
+def suite_title(path: str | Path) -> str:
+    """The suite's ``name`` (for figures and summaries); the file's stem when it has none or
+    the file cannot be read."""
+    try:
+        d = load_strict(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError):
+        d = None
+    name = d.get("name") if isinstance(d, dict) else None
+    return name if isinstance(name, str) and name.strip() else Path(path).stem
 
 
 def load_suite(path: str | Path) -> list[Case]:

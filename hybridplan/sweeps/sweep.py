@@ -38,7 +38,7 @@ from .executors import WARM_MODULES as WARM_MODULES
 from .executors import Progress, run_dask, run_local
 from .suite import MAX_CASES as MAX_CASES
 from .suite import MAX_SUITE_BYTES as MAX_SUITE_BYTES
-from .suite import PARAMS, Case, SuiteError, build_world, load_suite
+from .suite import PARAMS, Case, SuiteError, build_world, load_suite, suite_title
 
 __all__ = ["Case", "SuiteError", "load_suite", "run_case", "run_sweep", "export_csv"]
 
@@ -441,7 +441,7 @@ def run_sweep(
             from ..plotting.sweeps import plot_sweep
 
             figure = out / "sweep.png"
-            plot_sweep(out / "results.csv", figure)
+            plot_sweep(out / "results.csv", figure, title=suite_title(suite_path))
     finally:
         _unlock(lock)
     print(summary_table(rows))
