@@ -124,3 +124,21 @@ def test_result_json_written_twice_is_the_same(world, method, extra, tmp_path, c
     capsys.readouterr()
     assert texts[0] == texts[1]
     assert json.loads(texts[0])["method"] == method
+
+
+def test_warnings_never_reach_the_terminal_unless_asked_for(monkeypatch, capsys):
+    import warnings
+
+    import hybridplan.cli as cli
+
+    def noisy(args):
+        warnings.warn("invalid value encountered in distance", RuntimeWarning, stacklevel=1)
+        return 0
+
+    monkeypatch.setattr(cli, "_cmd_validate", noisy)
+    monkeypatch.delenv("HYBRIDPLAN_DEBUG", raising=False)
+    assert main(["validate", str(SPARSE)]) == 0
+    assert capsys.readouterr().err == ""
+    monkeypatch.setenv("HYBRIDPLAN_DEBUG", "1")
+    assert main(["validate", str(SPARSE)]) == 0
+    assert "warning: RuntimeWarning: invalid value encountered" in capsys.readouterr().err
