@@ -72,7 +72,7 @@ def test_the_message_names_the_range_and_whether_it_is_a_judgement():
 
 
 def test_coordinates_and_world_size_have_ranges():
-    with pytest.raises(WorldError, match=r"'bounds\[2\]': 1e\+06 is outside"):
+    with pytest.raises(WorldError, match=r"'bounds\[2\]': 1000000 is outside"):
         world_from_dict(base(bounds=[0.0, 0.0, 1e6, 6.0]))
     with pytest.raises(WorldError, match=r"'bounds \(height\)': 0.005 is outside"):
         world_from_dict(base(bounds=[0.0, 0.0, 10.0, 0.005], start=[1, 0.002], goal=[9, 0.002]))

@@ -60,7 +60,12 @@ class Range:
         lo = "(" if self.low_open else "["
         hi = ")" if self.high_open else "]"
         unit = f" {self.unit}" if self.unit else ""
-        return f"{lo}{self.low:g}, {self.high:g}{hi}{unit}"
+        return f"{lo}{_fmt(self.low)}, {_fmt(self.high)}{hi}{unit}"
+
+
+def _fmt(x: float) -> str:
+    """A number as the user would write it: ``25``, ``0.01``, ``1e+308``."""
+    return f"{x:.12g}"
 
 
 #: Coordinates [m] of bounds, obstacle vertices, start and goal: at most 100 km from the origin.
@@ -77,7 +82,7 @@ RANGES: dict[str, Range] = {
     "goal[*]": _COORD,
     "start[2]": Range(-MAX_YAW, MAX_YAW, "rad", judgement=False),  # yaw
     "goal[2]": Range(-MAX_YAW, MAX_YAW, "rad", judgement=False),
-    "safety_margin": Range(0.0, 100.0, "m", judgement=False),
+    "safety_margin": Range(0.0, 100.0, "m"),
     # the robot
     "robot.radius": Range(0.0, 50.0, "m"),
     "robot.footprint[*][*]": Range(-50.0, 50.0, "m"),
@@ -139,7 +144,9 @@ def check_range(source: str, key: str, x: float, *, table_key: str | None = None
         return x
     kind = "plausible range" if rng.judgement else "range"
     hint = " (an angle in radians: was it given in degrees?)" if rng.unit == "rad" else ""
-    raise WorldError(f"{source}: key '{key}': {x:g} is outside the {kind} {rng.describe()}{hint}")
+    raise WorldError(
+        f"{source}: key '{key}': {_fmt(x)} is outside the {kind} {rng.describe()}{hint}"
+    )
 
 
 def check_conflicts(
