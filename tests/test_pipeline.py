@@ -42,8 +42,13 @@ def _assert_verified(world, res):
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_solve_default_ompl_route(path):
+    """The default pipeline (OMPL route, curvature bound on): safe by the oracle, and within
+    the robot's curvature bound on every bundled world (sampled by the oracle's own formula)."""
     w = load_world(path)
-    _assert_verified(w, solve(w, route="ompl", seed=3, track=False))
+    res = solve(w, route="ompl", seed=3, track=False)
+    _assert_verified(w, res)
+    assert res.metrics.get("curvature_limited") is not False, res.metrics["curvature_blocked_at"]
+    assert_safe(w, res.curve, kappa_max=w.robot.kappa_max)
 
 
 @pytest.mark.parametrize("planner", ["rrtstar", "bitstar"])
