@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import WorldError
+from ..errors import HybridPlanError, WorldError
 
 __all__ = ["Range", "RANGES", "MAX_YAW", "check_range", "check_conflicts", "ranges_table"]
 
@@ -92,8 +92,10 @@ RANGES: dict[str, Range] = {
     "robot.max_accel": Range(0.0, 100.0, "m/s^2", low_open=True),
     "robot.max_lat_accel": Range(0.0, 100.0, "m/s^2", low_open=True),
     "robot.max_steering_rate_deg": Range(0.0, 3600.0, "deg/s", low_open=True),
+    "robot.max_reverse_speed": Range(0.0, 100.0, "m/s", low_open=True),
     # the smoother
     "smoother.lambda": Range(0.0, 1e4),
+    "smoother.smoothness": Range(0.0, 1e4),
     # options of hybridplan.solve (checked by the options, not by the world)
     "options.time_limit": Range(0.0, 3600.0, "s", low_open=True),
     "options.seed": Range(0, 2**31 - 2, judgement=False),
@@ -114,7 +116,14 @@ def _table_key(key: str) -> str:
     return "[".join(out)
 
 
-def check_range(source: str, key: str, x: float, *, table_key: str | None = None) -> float:
+def check_range(
+    source: str,
+    key: str,
+    x: float,
+    *,
+    table_key: str | None = None,
+    error: type[HybridPlanError] = WorldError,
+) -> float:
     """Refuse ``x`` when it lies outside the plausible range of ``key``.
 
     Parameters
@@ -128,6 +137,9 @@ def check_range(source: str, key: str, x: float, *, table_key: str | None = None
     table_key : str, optional
         Entry of :data:`RANGES` to use (default: ``key`` itself, else ``key`` with its indices
         replaced by ``*``).
+    error : type, optional
+        The exception raised (default :class:`~hybridplan.errors.WorldError`; the options of a
+        solve may raise their own).
 
     Returns
     -------
@@ -137,16 +149,15 @@ def check_range(source: str, key: str, x: float, *, table_key: str | None = None
     Raises
     ------
     WorldError
-        When ``x`` is outside the range; the message names the key, the value and the range.
+        When ``x`` is outside the range (or ``error``); the message names the key, the value
+        and the range.
     """
     rng = RANGES.get(table_key or key) or RANGES.get(_table_key(key))
     if rng is None or rng.contains(x):
         return x
     kind = "plausible range" if rng.judgement else "range"
     hint = " (an angle in radians: was it given in degrees?)" if rng.unit == "rad" else ""
-    raise WorldError(
-        f"{source}: key '{key}': {_fmt(x)} is outside the {kind} {rng.describe()}{hint}"
-    )
+    raise error(f"{source}: key '{key}': {_fmt(x)} is outside the {kind} {rng.describe()}{hint}")
 
 
 def check_conflicts(
