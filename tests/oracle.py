@@ -168,7 +168,10 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
         pts, kap = _samples_polyline(Q, spacing), np.array([np.inf])
         c0, c1 = 0.0, 0.0
         t_start, t_goal = None, None
-    d = _signed_clearance(desc, pts)
+    with np.errstate(all="ignore"):  # GEOS on subnormal coordinates (1e-300) warns, exactly
+        d = _signed_clearance(desc, pts)
+    if not np.all(np.isfinite(d)):
+        problems.append("non-finite clearance")
     heading = {}
     for key, pose, tangent in (("start", start, t_start), ("goal", goal, t_goal)):
         heading[key] = None
