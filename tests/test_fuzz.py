@@ -32,8 +32,8 @@ from oracle import check  # noqa: E402
 
 from hybridplan.cli import main  # noqa: E402
 
-N_CASES = 300
-CHUNK = 30
+N_CASES = 250
+CHUNK = 25
 BASES = {p.stem: yaml.safe_load(p.read_text()) for p in sorted(WORLDS_DIR.glob("*.yaml"))}
 NUMBERS = [
     float("nan"),

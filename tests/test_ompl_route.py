@@ -118,7 +118,10 @@ def test_point_and_disc_robots():
 def test_same_seed_same_route_in_process(world):
     a = plan_route(world, seed=7)
     plan_route(world, seed=8)  # the generator has moved on in between
-    plan_route(world, planner="rrtstar", time_limit=0.05, seed=7)
+    try:  # whether RRT* finds a route in 0.05 s depends on the machine; either way it draws
+        plan_route(world, planner="rrtstar", time_limit=0.05, seed=7)
+    except RoutingError:
+        pass
     b = plan_route(world, seed=7)
     np.testing.assert_array_equal(a.states, b.states)
     c = plan_route(world, seed=9)
