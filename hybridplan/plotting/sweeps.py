@@ -109,7 +109,7 @@ def _box(ax, groups, key: str, label: str) -> None:
     ax.set_xticks(pos, [f"{n}\n(n={len(d)})" for n, d in data])
     ax.set_xlim(0.5, len(data) + 0.5)
     ax.tick_params(axis="x", labelsize=8)
-    ax.legend(handles=handles, fontsize=7, loc="upper right")
+    ax.legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
 
 
 def plot_sweep(results_csv: Path, path: Path, title: str | None = None) -> bool:
@@ -154,7 +154,7 @@ def plot_sweep(results_csv: Path, path: Path, title: str | None = None) -> bool:
         line = axes[1].plot([], [], color="tab:red", lw=0.8, ls="--", label="safety margin(s)")
         old = axes[1].get_legend()
         handles = (old.legend_handles if old is not None else []) + line
-        axes[1].legend(handles=handles, fontsize=7, loc="upper right")
+        axes[1].legend(handles=handles, fontsize=7, loc="best", framealpha=0.8)
     ax = axes[2]
     for m in methods:
         rs = [r for r in rows if r["method"] == m and r.get("route_cells") and r.get("time_smooth")]
