@@ -384,3 +384,21 @@ def test_sweep_figure_is_titled_after_the_suite_and_small_groups_are_points(tmp_
     points = [ln for ln in ax.get_lines() if ln.get_marker() == "o" and len(ln.get_xdata()) == 2]
     assert len(points) == 1 and sorted(points[0].get_ydata()) == [12.0, 13.0]
     assert "safety margin(s)" in [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+
+
+def test_a_second_sweep_on_the_same_folder_is_refused_and_no_lock_file_stays(tmp_path):
+    from hybridplan.sweeps.sweep import _lock, _unlock
+
+    out = tmp_path / "out"
+    out.mkdir()
+    # the lock is taken the way another process would hold it: a descriptor of the folder
+    held = _lock(out)
+    try:
+        suite = _write(tmp_path, SMALL)
+        with pytest.raises(SuiteError, match="another sweep is writing to this folder"):
+            run_sweep(suite, out, workers=1, progress=False)
+    finally:
+        _unlock(held)
+    assert list(out.iterdir()) == []  # refused before writing anything, no lock file
+    again = _lock(out)  # released: can be taken again
+    _unlock(again)

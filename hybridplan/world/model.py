@@ -28,7 +28,15 @@ from .values import point_list as _point_list
 from .values import polygon as _polygon
 from .yamlsafe import load_strict
 
-__all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
+__all__ = [
+    "Robot",
+    "Pose",
+    "World",
+    "load_world",
+    "world_from_dict",
+    "MAX_FILE_BYTES",
+    "DEFAULT_MAX_ACCEL",
+]
 
 #: Largest world file accepted [bytes]; larger inputs are refused before parsing.
 MAX_FILE_BYTES = 20_000_000
