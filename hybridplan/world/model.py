@@ -264,6 +264,20 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
     return Robot(**kw)
 
 
+def _poses(ctx: _Ctx, data: dict) -> dict[str, Pose]:
+    """Start and goal: ``[x, y]`` or ``[x, y, yaw]`` (yaw in [-2 pi, 2 pi], wrapped)."""
+    poses = {}
+    for key in ("start", "goal"):
+        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
+        yaw = None
+        if len(vals) == 3:
+            yaw = math.remainder(vals[2], 2 * math.pi)
+        poses[key] = Pose(vals[0], vals[1], yaw)
+    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
+        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
+    return poses
+
+
 def world_from_dict(data: Any, source: str = "<dict>") -> World:
     """Validate a parsed world description and build a :class:`World`.
 
@@ -326,15 +340,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         for q in polygons_of(p):
             pieces.extend(convex_pieces(q))
 
-    poses = {}
-    for key in ("start", "goal"):
-        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
-        yaw = None
-        if len(vals) == 3:
-            yaw = math.remainder(vals[2], 2 * math.pi)
-        poses[key] = Pose(vals[0], vals[1], yaw)
-    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
-        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
+    poses = _poses(ctx, data)
     world = World(
         bounds=(xmin, ymin, xmax, ymax),
         obstacles=tuple(pieces),
