@@ -27,11 +27,15 @@ import argparse
 import dataclasses
 import statistics
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import hybridplan as hp
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The paper's robot: constant speed 1 m/s, no acceleration limit (the library's default
+#: robot accelerates at most at DEFAULT_MAX_ACCEL).
+PAPER_ROBOT = {"max_speed": 1.0, "max_accel": None, "max_lat_accel": None}
 METHODS = ("pwl", "pwl-nl", "pwb", "pwb-nl")
 HEADER = ("PWL QP", "PWL gradient", "PWB QP", "PWB gradient")
 #: The extra column: the library's default PWB, the paper's QP followed by the sequential
@@ -248,9 +252,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1 (got {args.repeat})")
-    # the paper's objective (no smoothness term), whatever the world files say
+    # the paper's robot (constant speed) and objective (no smoothness term), whatever the
+    # world files say
     worlds = {
-        n: dataclasses.replace(hp.load_world(ROOT / "worlds" / f"{n}.yaml"), objective="paper")
+        n: dataclasses.replace(
+            paper_robot(hp.load_world(ROOT / "worlds" / f"{n}.yaml")), objective="paper"
+        )
         for n in PAPER
     }
     runs = {
@@ -263,6 +270,11 @@ def main(argv: list[str] | None = None) -> int:
     figure(worlds, runs, args.out)
     print(f"wrote {args.out}")
     return 0 if all(rs[m]["result"].ok for rs in runs.values() for m in METHODS) else 1
+
+
+def paper_robot(world: hp.World) -> hp.World:
+    """``world`` with the paper's constant-speed robot (:data:`PAPER_ROBOT`)."""
+    return replace(world, robot=replace(world.robot, **PAPER_ROBOT))
 
 
 if __name__ == "__main__":

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from factory import BUNDLED, ROOT
+from factory import BUNDLED, ROOT, bundled
+from oracle import assert_safe
 
 from hybridplan import load_world, solve
-from hybridplan.evaluation.verify import check_path
+
+#: Worlds whose plain paths turn tighter than the robot can (narrow passage, office, parking).
+TURNING = bundled("narrow_passage", "office", "parking")
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -21,8 +24,7 @@ def test_bounded_curvature_on_bundled_worlds(path):
     )
     k = np.abs(res.curve.curvature(np.clip(s, 0, res.curve.s_max)))
     assert np.nanmax(k) <= w.robot.kappa_max * (1 + 1e-6), res.metrics.get("curvature_blocked_at")
-    chk = check_path(w, res.curve, spacing=0.005)
-    assert chk["clearance_ok"] and chk["c0"] < 1e-7 and chk["c1"] < 1e-6
+    assert_safe(path, res.curve, kappa_max=w.robot.kappa_max)
 
 
 def test_narrow_passage_pwb_driven_closer_than_pwl():
@@ -63,7 +65,9 @@ def _curvature_subproblems(path):
     return w, cone, poly, args, {"heading_min": hmin, "curvature": spec}
 
 
-@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", bundled("narrow_passage", "office", "parking"), ids=lambda p: p.stem
+)
 def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     from hybridplan.smoothing.qp import solve_qp
 
@@ -93,7 +97,9 @@ def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     assert cone.qp.residuals(x_bad)[1] > 1.0
 
 
-@pytest.mark.parametrize("path", BUNDLED[1:4], ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path", bundled("narrow_passage", "office", "parking"), ids=lambda p: p.stem
+)
 def test_screened_curvature_program_is_the_full_optimum(path):
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
     from hybridplan.smoothing.qp import solve_qp

@@ -10,9 +10,9 @@ import sys
 import numpy as np
 import pytest
 from factory import BUNDLED, ROOT
+from oracle import assert_safe
 
 from hybridplan import load_world, smooth, solve
-from hybridplan.evaluation.verify import check_path
 
 
 def _drop_timings(d):
@@ -38,16 +38,18 @@ def _drop_timings(d):
 
 def _assert_verified(world, res):
     assert res.status == "ok", res.message
-    chk = check_path(world, res.curve, spacing=0.005)
-    assert chk["clearance_ok"], chk
-    assert chk["start_error"] < 1e-9 and chk["goal_error"] < 1e-7
-    assert chk["c0"] < 1e-7 and (chk["c1"] is None or chk["c1"] < 1e-6)
+    assert_safe(world, res.curve)
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_solve_default_ompl_route(path):
+    """The default pipeline (OMPL route, curvature bound on): safe by the oracle, and within
+    the robot's curvature bound on every bundled world (sampled by the oracle's own formula)."""
     w = load_world(path)
-    _assert_verified(w, solve(w, route="ompl", seed=3, track=False))
+    res = solve(w, route="ompl", seed=3, track=False)
+    _assert_verified(w, res)
+    assert res.metrics.get("curvature_limited") is not False, res.metrics["curvature_blocked_at"]
+    assert_safe(w, res.curve, kappa_max=w.robot.kappa_max)
 
 
 @pytest.mark.parametrize("planner", ["rrtstar", "bitstar"])

@@ -43,7 +43,13 @@ def joint_times(trajectory: Trajectory) -> np.ndarray:
     return np.interp(joints, s[order], t[order]) if joints.size else np.zeros(0)
 
 
-def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None = None) -> Any:
+def plot_profiles(
+    trajectory: Trajectory,
+    robot: Robot,
+    path: str | Path | None = None,
+    *,
+    title: str | None = None,
+) -> Any:
     """Signed speed [m/s] and curvature [1/m] against time [s], with the robot's limits; the
     curvature panel marks the joints between segments (thin grey lines at :func:`joint_times`).
 
@@ -59,6 +65,8 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
         For ``max_speed``, ``kappa_max`` and ``max_lat_accel``.
     path : str or Path, optional
         Where to save the figure (PNG); the figure is then closed.
+    title : str, optional
+        What the profiles are of (e.g. ``"sparse: pwb"``), put before the duration.
 
     Returns
     -------
@@ -81,8 +89,10 @@ def plot_profiles(trajectory: Trajectory, robot: Robot, path: str | Path | None 
     ax.set_ylabel("v [m/s]")
     ax.set_ylim(lo, 1.15 * max(robot.max_speed, float(np.max(trajectory.v))))
     cusps = tuple(getattr(trajectory, "cusp_times", ()))
+    head = f"{title}: " if title else ""
     ax.set_title(
-        f"duration {trajectory.duration:.2f} s" + (f", {len(cusps)} cusp stop(s)" if cusps else "")
+        f"{head}duration {trajectory.duration:.2f} s"
+        + (f", {len(cusps)} cusp stop(s)" if cusps else "")
     )
     ax.legend(loc="lower right", fontsize=8)
     ax = axes[1]

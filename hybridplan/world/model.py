@@ -19,16 +19,33 @@ from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import WorldError
-from ..geometry import convex_pieces, orient_ccw, polygons_of
+from ..geometry import convex_pieces, polygons_of
+from .ranges import check_conflicts, check_range
+from .values import Ctx as _Ctx
+from .values import as_list, check_keys
+from .values import number as _number
+from .values import point_list as _point_list
+from .values import polygon as _polygon
 from .yamlsafe import load_strict
 
-__all__ = ["Robot", "Pose", "World", "load_world", "world_from_dict", "MAX_FILE_BYTES"]
+__all__ = [
+    "Robot",
+    "Pose",
+    "World",
+    "load_world",
+    "world_from_dict",
+    "MAX_FILE_BYTES",
+    "DEFAULT_MAX_ACCEL",
+]
 
 #: Largest world file accepted [bytes]; larger inputs are refused before parsing.
 MAX_FILE_BYTES = 20_000_000
-#: Largest number of obstacles and of vertices per obstacle accepted.
+#: Default longitudinal acceleration limit [m/s^2] of the robot: 0 to 1 m/s in 2 s, a
+#: warehouse robot's gentle start. ``max_accel: null`` (``Robot(max_accel=None)``) removes the
+#: limit, the paper's constant-speed setting.
+DEFAULT_MAX_ACCEL = 0.5
+#: Largest number of obstacles accepted (vertices per obstacle: ``values.MAX_VERTICES``).
 MAX_OBSTACLES = 50_000
-MAX_VERTICES = 10_000
 
 _TOP_KEYS = {"name", "bounds", "obstacles", "start", "goal", "robot", "safety_margin", "smoother"}
 _ROBOT_KEYS = {
@@ -67,8 +84,11 @@ class Robot:
         Speed limit [m/s].
     max_steering : float
         Steering-angle limit delta_max [rad].
-    max_accel, max_lat_accel : float or None
-        Longitudinal and lateral acceleration limits [m/s^2], when given.
+    max_accel : float or None
+        Longitudinal acceleration limit [m/s^2]; default :data:`DEFAULT_MAX_ACCEL`, None for
+        none (the paper's constant speed).
+    max_lat_accel : float or None
+        Lateral acceleration limit [m/s^2], when given.
     max_steering_rate : float or None
         Steering-rate limit [rad/s], when given.
     reverse : bool
@@ -83,7 +103,7 @@ class Robot:
     wheelbase: float = 0.35
     max_speed: float = 1.0
     max_steering: float = math.radians(35.0)
-    max_accel: float | None = None
+    max_accel: float | None = DEFAULT_MAX_ACCEL
     max_lat_accel: float | None = None
     max_steering_rate: float | None = None
     reverse: bool = True
@@ -119,9 +139,9 @@ class Robot:
             d["footprint"] = self.footprint.tolist()
         else:
             d["radius"] = self.radius
-        for k in ("max_accel", "max_lat_accel"):
-            if getattr(self, k) is not None:
-                d[k] = getattr(self, k)
+        d["max_accel"] = self.max_accel  # None written too: it means "no limit"
+        if self.max_lat_accel is not None:
+            d["max_lat_accel"] = self.max_lat_accel
         if self.max_steering_rate is not None:
             d["max_steering_rate_deg"] = math.degrees(self.max_steering_rate)
         if not self.reverse:  # written only when not the default (keeps old files identical)
@@ -246,79 +266,11 @@ class World:
 # --------------------------------------------------------------------------- validation
 
 
-class _Ctx:
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key: str, value: Any, problem: str) -> WorldError:
-        v = repr(value)
-        if len(v) > 80:
-            v = v[:77] + "..."
-        return WorldError(f"{self.source}: key '{key}': {problem} (got {v})")
-
-
-def _number(ctx: _Ctx, key: str, value: Any, *, positive=False, nonneg=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ctx.fail(key, value, "expected a number")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise WorldError(
-            f"{ctx.source}: key '{key}': number too large (not a finite float)"
-        ) from None
-    if not math.isfinite(x):
-        raise ctx.fail(key, value, "must be finite (NaN and infinity are not allowed)")
-    if positive and x <= 0:
-        raise ctx.fail(key, value, "must be > 0")
-    if nonneg and x < 0:
-        raise ctx.fail(key, value, "must be >= 0")
-    return x
-
-
-def _point_list(ctx: _Ctx, key: str, value: Any, lengths=(2,)) -> list[list[float]]:
-    if not isinstance(value, (list, tuple)):
-        raise ctx.fail(key, value, "expected a list")
-    if len(value) not in lengths:
-        want = " or ".join(str(n) for n in lengths)
-        raise ctx.fail(key, value, f"expected a list of {want} numbers")
-    return [_number(ctx, f"{key}[{i}]", v) for i, v in enumerate(value)]
-
-
-def _polygon(ctx: _Ctx, key: str, value: Any) -> np.ndarray:
-    if not isinstance(value, (list, tuple)):
-        raise ctx.fail(key, value, "expected a list of [x, y] vertices")
-    if len(value) > MAX_VERTICES:
-        raise ctx.fail(key, f"<{len(value)} vertices>", f"at most {MAX_VERTICES} vertices allowed")
-    pts = np.array([_point_list(ctx, f"{key}[{i}]", p) for i, p in enumerate(value)]).reshape(-1, 2)
-    # Drop a repeated closing vertex and consecutive duplicates.
-    keep = [i for i in range(len(pts)) if not np.allclose(pts[i], pts[i - 1], atol=1e-12)]
-    pts = pts[keep] if len(pts) > 1 else pts
-    if len(np.unique(np.round(pts, 12), axis=0)) < 3:
-        raise ctx.fail(key, value, "a polygon needs at least 3 distinct vertices")
-    poly = Polygon(pts)
-    if not poly.is_valid:
-        if shapely.make_valid(poly).area < 1e-12:
-            raise ctx.fail(key, value, "polygon has zero area")
-        reason = shapely.is_valid_reason(poly)
-        raise ctx.fail(key, value, f"polygon is not simple ({reason})")
-    if abs(poly.area) < 1e-12:
-        raise ctx.fail(key, value, "polygon has zero area")
-    return orient_ccw(pts)
-
-
-def _check_keys(ctx: _Ctx, where: str, d: dict, allowed: set[str]) -> None:
-    for k in d:
-        if k not in allowed:
-            name = f"{where}.{k}" if where else str(k)
-            raise ctx.fail(name, d[k], f"unknown key; valid keys: {', '.join(sorted(allowed))}")
-
-
 def _robot(ctx: _Ctx, d: Any) -> Robot:
     if d is None:
         return Robot()
     if not isinstance(d, dict):
         raise ctx.fail("robot", d, "expected a mapping")
-    _check_keys(ctx, "robot", d, _ROBOT_KEYS)
     kw: dict[str, Any] = {}
     if "radius" in d and "footprint" in d:
         raise ctx.fail("robot", d, "give either 'radius' or 'footprint', not both")
@@ -340,9 +292,11 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
         if s >= 90:
             raise ctx.fail("robot.max_steering_deg", s, "must be in (0, 90)")
         kw["max_steering"] = math.radians(s)
-    for k in ("max_accel", "max_lat_accel"):
-        if k in d and d[k] is not None:
-            kw[k] = _number(ctx, f"robot.{k}", d[k], positive=True)
+    if "max_accel" in d:  # null: no limit (the paper's constant-speed setting)
+        a = d["max_accel"]
+        kw["max_accel"] = None if a is None else _number(ctx, "robot.max_accel", a, positive=True)
+    if d.get("max_lat_accel") is not None:
+        kw["max_lat_accel"] = _number(ctx, "robot.max_lat_accel", d["max_lat_accel"], positive=True)
     if d.get("max_steering_rate_deg") is not None:
         kw["max_steering_rate"] = math.radians(
             _number(ctx, "robot.max_steering_rate_deg", d["max_steering_rate_deg"], positive=True)
@@ -356,6 +310,20 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
             ctx, "robot.max_reverse_speed", d["max_reverse_speed"], positive=True
         )
     return Robot(**kw)
+
+
+def _poses(ctx: _Ctx, data: dict) -> dict[str, Pose]:
+    """Start and goal: ``[x, y]`` or ``[x, y, yaw]`` (yaw in [-2 pi, 2 pi], wrapped)."""
+    poses = {}
+    for key in ("start", "goal"):
+        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
+        yaw = None
+        if len(vals) == 3:
+            yaw = math.remainder(vals[2], 2 * math.pi)
+        poses[key] = Pose(vals[0], vals[1], yaw)
+    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
+        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
+    return poses
 
 
 def world_from_dict(data: Any, source: str = "<dict>") -> World:
@@ -380,7 +348,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         raise WorldError(
             f"{source}: expected a mapping of keys at top level, got {type(data).__name__}"
         )
-    _check_keys(ctx, "", data, _TOP_KEYS)
+    check_keys(ctx, data, _TOP_KEYS, {"robot": _ROBOT_KEYS, "smoother": _SMOOTHER_KEYS})
     for req in ("bounds", "start", "goal"):
         if req not in data:
             raise WorldError(
@@ -393,12 +361,13 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     xmin, ymin, xmax, ymax = bounds
     if not (xmin < xmax and ymin < ymax):
         raise ctx.fail("bounds", data["bounds"], "need xmin < xmax and ymin < ymax")
+    check_range(source, "bounds (width)", xmax - xmin, table_key="world_size")
+    check_range(source, "bounds (height)", ymax - ymin, table_key="world_size")
     margin = _number(ctx, "safety_margin", data.get("safety_margin", 0.2), nonneg=True)
     sm = data.get("smoother")
     sm = {} if sm is None else sm
     if not isinstance(sm, dict):
         raise ctx.fail("smoother", sm, "expected a mapping")
-    _check_keys(ctx, "smoother", sm, _SMOOTHER_KEYS)
     lam = _number(ctx, "smoother.lambda", sm.get("lambda", 10.0), nonneg=True)
     objective = sm.get("objective", "smooth")
     if objective not in OBJECTIVES:
@@ -407,11 +376,13 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         ctx, "smoother.smoothness", sm.get("smoothness", DEFAULT_SMOOTHNESS), nonneg=True
     )
     robot = _robot(ctx, data.get("robot"))
+    turning_radius = robot.wheelbase / math.tan(robot.max_steering)
+    check_conflicts(source, tuple(bounds), margin + robot.circumradius, turning_radius)
 
     raw = data.get("obstacles")
-    raw = [] if raw is None else raw
-    if not isinstance(raw, list):
-        raise ctx.fail("obstacles", raw, "expected a list of polygons")
+    raw = [] if raw is None else as_list(raw)
+    if raw is None:
+        raise ctx.fail("obstacles", data["obstacles"], "expected a list of polygons")
     if len(raw) > MAX_OBSTACLES:
         raise ctx.fail("obstacles", f"<{len(raw)} polygons>", f"at most {MAX_OBSTACLES} allowed")
     polys = [Polygon(_polygon(ctx, f"obstacles[{i}]", p)) for i, p in enumerate(raw)]
@@ -423,15 +394,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         for q in polygons_of(p):
             pieces.extend(convex_pieces(q))
 
-    poses = {}
-    for key in ("start", "goal"):
-        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
-        yaw = None
-        if len(vals) == 3:
-            yaw = math.remainder(vals[2], 2 * math.pi)
-        poses[key] = Pose(vals[0], vals[1], yaw)
-    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
-        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
+    poses = _poses(ctx, data)
     world = World(
         bounds=(xmin, ymin, xmax, ymax),
         obstacles=tuple(pieces),
