@@ -15,23 +15,38 @@ from hybridplan.cli import main
 from hybridplan.errors import RoutingError
 
 SPARSE = WORLDS_DIR / "sparse.yaml"
-TIMING_KEYS = {"timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time"}
+TIMING_KEYS = {"timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time", "seconds"}
 
 
 def _no_route(*args, **kwargs):
     raise RoutingError("OMPL rrtconnect found no route within 1 s")
 
 
-def test_a_planner_that_finds_nothing_gives_no_route_from_solve(monkeypatch):
+def _no_routes(monkeypatch) -> None:
+    """OMPL and the graph route both find nothing (the pipeline falls back from one to the
+    other, so only both failing is ``no_route``)."""
+    import hybridplan.routing.graph as graph
+
     monkeypatch.setattr(ompl_route, "plan_route", _no_route)
+    monkeypatch.setattr(graph, "graph_route", _no_route)
+
+
+def test_a_planner_that_finds_nothing_gives_no_route_from_solve(monkeypatch):
+    _no_routes(monkeypatch)
     res = solve(load_world(SPARSE), route="ompl", track=False)
     assert res.status == "no_route" and res.curve is None
-    assert "found no route" in res.message
+    assert "found no route" in res.message and "graph route" in res.message
     assert res.to_dict()["status"] == "no_route"
 
 
-def test_no_route_exits_4_and_says_so_on_stderr(monkeypatch, capsys, tmp_path):
+def test_ompl_finding_nothing_falls_back_to_the_graph_route(monkeypatch):
     monkeypatch.setattr(ompl_route, "plan_route", _no_route)
+    res = solve(load_world(SPARSE), route="ompl", track=False)
+    assert res.ok and "OMPL found no route" in res.warnings[0]
+
+
+def test_no_route_exits_4_and_says_so_on_stderr(monkeypatch, capsys, tmp_path):
+    _no_routes(monkeypatch)
     code = main(["solve", str(SPARSE), "--no-plot", "--no-track", "--out", str(tmp_path)])
     assert code == 4
     err = capsys.readouterr().err

@@ -56,9 +56,12 @@ def test_regions_are_safe_convex_and_chained(path):
 def test_curvature_limit_holds_where_reported():
     """Where the restriction reports success, dense sampling confirms kappa <= kappa_max."""
     path = ROOT / "worlds" / "sparse.yaml"
-    w = load_world(path)
+    import dataclasses
+
+    # the paper's objective: sparse's plain path then peaks at 4.7 1/m (limit 2.0), so the
+    # restriction must act (with the smoothness term the plain path is already within it)
+    w = dataclasses.replace(load_world(path), objective="paper")
     res = solve(w, route="graph", track=False, curvature_limit=True)
     assert res.status == "ok", res.message
-    # sparse's plain path peaks at 4.7 1/m (limit 2.0): the restriction must have acted
     assert res.metrics.get("curvature_limited") is True, res.metrics.get("curvature_blocked_at")
     assert_safe(path, res.curve, kappa_max=w.robot.kappa_max, spacing=0.001)

@@ -366,7 +366,12 @@ def _route(ledger: _Ledger, world: World, prep: Prepared) -> RouteStage | Result
         ledger.add("route", route.seconds)
         why = route.message
         ledger.attempts.append(Attempt("route", "ompl", "no_route", why, route.seconds))
-        route = graph_cells(world, prep)
+        t = time.perf_counter()
+        try:
+            route = graph_cells(world, prep)
+        except RoutingError as e:
+            msg = f"{why}; the graph route over the cells found none either: {e}"
+            return ledger.stopped(Stop("no_route", msg, "route", time.perf_counter() - t))
         ledger.warnings.append(
             f"graph: OMPL found no route ({why}); the graph route over the cells (which "
             "connect start and goal) is used instead"
