@@ -1,16 +1,19 @@
-"""The benchmark script still runs (a small slice of it) and measures what it says: the
-pipeline's QP through the screened solve, and a scaling row through the banded method."""
+"""The benchmarks still run (a small slice of them) and measure what they say: the pipeline's
+QP through the screened solve, a scaling row through the banded method, the start-up of the
+CLI; and the dispatcher runs any section module dropped into ``scripts/bench/``."""
 
 from __future__ import annotations
 
 import csv
 import math
+import shutil
 import subprocess
 import sys
+import textwrap
 
 from factory import ROOT
 
-BENCH = ROOT / "scripts" / "bench.py"
+BENCH = ROOT / "scripts" / "bench"
 
 
 def _rows(path):
@@ -18,15 +21,20 @@ def _rows(path):
         return list(csv.DictReader(f))
 
 
-def test_bench_pwbqp_section(tmp_path):
-    out = tmp_path / "b"
+def _bench(*argv, bench=BENCH, timeout=300):
     p = subprocess.run(
-        [sys.executable, str(BENCH), "--only", "pwbqp", "--qp-repeats", "2", "--out", str(out)],
+        [sys.executable, str(bench), *map(str, argv)],
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=timeout,
     )
     assert p.returncode == 0, p.stderr
+    return p
+
+
+def test_bench_pwbqp_section(tmp_path):
+    out = tmp_path / "b"
+    p = _bench("--only", "pwbqp", "--qp-repeats", "2", "--out", out)
     assert "failed" not in p.stdout, p.stdout
     rows = _rows(out / "pwb_qp.csv")
     assert len(rows) == len(list((ROOT / "worlds").glob("*.yaml")))
@@ -37,18 +45,76 @@ def test_bench_pwbqp_section(tmp_path):
         # every direct solver reached the screened optimum
         for s in ("proxsuite-dense", "proxsuite-sparse", "osqp", "clarabel"):
             assert float(r[f"{s}_df"]) < 1e-6, (r["world"], s, r[f"{s}_df"])
+    assert (out / "machine.json").is_file()
 
 
 def test_bench_scaling_section(tmp_path):
     out = tmp_path / "s"
-    cmd = [sys.executable, str(BENCH), "--only", "scaling", "--sizes", "10", "100"]
-    cmd += ["--scale-worlds", "corridor", "--scale-solvers", "banded", "lib-auto"]
-    cmd += ["--solve-timeout", "120", "--out", str(out)]
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr
+    argv = ["--only", "scaling", "--sizes", "10", "100", "--scale-worlds", "corridor"]
+    argv += ["--scale-solvers", "banded", "lib-auto", "--solve-timeout", "120", "--out", out]
+    _bench(*argv, timeout=600)
     rows = [r for r in _rows(out / "scaling.csv") if r.get("target") in ("10", "100")]
     assert len(rows) == 2
     big = next(r for r in rows if r["target"] == "100")
     assert int(big["n"]) >= 400  # the library's banded range
+    assert big["lp"] == "feasible"  # the LP of the worker process
     assert big["banded_st"] == "solved" and big["lib-auto_st"] == "solved/banded"
     assert math.isfinite(float(big["build+best_s"]))
+    assert int(big["route_cells"]) > int(rows[0]["route_cells"])
+
+
+def test_bench_startup_section(tmp_path):
+    out = tmp_path / "e"
+    _bench("--only", "startup", "--startup-repeats", "1", "--out", out)
+    rows = _rows(out / "startup.csv")
+    timed = {r["command"]: r for r in rows if r["rc"]}
+    assert set(timed) == {
+        "python -c pass",
+        "python -c 'import hybridplan'",
+        "hybridplan --help",
+        "hybridplan validate worlds/sparse.yaml",
+    }
+    assert all(r["rc"] == "0" and float(r["median_ms"]) > 0 for r in timed.values())
+    imports = [r["command"].split()[1] for r in rows if not r["rc"]]
+    assert imports and any(name.startswith("hybridplan") for name in imports)
+    # the heavy solvers and planners are not among what validate imports most
+    heavy = ("ompl", "fcl", "proxsuite", "clarabel", "toppra")
+    assert not [n for n in imports if n.split(".")[0] in heavy], imports
+
+
+PLUGIN = '''
+"""A toy section: one row per --toy-rows, the square of its index."""
+
+CSV = "toy_rows.csv"
+
+
+def add_arguments(parser):
+    parser.add_argument("--toy-rows", type=int, default=1)
+    parser.add_argument("--eps", type=float, default=1.0)  # taken: skipped, reported
+
+
+def run(args):
+    return [{"i": i, "square": i * i, "eps": args.eps} for i in range(args.toy_rows)]
+'''
+
+
+def test_bench_discovers_section_modules(tmp_path):
+    bench = tmp_path / "bench"
+    shutil.copytree(BENCH, bench, ignore=shutil.ignore_patterns("__pycache__"))
+    (bench / "toy.py").write_text(textwrap.dedent(PLUGIN))
+    (bench / "broken.py").write_text("raise RuntimeError('half-written section')\n")
+    (bench / "helper.py").write_text("VALUE = 1  # no run(): not a section\n")
+    out = tmp_path / "out"
+    p = _bench("--help", bench=bench)
+    assert "--toy-rows" in p.stdout and "toy" in p.stdout and "helper" not in p.stdout
+    p = _bench("--only", "toy,nosuch", "--toy-rows", "3", "--eps", "0.5", "--out", out, bench=bench)
+    assert "import of section module broken.py failed" in p.stdout
+    unknown = [ln for ln in p.stdout.splitlines() if ln.startswith("unknown section 'nosuch'")]
+    assert unknown and unknown[0].endswith(", toy")  # built-in sections first, then toy
+    assert "option skipped" in p.stderr and "--eps" in p.stderr
+    rows = _rows(out / "toy_rows.csv")
+    assert [(int(r["i"]), int(r["square"]), float(r["eps"])) for r in rows] == [
+        (0, 0, 0.5),
+        (1, 1, 0.5),
+        (2, 4, 0.5),
+    ]

@@ -46,9 +46,9 @@ __all__ = [
 DENSE_MAX_VARIABLES = 0
 
 #: Above this many variables "auto" solves with Clarabel first. Measured on the cell-corridor
-#: PWB QPs (scripts/bench.py): at 410 variables ProxSuite sparse took 531 ms against Clarabel's
-#: 6.4 ms, at 4130 variables 7.1 s against 71 ms, and at 41 000 ProxSuite did not finish in
-#: 120 s (Clarabel 0.84 s); on large feasible problems ProxSuite also answered
+#: PWB QPs (scripts/bench/scaling.py): at 410 variables ProxSuite sparse took 531 ms against
+#: Clarabel's 6.4 ms, at 4130 variables 7.1 s against 71 ms, and at 41 000 ProxSuite did not
+#: finish in 120 s (Clarabel 0.84 s); on large feasible problems ProxSuite also answered
 #: PRIMAL_INFEASIBLE. Below it (the region corridors: 38 to 72 variables) the screened
 #: ProxSuite solve takes 0.4 to 0.9 ms.
 PROXSUITE_MAX_VARIABLES = 200
