@@ -157,6 +157,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
     p.add_argument("--verbose", action="store_true", help="show OMPL's log")
+    p.add_argument(
+        "--export",
+        metavar="FILE",
+        action="append",
+        default=[],
+        help="also write the timed trajectory: .csv (t, x, y, yaw, v, kappa, direction) or "
+        ".yaml / .json (a nav_msgs/Path message); repeatable",
+    )
 
     p = sub.add_parser(
         "sweep",
@@ -242,6 +250,10 @@ def _cmd_solve(args) -> int:
     if args.lookahead_distance is not None and not (0 < args.lookahead_distance < float("inf")):
         _err(f"--lookahead-distance must be a finite number > 0 (got {args.lookahead_distance})")
         return EXIT_INPUT
+    bad = _bad_exports(args.export)
+    if bad:
+        _err(bad)
+        return EXIT_INPUT
     res = solve(
         w,
         method=args.method,
@@ -265,6 +277,8 @@ def _cmd_solve(args) -> int:
     except OSError as e:
         _err(f"cannot write {out / 'result.json'}: {e.strerror or e}")
         return EXIT_INPUT
+    if not _write_exports(res, args.export):
+        return EXIT_INPUT
     plot_path = None
     if not args.no_plot:
         from .plotting.world import plot_result
@@ -285,6 +299,38 @@ def _cmd_solve(args) -> int:
     return {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}.get(
         res.status, EXIT_INTERNAL
     )
+
+
+def _bad_exports(files: list[str]) -> str:
+    """A message for the first ``--export`` file of an unknown format ('' if all are fine)."""
+    from .interop.exports import EXPORT_FORMATS
+
+    for f in files:
+        if Path(f).suffix.lower() not in EXPORT_FORMATS:
+            return f"--export {f}: unknown format; valid suffixes: {', '.join(EXPORT_FORMATS)}"
+    return ""
+
+
+def _write_exports(res, files: list[str]) -> bool:
+    """Write the ``--export`` files of a solve (after result.json); False when one cannot be
+    written. A result without trajectory (not ok, or --no-track) exports nothing."""
+    if not files or res.trajectory is None:
+        if files:
+            print(
+                f"no trajectory to export ({res.status}); skipped: {', '.join(files)}",
+                file=sys.stderr,
+            )
+        return True
+    from .interop.exports import write_export
+
+    for f in files:
+        try:
+            write_export(res, f)
+        except OSError as e:
+            _err(f"cannot write {f}: {e.strerror or e}")
+            return False
+        print(f"wrote {f}", file=sys.stderr)
+    return True
 
 
 def _cmd_sweep(args) -> int:

@@ -86,6 +86,14 @@ class Result:
         """True when a verified path was found."""
         return self.status == "ok"
 
+    def to_ompl(self, space_information, spacing: float = 0.05):
+        """The curve as an ``ompl.geometric.PathGeometric`` in the caller's SE(2)-like or 2-D
+        real-vector space, states about ``spacing`` [m] apart
+        (:func:`hybridplan.interop.to_ompl`)."""
+        from .interop.ompl_path import to_ompl
+
+        return to_ompl(self, space_information, spacing=spacing)
+
     def to_dict(self) -> dict:
         """The content of ``result.json`` (schema in the README)."""
         d: dict[str, Any] = {

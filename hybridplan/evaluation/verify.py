@@ -1,7 +1,8 @@
 """Independent checks of a returned path, using shapely (not the code that built the path).
 
 Clearance is measured by sampling the curve densely and taking exact point-to-polygon
-distances; C0/C1 residuals and end points are checked from the control points.
+distances (in a map world, exact distances to the blocked pixel squares of the grid itself);
+C0/C1 residuals and end points are checked from the control points.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import numpy as np
 
 from ..world.model import World
 
-__all__ = ["check_path", "sample_density"]
+__all__ = ["check_path", "sample_density", "grid_clearance"]
 
 
 def sample_density(curve, spacing: float = 0.01) -> int:
@@ -36,20 +37,35 @@ def _end_tangent(curve, at_start: bool) -> np.ndarray:
     return pts[1] - pts[0] if at_start else pts[-1] - pts[-2]
 
 
+def grid_clearance(world: World, points: np.ndarray) -> float:
+    """Smallest distance [m] from ``points`` ``(N, 2)`` to a blocked pixel square of the
+    world's grid or to its bounds, from the grid itself (not from the obstacle polygons made
+    from it); negative when a point is on a blocked pixel or outside the bounds."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    xmin, ymin, xmax, ymax = world.bounds
+    d_bounds = np.min([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]], axis=0)
+    d_grid, _ = world.grid.min_distance(p)
+    return float(min(d_grid, d_bounds.min()))
+
+
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
 
     Returns
     -------
     dict
-        ``min_clearance`` [m] (sampled, shapely), ``clearance_ok`` (>= the world's effective
-        margin minus 1e-6), ``c0``/``c1`` residuals [m], ``start_error``/``goal_error`` [m],
+        ``min_clearance`` [m] (sampled; shapely, or the grid in a map world),
+        ``clearance_ok`` (>= the world's effective margin minus 1e-6), ``c0``/``c1``
+        residuals [m], ``start_error``/``goal_error`` [m],
         ``start_heading_error``/``goal_heading_error`` [rad] (None without a yaw).
     """
     pts = curve.sample(sample_density(curve, spacing))
-    d = world.distance_to_obstacles(pts)
-    out: dict = {"min_clearance": float(d.min()), "required_clearance": world.clearance}
-    out["clearance_ok"] = bool(d.min() >= world.clearance - 1e-6)
+    if getattr(world, "grid", None) is not None:
+        dmin = grid_clearance(world, pts)
+    else:
+        dmin = float(world.distance_to_obstacles(pts).min())
+    out: dict = {"min_clearance": dmin, "required_clearance": world.clearance}
+    out["clearance_ok"] = bool(dmin >= world.clearance - 1e-6)
     if hasattr(curve, "continuity_residuals"):
         out["c0"], out["c1"] = curve.continuity_residuals()
     else:

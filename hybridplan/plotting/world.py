@@ -14,6 +14,7 @@ __all__ = [
     "save",
     "fill_polygon",
     "plot_margin_zone",
+    "plot_grid",
 ]
 
 
@@ -83,8 +84,9 @@ def plot_world(ax, world) -> None:
     """Draw bounds, obstacles, start and goal on ``ax``."""
     xmin, ymin, xmax, ymax = world.bounds
     ax.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin], "k-", lw=1.5)
+    alpha = 0.45 if getattr(world, "grid", None) is not None else 1.0  # the map shows through
     for o in world.obstacles:
-        ax.fill(o[:, 0], o[:, 1], color="0.35", zorder=3, lw=0)
+        ax.fill(o[:, 0], o[:, 1], color="0.35", zorder=3, lw=0, alpha=alpha)
     for pose, c, lab in ((world.start, "tab:green", "start"), (world.goal, "tab:red", "goal")):
         ax.plot(pose.x, pose.y, "o", color=c, ms=8, zorder=6, label=lab)
         if pose.yaw is not None:
@@ -97,6 +99,29 @@ def plot_world(ax, world) -> None:
                 width=0.03,
                 zorder=6,
             )
+
+
+def plot_grid(ax, world) -> None:
+    """Draw a map world's occupancy grid under everything else: blocked pixels dark, unknown
+    pixels light grey (nothing for a polygon world)."""
+    grid = getattr(world, "grid", None)
+    if grid is None:
+        return
+    img = np.ones(grid.blocked.shape)
+    if grid.unknown is not None:
+        img[grid.unknown] = 0.75
+    img[grid.blocked & ~(grid.unknown if grid.unknown is not None else False)] = 0.1
+    xmin, ymin, xmax, ymax = grid.extent
+    ax.imshow(
+        img,
+        cmap="gray",
+        vmin=0,
+        vmax=1,
+        extent=(xmin, xmax, ymin, ymax),
+        origin="upper",
+        interpolation="nearest",
+        zorder=0,
+    )
 
 
 def _cells(ax, cells, **kw) -> None:
@@ -113,6 +138,7 @@ def plot_decomposition(world, dec, path: Path) -> None:
         f"{world.name}: {len(dec.cells)} {dec.kind} cells"
         + (f" of the free space eroded by {dec.clearance:.2f} m" if dec.clearance else ""),
     )
+    plot_grid(ax, world)
     plot_world(ax, world)
     _cells(ax, dec.cells, color="tab:blue", lw=0.6)
     r = world.clearance if not dec.clearance else 0.0

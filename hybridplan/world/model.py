@@ -31,6 +31,7 @@ MAX_OBSTACLES = 50_000
 MAX_VERTICES = 10_000
 
 _TOP_KEYS = {"name", "bounds", "obstacles", "start", "goal", "robot", "safety_margin", "smoother"}
+_TOP_KEYS |= {"map", "unknown"}  # a map world (hybridplan.world.mapworld)
 _ROBOT_KEYS = {
     "radius",
     "footprint",
@@ -144,6 +145,8 @@ class World:
     name : str
     source : str
         File the world came from ("<dict>" when built in memory).
+    grid : OccupancyGrid or None
+        The map of a map world (its blocked pixels lie inside ``obstacles``), else None.
     """
 
     bounds: tuple[float, float, float, float]
@@ -155,6 +158,7 @@ class World:
     lam: float = 10.0
     name: str = "world"
     source: str = "<dict>"
+    grid: Any = None
 
     @property
     def clearance(self) -> float:
@@ -333,6 +337,11 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
             f"{source}: expected a mapping of keys at top level, got {type(data).__name__}"
         )
     _check_keys(ctx, "", data, _TOP_KEYS)
+    grid = None
+    if "map" in data or "unknown" in data:
+        from .mapworld import map_bounds_and_obstacles
+
+        grid, data = map_bounds_and_obstacles(data, source)
     for req in ("bounds", "start", "goal"):
         if req not in data:
             raise WorldError(
@@ -355,7 +364,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     robot = _robot(ctx, data.get("robot"))
 
     raw = data.get("obstacles")
-    raw = [] if raw is None else raw
+    raw = [] if raw is None or grid is not None else raw
     if not isinstance(raw, list):
         raise ctx.fail("obstacles", raw, "expected a list of polygons")
     if len(raw) > MAX_OBSTACLES:
@@ -363,7 +372,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     polys = [Polygon(_polygon(ctx, f"obstacles[{i}]", p)) for i, p in enumerate(raw)]
     bound_box = box(*bounds)
     region = unary_union(polys).intersection(bound_box) if polys else Polygon()
-    pieces: list[np.ndarray] = []
+    pieces: list[np.ndarray] = [] if grid is None else list(data["obstacles"])
     for p in polygons_of(region):
         p = shapely.set_precision(p, 1e-9) if not p.is_valid else p
         for q in polygons_of(p):
@@ -388,14 +397,19 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         lam=lam,
         name=name,
         source=source,
+        grid=grid,
     )
+    if grid is not None:
+        from .mapworld import check_poses
+
+        check_poses(world, data, source)
     r = world.clearance
     for key in ("start", "goal"):
         pose = poses[key]
         pt = Point(pose.x, pose.y)
         if not bound_box.covers(pt):
             raise ctx.fail(key, data[key], f"lies outside the bounds {bounds}")
-        if polys and world.obstacle_region.covers(pt):
+        if pieces and world.obstacle_region.covers(pt):
             raise ctx.fail(key, data[key], "lies inside an obstacle")
         d = float(world.distance_to_obstacles(pose.xy[None])[0])
         if d < r - 1e-9:
