@@ -162,6 +162,15 @@ def simplify_outward(
         rm = ok & lt_prev & lt_next
         if not rm.any():
             break
+        # never below a triangle: in a ring that would, only its first removal is done
+        k = np.nonzero(rm)[0]
+        cnt = np.bincount(ring[k], minlength=int(ring.max()) + 1)[ring[k]]
+        too_many = size[k] - cnt < 3
+        if too_many.any():
+            _, firsts = np.unique(ring[k], return_index=True)
+            later = np.ones(len(k), dtype=bool)
+            later[firsts] = False
+            rm[k[too_many & later]] = False
         o, ring = o[~rm], ring[~rm]
     return xy0[o], ring
 
