@@ -5,7 +5,7 @@ map: maps/warehouse.yaml
 start: [1.2, 11.4, 0.0]
 goal: [26.5, 2.5, 0.0]
 robot:
-  radius: 0.25
+  radius: 0.2
   wheelbase: 0.35
   max_steering_deg: 35
-safety_margin: 0.1
+safety_margin: 0.2
