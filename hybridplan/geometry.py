@@ -23,6 +23,7 @@ __all__ = [
     "merge_convex",
     "triangulate",
     "inflate_convex",
+    "inflate_convex_many",
     "halfspaces_many",
 ]
 
@@ -240,3 +241,21 @@ def inflate_convex(vertices: np.ndarray, r: float, sides: int = 12) -> np.ndarra
     pts = (np.asarray(vertices)[:, None, :] + disc[None, :, :]).reshape(-1, 2)
     hull = shapely.MultiPoint(pts).convex_hull
     return orient_ccw(np.asarray(hull.exterior.coords)[:-1])
+
+
+def inflate_convex_many(polys: list[np.ndarray], r: float, sides: int = 12) -> list[np.ndarray]:
+    """:func:`inflate_convex` of many polygons at once (one vectorised convex-hull call; the
+    same vertices in the same order)."""
+    if not polys or r <= 0:
+        return [inflate_convex(v, r, sides) for v in polys]
+    ang = (np.arange(sides) + 0.5) * (2 * np.pi / sides)
+    R = r / np.cos(np.pi / sides)
+    disc = R * np.column_stack([np.cos(ang), np.sin(ang)])
+    sizes = np.array([len(v) for v in polys])
+    pts = (np.concatenate(polys)[:, None, :] + disc[None, :, :]).reshape(-1, 2)
+    owner = np.repeat(np.arange(len(polys)), sizes * sides)
+    hulls = shapely.convex_hull(shapely.multipoints(pts, indices=owner))
+    xy, idx = shapely.get_coordinates(hulls, return_index=True)
+    last = np.r_[idx[1:] != idx[:-1], True]  # drop each ring's closing vertex
+    xy, idx = xy[~last], idx[~last]
+    return [orient_ccw(v) for v in np.split(xy, np.cumsum(np.bincount(idx))[:-1])]

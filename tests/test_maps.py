@@ -257,6 +257,8 @@ def test_grid_distance_against_brute_force(seed):
     ref = brute_distance(free_pts, B, grid.origin, 0.1)
     assert d == pytest.approx(ref.min(), abs=1e-12)
     assert ref[k] == pytest.approx(ref.min(), abs=1e-12)
+    for near in (0.05, 0.2, 1.0):  # the windowed search, exact or handing over
+        assert grid.min_distance(free_pts, near=near)[0] == pytest.approx(ref.min(), abs=1e-12)
     for p, r in zip(free_pts[:40], ref[:40], strict=True):
         assert grid.min_distance(p[None])[0] == pytest.approx(r, abs=1e-12)
         near = grid.near_blocked(p, 0.3)

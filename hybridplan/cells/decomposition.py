@@ -17,7 +17,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflate_convex, merge_convex, triangulate
+from ..geometry import halfspaces_many, inflate_convex_many, merge_convex, triangulate
 from ..world.model import World
 
 __all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
@@ -197,7 +197,7 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
     if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
         return Polygon()
     inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
-    grown = unary_union([Polygon(inflate_convex(o, r, sides)) for o in world.obstacles])
+    grown = unary_union([Polygon(v) for v in inflate_convex_many(list(world.obstacles), r, sides)])
     region = inner.difference(grown) if world.obstacles else inner
     patches = []
     for pose in (world.start, world.goal):

@@ -44,7 +44,7 @@ def grid_clearance(world: World, points: np.ndarray) -> float:
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     xmin, ymin, xmax, ymax = world.bounds
     d_bounds = np.min([p[:, 0] - xmin, xmax - p[:, 0], p[:, 1] - ymin, ymax - p[:, 1]], axis=0)
-    d_grid, _ = world.grid.min_distance(p)
+    d_grid, _ = world.grid.min_distance(p, near=world.clearance + 2 * world.grid.resolution)
     return float(min(d_grid, d_bounds.min()))
 
 

@@ -94,6 +94,36 @@ class OccupancyGrid:
 
         return distance_transform_edt(~self.blocked, return_indices=True)
 
+    def _window_min(self, p: np.ndarray, near: float, chunk: int = 2000):
+        """``(distance, index)`` of the smallest point-to-blocked-square distance when it is at
+        most ``near`` [m] (every pixel within ``near`` of each point searched), else None."""
+        B = self.blocked
+        h, w = B.shape
+        res = self.resolution
+        k = int(math.ceil(near / res)) + 1
+        dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
+        dr, dc = dr.ravel(), dc.ravel()
+        r, c = self.pixel_of(p)
+        best, best_i = math.inf, 0
+        for s0 in range(0, len(p), chunk):
+            rr = r[s0 : s0 + chunk, None] + dr[None]
+            cc = c[s0 : s0 + chunk, None] + dc[None]
+            on = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+            blk = np.zeros(rr.shape, dtype=bool)
+            blk[on] = B[rr[on], cc[on]]
+            if not blk.any():
+                continue
+            pi, wi = np.nonzero(blk)
+            if B[
+                np.clip(r[s0 : s0 + chunk], 0, h - 1), np.clip(c[s0 : s0 + chunk], 0, w - 1)
+            ].any():
+                return None  # a point on a blocked pixel: the general path signs it
+            d = _square_distance(self, p[s0 + pi], rr[pi, wi], cc[pi, wi])
+            j = int(np.argmin(d))
+            if d[j] < best:
+                best, best_i = float(d[j]), int(s0 + pi[j])
+        return (best, best_i) if best <= near else None
+
     def near_blocked(self, point: np.ndarray, radius: float) -> float:
         """Exact distance [m] from ``point`` to the nearest blocked pixel square, when it is at
         most ``radius`` [m]; else ``inf`` (only the pixels within ``radius`` are searched)."""
@@ -109,17 +139,24 @@ class OccupancyGrid:
         d = float(_square_distance(self, p, br + r0, bc + c0).min())
         return d if d <= radius else float("inf")
 
-    def min_distance(self, points: np.ndarray) -> tuple[float, int]:
+    def min_distance(self, points: np.ndarray, near: float | None = None) -> tuple[float, int]:
         """Exact smallest distance [m] from the points ``(N, 2)`` to a blocked pixel square,
         and the index of the point where it occurs (from the grid alone, not polygons).
 
-        A distance transform of the pixel centres gives, per point, the exact distance to
-        the square of its pixel's nearest blocked centre (an upper bound U) and a lower bound
+        With ``near`` [m], the pixels within ``near`` of each point are searched first (all
+        the blocked squares of a window around its pixel); when the smallest distance found is
+        at most ``near`` it is exact and returned. Otherwise (or without ``near``) a distance
+        transform of the pixel centres gives, per point, the exact distance to the square of
+        its pixel's nearest blocked centre (an upper bound U) and a lower bound
         ``(d - sqrt 2) * res``; the points whose lower bound is below the smallest U are
         searched exactly over every blocked square in a window of radius U. A point on a
         blocked pixel gets minus its distance to that pixel's border. With no blocked pixel
         the distance is ``inf``.
         """
+        if near is not None:
+            found = self._window_min(np.asarray(points, dtype=float).reshape(-1, 2), near)
+            if found is not None:
+                return found
         p = np.asarray(points, dtype=float).reshape(-1, 2)
         B = self.blocked
         if not B.any():
