@@ -364,3 +364,20 @@ def test_decompose_plot_draws_the_map(tmp_path):
     png = tmp_path / "dec.png"
     assert main(["decompose", str(w), "--kind", "merged", "--eroded", "--plot", str(png)]) == 0
     assert png.stat().st_size > 10_000
+
+
+def test_sweep_runs_a_map_world(tmp_path, monkeypatch):
+    from hybridplan.sweeps.sweep import run_sweep
+
+    sub = tmp_path / "worlds"
+    sub.mkdir()
+    map_world(sub)
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(
+        "name: maps\nworlds:\n  - file: worlds/w.yaml\nmethods: [pwb]\n"
+        "grid:\n  route: graph\n  track: false\n"
+    )
+    monkeypatch.chdir(tmp_path.parent)  # the map is found from the world file, not the cwd
+    assert run_sweep(suite, tmp_path / "out", workers=1, progress=False) == 0
+    rows = (tmp_path / "out" / "rows.jsonl").read_text().strip().splitlines()
+    assert len(rows) == 1 and '"ok"' in rows[0]

@@ -245,6 +245,8 @@ def _world_entries(src: str, base: Path, worlds: Any) -> list[dict[str, Any]]:
             except HybridPlanError as e:
                 raise SuiteError(f"{src}: key '{key}.file': {e}") from e
             data = yaml.safe_load(path.read_text())  # load_world refused aliases and dupes
+            if isinstance(data.get("map"), str):  # a map world: its map relative to its file
+                data["map"] = str((path.parent / data["map"]).resolve())
             out.append(
                 {
                     "world": world.name,
