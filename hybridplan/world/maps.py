@@ -94,35 +94,55 @@ class OccupancyGrid:
 
         return distance_transform_edt(~self.blocked, return_indices=True)
 
-    def _window_min(self, p: np.ndarray, near: float, chunk: int = 2000):
+    def _window_min(self, p: np.ndarray, near: float):
         """``(distance, index)`` of the smallest point-to-blocked-square distance when it is at
-        most ``near`` [m] (every pixel within ``near`` of each point searched), else None."""
+        most ``near`` [m] (every pixel within ``near`` of each point searched), else None.
+
+        The points' distinct pixels whose window holds no blocked pixel are skipped with a
+        summed-area table; the others list their blocked squares, and only those distances
+        are computed."""
         B = self.blocked
         h, w = B.shape
-        res = self.resolution
-        k = int(math.ceil(near / res)) + 1
-        dr, dc = np.mgrid[-k : k + 1, -k : k + 1]
-        dr, dc = dr.ravel(), dc.ravel()
+        k = int(math.ceil(near / self.resolution)) + 1
         r, c = self.pixel_of(p)
-        best, best_i = math.inf, 0
-        for s0 in range(0, len(p), chunk):
-            rr = r[s0 : s0 + chunk, None] + dr[None]
-            cc = c[s0 : s0 + chunk, None] + dc[None]
-            on = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
-            blk = np.zeros(rr.shape, dtype=bool)
-            blk[on] = B[rr[on], cc[on]]
-            if not blk.any():
-                continue
-            pi, wi = np.nonzero(blk)
-            if B[
-                np.clip(r[s0 : s0 + chunk], 0, h - 1), np.clip(c[s0 : s0 + chunk], 0, w - 1)
-            ].any():
-                return None  # a point on a blocked pixel: the general path signs it
-            d = _square_distance(self, p[s0 + pi], rr[pi, wi], cc[pi, wi])
-            j = int(np.argmin(d))
-            if d[j] < best:
-                best, best_i = float(d[j]), int(s0 + pi[j])
-        return (best, best_i) if best <= near else None
+        if np.any(
+            (r >= 0) & (r < h) & (c >= 0) & (c < w) & B[np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)]
+        ):
+            return None  # a point on a blocked pixel: the general path signs it
+        keys, inv = np.unique(r * (w + 2 * k + 1) + c, return_inverse=True)
+        ur, uc = self.pixel_of(p[np.unique(inv, return_index=True)[1]])
+        r0, c0 = max(0, int(ur.min()) - k), max(0, int(uc.min()) - k)
+        r1, c1 = min(h, int(ur.max()) + k + 1), min(w, int(uc.max()) + k + 1)
+        if r0 >= r1 or c0 >= c1:
+            return None
+        S = np.zeros((r1 - r0 + 1, c1 - c0 + 1), dtype=np.int64)
+        S[1:, 1:] = B[r0:r1, c0:c1].cumsum(0).cumsum(1)
+        a0 = np.clip(ur - k - r0, 0, r1 - r0)
+        a1 = np.clip(ur + k + 1 - r0, 0, r1 - r0)
+        b0 = np.clip(uc - k - c0, 0, c1 - c0)
+        b1 = np.clip(uc + k + 1 - c0, 0, c1 - c0)
+        has = (S[a1, b1] - S[a0, b1] - S[a1, b0] + S[a0, b0]) > 0
+        if not has.any():
+            return None
+        dr, dc = (g.ravel() for g in np.mgrid[-k : k + 1, -k : k + 1])
+        hu = np.nonzero(has)[0]
+        rr, cc = ur[hu, None] + dr[None], uc[hu, None] + dc[None]
+        on = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
+        blk = np.zeros(rr.shape, dtype=bool)
+        blk[on] = B[rr[on], cc[on]]
+        ui, oi = np.nonzero(blk)  # blocked squares near each listed pixel, grouped by pixel
+        count = np.zeros(len(keys), dtype=np.int64)
+        count[hu] = np.bincount(ui, minlength=len(hu))
+        start = np.zeros(len(keys), dtype=np.int64)
+        start[hu] = np.searchsorted(ui, np.arange(len(hu)))
+        n = count[inv]
+        pts = np.nonzero(n)[0]
+        rep = np.repeat(pts, n[pts])
+        off = np.arange(len(rep)) - np.repeat(np.cumsum(n[pts]) - n[pts], n[pts])
+        j = start[inv[rep]] + off
+        d = _square_distance(self, p[rep], rr[ui[j], oi[j]], cc[ui[j], oi[j]])
+        m = int(np.argmin(d))
+        return (float(d[m]), int(rep[m])) if d[m] <= near else None
 
     def near_blocked(self, point: np.ndarray, radius: float) -> float:
         """Exact distance [m] from ``point`` to the nearest blocked pixel square, when it is at
