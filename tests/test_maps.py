@@ -381,3 +381,20 @@ def test_sweep_runs_a_map_world(tmp_path, monkeypatch):
     assert run_sweep(suite, tmp_path / "out", workers=1, progress=False) == 0
     rows = (tmp_path / "out" / "rows.jsonl").read_text().strip().splitlines()
     assert len(rows) == 1 and '"ok"' in rows[0]
+
+
+def test_sixteen_bit_pgm(tmp_path):
+    img = np.array([[0, 30000, 65535]], dtype=">u2")
+    (tmp_path / "d.pgm").write_bytes(b"P5\n3 1\n65535\n" + img.tobytes())
+    write_yaml(tmp_path / "d.yaml", "d.pgm")
+    g = load_map(tmp_path / "d.yaml")
+    # occ = 1 - v / 65535: 1.0 occupied, 0.54 unknown, 0.0 free
+    np.testing.assert_array_equal(g.blocked[0], [True, True, False])
+    np.testing.assert_array_equal(g.unknown[0], [False, True, False])
+
+
+def test_truncated_pgm_is_refused(tmp_path):
+    (tmp_path / "t.pgm").write_bytes(b"P5\n10 10\n255\n" + bytes(50))
+    write_yaml(tmp_path / "t.yaml", "t.pgm")
+    with pytest.raises(WorldError, match="truncated"):
+        load_map(tmp_path / "t.yaml")

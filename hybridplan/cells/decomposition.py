@@ -56,18 +56,22 @@ class Cell:
         ks = [k for k, n in enumerate(self.neighbors) if n == j]
         if not ks:
             raise KeyError(f"cell {self.index} is not adjacent to cell {j}")
+        if len(ks) == 1:  # the usual case: no lengths to compare
+            return ks[0]
         return max(ks, key=lambda k: float(np.linalg.norm(np.diff(self.edge(k), axis=0))))
 
-    @property
+    @cached_property
     def area(self) -> float:
         """Area [m^2]."""
         return float(Polygon(self.vertices).area)
 
-    @property
+    @cached_property
     def centroid(self) -> np.ndarray:
-        """Centroid ``(2,)`` [m]."""
+        """Centroid ``(2,)`` [m] (read-only, computed once)."""
         c = Polygon(self.vertices).centroid
-        return np.array([c.x, c.y])
+        out = np.array([c.x, c.y])
+        out.flags.writeable = False  # cached: shared by every caller
+        return out
 
     def contains(self, p: np.ndarray, tol: float = 1e-9) -> bool:
         """True when ``p`` satisfies ``H p <= b + tol``."""
