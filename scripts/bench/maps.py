@@ -4,10 +4,12 @@
                                                    [--repeats 3] [--route graph]
 
 Generates a warehouse map (shelves, grey unknown shelves and rooms, a slanted wall, specks)
-in a temporary folder, then times, per repeat (after a warm-up solve that imports
-everything): reading and classifying the map, the conservative polygons, the whole
-``load_world`` (both plus the world's checks), the eroded merged decomposition, and
-``hybridplan.solve(world, route=...)`` with its own stage timings. Prints medians [ms].
+in a temporary folder (specks cleared within 1.5 m of the start and the goal, so that the
+robot can leave and reach them along their headings), then times, per repeat (after a
+warm-up solve that imports everything): reading and classifying the map, the conservative
+polygons, the whole ``load_world`` (both plus the world's checks), the eroded merged
+decomposition, and ``hybridplan.solve(world, route=...)`` with its own stage timings.
+Prints medians [ms].
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ from hybridplan.world.maps import load_map, write_map
 def _world(folder: Path, rows: int, cols: int, res: float) -> Path:
     img = warehouse_image(rows, cols, res, seed=0)
     h, w = rows * res, cols * res
-    start, goal = (0.03 * w, 0.5 * h), (0.93 * w, 0.95 * h)
-    for x, y in (start, goal):  # no speck right at the start or the goal
-        r, c, k = int(rows - y / res), int(x / res), int(0.4 / res)
+    start, goal = (0.03 * w, 0.683 * h), (0.93 * w, 0.417 * h)  # on cross aisles, facing along
+    for x, y in (start, goal):  # no speck within 1.5 m of the start or the goal
+        r, c, k = int(rows - y / res), int(x / res), int(1.5 / res)
         sub = img[r - k : r + k, c - k : c + k]
         sub[sub == 0] = 254
     write_map(folder / "map.yaml", img, res)
