@@ -17,6 +17,8 @@ _LAZY = {
     "World": "hybridplan.world",
     "Robot": "hybridplan.world",
     "Pose": "hybridplan.world",
+    "OccupancyGrid": "hybridplan.world.maps",
+    "load_map": "hybridplan.world.maps",
     "decompose": "hybridplan.cells.decomposition",
     "Decomposition": "hybridplan.cells.decomposition",
     "Cell": "hybridplan.cells.decomposition",

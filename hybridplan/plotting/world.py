@@ -188,6 +188,7 @@ def plot_result(world, result, path: Path) -> None:
     """Obstacles, cells of the sequence, safe regions, route, control polygon and curve; with
     tracking, the driven path and the speed/curvature profiles below."""
     fig, ax = new_axes(world, f"{world.name}: {result.method} - {result.status}")
+    plot_grid(ax, world)
     plot_world(ax, world)
     if world.clearance > 0:
         plot_margin_zone(ax, world)
