@@ -171,6 +171,14 @@ def _output_args(p) -> None:
     p.add_argument("--no-plot", action="store_true", help="do not draw the plot")
     p.add_argument("--json", action="store_true", help="print result.json to stdout")
     p.add_argument("--verbose", action="store_true", help="print the attempts and show OMPL's log")
+    p.add_argument(
+        "--export",
+        metavar="FILE",
+        action="append",
+        default=[],
+        help="also write the timed trajectory: .csv (t, x, y, yaw, v, kappa, direction) or "
+        ".yaml / .json (a nav_msgs/Path message); repeatable",
+    )
 
 
 def _sweep_parser(sub) -> None:
@@ -290,6 +298,12 @@ def _check_outputs(args) -> str | None:
     why = _writable(out, "--out", folder=True)
     if why is None and args.plot and not args.no_plot:
         why = _writable(Path(args.plot), "--plot", folder=False)
+    if why is None:
+        why = _bad_exports(args.export) or None
+    for f in args.export if why is None else []:
+        why = _writable(Path(f), "--export", folder=False)
+        if why:
+            break
     return why
 
 
@@ -337,6 +351,8 @@ def _cmd_solve(args) -> int:
     except OSError as e:
         _err(f"cannot write to {args.out}: {e.strerror or e}")
         return EXIT_INPUT
+    if not _write_exports(res, args.export):
+        return EXIT_INPUT
     out = Path(args.out)
     if args.json:
         print(text)
@@ -349,6 +365,38 @@ def _cmd_solve(args) -> int:
         _err(f"{res.status}: {res.message}")
     codes = {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}
     return codes.get(res.status, EXIT_NO_ROUTE if res.status == "timeout" else EXIT_INTERNAL)
+
+
+def _bad_exports(files: list[str]) -> str:
+    """A message for the first ``--export`` file of an unknown format ('' if all are fine)."""
+    from .interop.exports import EXPORT_FORMATS
+
+    for f in files:
+        if Path(f).suffix.lower() not in EXPORT_FORMATS:
+            return f"--export {f}: unknown format; valid suffixes: {', '.join(EXPORT_FORMATS)}"
+    return ""
+
+
+def _write_exports(res, files: list[str]) -> bool:
+    """Write the ``--export`` files of a solve (after result.json); False when one cannot be
+    written. A result without trajectory (not ok, or --no-track) exports nothing."""
+    if not files or res.trajectory is None:
+        if files:
+            print(
+                f"no trajectory to export ({res.status}); skipped: {', '.join(files)}",
+                file=sys.stderr,
+            )
+        return True
+    from .interop.exports import write_export
+
+    for f in files:
+        try:
+            write_export(res, f)
+        except OSError as e:
+            _err(f"cannot write {f}: {e.strerror or e}")
+            return False
+        print(f"wrote {f}", file=sys.stderr)
+    return True
 
 
 def _cmd_sweep(args) -> int:

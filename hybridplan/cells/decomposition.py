@@ -17,7 +17,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflate_convex, merge_convex, triangulate
+from ..geometry import halfspaces_many, inflate_convex_many, merge_convex, triangulate
 from ..world.model import World
 
 __all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
@@ -56,18 +56,22 @@ class Cell:
         ks = [k for k, n in enumerate(self.neighbors) if n == j]
         if not ks:
             raise KeyError(f"cell {self.index} is not adjacent to cell {j}")
+        if len(ks) == 1:  # the usual case: no lengths to compare
+            return ks[0]
         return max(ks, key=lambda k: float(np.linalg.norm(np.diff(self.edge(k), axis=0))))
 
-    @property
+    @cached_property
     def area(self) -> float:
         """Area [m^2]."""
         return float(Polygon(self.vertices).area)
 
-    @property
+    @cached_property
     def centroid(self) -> np.ndarray:
-        """Centroid ``(2,)`` [m]."""
+        """Centroid ``(2,)`` [m] (read-only, computed once)."""
         c = Polygon(self.vertices).centroid
-        return np.array([c.x, c.y])
+        out = np.array([c.x, c.y])
+        out.flags.writeable = False  # cached: shared by every caller
+        return out
 
     def contains(self, p: np.ndarray, tol: float = 1e-9) -> bool:
         """True when ``p`` satisfies ``H p <= b + tol``."""
@@ -197,7 +201,7 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
     if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
         return Polygon()
     inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
-    grown = unary_union([Polygon(inflate_convex(o, r, sides)) for o in world.obstacles])
+    grown = unary_union([Polygon(v) for v in inflate_convex_many(list(world.obstacles), r, sides)])
     region = inner.difference(grown) if world.obstacles else inner
     patches = []
     for pose in (world.start, world.goal):
