@@ -34,7 +34,12 @@ from hybridplan.cli import main  # noqa: E402
 
 N_CASES = 250
 CHUNK = 25
-BASES = {p.stem: yaml.safe_load(p.read_text()) for p in sorted(WORLDS_DIR.glob("*.yaml"))}
+# polygon worlds (a map world names its map relative to its own folder, not the case's)
+BASES = {
+    p.stem: d
+    for p in sorted(WORLDS_DIR.glob("*.yaml"))
+    if "map" not in (d := yaml.safe_load(p.read_text()))
+}
 NUMBERS = [
     float("nan"),
     float("inf"),

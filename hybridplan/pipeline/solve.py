@@ -183,17 +183,27 @@ def _segment_peaks(curve):
     return quad_bezier_max_curvature(curve.control_points)
 
 
-def _driven_badly(metrics: dict) -> str:
-    """Why the driven run breaks the promise of ``ok`` (footprint touching an obstacle, goal
-    not reached), or ``""``."""
-    c = metrics.get("min_footprint_clearance")
+def _driven_badly(world: World, driven: Driven) -> str:
+    """Why the driven run breaks the promise of ``ok`` (footprint entering an obstacle, goal
+    not reached), naming where, or ``""``."""
+    m = driven.metrics
+    c = m.get("min_footprint_clearance")
     if c is not None and c < 0:
+        from ..routing.collision import FootprintChecker
+
+        poses = np.asarray(driven.tracking.poses)
+        k = int(np.argmin(FootprintChecker(world).clearances(poses)))
+        x, y = poses[k, 0], poses[k, 1]
         return (
-            f"driving: the tracked robot's footprint entered an obstacle (clearance {c:.3f} m) "
-            "although the path keeps the margin"
+            f"driving: the tracked robot's footprint entered an obstacle near ({x:.2f}, "
+            f"{y:.2f}) m (clearance {c:.3f} m) although the path keeps the margin"
         )
-    if metrics.get("reached_goal") is False:
-        return "driving: the tracked robot did not reach the goal within its time-out"
+    if m.get("reached_goal") is False:
+        x, y = np.asarray(driven.tracking.poses)[-1, :2]
+        return (
+            "driving: the tracked robot did not reach the goal within its time-out (it "
+            f"stopped near ({x:.2f}, {y:.2f}) m)"
+        )
     return ""
 
 
@@ -227,7 +237,7 @@ def _finish(
         for k, v in driven.times.items():
             ledger.add(k, v)
         metrics.update(driven.metrics)
-        why = _driven_badly(driven.metrics)
+        why = _driven_badly(world, driven)
     if why:
         status, message = "infeasible", why
         metrics["infeasible_reason"] = why.split(":", 1)[0]
