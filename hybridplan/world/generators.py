@@ -23,6 +23,7 @@ __all__ = [
     "random_world",
     "field_world",
     "corridor_world",
+    "random_heading_world",
     "start_goal_connected",
     "world_to_yaml",
 ]
@@ -387,6 +388,101 @@ def corridor_world(
         margin,
         robot_radius,
         10.0,
+    )
+
+
+def random_heading_world(
+    seed: int,
+    size: tuple[float, float] = (10.0, 30.0),
+    n_obstacles: tuple[int, int] = (3, 25),
+    margin: tuple[float, float] = (0.1, 0.3),
+    robot_radius: tuple[float, float] = (0.0, 0.3),
+    obstacle_size: tuple[float, float] = (0.5, 2.5),
+    pose_room: float = 0.3,
+    max_attempts: int = 50,
+) -> dict[str, Any]:
+    """A square world whose start and goal poses have random headings, often facing a wall.
+
+    The side is uniform in ``size`` [m], the number of convex obstacles uniform in
+    ``n_obstacles`` (integers, both ends included), the safety margin and the disc robot's
+    radius uniform in their ranges [m]. The start is at (1, 1) and the goal 1 m from the
+    opposite corner, both with a uniform random yaw in [-pi, pi): a robot parked nose-in, or
+    a goal to be reached backing in. Obstacles (circumradius uniform in ``obstacle_size``
+    [m]) keep ``margin + radius + pose_room`` from both poses; the world is accepted when
+    start and goal lie in one connected component of the free space eroded by
+    ``margin + radius``, otherwise redrawn with ``numpy.random.default_rng([seed, attempt])``.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of ``numpy.random.default_rng`` (same seed, same world).
+    size, n_obstacles, margin, robot_radius, obstacle_size : (low, high)
+        Ranges of the side [m], obstacle count, ``safety_margin`` [m], robot radius [m] and
+        obstacle circumradius [m].
+    pose_room : float
+        Extra free room [m] around the start and goal positions, beyond the clearance.
+    max_attempts : int
+        Redraws before giving up.
+
+    Returns
+    -------
+    dict
+        A world description for :func:`~hybridplan.world.model.world_from_dict`.
+
+    Raises
+    ------
+    WorldError
+        On invalid ranges, or when no connected world was drawn in ``max_attempts``.
+    """
+    from .model import world_from_dict
+
+    for key, (lo, hi) in (
+        ("size", size),
+        ("margin", margin),
+        ("robot_radius", robot_radius),
+        ("obstacle_size", obstacle_size),
+        ("n_obstacles", n_obstacles),
+    ):
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+            raise WorldError(f"random_heading_world: need 0 <= {key}[0] <= {key}[1] (got {lo, hi})")
+    if size[0] < 4.0 or obstacle_size[0] <= 0:
+        raise WorldError(
+            f"random_heading_world: need size >= 4 m and obstacle_size > 0 (got {size}, "
+            f"{obstacle_size})"
+        )
+    for attempt in range(max_attempts):
+        rng = np.random.default_rng(seed if attempt == 0 else [seed, attempt])
+        side = round(float(rng.uniform(*size)), 1)
+        count = int(rng.integers(n_obstacles[0], n_obstacles[1] + 1))
+        eps = round(float(rng.uniform(*margin)), DECIMALS)
+        rad = round(float(rng.uniform(*robot_radius)), DECIMALS)
+        yaws = np.round(rng.uniform(-math.pi, math.pi, 2), DECIMALS)
+        start, goal = np.array([1.0, 1.0]), np.array([side - 1.0, side - 1.0])
+        keep = eps + rad + pose_room
+        obstacles: list[np.ndarray] = []
+        for _ in range(20 * count):
+            if len(obstacles) == count:
+                break
+            c = rng.uniform([0.0, 0.0], [side, side])
+            poly = random_convex_polygon(rng, c, float(rng.uniform(*obstacle_size)))
+            p = Polygon(poly)
+            if p.distance(Point(*start)) >= keep and p.distance(Point(*goal)) >= keep:
+                obstacles.append(poly)
+        data = _base(
+            f"heading-{seed}",
+            (0.0, 0.0, side, side),
+            obstacles,
+            [*start, float(yaws[0])],
+            [*goal, float(yaws[1])],
+            eps,
+            rad,
+            10.0,
+        )
+        if start_goal_connected(world_from_dict(data)):
+            return data
+    raise WorldError(
+        f"random_heading_world(seed={seed}): no world with a connected start and goal in "
+        f"{max_attempts} attempts"
     )
 
 

@@ -1,0 +1,390 @@
+"""A route the robot can drive, split into gear segments (forward / reverse runs).
+
+OMPL plans in a curvature-aware space: Reeds-Shepp when the robot may reverse, Dubins when
+it may not, with turning radius ``rho = RHO_FACTOR / kappa_max``. The factor leaves room for
+the quadratic Bezier anchor that :mod:`hybridplan.smoothing.gears` fits to the route: a
+uniform quadratic B-spline whose control points sit on an arc of radius ``rho`` at angle
+steps ``theta`` peaks at curvature ``1 / (rho cos^2(theta / 2))``.
+
+States are checked by FCL for a disc of the robot's circumradius at ``safety_margin +
+buffer``: a point of the route then keeps ``world.clearance + buffer`` from every obstacle,
+the clearance that the safe regions of the smoother require of the curve (the buffer holds
+the anchor's small deviation from the route). OMPL checks its motions at discrete states
+only, so the returned route is re-sampled every :data:`DENSE_STEP` metres along its curves
+and measured exactly (shapely); cusps are located to 1e-9 of the motion by bisection.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import HybridPlanError, RoutingError
+from ..world.model import Pose, World
+from .collision import FootprintChecker
+from .ompl_route import _checker_class, _choose_yaw, _step_length
+
+__all__ = ["GearSegment", "GearRoute", "plan_gear_route", "RHO_FACTOR", "DENSE_STEP"]
+
+#: Turning radius of the route in units of the robot's minimum turning radius 1 / kappa_max.
+RHO_FACTOR = 1.1
+#: Spacing [m] of the dense re-sampling of the route's curves.
+DENSE_STEP = 0.02
+
+
+@dataclass(frozen=True, eq=False)
+class GearSegment:
+    """One run of the route driven in one direction.
+
+    Attributes
+    ----------
+    states : numpy.ndarray
+        ``(N, 2 <= N, 3)`` poses ``(x [m], y [m], yaw [rad])`` along the run, about
+        :data:`DENSE_STEP` apart, first and last exactly at the run's ends (start, cusp or
+        goal).
+    direction : int
+        +1 driven forward, -1 in reverse. The tangent of the run is ``direction`` times the
+        heading ``(cos yaw, sin yaw)``.
+    """
+
+    states: np.ndarray
+    direction: int
+
+    @property
+    def length(self) -> float:
+        """Length [m] of the run's polyline."""
+        return float(np.linalg.norm(np.diff(self.states[:, :2], axis=0), axis=1).sum())
+
+    @property
+    def start(self) -> Pose:
+        """The pose the run starts from."""
+        return Pose(*(float(v) for v in self.states[0]))
+
+    @property
+    def end(self) -> Pose:
+        """The pose the run ends at."""
+        return Pose(*(float(v) for v in self.states[-1]))
+
+
+@dataclass(frozen=True, eq=False)
+class GearRoute:
+    """A curvature-bounded route split at its cusps.
+
+    Attributes
+    ----------
+    segments : tuple of GearSegment
+        The gear segments in order; consecutive ones share the cusp pose.
+    waypoints : numpy.ndarray
+        ``(K, 3)`` the simplified OMPL path's states.
+    space : str
+        ``"reedsshepp"`` or ``"dubins"``.
+    rho : float
+        Turning radius of the route [m].
+    length : float
+        Curve length of the route [m].
+    min_clearance : float
+        Smallest exact distance [m] of the dense route to obstacles and bounds.
+    plan_time, simplify_time : float
+        Wall-clock times [s] of OMPL's solve and simplification (of the attempt returned).
+    total_time : float
+        Wall-clock time [s] of :func:`plan_gear_route`, all attempts included.
+    seed : int
+        The seed of the attempt returned.
+    buffer : float
+        Extra clearance [m] beyond ``world.clearance`` the states were planned with.
+    attempts : tuple of str
+        What each attempt gave.
+    """
+
+    segments: tuple[GearSegment, ...]
+    waypoints: np.ndarray
+    space: str
+    rho: float
+    length: float
+    min_clearance: float
+    plan_time: float
+    simplify_time: float
+    total_time: float
+    seed: int
+    buffer: float
+    attempts: tuple[str, ...] = ()
+
+    @property
+    def n_cusps(self) -> int:
+        """Number of changes of direction."""
+        return len(self.segments) - 1
+
+    @property
+    def directions(self) -> tuple[int, ...]:
+        """Direction of each gear segment."""
+        return tuple(s.direction for s in self.segments)
+
+    @property
+    def states(self) -> np.ndarray:
+        """All dense poses ``(N, 3)``, each cusp once."""
+        parts = [self.segments[0].states] + [s.states[1:] for s in self.segments[1:]]
+        return np.vstack(parts)
+
+
+def _disc_world(world: World, buffer: float) -> World:
+    """``world`` with the robot replaced by the disc of its circumradius, margin + buffer."""
+    robot = dataclasses.replace(world.robot, footprint=None, radius=world.robot.circumradius)
+    return dataclasses.replace(world, robot=robot, safety_margin=world.safety_margin + buffer)
+
+
+class _Sampler:
+    """Poses along the OMPL motion between two states (``interpolate`` of the space)."""
+
+    def __init__(self, sp, a, b):
+        self.sp, self.a, self.b = sp, a, b
+        self.out = sp.allocState()
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        self.sp.interpolate(self.a, self.b, float(t), self.out)
+        return self.out.getX(), self.out.getY(), self.out.getYaw()
+
+
+def _motion_sign(p: tuple, q: tuple) -> int:
+    """+1 when the step from pose ``p`` to ``q`` goes along p's heading, else -1."""
+    d = (q[0] - p[0]) * math.cos(p[2]) + (q[1] - p[1]) * math.sin(p[2])
+    return 1 if d >= 0 else -1
+
+
+def _cusp(f: _Sampler, lo: float, hi: float, sign_lo: int, length: float) -> float:
+    """Parameter of the change of direction in ``[lo, hi]`` (bisection on the motion sign)."""
+    eta = 1e-7 / max(length, 1e-9)
+    for _ in range(60):
+        if hi - lo < 1e-10:
+            break
+        mid = 0.5 * (lo + hi)
+        if _motion_sign(f(mid), f(mid + eta)) == sign_lo:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def _dense(sp, states: list, step: float) -> tuple[list, list]:
+    """Dense poses along the motions between ``states`` and the direction of every step;
+    cusps inside a motion are inserted exactly."""
+    poses = [(states[0].getX(), states[0].getY(), states[0].getYaw())]
+    signs: list[int] = []
+    for a, b in zip(states[:-1], states[1:], strict=True):
+        length = float(sp.distance(a, b))
+        if length <= 1e-12:
+            continue
+        f = _Sampler(sp, a, b)
+        ts = np.linspace(0.0, 1.0, max(2, math.ceil(length / step) + 1))
+        seg = [f(t) for t in ts]
+        sg = [_motion_sign(p, q) for p, q in zip(seg[:-1], seg[1:], strict=True)]
+        out_t, out_s = [0.0], []
+        for j in range(len(sg)):
+            if j > 0 and sg[j] != sg[j - 1]:  # the direction flips in [t_{j-1}, t_{j+1}]
+                tc = _cusp(f, ts[j - 1], ts[j + 1], sg[j - 1], length)
+                if out_t[-1] < tc < ts[j + 1]:
+                    if tc < ts[j]:  # the cusp lies in the previous step: replace its end
+                        out_t[-1] = tc
+                        out_t.append(ts[j])
+                        out_s.append(sg[j])
+                    else:
+                        out_t.append(tc)
+                        out_s.append(sg[j - 1])
+            out_t.append(ts[j + 1])
+            out_s.append(sg[j])
+        poses.extend(f(t) for t in out_t[1:])
+        signs.extend(out_s)
+    return poses, signs
+
+
+def _split(poses: list, signs: list) -> tuple[GearSegment, ...]:
+    """Gear segments: maximal runs of equal direction, sharing their end poses."""
+    P = np.asarray(poses, dtype=float)
+    d = np.asarray(signs, dtype=int)
+    keep = np.linalg.norm(np.diff(P[:, :2], axis=0), axis=1) > 1e-12
+    segs = []
+    first = 0
+    for k in range(1, len(d) + 1):
+        if k == len(d) or d[k] != d[first]:
+            idx = [first] + [j + 1 for j in range(first, k) if keep[j]]
+            if len(idx) >= 2:
+                if segs and segs[-1].direction == int(d[first]):  # a vanishing run between
+                    prev = segs.pop()
+                    idx = idx[1:]
+                    st = np.vstack([prev.states, P[idx]])
+                    segs.append(GearSegment(st, int(d[first])))
+                else:
+                    segs.append(GearSegment(P[idx], int(d[first])))
+            first = k
+    return tuple(segs)
+
+
+def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level):
+    """One OMPL solve + simplification; returns ``(waypoints, poses, signs, length, plan
+    time, simplify time)`` or None. Every OMPL object dies on return."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
+    ou.setLogLevel(level)
+    sp = ob.ReedsSheppStateSpace(rho) if space == "reedsshepp" else ob.DubinsStateSpace(rho)
+    xmin, ymin, xmax, ymax = world.bounds
+    bounds = ob.RealVectorBounds(2)
+    bounds.setLow(0, xmin)
+    bounds.setHigh(0, xmax)
+    bounds.setLow(1, ymin)
+    bounds.setHigh(1, ymax)
+    sp.setBounds(bounds)
+    ss = og.SimpleSetup(sp)
+    si = ss.getSpaceInformation()
+    ss.setStateValidityChecker(_checker_class(ob)(si, checker))
+    si.setStateValidityCheckingResolution(
+        min(0.01, _step_length(world, space) / sp.getMaximumExtent())
+    )
+    s0, s1 = sp.allocState(), sp.allocState()
+    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+    ss.setStartAndGoalStates(s0, s1)
+    ss.setPlanner(og.RRTConnect(si))
+    t0 = time.perf_counter()
+    ss.setup()
+    ss.solve(time_limit)
+    plan_time = time.perf_counter() - t0
+    if not ss.haveExactSolutionPath():
+        return None
+    t0 = time.perf_counter()
+    ss.simplifySolution()
+    simplify_time = time.perf_counter() - t0
+    path = ss.getSolutionPath()
+    states = list(path.getStates())
+    waypoints = np.array([(s.getX(), s.getY(), s.getYaw()) for s in states])
+    poses, signs = _dense(sp, states, DENSE_STEP)
+    return waypoints, poses, signs, float(path.length()), plan_time, simplify_time
+
+
+def plan_gear_route(
+    world: World,
+    time_limit: float = 1.0,
+    seed: int = 0,
+    reverse: bool | None = None,
+    buffer: float = 0.02,
+    attempts: int = 3,
+    verbose: bool = False,
+) -> GearRoute:
+    """Plan a route of bounded curvature (RRTConnect, simplified) and split it at its cusps.
+
+    Parameters
+    ----------
+    world : World
+        The problem; a start (goal) without yaw gets the direction towards the goal (from
+        the start), or the nearest valid heading.
+    time_limit : float
+        OMPL's planning time limit per attempt [s].
+    seed : int
+        Seed of the first attempt (attempt ``k`` uses ``seed + k``).
+    reverse : bool, optional
+        Whether the robot may reverse (Reeds-Shepp) or not (Dubins). Default: the robot's
+        ``reverse`` attribute, True when it has none.
+    buffer : float
+        Extra clearance [m] of the planned states beyond ``world.clearance``. When the start
+        or goal pose has less room, the attempt is repeated without it.
+    attempts : int
+        Planning attempts (seeds) before giving up; an attempt whose dense route comes
+        closer than ``world.clearance`` to an obstacle is discarded.
+    verbose : bool
+        Let OMPL log at Info level.
+
+    Returns
+    -------
+    GearRoute
+
+    Raises
+    ------
+    RoutingError
+        When no attempt gives a route whose dense samples keep ``world.clearance`` (the
+        message lists what each attempt gave), or for invalid arguments.
+    """
+    t_all = time.perf_counter()
+    if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
+        raise RoutingError(f"time_limit must be a finite number > 0 [s] (got {time_limit!r})")
+    if not (math.isfinite(buffer) and buffer >= 0):
+        raise RoutingError(f"buffer must be a finite number >= 0 [m] (got {buffer!r})")
+    if reverse is None:
+        reverse = bool(getattr(world.robot, "reverse", True))
+    space = "reedsshepp" if reverse else "dubins"
+    rho = RHO_FACTOR / world.robot.kappa_max
+    try:
+        from ompl import util as ou
+    except ImportError as e:
+        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
+    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    tried: list[str] = []
+    buf = buffer
+    for k in range(max(1, int(attempts))):
+        dw = _disc_world(world, buf)
+        checker = FootprintChecker(dw, inflate=dw.safety_margin)
+        sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
+        toward = math.atan2(gy - sy, gx - sx)
+        try:
+            start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
+            goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
+        except RoutingError as e:
+            if buf > 0:  # the pose has less room than the buffer: plan without it
+                tried.append(f"buffer {buf:g} m: {e}")
+                buf = 0.0
+                dw = _disc_world(world, 0.0)
+                checker = FootprintChecker(dw, inflate=dw.safety_margin)
+                start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
+                goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
+            else:
+                raise
+        previous = ou.getLogLevel()
+        try:
+            out = _solve_once(
+                dw, checker, start, goal, space, rho, float(time_limit), seed + k, level
+            )
+        except HybridPlanError:
+            raise
+        except Exception as e:  # OMPL/nanobind errors must not leak as their own types
+            raise RoutingError(f"OMPL RRTConnect ({space}) failed: {e}") from e
+        finally:
+            ou.setLogLevel(previous)
+        if out is None:
+            tried.append(f"seed {seed + k}: no route in {time_limit:g} s")
+            continue
+        waypoints, poses, signs, length, t_plan, t_simp = out
+        P = np.asarray(poses)
+        dmin = float(world.distance_to_obstacles(P[:, :2]).min())
+        if dmin < world.clearance - 1e-9:
+            tried.append(
+                f"seed {seed + k}: the dense route comes to {dmin:.4f} m of an obstacle "
+                f"(required {world.clearance:.4f} m)"
+            )
+            continue
+        segments = _split(poses, signs)
+        tried.append(f"seed {seed + k}: route with {len(segments) - 1} cusps")
+        return GearRoute(
+            segments=segments,
+            waypoints=waypoints,
+            space=space,
+            rho=rho,
+            length=length,
+            min_clearance=dmin,
+            plan_time=t_plan,
+            simplify_time=t_simp,
+            total_time=time.perf_counter() - t_all,
+            seed=seed + k,
+            buffer=buf,
+            attempts=tuple(tried),
+        )
+    raise RoutingError(
+        f"no drivable {space} route (turning radius {rho:.3f} m) from ({world.start.x:.3f}, "
+        f"{world.start.y:.3f}) to ({world.goal.x:.3f}, {world.goal.y:.3f}): " + "; ".join(tried)
+    )

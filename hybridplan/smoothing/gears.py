@@ -1,0 +1,409 @@
+"""PWB smoothing per gear segment of a bounded-curvature route, with the curvature bound held
+on every returned path.
+
+Each gear segment of a :class:`~hybridplan.routing.gears.GearRoute` gets an anchor (a PWB
+path fitted to the route that already satisfies the bound; :mod:`.anchor`) and safe convex
+regions that contain it. The curvature restriction of :mod:`.curvature` (a sequence of
+convex programs, each linearised at the last iterate) starts from the anchor: the anchor is
+a feasible point of the first program with zero slack, so the sequence can only improve on
+it. An iterate replaces the anchor only with zero slack, exact peak curvature within the
+bound and a lower objective; otherwise the anchor itself is returned. The end tangents are
+the headings at the start, at every cusp and at the goal, times the segment's direction.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..curves import BezierCurve, quad_bezier_max_curvature
+from ..world.model import World
+from .anchor import anchor_regions, fit_anchor
+
+__all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "solve_gears", "paper_objective"]
+
+#: Relative tolerance on the curvature bound of an accepted path.
+KAPPA_TOL = 1e-9
+
+
+def paper_objective(P: np.ndarray, lam: float) -> float:
+    """The PWB objective ``sum |P1 - P0|^2 + |P2 - P1|^2 + lam |P2 - P0|^2`` [m^2]."""
+    P = np.asarray(P, dtype=float)
+    a, b, c = P[:, 1] - P[:, 0], P[:, 2] - P[:, 1], P[:, 2] - P[:, 0]
+    return float((a * a).sum() + (b * b).sum() + lam * (c * c).sum())
+
+
+@dataclass(frozen=True)
+class GearSmoothing:
+    """What the smoothing of one gear segment gave.
+
+    Attributes
+    ----------
+    direction : int
+        +1 forward, -1 reverse.
+    n_segments, n_regions : int
+        Bezier segments and safe regions of the segment.
+    source : str
+        ``"optimised"`` (an iterate of the convex programs) or ``"anchor"``.
+    iterations : int
+        Convex programs solved.
+    anchor_objective, objective : float
+        Objective [m^2] of the anchor and of the returned path.
+    anchor_max_curvature, max_curvature : float
+        Exact peak curvature [1/m] of the anchor and of the returned path.
+    time : float
+        Wall-clock time [s].
+    """
+
+    direction: int
+    n_segments: int
+    n_regions: int
+    source: str
+    iterations: int
+    anchor_objective: float
+    objective: float
+    anchor_max_curvature: float
+    max_curvature: float
+    time: float
+
+
+@dataclass(frozen=True, eq=False)
+class GearOutcome:
+    """Result of :func:`smooth_gears`.
+
+    Attributes
+    ----------
+    status : str
+        ``"ok"`` (``curve`` is within the curvature bound and keeps the clearance) or
+        ``"infeasible"``.
+    reason : str
+        ``""`` when ok, else ``"curvature"`` or ``"clearance"``.
+    message : str
+        What happened, naming the gear segment and the place when not ok.
+    curve : BezierCurve or None
+        The path with its ``directions``: the gear segments' curves concatenated. When not
+        ok, the best curve found (for inspection), or None.
+    kappa_limit : float
+        The curvature bound [1/m].
+    max_curvature : float
+        Exact peak curvature [1/m] of ``curve`` (inf without one).
+    gears : tuple of GearSmoothing
+        Per gear segment.
+    regions : tuple of list
+        Vertices ``[[x, y], ...]`` of every region, per gear segment (for plots).
+    cells : tuple of list of int, optional
+        The decomposition cells each gear segment's route passes through (when a
+        decomposition was given and the cells could be found).
+    time : float
+        Wall-clock time [s] of :func:`smooth_gears`.
+    timings : dict
+        Stage times [s]: ``cells`` here; :func:`solve_gears` adds ``decompose``, ``route``,
+        ``smooth`` and ``total``.
+    route : GearRoute, optional
+        The route that was smoothed (set by :func:`solve_gears`).
+    """
+
+    status: str
+    reason: str
+    message: str
+    curve: BezierCurve | None
+    kappa_limit: float
+    max_curvature: float
+    gears: tuple[GearSmoothing, ...] = ()
+    regions: tuple[list, ...] = ()
+    cells: tuple[list[int], ...] | None = None
+    time: float = 0.0
+    timings: dict = field(default_factory=dict)
+    route: object = None
+
+    @property
+    def ok(self) -> bool:
+        """True for a path within the bound that keeps the clearance."""
+        return self.status == "ok"
+
+
+def _admissible(P: np.ndarray, kappa: float) -> bool:
+    return bool(np.all(quad_bezier_max_curvature(P) <= kappa * (1 + KAPPA_TOL)))
+
+
+def _smooth_one(world, seg, rho, lam, kappa, iterations):
+    """Smooth one gear segment; returns ``(control points or None, GearSmoothing, regions,
+    failure message)``."""
+    from .curvature import limit_curvature
+
+    t0 = time.perf_counter()
+    anchor = fit_anchor(seg.states, seg.direction, rho)
+    A = anchor.control_points
+    k_anchor = float(quad_bezier_max_curvature(A).max())
+    corridor, runs = anchor_regions(world, A, world.clearance)
+    if corridor is None:
+        p = A[runs, 1]
+        return (
+            None,
+            None,
+            [],
+            (
+                f"the route comes closer than the clearance {world.clearance:.3f} m near "
+                f"({p[0]:.2f}, {p[1]:.2f})"
+            ),
+        )
+    regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
+    obj_anchor = paper_objective(A, lam)
+    best = (A, "anchor") if _admissible(A, kappa) else (None, "none")
+    out = limit_curvature(
+        corridor,
+        A[0, 0],
+        A[-1, 2],
+        lam,
+        runs,
+        anchor.start_yaw,
+        anchor.goal_yaw,
+        kappa,
+        A,
+        iterations=iterations,
+        heading_min=0.5 * anchor.leg_min,
+    )
+    its = out.iterations
+    if out.curve is not None:
+        C = out.curve.control_points
+        if _admissible(C, kappa) and (
+            best[0] is None or paper_objective(C, lam) < obj_anchor - 1e-9
+        ):
+            best = (C, "optimised")
+    P, source = best
+    if P is None:
+        k = quad_bezier_max_curvature(A)
+        p = A[int(np.argmax(k)), 1]
+        return (
+            A,
+            None,
+            regions,
+            (
+                f"no path within the curvature limit {kappa:.3f} 1/m: the anchor peaks at "
+                f"{k.max():.3f} 1/m near ({p[0]:.2f}, {p[1]:.2f})"
+            ),
+        )
+    info = GearSmoothing(
+        direction=seg.direction,
+        n_segments=len(P),
+        n_regions=len(corridor),
+        source=source,
+        iterations=its,
+        anchor_objective=obj_anchor,
+        objective=paper_objective(P, lam),
+        anchor_max_curvature=k_anchor,
+        max_curvature=float(quad_bezier_max_curvature(P).max()),
+        time=time.perf_counter() - t0,
+    )
+    return P, info, regions, ""
+
+
+def _vertices(H: np.ndarray, b: np.ndarray) -> list:
+    """Vertices of the bounded region ``{x : H x <= b}``."""
+    from ..geometry import clip_convex
+
+    big = 1e6 * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return clip_convex(big, H, b).tolist()
+
+
+def _dense_clearance(world: World, P: np.ndarray, spacing: float = 0.01) -> tuple[float, int]:
+    """Smallest distance [m] of dense samples of ``P`` to the obstacles, and its segment."""
+    curve = BezierCurve(P)
+    per = int(np.clip(np.ceil(curve.length / len(P) / spacing), 8, 400))
+    pts = curve.sample(per)
+    d = world.distance_to_obstacles(pts)
+    k = int(np.argmin(d))
+    return float(d[k]), min(k // per, len(P) - 1)
+
+
+def smooth_gears(
+    world: World,
+    route,
+    dec=None,
+    lam: float | None = None,
+    kappa_limit: float | None = None,
+    iterations: int = 8,
+) -> GearOutcome:
+    """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
+
+    Parameters
+    ----------
+    world : World
+    route : GearRoute
+        From :func:`hybridplan.routing.gears.plan_gear_route`.
+    dec : Decomposition, optional
+        The decomposition of the free space eroded by ``world.clearance`` (``decompose(world,
+        "merged", world.clearance)``); when given, the cells each gear segment passes through
+        are reported in ``cells``.
+    lam : float, optional
+        Weight lambda of the objective (default ``world.lam``).
+    kappa_limit : float, optional
+        Curvature bound [1/m] (default ``world.robot.kappa_max``).
+    iterations : int
+        Most convex programs per gear segment.
+
+    Returns
+    -------
+    GearOutcome
+        ``ok`` only when every segment's exact peak curvature is within the bound and dense
+        samples (1 cm) of the curve keep ``world.clearance`` (shapely); otherwise the reason,
+        the place and the best curve found.
+    """
+    t0 = time.perf_counter()
+    lam = world.lam if lam is None else float(lam)
+    kappa = world.robot.kappa_max if kappa_limit is None else float(kappa_limit)
+    parts, gears, regions = [], [], []
+    for k, seg in enumerate(route.segments):
+        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations)
+        regions.append(regs)
+        if info is None:
+            partial = _concat(parts + ([P] if P is not None else []), route, len(parts) + 1)
+            gear = "reverse" if seg.direction < 0 else "forward"
+            reason = "clearance" if P is None else "curvature"
+            return GearOutcome(
+                "infeasible",
+                reason,
+                f"gear segment {k} ({gear}): {msg}",
+                partial,
+                kappa,
+                np.inf if partial is None else partial.max_curvature,
+                tuple(gears),
+                tuple(regions),
+                time=time.perf_counter() - t0,
+            )
+        parts.append(P)
+        gears.append(info)
+    curve = _concat(parts, route, len(parts))
+    t1 = time.perf_counter()
+    cells = _cells(dec, route) if dec is not None else None
+    t_cells = time.perf_counter() - t1
+    kmax = curve.max_curvature
+    status, reason, message = "ok", "", "ok"
+    for k, P in enumerate(parts):
+        dmin, i = _dense_clearance(world, P)
+        if dmin < world.clearance - 1e-6:  # the regions should make this impossible
+            p = P[i, 1]
+            status, reason = "infeasible", "clearance"
+            message = (
+                f"gear segment {k}: the curve comes to {dmin:.4f} m of an obstacle near "
+                f"({p[0]:.2f}, {p[1]:.2f}) (required {world.clearance:.4f} m)"
+            )
+            break
+    if status == "ok" and kmax > kappa * (1 + KAPPA_TOL):
+        status, reason, message = "infeasible", "curvature", f"peak curvature {kmax:.4g} 1/m"
+    return GearOutcome(
+        status,
+        reason,
+        message,
+        curve,
+        kappa,
+        kmax,
+        tuple(gears),
+        tuple(regions),
+        cells,
+        time.perf_counter() - t0,
+        {"cells": t_cells},
+    )
+
+
+def _concat(parts: list, route, n: int) -> BezierCurve | None:
+    """The gear segments' control points as one curve with per-segment directions."""
+    if not parts:
+        return None
+    dirs = np.concatenate(
+        [np.full(len(P), route.segments[k].direction) for k, P in enumerate(parts[:n])]
+    )
+    return BezierCurve(np.concatenate(parts[:n]), directions=dirs)
+
+
+def _cells(dec, route) -> tuple[list[int], ...] | None:
+    """The cells of ``dec`` each gear segment's route passes through (None if not found)."""
+    from ..errors import RoutingError
+    from ..routing.cells import route_to_cells
+
+    out = []
+    for seg in route.segments:
+        X = seg.states[:, :2]
+        step = max(1, len(X) // 200)
+        pts = np.vstack([X[::step], X[-1:]])
+        try:
+            out.append(route_to_cells(dec, pts))
+        except RoutingError:
+            return None
+    return tuple(out)
+
+
+def solve_gears(
+    world: World,
+    time_limit: float = 1.0,
+    seed: int = 0,
+    dec=None,
+    routes: int = 2,
+    lam: float | None = None,
+    iterations: int = 8,
+) -> GearOutcome:
+    """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
+
+    Parameters
+    ----------
+    world : World
+    time_limit : float
+        OMPL's time limit per planning attempt [s].
+    seed : int
+        Seed of the first route (route ``k`` is planned from seed ``seed + 100 k``).
+    dec : Decomposition, optional
+        Computed (``decompose(world, "merged", world.clearance)``) when not given.
+    routes : int
+        Routes to try.
+    lam : float, optional
+        Weight lambda (default ``world.lam``).
+    iterations : int
+        Most convex programs per gear segment.
+
+    Returns
+    -------
+    GearOutcome
+        The first ok outcome, else the last one; ``route`` and ``timings`` (``decompose``,
+        ``route``, ``smooth``, ``total`` [s], summed over the routes tried) are set.
+
+    Raises
+    ------
+    RoutingError
+        When no route was found at all (see :func:`~hybridplan.routing.gears.plan_gear_route`).
+    DecompositionError
+        When the free space cannot be decomposed.
+    """
+    import dataclasses
+
+    from ..cells.decomposition import decompose
+    from ..errors import RoutingError
+    from ..routing.gears import plan_gear_route
+
+    t0 = time.perf_counter()
+    timings = {"decompose": 0.0, "route": 0.0, "smooth": 0.0}
+    if dec is None:
+        dec = decompose(world, "merged", world.clearance)
+    timings["decompose"] = time.perf_counter() - t0
+    out = None
+    error = None
+    for k in range(max(1, int(routes))):
+        t1 = time.perf_counter()
+        try:
+            route = plan_gear_route(world, time_limit, seed + 100 * k)
+        except RoutingError as e:
+            timings["route"] += time.perf_counter() - t1
+            error = e
+            continue
+        timings["route"] += time.perf_counter() - t1
+        t2 = time.perf_counter()
+        out = smooth_gears(world, route, dec, lam, iterations=iterations)
+        timings["smooth"] += time.perf_counter() - t2
+        out = dataclasses.replace(out, route=route)
+        if out.ok:
+            break
+    if out is None:
+        raise error
+    timings["total"] = time.perf_counter() - t0
+    return dataclasses.replace(out, timings={**out.timings, **timings})
