@@ -170,7 +170,11 @@ def _cusp(f: _Sampler, lo: float, hi: float, sign_lo: int, length: float) -> flo
 
 def _dense(sp, states: list, step: float) -> tuple[list, list]:
     """Dense poses along the motions between ``states`` and the direction of every step;
-    cusps inside a motion are inserted exactly."""
+    cusps inside a motion are inserted exactly.
+
+    The direction of motion is taken at every sample from a displacement of 1e-7 of the
+    motion (forward; backward at the motion's end); a step whose two ends disagree holds a
+    cusp, located by bisection."""
     poses = [(states[0].getX(), states[0].getY(), states[0].getYaw())]
     signs: list[int] = []
     for a, b in zip(states[:-1], states[1:], strict=True):
@@ -178,25 +182,21 @@ def _dense(sp, states: list, step: float) -> tuple[list, list]:
         if length <= 1e-12:
             continue
         f = _Sampler(sp, a, b)
+        eta = 1e-7 / length
         ts = np.linspace(0.0, 1.0, max(2, math.ceil(length / step) + 1))
         seg = [f(t) for t in ts]
-        sg = [_motion_sign(p, q) for p, q in zip(seg[:-1], seg[1:], strict=True)]
-        out_t, out_s = [0.0], []
-        for j in range(len(sg)):
-            if j > 0 and sg[j] != sg[j - 1]:  # the direction flips in [t_{j-1}, t_{j+1}]
-                tc = _cusp(f, ts[j - 1], ts[j + 1], sg[j - 1], length)
-                if out_t[-1] < tc < ts[j + 1]:
-                    if tc < ts[j]:  # the cusp lies in the previous step: replace its end
-                        out_t[-1] = tc
-                        out_t.append(ts[j])
-                        out_s.append(sg[j])
-                    else:
-                        out_t.append(tc)
-                        out_s.append(sg[j - 1])
-            out_t.append(ts[j + 1])
-            out_s.append(sg[j])
-        poses.extend(f(t) for t in out_t[1:])
-        signs.extend(out_s)
+        local = [_motion_sign(p, f(t + eta)) for p, t in zip(seg[:-1], ts[:-1], strict=True)]
+        local.append(_motion_sign(f(1.0 - eta), seg[-1]))
+        for j in range(len(ts) - 1):
+            if local[j] != local[j + 1]:
+                tc = _cusp(f, ts[j], ts[j + 1], local[j], length)
+                if ts[j] < tc < ts[j + 1]:
+                    poses.append(f(tc))
+                    signs.append(local[j])
+                signs.append(local[j + 1])
+            else:
+                signs.append(local[j])
+            poses.append(seg[j + 1])
     return poses, signs
 
 

@@ -22,6 +22,7 @@ regions, and every point of every region keeps ``r``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,8 +39,6 @@ __all__ = ["Anchor", "fit_anchor", "anchor_regions", "ARC_STEP", "LINE_STEP"]
 ARC_STEP = 0.35
 #: Longest step [m] between control points on straight stretches.
 LINE_STEP = 1.0
-#: Arc-step multiples around each turn that keep the arc spacing.
-ZONE = 2.0
 #: Largest number of segments and arc length [m] of one region's run.
 RUN_SEGMENTS = 12
 RUN_LENGTH = 3.0
@@ -66,36 +65,95 @@ class Anchor:
     leg_min: float
 
 
-def _grid(s: np.ndarray, turning: np.ndarray, arc: float) -> np.ndarray:
-    """Break points in ``[0, s[-1]]``: ``arc`` apart in the zones around turning samples,
-    up to :data:`LINE_STEP` elsewhere."""
-    L = float(s[-1])
-    zones: list[list[float]] = []
-    pad = ZONE * arc
-    for j in np.flatnonzero(turning):
-        a, b = max(0.0, s[j] - pad), min(L, s[j + 1] + pad)
-        if zones and a <= zones[-1][1]:
-            zones[-1][1] = max(zones[-1][1], b)
-        else:
-            zones.append([a, b])
-    edges = [0.0]
-    for a, b in zones:
-        if a > edges[-1]:
-            n = max(1, int(np.ceil((a - edges[-1]) / LINE_STEP)))
-            edges.extend(np.linspace(edges[-1], a, n + 1)[1:].tolist())
-        n = max(1, int(np.ceil((b - edges[-1]) / arc)))
-        edges.extend(np.linspace(edges[-1], b, n + 1)[1:].tolist())
-    if L > edges[-1] + 1e-12:
-        n = max(1, int(np.ceil((L - edges[-1]) / LINE_STEP)))
-        edges.extend(np.linspace(edges[-1], L, n + 1)[1:].tolist())
-    g = np.asarray(edges)
-    if len(g) == 2:  # two segments at least: one per heading
-        g = np.array([0.0, 0.5 * L, L])
-    return g
+def _pieces(s: np.ndarray, yu: np.ndarray, rho: float) -> tuple[list, list]:
+    """The route's arcs and lines ``(class, s0, s1)`` and the heading at each boundary:
+    class +1 / -1 an arc turning left / right at radius ``rho``, 0 a line. A boundary
+    inside a sampling step is placed where the step's heading change puts it
+    (``dpsi = k_a f ds + k_b (1 - f) ds``), and so is its heading."""
+    ds = np.diff(s)
+    q = np.diff(yu) * rho / np.maximum(ds, 1e-300)  # turning rate in units of 1 / rho
+    cls = np.where(q > 0.999, 1, np.where(q < -0.999, -1, np.where(np.abs(q) < 1e-6, 0, 9)))
+    pure = cls[cls != 9]
+    if not len(pure):  # a run shorter than two steps: one piece of its mean turning
+        c = int(np.sign(np.round(q.mean(), 3)))
+        return [(c, 0.0, float(s[-1]))], [float(yu[0]), float(yu[-1])]
+    cur, start, j, n = int(pure[0]), 0.0, 0, len(cls)
+    out, psi = [], [float(yu[0])]
+    while j < n:
+        if cls[j] == cur:
+            j += 1
+            continue
+        m = j
+        while m < n and cls[m] == 9:
+            m += 1
+        if m == n:
+            break
+        nxt = int(cls[m])
+        if nxt != cur:
+            if m == j:
+                sb, yb = s[j], yu[j]
+            elif m == j + 1:
+                f = np.clip((q[j] - nxt) / (cur - nxt), 0.0, 1.0)
+                sb, yb = s[j] + f * ds[j], yu[j] + cur * f * ds[j] / rho
+            else:
+                sb = 0.5 * (s[j] + s[m])
+                yb = np.interp(sb, s, yu)
+            if sb - start > 1e-9:
+                out.append((cur, start, float(sb)))
+                psi.append(float(yb))
+            cur, start = nxt, float(sb)
+        j = m
+    out.append((cur, start, float(s[-1])))
+    psi.append(float(yu[-1]))
+    return out, psi
+
+
+def _arc_counts(pieces: list, psi: list, rho: float) -> list[int]:
+    """Intervals per arc (0 for a line): at most :data:`ARC_STEP` each; at an inflection
+    the two arcs' counts make their end legs as equal as a few more intervals can; a line
+    must be longer than the end legs of the arcs on both sides."""
+    phi = [abs(psi[k + 1] - psi[k]) for k in range(len(pieces))]
+    n = [
+        max(1, int(np.ceil(f / ARC_STEP))) if c else 0
+        for f, (c, _, _) in zip(phi, pieces, strict=True)
+    ]
+    leg = lambda k: rho * np.tan(0.5 * phi[k] / n[k]) if n[k] else 0.0  # noqa: E731
+    for k in range(len(pieces) - 1):
+        if n[k] and n[k + 1]:  # inflection
+            best = min(
+                ((n[k] + u, n[k + 1] + v) for u in range(12) for v in range(12)),
+                key=lambda c: abs(
+                    np.log(np.tan(0.5 * phi[k] / c[0]) / np.tan(0.5 * phi[k + 1] / c[1]))
+                ),
+            )
+            n[k], n[k + 1] = best
+    for _ in range(200):
+        changed = False
+        for k, (c, a, b) in enumerate(pieces):
+            if c:
+                continue
+            hin = leg(k - 1) if k > 0 else 0.0
+            hout = leg(k + 1) if k + 1 < len(pieces) else 0.0
+            if hin + hout > (b - a) * (1 - 1e-6):
+                big = k - 1 if hin >= hout else k + 1
+                n[big] += 1
+                changed = True
+        if not changed:
+            break
+    if len(pieces) == 1 and n[0] == 1:
+        n[0] = 2  # two segments at least: one per heading
+    return n
 
 
 def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
     """Fit the anchor to a gear segment's dense poses ``(N, 3)`` driven in ``direction``.
+
+    The route is cut into its arcs and lines. An arc of angle phi gets ``n`` intervals of
+    at most :data:`ARC_STEP`, its control points where the tangents at their ends meet (legs
+    ``rho tan(phi / 2n)``, symmetric segments, joints on the arc); a line gets aligned
+    control points, the first and last one leg of the neighbouring arc away from its ends,
+    so that the joints at the arc's ends are balanced too. Only at an inflection (two arcs
+    meeting) can the legs differ.
 
     Parameters
     ----------
@@ -107,24 +165,62 @@ def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
         Turning radius [m] of the route's arcs.
     """
     X = np.asarray(states, dtype=float)[:, :2]
-    yaw = np.asarray(states, dtype=float)[:, 2]
-    ds = np.linalg.norm(np.diff(X, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    dpsi = np.abs(np.remainder(np.diff(yaw) + np.pi, 2 * np.pi) - np.pi)
-    turning = dpsi > 1e-6 + 0.25 * ds / rho
-    g = _grid(s, turning, ARC_STEP * rho)
-    yu = np.unwrap(yaw)
-    C = np.column_stack([np.interp(g, s, X[:, 0]), np.interp(g, s, X[:, 1])])
-    psi = np.interp(g, s, yu)
-    T = direction * np.column_stack([np.cos(psi), np.sin(psi)])  # tangents at the grid
-    Q = _tangent_points(C, T, np.diff(g))
+    yu = np.unwrap(np.asarray(states, dtype=float)[:, 2])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(X, axis=0), axis=1))])
+    pieces, psi = _pieces(s, yu, rho)
+    pos = lambda t: np.column_stack([np.interp(t, s, X[:, 0]), np.interp(t, s, X[:, 1])])  # noqa: E731
+    for k, (c, a, b) in enumerate(pieces):  # a line's heading: its chord, where it is long
+        if c == 0 and b - a > 0.05:
+            d = direction * (pos(np.array([b]))[0] - pos(np.array([a]))[0])  # the heading
+            y = float(np.arctan2(d[1], d[0]))
+            psi[k] = psi[k + 1] = psi[k] + math.remainder(y - psi[k], 2 * math.pi)
+    psi[0], psi[-1] = float(yu[0]), float(yu[-1])
+    n = _arc_counts(pieces, psi, rho)
+    Qs, at = [], []  # control points and their arc-length positions
+    cur = X[0]  # the pieces are chained from the start: each begins where the last ended
+    for k, (c, a, b) in enumerate(pieces):
+        if c:  # the exact arc: yaw psi_a + c u / rho after u metres
+            t = np.linspace(a, b, n[k] + 1)
+            ang = np.linspace(psi[k], psi[k + 1], n[k] + 1)
+            C = cur + direction * rho / c * np.column_stack(
+                [np.sin(ang) - np.sin(ang[0]), np.cos(ang[0]) - np.cos(ang)]
+            )
+            T = direction * np.column_stack([np.cos(ang), np.sin(ang)])
+            Qs.append(_tangent_points(C, T, np.diff(t)))
+            at.append(0.5 * (t[:-1] + t[1:]))
+            cur = C[-1]
+            continue
+        u = direction * np.array([np.cos(psi[k]), np.sin(psi[k])])
+        ell = b - a
+        hin = _leg(rho, psi, n, k - 1) if k > 0 else None
+        hout = _leg(rho, psi, n, k + 1) if k + 1 < len(pieces) else None
+        free = 0.5 * min(LINE_STEP, ell - (hin or 0.0) - (hout or 0.0))
+        lo = hin if hin is not None else max(free, 0.25 * ell if hout is None else free)
+        hi = ell - (hout if hout is not None else max(free, 0.25 * ell if hin is None else free))
+        m = max(0 if hi - lo < 1e-9 else 1, int(np.ceil((hi - lo) / LINE_STEP)))
+        h = np.linspace(lo, hi, m + 1)
+        Qs.append(cur + h[:, None] * u)
+        at.append(a + h)
+        cur = cur + ell * u
+    Q = np.vstack(Qs)
+    # the chain's small drift from the route's end, spread along the arc length
+    Q += (X[-1] - cur) * (np.concatenate(at) / max(s[-1], 1e-12))[:, None]
+    t0 = direction * np.array([np.cos(yu[0]), np.sin(yu[0])])
+    t1 = direction * np.array([np.cos(yu[-1]), np.sin(yu[-1])])
+    Q[0] = X[0] + float((Q[0] - X[0]) @ t0) * t0  # the end legs exactly on the headings
+    Q[-1] = X[-1] - float((X[-1] - Q[-1]) @ t1) * t1
     P = _polygon(X[0], Q, X[-1])
     return Anchor(
         control_points=P,
-        start_yaw=float(np.arctan2(T[0, 1], T[0, 0])),
-        goal_yaw=float(np.arctan2(T[-1, 1], T[-1, 0])),
+        start_yaw=float(np.arctan2(t0[1], t0[0])),
+        goal_yaw=float(np.arctan2(t1[1], t1[0])),
         leg_min=float(min(np.linalg.norm(Q[0] - X[0]), np.linalg.norm(Q[-1] - X[-1]))),
     )
+
+
+def _leg(rho: float, psi: list, n: list, k: int) -> float:
+    """End leg [m] of arc ``k``'s control polygon."""
+    return float(rho * np.tan(0.5 * abs(psi[k + 1] - psi[k]) / n[k]))
 
 
 def _tangent_points(C: np.ndarray, T: np.ndarray, step: np.ndarray) -> np.ndarray:
@@ -136,9 +232,9 @@ def _tangent_points(C: np.ndarray, T: np.ndarray, step: np.ndarray) -> np.ndarra
     along the first tangent."""
     a, b = T[:-1], T[1:]
     rhs = C[1:] - C[:-1]
-    det = a[:, 0] * (-b[:, 1]) - a[:, 1] * (-b[:, 0])
+    det = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]  # h1 a + h2 b = rhs, by Cramer's rule
     with np.errstate(divide="ignore", invalid="ignore"):
-        h1 = (rhs[:, 0] * (-b[:, 1]) - rhs[:, 1] * (-b[:, 0])) / det
+        h1 = (rhs[:, 0] * b[:, 1] - rhs[:, 1] * b[:, 0]) / det
         h2 = (a[:, 0] * rhs[:, 1] - a[:, 1] * rhs[:, 0]) / det
     ok = (np.abs(det) > 1e-3) & (h1 > 0.05 * step) & (h2 > 0.05 * step) & (h1 < step) & (h2 < step)
     h = np.where(ok, h1, 0.5 * np.einsum("ij,ij->i", rhs, a))
