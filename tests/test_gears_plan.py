@@ -15,9 +15,10 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from hybridplan.curves import quad_bezier_max_curvature
+from hybridplan.gearplan import solve_gears
 from hybridplan.routing.gears import plan_gear_route
 from hybridplan.smoothing.anchor import anchor_regions, fit_anchor
-from hybridplan.smoothing.gears import paper_objective, smooth_gears, solve_gears
+from hybridplan.smoothing.gears import paper_objective, smooth_gears
 from hybridplan.world.generators import random_heading_world
 from hybridplan.world.model import world_from_dict
 

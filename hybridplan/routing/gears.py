@@ -269,6 +269,26 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     return waypoints, poses, signs, float(path.length()), plan_time, simplify_time
 
 
+def _end_poses(world: World, buf: float, tried: list):
+    """The planning world, its checker and the start and goal poses; without the buffer
+    when a pose has less room than it (noted in ``tried``)."""
+    sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
+    toward = math.atan2(gy - sy, gx - sx)
+    while True:
+        dw = _disc_world(world, buf)
+        checker = FootprintChecker(dw, inflate=dw.safety_margin)
+        try:
+            start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
+            goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
+        except RoutingError as e:
+            if buf <= 0:
+                raise
+            tried.append(f"buffer {buf:g} m: {e}")
+            buf = 0.0
+            continue
+        return buf, dw, checker, start, goal
+
+
 def plan_gear_route(
     world: World,
     time_limit: float = 1.0,
@@ -328,23 +348,7 @@ def plan_gear_route(
     tried: list[str] = []
     buf = buffer
     for k in range(max(1, int(attempts))):
-        dw = _disc_world(world, buf)
-        checker = FootprintChecker(dw, inflate=dw.safety_margin)
-        sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
-        toward = math.atan2(gy - sy, gx - sx)
-        try:
-            start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
-            goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
-        except RoutingError as e:
-            if buf > 0:  # the pose has less room than the buffer: plan without it
-                tried.append(f"buffer {buf:g} m: {e}")
-                buf = 0.0
-                dw = _disc_world(world, 0.0)
-                checker = FootprintChecker(dw, inflate=dw.safety_margin)
-                start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
-                goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
-            else:
-                raise
+        buf, dw, checker, start, goal = _end_poses(world, buf, tried)
         previous = ou.getLogLevel()
         try:
             out = _solve_once(

@@ -22,7 +22,7 @@ from ..curves import BezierCurve, quad_bezier_max_curvature
 from ..world.model import World
 from .anchor import anchor_regions, fit_anchor
 
-__all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "solve_gears", "paper_objective"]
+__all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective"]
 
 #: Relative tolerance on the curvature bound of an accepted path.
 KAPPA_TOL = 1e-9
@@ -94,15 +94,15 @@ class GearOutcome:
     regions : tuple of list
         Vertices ``[[x, y], ...]`` of every region, per gear segment (for plots).
     cells : tuple of list of int, optional
-        The decomposition cells each gear segment's route passes through (when a
-        decomposition was given and the cells could be found).
+        The decomposition cells each gear segment's route passes through (set by
+        :func:`hybridplan.gearplan.solve_gears` when they could be found).
     time : float
         Wall-clock time [s] of :func:`smooth_gears`.
     timings : dict
-        Stage times [s]: ``cells`` here; :func:`solve_gears` adds ``decompose``, ``route``,
-        ``smooth`` and ``total``.
+        Stage times [s] (set by :func:`hybridplan.gearplan.solve_gears`: ``decompose``,
+        ``route``, ``smooth``, ``cells`` and ``total``).
     route : GearRoute, optional
-        The route that was smoothed (set by :func:`solve_gears`).
+        The route that was smoothed (set by :func:`hybridplan.gearplan.solve_gears`).
     """
 
     status: str
@@ -221,7 +221,6 @@ def _dense_clearance(world: World, P: np.ndarray, spacing: float = 0.01) -> tupl
 def smooth_gears(
     world: World,
     route,
-    dec=None,
     lam: float | None = None,
     kappa_limit: float | None = None,
     iterations: int = 8,
@@ -233,10 +232,6 @@ def smooth_gears(
     world : World
     route : GearRoute
         From :func:`hybridplan.routing.gears.plan_gear_route`.
-    dec : Decomposition, optional
-        The decomposition of the free space eroded by ``world.clearance`` (``decompose(world,
-        "merged", world.clearance)``); when given, the cells each gear segment passes through
-        are reported in ``cells``.
     lam : float, optional
         Weight lambda of the objective (default ``world.lam``).
     kappa_limit : float, optional
@@ -276,9 +271,6 @@ def smooth_gears(
         parts.append(P)
         gears.append(info)
     curve = _concat(parts, route, len(parts))
-    t1 = time.perf_counter()
-    cells = _cells(dec, route) if dec is not None else None
-    t_cells = time.perf_counter() - t1
     kmax = curve.max_curvature
     status, reason, message = "ok", "", "ok"
     for k, P in enumerate(parts):
@@ -302,9 +294,8 @@ def smooth_gears(
         kmax,
         tuple(gears),
         tuple(regions),
-        cells,
+        None,
         time.perf_counter() - t0,
-        {"cells": t_cells},
     )
 
 
@@ -316,94 +307,3 @@ def _concat(parts: list, route, n: int) -> BezierCurve | None:
         [np.full(len(P), route.segments[k].direction) for k, P in enumerate(parts[:n])]
     )
     return BezierCurve(np.concatenate(parts[:n]), directions=dirs)
-
-
-def _cells(dec, route) -> tuple[list[int], ...] | None:
-    """The cells of ``dec`` each gear segment's route passes through (None if not found)."""
-    from ..errors import RoutingError
-    from ..routing.cells import route_to_cells
-
-    out = []
-    for seg in route.segments:
-        X = seg.states[:, :2]
-        step = max(1, len(X) // 200)
-        pts = np.vstack([X[::step], X[-1:]])
-        try:
-            out.append(route_to_cells(dec, pts))
-        except RoutingError:
-            return None
-    return tuple(out)
-
-
-def solve_gears(
-    world: World,
-    time_limit: float = 1.0,
-    seed: int = 0,
-    dec=None,
-    routes: int = 2,
-    lam: float | None = None,
-    iterations: int = 8,
-) -> GearOutcome:
-    """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
-
-    Parameters
-    ----------
-    world : World
-    time_limit : float
-        OMPL's time limit per planning attempt [s].
-    seed : int
-        Seed of the first route (route ``k`` is planned from seed ``seed + 100 k``).
-    dec : Decomposition, optional
-        Computed (``decompose(world, "merged", world.clearance)``) when not given.
-    routes : int
-        Routes to try.
-    lam : float, optional
-        Weight lambda (default ``world.lam``).
-    iterations : int
-        Most convex programs per gear segment.
-
-    Returns
-    -------
-    GearOutcome
-        The first ok outcome, else the last one; ``route`` and ``timings`` (``decompose``,
-        ``route``, ``smooth``, ``total`` [s], summed over the routes tried) are set.
-
-    Raises
-    ------
-    RoutingError
-        When no route was found at all (see :func:`~hybridplan.routing.gears.plan_gear_route`).
-    DecompositionError
-        When the free space cannot be decomposed.
-    """
-    import dataclasses
-
-    from ..cells.decomposition import decompose
-    from ..errors import RoutingError
-    from ..routing.gears import plan_gear_route
-
-    t0 = time.perf_counter()
-    timings = {"decompose": 0.0, "route": 0.0, "smooth": 0.0}
-    if dec is None:
-        dec = decompose(world, "merged", world.clearance)
-    timings["decompose"] = time.perf_counter() - t0
-    out = None
-    error = None
-    for k in range(max(1, int(routes))):
-        t1 = time.perf_counter()
-        try:
-            route = plan_gear_route(world, time_limit, seed + 100 * k)
-        except RoutingError as e:
-            timings["route"] += time.perf_counter() - t1
-            error = e
-            continue
-        timings["route"] += time.perf_counter() - t1
-        t2 = time.perf_counter()
-        out = smooth_gears(world, route, dec, lam, iterations=iterations)
-        timings["smooth"] += time.perf_counter() - t2
-        out = dataclasses.replace(out, route=route)
-        if out.ok:
-            break
-    if out is None:
-        raise error
-    timings["total"] = time.perf_counter() - t0
-    return dataclasses.replace(out, timings={**out.timings, **timings})
