@@ -2,15 +2,20 @@
 convex safe regions that contain it: a feasible point of the curvature restriction.
 
 The PWB curve of :mod:`.pwb` is a uniform quadratic B-spline of the control polygon
-``start, Q_0, ..., Q_{S-1}, end``. The anchor takes the ``Q_k`` on the route itself, at the
-midpoints of a grid of arc lengths: ``rho * ARC_STEP`` apart where the route turns (and for
-:data:`ZONE` steps around it), up to :data:`LINE_STEP` on its straight stretches, with
-``Q_0`` and ``Q_{S-1}`` on the end tangents. On an arc of radius ``rho`` with control points
-``theta`` apart the segments are symmetric and peak at curvature
-``1 / (rho cos^2(theta / 2))`` (0.97 / rho for ``theta`` = 0.35 rad); on straight stretches
-three aligned control points give a straight segment whatever their spacing. The curve lies
-in the hull of the chords, at most ``rho theta^2 / 8`` (8 mm for rho = 0.55 m) inside the
-route's turns.
+``start, Q_0, ..., Q_{S-1}, end`` (each joint the midpoint of its two neighbours). The
+anchor cuts the route into its arcs (radius ``rho``) and lines. An arc of angle ``phi`` gets
+``n >= phi / ARC_STEP`` intervals whose ``Q`` are where the tangents at the interval's ends
+meet: both legs at a joint are ``rho tan(phi / 2n)`` long, the joints lie on the arc, and
+every segment is symmetric with peak curvature ``1 / (rho cos(phi / 2n))`` (1.015 / rho for
+0.35 rad), which the route's turning radius ``1.1 / kappa_max`` keeps within the bound. A
+line gets aligned control points, the first and last one leg of the neighbouring arc from
+its ends, so that the joints at the arc's ends balance too (a line too short for both legs
+splits its arcs further); at an inflection the two arcs' counts make their legs as equal
+as up to 11 more intervals can. The pieces are chained from the start, so that every
+junction is exactly tangent; each line is as long as its neighbouring arcs' ends put it
+(each arc placed by its centre, fitted to the route's samples on it), and the chain's drift
+from the route's end (micrometres) is spread along it. The control points stand
+at most ``rho (1 / cos(phi / 2n) - 1)`` (8.5 mm) outside the route's arcs.
 
 Consecutive segments are grouped into runs; each run's region is the set of points that
 keep ``r`` from every obstacle *through a hyperplane that separates the obstacle from the
@@ -89,7 +94,14 @@ def _pieces(s: np.ndarray, yu: np.ndarray, rho: float) -> tuple[list, list]:
         if m == n:
             break
         nxt = int(cls[m])
-        if nxt != cur:
+        if nxt == cur == 0 and abs(yu[m] - yu[j]) > 1e-9:  # a tiny arc between two lines
+            if s[j] - start > 1e-9:
+                out.append((0, start, float(s[j])))
+                psi.append(float(yu[j]))
+            out.append((int(np.sign(yu[m] - yu[j])), float(s[j]), float(s[m])))
+            psi.append(float(yu[m]))
+            start = float(s[m])
+        elif nxt != cur:
             if m == j:
                 sb, yb = s[j], yu[j]
             elif m == j + 1:
@@ -108,13 +120,13 @@ def _pieces(s: np.ndarray, yu: np.ndarray, rho: float) -> tuple[list, list]:
     return out, psi
 
 
-def _arc_counts(pieces: list, psi: list, rho: float) -> list[int]:
-    """Intervals per arc (0 for a line): at most :data:`ARC_STEP` each; at an inflection
+def _arc_counts(pieces: list, psi: list, rho: float, arc_step: float) -> list[int]:
+    """Intervals per arc (0 for a line): at most ``arc_step`` [rad] each; at an inflection
     the two arcs' counts make their end legs as equal as a few more intervals can; a line
     must be longer than the end legs of the arcs on both sides."""
     phi = [abs(psi[k + 1] - psi[k]) for k in range(len(pieces))]
     n = [
-        max(1, int(np.ceil(f / ARC_STEP))) if c else 0
+        max(1, int(np.ceil(f / arc_step))) if c else 0
         for f, (c, _, _) in zip(phi, pieces, strict=True)
     ]
     leg = lambda k: rho * np.tan(0.5 * phi[k] / n[k]) if n[k] else 0.0  # noqa: E731
@@ -145,11 +157,13 @@ def _arc_counts(pieces: list, psi: list, rho: float) -> list[int]:
     return n
 
 
-def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
+def fit_anchor(
+    states: np.ndarray, direction: int, rho: float, arc_step: float = ARC_STEP
+) -> Anchor:
     """Fit the anchor to a gear segment's dense poses ``(N, 3)`` driven in ``direction``.
 
     The route is cut into its arcs and lines. An arc of angle phi gets ``n`` intervals of
-    at most :data:`ARC_STEP`, its control points where the tangents at their ends meet (legs
+    at most ``arc_step``, its control points where the tangents at their ends meet (legs
     ``rho tan(phi / 2n)``, symmetric segments, joints on the arc); a line gets aligned
     control points, the first and last one leg of the neighbouring arc away from its ends,
     so that the joints at the arc's ends are balanced too. Only at an inflection (two arcs
@@ -163,6 +177,9 @@ def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
         +1 forward, -1 reverse: the tangent is ``direction * (cos yaw, sin yaw)``.
     rho : float
         Turning radius [m] of the route's arcs.
+    arc_step : float
+        Largest angle [rad] of an arc interval (peak curvature ``1 / (rho cos(step / 2))``;
+        the control points stand ``rho (1 / cos(step / 2) - 1)`` outside the arc).
     """
     X = np.asarray(states, dtype=float)[:, :2]
     yu = np.unwrap(np.asarray(states, dtype=float)[:, 2])
@@ -175,23 +192,23 @@ def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
             y = float(np.arctan2(d[1], d[0]))
             psi[k] = psi[k + 1] = psi[k] + math.remainder(y - psi[k], 2 * math.pi)
     psi[0], psi[-1] = float(yu[0]), float(yu[-1])
-    n = _arc_counts(pieces, psi, rho)
+    n = _arc_counts(pieces, psi, rho, arc_step)
+    ends = _piece_ends(X, yu, s, pieces, psi, direction, rho)
     Qs, at = [], []  # control points and their arc-length positions
-    cur = X[0]  # the pieces are chained from the start: each begins where the last ended
+    cur = X[0]  # chained from the start, so that every junction is exactly tangent
     for k, (c, a, b) in enumerate(pieces):
         if c:  # the exact arc: yaw psi_a + c u / rho after u metres
-            t = np.linspace(a, b, n[k] + 1)
             ang = np.linspace(psi[k], psi[k + 1], n[k] + 1)
             C = cur + direction * rho / c * np.column_stack(
                 [np.sin(ang) - np.sin(ang[0]), np.cos(ang[0]) - np.cos(ang)]
             )
             T = direction * np.column_stack([np.cos(ang), np.sin(ang)])
-            Qs.append(_tangent_points(C, T, np.diff(t)))
-            at.append(0.5 * (t[:-1] + t[1:]))
+            Qs.append(_tangent_points(C, T, np.full(n[k], (b - a) / n[k])))
+            at.append(a + (b - a) * (np.arange(n[k]) + 0.5) / n[k])
             cur = C[-1]
             continue
         u = direction * np.array([np.cos(psi[k]), np.sin(psi[k])])
-        ell = b - a
+        ell = max(float((ends[k][1] - ends[k][0]) @ u), 1e-9)
         hin = _leg(rho, psi, n, k - 1) if k > 0 else None
         hout = _leg(rho, psi, n, k + 1) if k + 1 < len(pieces) else None
         free = 0.5 * min(LINE_STEP, ell - (hin or 0.0) - (hout or 0.0))
@@ -216,6 +233,68 @@ def fit_anchor(states: np.ndarray, direction: int, rho: float) -> Anchor:
         goal_yaw=float(np.arctan2(t1[1], t1[0])),
         leg_min=float(min(np.linalg.norm(Q[0] - X[0]), np.linalg.norm(Q[-1] - X[-1]))),
     )
+
+
+def _piece_ends(X, yu, s, pieces, psi, direction: int, rho: float) -> list:
+    """First and last point of every piece.
+
+    An arc's come from its centre, the mean of ``X_j - direction (rho / c) (sin yaw_j,
+    -cos yaw_j)`` over its samples (each exact on an arc of the route), at the boundary
+    headings; an arc too short for its own samples (between two lines) is the arc tangent
+    to both lines; the second arc of an inflection starts where the first ends. A line runs
+    from the end of the piece before it (or the start) to the start of the piece after it
+    (or the end)."""
+    P = len(pieces)
+    ctr: list = [None] * P
+    pt = lambda k, t: ctr[k] + direction * rho / pieces[k][0] * np.array([np.sin(t), -np.cos(t)])  # noqa: E731
+    for k, (c, a, b) in enumerate(pieces):
+        if not c:
+            continue
+        inside = (s > a + 1e-9) & (s < b - 1e-9)
+        lines = 0 < k < P - 1 and pieces[k - 1][0] == 0 == pieces[k + 1][0]
+        if inside.sum() < 3 and lines:
+            ctr[k] = _corner_centre(X, s, pieces, psi, k, direction, rho)
+            continue
+        if not inside.any():
+            inside = np.abs(s - 0.5 * (a + b)) <= np.abs(s - 0.5 * (a + b)).min()
+        y = yu[inside]
+        off = direction * rho / c * np.column_stack([np.sin(y), -np.cos(y)])
+        ctr[k] = (X[inside] - off).mean(0)
+        if k > 0 and pieces[k - 1][0]:  # inflection: begin where the previous arc ends
+            ctr[k] = ctr[k] + pt(k - 1, psi[k]) - pt(k, psi[k])
+    out: list = [None] * P
+    for k, (c, _, _) in enumerate(pieces):
+        if c:
+            out[k] = (pt(k, psi[k]), pt(k, psi[k + 1]))
+    for k, (c, _, _) in enumerate(pieces):
+        if not c:
+            p0 = X[0] if k == 0 else out[k - 1][1]
+            p1 = X[-1] if k == P - 1 else out[k + 1][0]
+            out[k] = (p0, p1)
+    if pieces[0][0]:  # the route's own end points
+        out[0] = (X[0], out[0][1])
+    if pieces[-1][0]:
+        out[-1] = (out[-1][0], X[-1])
+    return out
+
+
+def _corner_centre(X, s, pieces, psi, k: int, direction: int, rho: float) -> np.ndarray:
+    """Centre of the arc of radius ``rho`` tangent to the lines ``k - 1`` and ``k + 1``."""
+    (_, a0, b0), (_, a1, b1) = pieces[k - 1], pieces[k + 1]
+    m0, m1 = 0.5 * (a0 + b0), 0.5 * (a1 + b1)
+    q0 = np.array([np.interp(m0, s, X[:, 0]), np.interp(m0, s, X[:, 1])])
+    q1 = np.array([np.interp(m1, s, X[:, 0]), np.interp(m1, s, X[:, 1])])
+    u0 = direction * np.array([np.cos(psi[k]), np.sin(psi[k])])
+    u1 = direction * np.array([np.cos(psi[k + 1]), np.sin(psi[k + 1])])
+    M = np.column_stack([u0, -u1])
+    if abs(np.linalg.det(M)) < 1e-12:
+        return q0
+    t = np.linalg.solve(M, q1 - q0)
+    V = q0 + t[0] * u0  # where the two lines meet
+    d = rho * np.tan(0.5 * abs(psi[k + 1] - psi[k]))
+    start = V - d * u0
+    c = pieces[k][0]
+    return start - direction * rho / c * np.array([np.sin(psi[k]), -np.cos(psi[k])])
 
 
 def _leg(rho: float, psi: list, n: list, k: int) -> float:

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..curves import BezierCurve, quad_bezier_max_curvature
 from ..world.model import World
-from .anchor import anchor_regions, fit_anchor
+from .anchor import ARC_STEP, anchor_regions, fit_anchor
 
 __all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective"]
 
@@ -134,10 +134,14 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations):
     from .curvature import limit_curvature
 
     t0 = time.perf_counter()
-    anchor = fit_anchor(seg.states, seg.direction, rho)
-    A = anchor.control_points
+    for step in (ARC_STEP, 0.5 * ARC_STEP, 0.25 * ARC_STEP):
+        # finer arc steps bring the control points closer to the route where it is tight
+        anchor = fit_anchor(seg.states, seg.direction, rho, step)
+        A = anchor.control_points
+        corridor, runs = anchor_regions(world, A, world.clearance)
+        if corridor is not None:
+            break
     k_anchor = float(quad_bezier_max_curvature(A).max())
-    corridor, runs = anchor_regions(world, A, world.clearance)
     if corridor is None:
         p = A[runs, 1]
         return (
