@@ -181,3 +181,51 @@ def test_an_unreachable_bound_is_an_outcome_not_an_exception(solved):
     bad = smooth_gears(world, out.route, kappa_limit=0.05)
     assert not bad.ok and bad.reason == "curvature"
     assert "gear segment 0" in bad.message and "near (" in bad.message
+
+
+def _route(pieces, rho: float, step: float = 0.02) -> np.ndarray:
+    """Poses every ``step`` metres along arcs (+1 / -1, angle) and lines (0, length)."""
+    x, y, yaw, out = 3.0, 3.0, 0.3, []
+    total = sum(abs(v) * rho if c else v for c, v in pieces)
+    marks = np.append(np.arange(0.0, total, step), total)
+    done, k = 0.0, 0
+    for c, v in pieces:
+        length = abs(v) * rho if c else v
+        while k < len(marks) and marks[k] <= done + length + 1e-12:
+            u = marks[k] - done
+            if c:
+                yk = yaw + c * u / rho
+                out.append(
+                    (
+                        x + rho / c * (np.sin(yk) - np.sin(yaw)),
+                        y + rho / c * (np.cos(yaw) - np.cos(yk)),
+                        yk,
+                    )
+                )
+            else:
+                out.append((x + u * np.cos(yaw), y + u * np.sin(yaw), yaw))
+            k += 1
+        if c:
+            y1 = yaw + c * length / rho
+            x, y = (
+                x + rho / c * (np.sin(y1) - np.sin(yaw)),
+                y + rho / c * (np.cos(yaw) - np.cos(y1)),
+            )
+            yaw = y1
+        else:
+            x, y = x + length * np.cos(yaw), y + length * np.sin(yaw)
+        done += length
+    return np.array(out)
+
+
+def test_anchor_through_inflections_and_tiny_arcs_keeps_the_bound_and_the_route():
+    rho = 0.55
+    # a line, an inflection, a tiny arc between two lines (shorter than a sample step)
+    pieces = [(0, 2.0), (1, 0.6), (-1, 0.25), (0, 1.0), (1, 0.02), (0, 1.5), (-1, 1.2)]
+    states = _route(pieces, rho)
+    P = fit_anchor(states, 1, rho).control_points
+    assert quad_bezier_max_curvature(P).max() <= 1.0 / (rho * math.cos(0.35 / 2)) * 1.001
+    route = shapely.LineString(states[:, :2])
+    gap = shapely.distance(shapely.points(_samples(P)), route).max()
+    assert gap <= 0.01  # within a centimetre of the route everywhere
+    assert np.allclose(P[0, 0], states[0, :2]) and np.allclose(P[-1, 2], states[-1, :2])
