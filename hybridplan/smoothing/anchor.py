@@ -10,12 +10,13 @@ every segment is symmetric with peak curvature ``1 / (rho cos(phi / 2n))`` (1.01
 0.35 rad), which the route's turning radius ``1.1 / kappa_max`` keeps within the bound. A
 line gets aligned control points, the first and last one leg of the neighbouring arc from
 its ends, so that the joints at the arc's ends balance too (a line too short for both legs
-splits its arcs further); at an inflection the two arcs' counts make their legs as equal
-as up to 11 more intervals can. The pieces are chained from the start, so that every
-junction is exactly tangent; each line is as long as its neighbouring arcs' ends put it
-(each arc placed by its centre, fitted to the route's samples on it), and the chain's drift
-from the route's end (micrometres) is spread along it. The control points stand
-at most ``rho (1 / cos(phi / 2n) - 1)`` (8.5 mm) outside the route's arcs.
+splits its arcs further); at an inflection the arc with the longer leg is split until
+its leg matches the other's (up to :data:`MAX_ARC_INTERVALS` intervals). The pieces are
+chained from the start, so that every junction is exactly tangent; each line is as long as
+its neighbouring arcs' ends put it (each arc placed by its centre, fitted to the route's
+samples on it), and the chain's drift from the route's end (micrometres) is spread along
+it. The control points stand at most ``rho (1 / cos(phi / 2n) - 1)`` (8.5 mm) outside the
+route's arcs.
 
 Consecutive segments are grouped into runs; each run's region is the set of points that
 keep ``r`` from every obstacle *through a hyperplane that separates the obstacle from the
@@ -46,6 +47,8 @@ ARC_STEP = 0.35
 LINE_STEP = 1.0
 #: Largest number of segments and arc length [m] of one region's run.
 RUN_SEGMENTS = 12
+#: Most intervals of one arc (when balancing an inflection).
+MAX_ARC_INTERVALS = 60
 RUN_LENGTH = 3.0
 
 
@@ -122,7 +125,7 @@ def _pieces(s: np.ndarray, yu: np.ndarray, rho: float) -> tuple[list, list]:
 
 def _arc_counts(pieces: list, psi: list, rho: float, arc_step: float) -> list[int]:
     """Intervals per arc (0 for a line): at most ``arc_step`` [rad] each; at an inflection
-    the two arcs' counts make their end legs as equal as a few more intervals can; a line
+    the two arcs' end legs are balanced (:func:`_balance`); a line
     must be longer than the end legs of the arcs on both sides."""
     phi = [abs(psi[k + 1] - psi[k]) for k in range(len(pieces))]
     n = [
@@ -131,14 +134,8 @@ def _arc_counts(pieces: list, psi: list, rho: float, arc_step: float) -> list[in
     ]
     leg = lambda k: rho * np.tan(0.5 * phi[k] / n[k]) if n[k] else 0.0  # noqa: E731
     for k in range(len(pieces) - 1):
-        if n[k] and n[k + 1]:  # inflection
-            best = min(
-                ((n[k] + u, n[k + 1] + v) for u in range(12) for v in range(12)),
-                key=lambda c: abs(
-                    np.log(np.tan(0.5 * phi[k] / c[0]) / np.tan(0.5 * phi[k + 1] / c[1]))
-                ),
-            )
-            n[k], n[k + 1] = best
+        if n[k] and n[k + 1]:  # inflection: legs as equal as the counts can make them
+            n[k], n[k + 1] = _balance(phi[k], phi[k + 1], n[k], n[k + 1])
     for _ in range(200):
         changed = False
         for k, (c, a, b) in enumerate(pieces):
@@ -157,6 +154,24 @@ def _arc_counts(pieces: list, psi: list, rho: float, arc_step: float) -> list[in
     return n
 
 
+def _balance(f0: float, f1: float, n0: int, n1: int) -> tuple[int, int]:
+    """Interval counts (at least ``n0``, ``n1``) of two arcs of angles ``f0``, ``f1`` [rad]
+    meeting at an inflection whose end legs ``tan(f / 2n)`` are the most nearly equal: the
+    arc with the longer leg is split until its leg matches the other's (at most
+    :data:`MAX_ARC_INTERVALS` intervals)."""
+    cand = set()
+    for u in range(4):
+        for v in range(4):
+            a, b = n0 + u, n1 + v
+            cand.add((a, b))
+            # the count that matches the other arc's leg
+            cand.add((max(a, round(f0 / max(f1 / b, 1e-12))), b))
+            cand.add((a, max(b, round(f1 / max(f0 / a, 1e-12)))))
+    cand = {(min(a, MAX_ARC_INTERVALS), min(b, MAX_ARC_INTERVALS)) for a, b in cand}
+    ratio = lambda c: abs(np.log(np.tan(0.5 * f0 / c[0]) / np.tan(0.5 * f1 / c[1])))  # noqa: E731
+    return min(sorted(cand), key=lambda c: (round(ratio(c), 3), c[0] + c[1]))
+
+
 def fit_anchor(
     states: np.ndarray, direction: int, rho: float, arc_step: float = ARC_STEP
 ) -> Anchor:
@@ -167,7 +182,7 @@ def fit_anchor(
     ``rho tan(phi / 2n)``, symmetric segments, joints on the arc); a line gets aligned
     control points, the first and last one leg of the neighbouring arc away from its ends,
     so that the joints at the arc's ends are balanced too. Only at an inflection (two arcs
-    meeting) can the legs differ.
+    meeting) can the legs differ, by what the interval counts cannot match.
 
     Parameters
     ----------
