@@ -144,8 +144,14 @@ class Result:
             lines.append(
                 f"  peak curvature {m['max_curvature']:.3f} 1/m"
                 + (f" (limit {kmax:.3f} 1/m: {verdict})" if kmax else "")
-                + f"; QP {m['n_variables']} variables, {m['n_constraints']} constraints"
+                + (
+                    f"; QP {m['n_variables']} variables, {m['n_constraints']} constraints"
+                    if "n_variables" in m
+                    else ""
+                )
             )
+            if m.get("n_cusps"):
+                lines.append(f"  {m['n_cusps']} cusp(s): the robot reverses between them")
             if m.get("curvature_limited") is False:
                 w = m.get("curvature_blocked_at")
                 lines.append(

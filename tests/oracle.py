@@ -60,11 +60,49 @@ def describe(world: Any) -> dict:
     if isinstance(world, dict):
         return world
     if isinstance(world, (str, Path)):
-        return yaml.safe_load(Path(world).read_text())
+        return _with_folder(yaml.safe_load(Path(world).read_text()), Path(world))
     src = getattr(world, "source", None)
     if src and Path(src).is_file():
-        return yaml.safe_load(Path(src).read_text())
+        return _with_folder(yaml.safe_load(Path(src).read_text()), Path(src))
     raise TypeError(f"the oracle needs the world's own description, not {type(world).__name__}")
+
+
+def _with_folder(desc: dict, path: Path) -> dict:
+    """A map world's description with its map's path made absolute."""
+    if isinstance(desc, dict) and "map" in desc:
+        desc = {**desc, "map": str((path.parent / desc["map"]).resolve())}
+    return desc
+
+
+def _grid_clearance(desc: dict, pts: np.ndarray) -> np.ndarray:
+    """Distance of each point to the nearest blocked pixel square of a map world, read here
+    from the map's YAML and image (Pillow), trinary semantics: occupied or unknown pixels
+    are blocked (unknown free with ``unknown: free``); negative inside a blocked square."""
+    from PIL import Image
+    from scipy.spatial import cKDTree
+
+    mpath = Path(desc["map"])
+    meta = yaml.safe_load(mpath.read_text())
+    img = np.asarray(Image.open(mpath.parent / meta["image"]).convert("L"), dtype=float)
+    occ = img / 255.0 if meta.get("negate") else 1.0 - img / 255.0
+    occupied = occ >= float(meta.get("occupied_thresh", 0.65))
+    free = occ <= float(meta.get("free_thresh", 0.196))
+    blocked = occupied if desc.get("unknown") == "free" else ~free
+    res = float(meta["resolution"])
+    ox, oy = float(meta["origin"][0]), float(meta["origin"][1])
+    h = img.shape[0]
+    rr, cc = np.nonzero(blocked)
+    centres = np.column_stack([ox + (cc + 0.5) * res, oy + (h - 1 - rr + 0.5) * res])
+    tree = cKDTree(centres)
+    d_c, _ = tree.query(pts)
+    out = np.empty(len(pts))
+    for i, (p, dc) in enumerate(zip(pts, d_c, strict=True)):
+        idx = tree.query_ball_point(p, dc + res)  # every square that can be nearest
+        q = np.abs(centres[idx] - p) - res / 2
+        inside = np.all(q < 0, axis=1)
+        dist = np.hypot(np.maximum(q[:, 0], 0), np.maximum(q[:, 1], 0))
+        out[i] = -1.0 if inside.any() else dist.min()
+    return out
 
 
 def _as_array(v: Any) -> np.ndarray:
@@ -109,6 +147,8 @@ def _samples_polyline(Q: np.ndarray, spacing: float) -> np.ndarray:
 
 def _signed_clearance(desc: dict, pts: np.ndarray) -> np.ndarray:
     """Distance of each point to the nearest obstacle or bound; negative inside one."""
+    if "map" in desc:
+        return _grid_clearance(desc, pts)
     xmin, ymin, xmax, ymax = (float(v) for v in _as_array(desc["bounds"]))
     frame = box(xmin, ymin, xmax, ymax)
     geo = shapely.points(pts)

@@ -15,7 +15,7 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from hybridplan.curves import quad_bezier_max_curvature
-from hybridplan.gearplan import solve_gears
+from hybridplan.pipeline.gears import solve_gears
 from hybridplan.routing.gears import plan_gear_route
 from hybridplan.smoothing.anchor import anchor_regions, fit_anchor
 from hybridplan.smoothing.gears import paper_objective, smooth_gears

@@ -274,7 +274,9 @@ def test_map_world_solves_and_verifies_against_its_grid(tmp_path):
 
     world = load_world(map_world(tmp_path))
     assert world.grid is not None and world.bounds == (0.0, 0.0, 6.0, 4.0)
-    res = hp.solve(world, route="graph", track=False)
+    # the goal sits in a tight corner of this small room: no path within the curvature
+    # limit exists there (the gear route finds none either), and the map is what is tested
+    res = hp.solve(world, route="graph", track=False, curvature_limit=False)
     assert res.ok, res.message
     pts = res.curve.sample(sample_density(res.curve))  # the check's own samples
     ref = brute_distance(pts, world.grid.blocked, world.grid.origin, RES)
@@ -375,7 +377,7 @@ def test_sweep_runs_a_map_world(tmp_path, monkeypatch):
     suite = tmp_path / "suite.yaml"
     suite.write_text(
         "name: maps\nworlds:\n  - file: worlds/w.yaml\nmethods: [pwb]\n"
-        "grid:\n  route: graph\n  track: false\n"
+        "grid:\n  route: graph\n  track: false\n  curvature_limit: false\n"
     )
     monkeypatch.chdir(tmp_path.parent)  # the map is found from the world file, not the cwd
     assert run_sweep(suite, tmp_path / "out", workers=1, progress=False) == 0

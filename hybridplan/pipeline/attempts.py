@@ -13,13 +13,22 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..evaluation.evaluate import Checked, check
 from ..options import Options
 from ..smoothing.smoother import Smoothing, SmoothSettings, smooth_in_cells
 from ..world.model import World
 from .stages import Prepared, RouteStage
 
-__all__ = ["Attempt", "Candidate", "fallback_routes", "smooth_route", "check_candidate"]
+__all__ = [
+    "Attempt",
+    "Candidate",
+    "fallback_routes",
+    "gear_candidate",
+    "smooth_route",
+    "check_candidate",
+]
 
 
 @dataclass(frozen=True)
@@ -81,6 +90,9 @@ class Candidate:
 
     def describe(self, options: Options) -> str:
         """The attempt's ``what``."""
+        if self.route.source == "gears":
+            n = self.smoothing.info.get("n_gear_segments", 0)
+            return f"gear route ({n} gear segment(s)), per-gear PWB from a feasible anchor"
         counts = "all segment counts" if self.retries else "first segment counts"
         bound = ", curvature bound" if options.curvature_limit else ""
         return f"{self.route.source} cells ({len(self.route.cells)}), {counts}{bound}"
@@ -88,16 +100,49 @@ class Candidate:
 
 def fallback_routes(options: Options) -> list[str]:
     """The cell sequences tried, in order, when the first route's cells admit no
-    curvature-bounded path: the graph route's (when the first was not it), a Reeds-Shepp
-    route's (OMPL, minimum turning radius), then (OMPL route) the first route's cells again
-    with every segment count."""
+    curvature-bounded path: the graph route's (when the first was not it), then (OMPL route)
+    the first route's cells again with every segment count, then a gear route (Reeds-Shepp,
+    or Dubins without reversing) whose gear segments are smoothed one by one from a
+    curvature-feasible anchor (:func:`hybridplan.pipeline.gears.solve_gears`)."""
     alts = []
     if options.route != "graph":
-        alts.append("graph")
-    alts.append("reedsshepp")
-    if options.route != "graph":
-        alts.append("more segments")
+        alts += ["graph", "more segments"]
+    alts.append("gears")
     return alts
+
+
+def gear_candidate(world: World, prep: Prepared, options: Options) -> Candidate:
+    """The gear route's path as a candidate (raises RoutingError when OMPL finds no route
+    in the curvature-aware space)."""
+    from .gears import solve_gears
+
+    t = time.perf_counter()
+    out = solve_gears(
+        world,
+        time_limit=options.time_limit,
+        seed=options.seed,
+        dec=prep.dec,
+        lam=options.resolved_lambda(world),
+    )
+    cells = [c for seg in (out.cells or ()) for c in seg]
+    states = np.vstack([seg.states[:, :2] for seg in out.route.segments])
+    route = RouteStage("gears", states, cells, out.timings.get("route", 0.0), out.route.length)
+    regions = [r for seg in out.regions for r in seg]
+    info = {
+        "corridor": "gear regions",
+        "n_regions": len(regions),
+        "regions": regions,
+        "n_gear_segments": len(out.gears),
+        "gear_route_length": out.route.length,
+        "gear_route_cusps": out.route.n_cusps,
+        "gear_sources": [g.source for g in out.gears],
+        "curvature_limited": out.ok,
+    }
+    if not out.ok:
+        info["gear_failure"] = out.message
+    curve = out.curve if out.curve is not None else None
+    sm = Smoothing(curve, "ok" if out.ok else out.message, info)
+    return Candidate(route, sm, True, time.perf_counter() - t)
 
 
 def smooth_route(

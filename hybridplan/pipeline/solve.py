@@ -18,7 +18,14 @@ from ..evaluation.evaluate import Checked, Driven, drive
 from ..options import Options
 from ..result import Result
 from ..world.model import World
-from .attempts import Attempt, Candidate, check_candidate, fallback_routes, smooth_route
+from .attempts import (
+    Attempt,
+    Candidate,
+    check_candidate,
+    fallback_routes,
+    gear_candidate,
+    smooth_route,
+)
 from .stages import (
     Prepared,
     RouteStage,
@@ -26,7 +33,6 @@ from .stages import (
     graph_cells,
     prepare,
     primary_route,
-    reeds_shepp_cells,
     user_cells,
     user_route_warnings,
 )
@@ -261,13 +267,25 @@ def _no_path(ledger: _Ledger, prep: Prepared, cand: Candidate, lead: dict) -> Re
     return ledger.result("infeasible", cand.smoothing.message, metrics, **fields_)
 
 
-def _alternative(ledger: _Ledger, world, prep, first: Candidate, name: str) -> RouteStage:
-    """The cell sequence of fallback ``name`` (raises when it has no route)."""
+def _alternative(ledger: _Ledger, world, prep, first: Candidate, name: str) -> Candidate:
+    """The smoothed candidate of fallback ``name`` (raises when it has no route)."""
+    if name == "gears":
+        cand = gear_candidate(world, prep, ledger.budgeted())
+        ledger.add("route", cand.route.seconds)
+        ledger.add("smooth", cand.seconds - cand.route.seconds)
+        return cand
     if name == "more segments":
-        return first.route
-    if name == "graph":
-        return graph_cells(world, prep)
-    return reeds_shepp_cells(world, prep, ledger.budgeted())
+        route = first.route
+    elif name == "graph":
+        route = graph_cells(world, prep)
+        ledger.add("route", route.seconds)
+    return _smooth(ledger, world, prep, route, retries=True)
+
+
+def _bounded(world: World, cand: Candidate) -> bool:
+    """The candidate's path is within the curvature limit (exact peak curvature)."""
+    curve = cand.smoothing.curve
+    return curve is not None and curve.max_curvature <= world.robot.kappa_max * (1.0 + 1e-6)
 
 
 def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Result:
@@ -283,21 +301,18 @@ def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Re
             continue
         t = time.perf_counter()
         try:
-            route = _alternative(ledger, world, prep, first, name)
+            cand = _alternative(ledger, world, prep, first, name)
         except (RoutingError, DecompositionError) as e:
             ledger.add("route", time.perf_counter() - t)
             ledger.attempts.append(Attempt("route", name, "no_route", str(e), 0.0))
             tried.append(f"{name}: no route")
             continue
-        if name != "more segments":
-            ledger.add("route", route.seconds)
-        cand = _smooth(ledger, world, prep, route, retries=True)
         if cand.smoothing.curve is None:
             _attempt(ledger, cand, "infeasible", cand.smoothing.message)
             tried.append(f"{name}: no admissible path either")
             continue
         chk = _check(ledger, world, prep, cand)
-        if chk.status == "ok" and cand.smoothing.info.get("curvature_limited"):
+        if chk.status == "ok" and _bounded(world, cand):
             _attempt(ledger, cand, "ok", "", chk.seconds)
             why = (
                 f"{name}: the {opts.route} route's cells with the first segment counts admit "

@@ -25,7 +25,6 @@ __all__ = [
     "lead_points",
     "primary_route",
     "graph_cells",
-    "reeds_shepp_cells",
     "user_cells",
     "user_route_warnings",
 ]
@@ -217,25 +216,6 @@ def primary_route(world: World, prep: Prepared, options: Options) -> RouteStage 
         dt = time.perf_counter() - t
         return Stop("infeasible", str(e), "route", dt, pts, {"route_length": r.length})
     return RouteStage("ompl", pts, cells, time.perf_counter() - t, r.length)
-
-
-def reeds_shepp_cells(world: World, prep: Prepared, options: Options) -> RouteStage:
-    """A route of RRTConnect in the Reeds-Shepp space (the robot's minimum turning radius)
-    and its cells; raises RoutingError or DecompositionError when there is none."""
-    from ..routing.cells import route_to_cells
-    from ..routing.ompl_route import plan_route
-
-    t = time.perf_counter()
-    rr = plan_route(
-        world,
-        planner="rrtconnect",
-        time_limit=options.time_limit,
-        seed=options.seed,
-        space="reedsshepp",
-        verbose=options.verbose,
-    )
-    cells = route_to_cells(prep.dec, rr.points)
-    return RouteStage("reedsshepp", rr.points, cells, time.perf_counter() - t, rr.length)
 
 
 def user_cells(world: World, prep: Prepared, points: np.ndarray) -> RouteStage | Stop:

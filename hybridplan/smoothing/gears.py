@@ -95,14 +95,14 @@ class GearOutcome:
         Vertices ``[[x, y], ...]`` of every region, per gear segment (for plots).
     cells : tuple of list of int, optional
         The decomposition cells each gear segment's route passes through (set by
-        :func:`hybridplan.gearplan.solve_gears` when they could be found).
+        :func:`hybridplan.pipeline.gears.solve_gears` when they could be found).
     time : float
         Wall-clock time [s] of :func:`smooth_gears`.
     timings : dict
-        Stage times [s] (set by :func:`hybridplan.gearplan.solve_gears`: ``decompose``,
+        Stage times [s] (set by :func:`hybridplan.pipeline.gears.solve_gears`: ``decompose``,
         ``route``, ``smooth``, ``cells`` and ``total``).
     route : GearRoute, optional
-        The route that was smoothed (set by :func:`hybridplan.gearplan.solve_gears`).
+        The route that was smoothed (set by :func:`hybridplan.pipeline.gears.solve_gears`).
     """
 
     status: str

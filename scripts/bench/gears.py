@@ -107,7 +107,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from hybridplan.errors import HybridPlanError
-    from hybridplan.gearplan import solve_gears
+    from hybridplan.pipeline.gears import solve_gears
     from hybridplan.world.generators import random_heading_world
     from hybridplan.world.model import world_from_dict
 

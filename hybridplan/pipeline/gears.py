@@ -13,12 +13,12 @@ import time
 
 import numpy as np
 
-from .cells.decomposition import decompose
-from .errors import RoutingError
-from .routing.cells import route_to_cells
-from .routing.gears import plan_gear_route
-from .smoothing.gears import GearOutcome, smooth_gears
-from .world.model import World
+from ..cells.decomposition import decompose
+from ..errors import RoutingError
+from ..routing.cells import route_to_cells
+from ..routing.gears import plan_gear_route
+from ..smoothing.gears import GearOutcome, smooth_gears
+from ..world.model import World
 
 __all__ = ["solve_gears", "gear_cells"]
 
