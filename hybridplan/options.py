@@ -50,11 +50,6 @@ POLYTOPES = ("eroded", "paper")
 LOOKAHEADS = ("adaptive", "paper")
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
-#: Longest OMPL time limit accepted [s] (a judgement: a route that needs longer is better
-#: found with the graph route).
-MAX_TIME_LIMIT = 600.0
-#: Longest total time budget of one solve accepted [s].
-MAX_DEADLINE = 3600.0
 
 _CHOICES = {
     "method": METHODS,
@@ -106,13 +101,14 @@ class Options:
     space : {"se2", "reedsshepp", "dubins"}
         OMPL state space of the route.
     time_limit : float
-        OMPL planning time limit [s], in (0, 600].
+        OMPL planning time limit [s], in (0, 3600].
     seed : int
         Random seed of the planner in [0, 2**31 - 2] (same seed, same world: same result).
     kind : {"merged", "triangular"}
         Cell decomposition.
     lam : float or None
-        Weight lambda of the PWB objective [1] (None: the world's ``smoother.lambda``).
+        Weight lambda of the PWB objective [1], in [0, 1e4] (None: the world's
+        ``smoother.lambda``).
     curvature_limit : bool
         Bound every segment's curvature by the robot's ``kappa_max = tan(delta_max) / L``
         [1/m] when the plain PWB path exceeds it.
@@ -163,22 +159,24 @@ class Options:
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
             raise OptionsError(f"seed must be an integer in [0, {MAX_SEED}] (got {seed!r})")
-        self._number("time_limit", 0.0, MAX_TIME_LIMIT, open_low=True)
-        self._number("deadline", 0.0, MAX_DEADLINE, open_low=True)
+        self._number("time_limit")
+        self._number("deadline")
         if self.lam is not None:
-            self._number("lam", 0.0, 1e6, label="lambda")
+            self._number("lam", label="lambda")
         if self.lookahead_distance is not None:
-            self._number("lookahead_distance", 0.0, 100.0, open_low=True)
+            self._number("lookahead_distance")
 
-    def _number(self, name, low, high, open_low=False, label=None) -> None:
+    def _number(self, name: str, label: str | None = None) -> None:
+        """Check a numeric option against its range in the one table of plausible ranges
+        (:data:`hybridplan.world.ranges.RANGES`, key ``options.<label>``)."""
+        from .world.ranges import RANGES
+
         v = getattr(self, name)
         label = label or name
+        rng = RANGES[f"options.{label}"]
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-        if ok:
-            ok = (v > low if open_low else v >= low) and v <= high
-        if not ok:
-            lo = "(" if open_low else "["
-            raise OptionsError(f"{label} must be a number in {lo}{low:g}, {high:g}] (got {v!r})")
+        if not (ok and rng.contains(v)):
+            raise OptionsError(f"{label} must be a number in {rng.describe()} (got {v!r})")
         object.__setattr__(self, name, float(v))
 
     @classmethod

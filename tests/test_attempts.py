@@ -114,3 +114,22 @@ def test_cli_names_are_case_insensitive_and_verbose_prints_attempts(tmp_path, ca
     assert "attempt [route] graph: ok" in out and "attempt [smooth]" in out
     d = json.loads((tmp_path / "result.json").read_text())
     assert d["options"]["method"] == "pwb" and d["attempts"][0]["what"] == "graph"
+
+
+def test_a_stage_that_produces_nan_is_an_error_naming_it(monkeypatch, capsys, tmp_path):
+    import hybridplan.pipeline.attempts as attempts
+    from hybridplan.curves import BezierCurve
+    from hybridplan.pipeline.solve import NumericError
+    from hybridplan.smoothing.smoother import Smoothing
+
+    def nan_smoother(world, dec, cells, settings):
+        P = np.full((2, 3, 2), np.nan)
+        return Smoothing(BezierCurve(P), "ok", {})
+
+    monkeypatch.setattr(attempts, "smooth_in_cells", nan_smoother)
+    with pytest.raises(NumericError, match="the smooth stage produced a non-finite value"):
+        hp.solve(hp.load_world(SPARSE), route="graph", track=False)
+    code = main(["solve", str(SPARSE), "--route", "graph", "--no-plot", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "smooth stage" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "result.json").exists()

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DecompositionError, RoutingError
+from ..errors import DecompositionError, HybridPlanError, RoutingError
 from ..evaluation.evaluate import Checked, Driven, drive
 from ..options import Options
 from ..result import Result
@@ -37,7 +37,11 @@ from .stages import (
     user_route_warnings,
 )
 
-__all__ = ["solve", "smooth"]
+__all__ = ["solve", "smooth", "NumericError"]
+
+
+class NumericError(HybridPlanError):
+    """A stage produced NaN or infinity (the message names the stage)."""
 
 
 @dataclass
@@ -151,7 +155,24 @@ def _cells_fields(prep: Prepared, route: RouteStage) -> dict[str, Any]:
 def _smooth(ledger: _Ledger, world, prep, route: RouteStage, retries: bool) -> Candidate:
     cand = smooth_route(world, prep, route, ledger.options, retries)
     ledger.add("smooth", cand.seconds)
+    _finite("smooth", cand.smoothing.curve)
     return cand
+
+
+def _finite(stage: str, *values) -> None:
+    """Raise :class:`NumericError` naming ``stage`` when a value it produced holds NaN or
+    infinity (inputs are range-checked at load, so this is a bug, never noise)."""
+    for v in values:
+        if v is None:
+            continue
+        arr = getattr(v, "control_points", None)
+        arr = getattr(v, "points", None) if arr is None else arr
+        arr = np.asarray(v if arr is None else arr, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise NumericError(
+                f"the {stage} stage produced a non-finite value (NaN or infinity): a bug, "
+                "please report it with the world and options"
+            )
 
 
 def _check(ledger: _Ledger, world, prep, cand: Candidate) -> Checked:
@@ -240,6 +261,8 @@ def _finish(
         ledger.warnings.append("the deadline ran out before the path was timed and driven")
     elif status == "ok" and not why and opts.track:
         driven = drive(world, curve, opts.lookahead_distance, opts.lookahead)
+        _finite("timing", driven.trajectory.x, driven.trajectory.y, driven.trajectory.v)
+        _finite("tracking", driven.tracking.x, driven.tracking.y)
         for k, v in driven.times.items():
             ledger.add(k, v)
         metrics.update(driven.metrics)

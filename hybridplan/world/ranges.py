@@ -101,6 +101,7 @@ RANGES: dict[str, Range] = {
     "options.seed": Range(0, 2**31 - 2, judgement=False),
     "options.lookahead_distance": Range(0.0, 100.0, "m", low_open=True),
     "options.lambda": Range(0.0, 1e4),
+    "options.deadline": Range(0.0, 3600.0, "s", low_open=True),
 }
 
 
