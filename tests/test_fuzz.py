@@ -280,3 +280,53 @@ def _figures(n: int) -> None:
 
 if __name__ == "__main__":
     _figures(int(sys.argv[1]) if len(sys.argv) > 1 else N_CASES)
+
+
+#: Option values for the option fuzz: valid, in the wrong case, and invalid.
+OPTION_VALUES = {
+    "--method": ["pwb", "PWL", "pwb-nl", "foo", ""],
+    "--route": ["graph", "OMPL", "nope"],
+    "--planner": ["rrtconnect", "RRTstar", "foo"],
+    "--space": ["se2", "reedsshepp", "dubins", "xyz"],
+    "--time-limit": ["0.5", "0", "-1", "nan", "inf", "1e9", "abc"],
+    "--seed": ["0", "7", "-5", "2147483647", "1.5", "abc"],
+    "--kind": ["merged", "triangular", "square"],
+    "--lambda": ["0", "10", "1e30", "-1", "nan"],
+    "--lookahead": ["adaptive", "paper", "far"],
+    "--lookahead-distance": ["0.5", "0", "-2", "inf"],
+    "--polytopes": ["eroded", "paper", "round"],
+    "--deadline": ["30", "0", "-1", "nan", "1e9"],
+}
+
+
+def test_option_sets_end_cleanly(tmp_path, capsys):
+    """Random option sets on a bundled world (the OMPL planner kept short): exit 0, 2, 3 or
+    4; an invalid option is one line and writes nothing; an ok result passes the oracle."""
+    rng = random.Random(20)
+    world = WORLDS_DIR / "sparse.yaml"
+    for case in range(40):
+        opts = rng.sample(sorted(OPTION_VALUES), rng.choice([1, 2, 3]))
+        args = [a for o in opts for a in (o, rng.choice(OPTION_VALUES[o]))]
+        if "--method" in opts and args[args.index("--method") + 1] == "pwb-nl":
+            args += ["--no-track"]  # the nonlinear baseline is slow; its timing is not fuzzed
+        out = tmp_path / f"o{case}"
+        code = main(["solve", str(world), "--no-plot", "--time-limit", "0.2", *args, "--out",
+                     str(out)])  # fmt: skip
+        err = capsys.readouterr().err
+        paper = "--polytopes" in opts and args[args.index("--polytopes") + 1] == "paper"
+        if code == 1 and paper:  # the paper's polytopes keep no margin: the check says so
+            assert "independent check failed" in err, (args, err)
+            continue
+        assert code in (0, 2, 3, 4), (args, code, err)
+        assert "Traceback" not in err, (args, err)
+        if code == 2:
+            assert len(err.strip().splitlines()) == 1 and not out.exists(), (args, err)
+        if code == 0:
+            d = json.loads((out / "result.json").read_text())
+            assert d["status"] == "ok"
+            rep = check(world, SimpleNamespace(
+                control_points=np.asarray(d["curve"]["control_points"]),
+                directions=np.asarray(d["curve"]["directions"]),
+            ) if d["curve"]["type"] == "pwb" else SimpleNamespace(
+                points=np.asarray(d["curve"]["points"])))  # fmt: skip
+            assert not rep.problems, (args, rep.problems)
