@@ -221,29 +221,15 @@ class Options:
         With ``user_route`` (a post-smoothed user route), the route options that did not
         apply are left out and ``route`` is ``"user"``.
         """
-        lam = self.resolved_lambda(world)
-        if user_route:
-            return {
-                "method": self.method,
-                "route": "user",
-                "kind": self.kind,
-                "lambda": lam,
-                "curvature_limit": self.curvature_limit,
-                "track": self.track,
-                "lookahead": self.lookahead,
-                "lookahead_distance": self.lookahead_distance,
-                "polytopes": self.polytopes,
-                "deadline": self.deadline,
-            }
-        return {
+        d = {
             "method": self.method,
-            "route": self.route,
+            "route": "user" if user_route else self.route,
             "planner": self.planner,
             "space": self.space,
             "time_limit": self.time_limit,
             "seed": self.seed,
             "kind": self.kind,
-            "lambda": lam,
+            "lambda": self.resolved_lambda(world),
             "curvature_limit": self.curvature_limit,
             "track": self.track,
             "lookahead": self.lookahead,
@@ -251,3 +237,7 @@ class Options:
             "polytopes": self.polytopes,
             "deadline": self.deadline,
         }
+        if user_route:  # the route options did not apply
+            for k in ("planner", "space", "time_limit", "seed"):
+                del d[k]
+        return d

@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import HybridPlanError, RoutingError
 from ..world.model import Pose, World
 from .collision import FootprintChecker
-from .ompl_route import _checker_class, _choose_yaw, _step_length
+from .ompl_route import _checker_class, _choose_yaw, _step_length, state_space
 
 __all__ = ["GearSegment", "GearRoute", "plan_gear_route", "RHO_FACTOR", "DENSE_STEP"]
 
@@ -232,14 +232,7 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(level)
-    sp = ob.ReedsSheppStateSpace(rho) if space == "reedsshepp" else ob.DubinsStateSpace(rho)
-    xmin, ymin, xmax, ymax = world.bounds
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0, xmin)
-    bounds.setHigh(0, xmax)
-    bounds.setLow(1, ymin)
-    bounds.setHigh(1, ymax)
-    sp.setBounds(bounds)
+    sp = state_space(ob, space, rho, world.bounds)
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
     ss.setStateValidityChecker(_checker_class(ob)(si, checker))

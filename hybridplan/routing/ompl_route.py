@@ -165,6 +165,25 @@ def _normalise_name(value: Any, valid: tuple[str, ...], what: str) -> str:
     return value.strip().lower()
 
 
+def state_space(ob, space: str, rho: float, bounds):
+    """The OMPL state space ``space`` (``se2``, ``reedsshepp`` or ``dubins`` with turning
+    radius ``rho`` [m]) bounded by ``bounds = (xmin, ymin, xmax, ymax)`` [m]."""
+    if space == "se2":
+        sp = ob.SE2StateSpace()
+    elif space == "reedsshepp":
+        sp = ob.ReedsSheppStateSpace(rho)
+    else:
+        sp = ob.DubinsStateSpace(rho)
+    xmin, ymin, xmax, ymax = bounds
+    b = ob.RealVectorBounds(2)
+    b.setLow(0, xmin)
+    b.setHigh(0, xmax)
+    b.setLow(1, ymin)
+    b.setHigh(1, ymax)
+    sp.setBounds(b)
+    return sp
+
+
 def _checker_class(ob):
     """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker.
 
@@ -219,18 +238,7 @@ def _solve(
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(level)
-    if space == "se2":
-        sp = ob.SE2StateSpace()
-    elif space == "reedsshepp":
-        sp = ob.ReedsSheppStateSpace(rho)
-    else:
-        sp = ob.DubinsStateSpace(rho)
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(0, xmin)
-    bounds.setHigh(0, xmax)
-    bounds.setLow(1, ymin)
-    bounds.setHigh(1, ymax)
-    sp.setBounds(bounds)
+    sp = state_space(ob, space, rho, (xmin, ymin, xmax, ymax))
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
     validity = _checker_class(ob)(si, checker)
