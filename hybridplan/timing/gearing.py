@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..gears import GearPiece
+from ..curves import GearPiece
 from .trajectory import Trajectory
 
 __all__ = ["join_runs"]
@@ -31,7 +31,7 @@ def join_runs(runs: list[Trajectory], pieces: list[GearPiece]) -> Trajectory:
     runs : list of Trajectory
         Forward-parametrised timings of each piece's curve (``v >= 0``, tangent yaw).
     pieces : list of GearPiece
-        From :func:`hybridplan.gears.split_gears`.
+        From :func:`hybridplan.curves.split_gears`.
 
     Returns
     -------

@@ -23,9 +23,8 @@ from typing import Literal
 
 import numpy as np
 
-from ..curves import BezierCurve, Polyline
+from ..curves import BezierCurve, Polyline, split_gears
 from ..errors import TimingError
-from ..gears import split_gears
 from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path

@@ -34,9 +34,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..curves import BezierCurve, Polyline
+from ..curves import BezierCurve, GearPiece, Polyline, body_yaw, split_gears
 from ..errors import TrackingError
-from ..gears import GearPiece, body_yaw, split_gears
 from ..world.model import Robot
 from .drive import CREEP_FRACTION, DriveSetup, DriveState, GearReference, drive_gear, stop_at_cusp
 from .lookahead import AdaptiveLookahead
