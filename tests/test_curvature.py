@@ -101,13 +101,13 @@ def test_curvature_cone_is_exact_and_looser_than_the_polygon(path):
     "path", bundled("narrow_passage", "office", "parking"), ids=lambda p: p.stem
 )
 def test_screened_curvature_program_is_the_full_optimum(path):
-    from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+    from hybridplan.smoothing.pwb import Assembly, build_pwb, solve_pwb
     from hybridplan.smoothing.qp import solve_qp
 
     _, cone, _, args, kw = _curvature_subproblems(path)
     # the same program with its working set started at the points of its own optimum
     P = cone.control_points(solve_qp(cone.qp).x)
-    sub = build_pwb(*args, **kw, guess_points=P)
+    sub = build_pwb(*args, **kw, assembly=Assembly(guess_points=P))
     sol, curve = solve_pwb(sub, backend="clarabel")
     full = solve_qp(sub.qp, backend="clarabel")  # every row from the start
     assert sol.found and full.found and sol.solver == "clarabel-screened"

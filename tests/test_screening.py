@@ -12,7 +12,7 @@ from hybridplan import load_world
 from hybridplan.cells.decomposition import decompose
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
-from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+from hybridplan.smoothing.pwb import Assembly, build_pwb, solve_pwb
 from hybridplan.smoothing.qp import solve_qp
 from hybridplan.smoothing.smoother import pwb_corridor
 
@@ -34,7 +34,7 @@ def _problem(path, per_cell=None, **kw):
         per_cell = tries[0]
     args = (cor, w.start.xy, w.goal.xy, w.lam, per_cell, w.start.yaw, w.goal.yaw)
     hmin = 1.0 / w.robot.kappa_max
-    return cor, args, build_pwb(*args, heading_min=hmin, **kw), hmin
+    return cor, args, build_pwb(*args, heading_min=hmin, assembly=Assembly(**kw)), hmin
 
 
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
@@ -75,7 +75,7 @@ def test_screening_from_nothing_still_reaches_the_optimum(path):
 @pytest.mark.parametrize("path", BUNDLED, ids=lambda p: p.stem)
 def test_dense_and_sparse_builds_agree(path):
     _, args, d, hmin = _problem(path, dense=True)
-    s = build_pwb(*args, heading_min=hmin, dense=False)
+    s = build_pwb(*args, heading_min=hmin, assembly=Assembly(dense=False))
     assert isinstance(d.qp.P, np.ndarray) and sp.issparse(s.qp.P)
     for a, b in ((d.qp.P, s.qp.P), (d.qp.C, s.qp.C), (d.T, s.T)):
         assert np.allclose(_dense(a), _dense(b), rtol=1e-14, atol=1e-12)
@@ -171,7 +171,10 @@ def test_sparse_assembly_matches_the_dense_one(monkeypatch):
     spec = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
     curv = build_pwb(*args, curvature=spec)
     monkeypatch.setattr(pwb, "DENSE_BUILD_MAX_VARIABLES", 10_000)
-    plain_d, curv_d = build_pwb(*args, dense=False), build_pwb(*args, curvature=spec)
+    plain_d, curv_d = (
+        build_pwb(*args, assembly=Assembly(dense=False)),
+        build_pwb(*args, curvature=spec),
+    )
     assert isinstance(plain_d.T, np.ndarray)  # computed dense this time
     for a, b in ((plain, plain_d), (curv, curv_d)):
         for x, y in ((a.qp.P, b.qp.P), (a.qp.C, b.qp.C), (a.T, b.T)):

@@ -24,7 +24,7 @@ from hybridplan.evaluation.metrics import SMOOTHNESS_KEYS, smoothness_metrics
 from hybridplan.routing.graph import graph_route
 from hybridplan.smoothing.corridor import make_corridor
 from hybridplan.smoothing.curvature import chord_terms
-from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+from hybridplan.smoothing.pwb import Assembly, build_pwb, solve_pwb
 from hybridplan.world.model import load_world, world_from_dict
 
 # --- metrics against closed forms and finite differences ---------------------------------
@@ -155,7 +155,9 @@ def test_smoothness_term_is_the_stated_form(dense, yaw):
     w = load_world(BUNDLED[0])
     cor = _corridor(w)
     ya = (w.start.yaw, w.goal.yaw) if yaw else (None, None)
-    prob = build_pwb(cor, w.start.xy, w.goal.xy, 7.0, 2, *ya, dense=dense, smoothness=3.0)
+    prob = build_pwb(
+        cor, w.start.xy, w.goal.xy, 7.0, 2, *ya, smoothness=3.0, assembly=Assembly(dense=dense)
+    )
     rng = np.random.default_rng(1)
     x0 = np.zeros(prob.qp.n)
     for _ in range(3):
@@ -181,7 +183,7 @@ def test_curvature_program_carries_the_same_term():
     w = load_world(BUNDLED[0])
     cor = _corridor(w)
     args = (cor, w.start.xy, w.goal.xy, w.lam, 2, w.start.yaw, w.goal.yaw)
-    plain = build_pwb(*args, smoothness=2.0, dense=False)
+    plain = build_pwb(*args, smoothness=2.0, assembly=Assembly(dense=False))
     sol, curve = solve_pwb(plain)
     assert curve is not None
     D, ell0 = chord_terms(curve.control_points, w.robot.kappa_max)

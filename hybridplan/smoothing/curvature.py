@@ -28,10 +28,14 @@ import numpy as np
 
 from ..curves import BezierCurve
 from .corridor import Corridor
-from .pwb import PWBProblem, build_pwb, solve_pwb
+from .pwb import Assembly, PWBProblem, build_pwb, solve_pwb
 from .qp import QSolution
 
-__all__ = ["CurvatureOutcome", "limit_curvature", "chord_terms"]
+__all__ = ["CurvatureOutcome", "limit_curvature", "chord_terms", "PENALTY"]
+
+#: Weight of the slacks of the curvature rows (times the start-goal distance in metres, at
+#: least 1): large, so that an iterate with slack is never preferred to an admissible one.
+PENALTY = 1e3
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,12 +76,10 @@ def limit_curvature(
     goal: np.ndarray,
     lam: float,
     per_cell,
-    start_yaw: float | None,
-    goal_yaw: float | None,
+    yaws: tuple[float | None, float | None],
     kappa_max: float,
     P_init: np.ndarray,
     iterations: int = 12,
-    penalty: float = 1e3,
     heading_min: float = 0.0,
     smoothness: float = 0.0,
     **solve_kw,
@@ -109,12 +111,12 @@ def limit_curvature(
             goal,
             lam,
             per_cell,
-            start_yaw,
-            goal_yaw,
-            curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": penalty * scale},
+            *yaws,
+            curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": PENALTY * scale},
             heading_min=heading_min,
-            guess_points=P,  # the working set starts at the rows near the last iterate
             smoothness=smoothness,
+            # the working set starts at the rows near the last iterate
+            assembly=Assembly(guess_points=P),
         )
         sol, curve = solve_pwb(prob, **({"backend": "clarabel"} | solve_kw))
         if curve is None:

@@ -50,7 +50,7 @@ from .assembly import (
 from .corridor import Corridor
 from .qp import QProblem, QSolution, solve_qp
 
-__all__ = ["PWBProblem", "build_pwb", "solve_pwb", "segment_cells", "paper_counts"]
+__all__ = ["Assembly", "PWBProblem", "build_pwb", "solve_pwb", "segment_cells", "paper_counts"]
 
 
 def segment_cells(corridor: Corridor, per_cell: int | np.ndarray) -> np.ndarray:
@@ -196,6 +196,30 @@ def _working_set(rows: Rows, C, guess: np.ndarray, kind: np.ndarray, screen: flo
     return np.concatenate([np.flatnonzero(near), np.arange(m_reg, rows.n)])
 
 
+@dataclass(frozen=True)
+class Assembly:
+    """How :func:`build_pwb` assembles and screens the problem (the optimum does not depend
+    on it).
+
+    Attributes
+    ----------
+    dense : bool, optional
+        Dense NumPy matrices (default up to :data:`DENSE_BUILD_MAX_VARIABLES` variables) or
+        sparse CSC ones.
+    screen : float, optional
+        Distance [m] from the guess within which a safe-region row of a middle point starts
+        in the working set (twice that for a joint's rows; None: no working set, every row
+        from the start).
+    guess_points : numpy.ndarray, optional
+        ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
+        QPs) instead of the corridor's guide.
+    """
+
+    dense: bool | None = None
+    screen: float | None = 0.5
+    guess_points: np.ndarray | None = None
+
+
 def build_pwb(
     corridor: Corridor,
     start: np.ndarray,
@@ -206,10 +230,8 @@ def build_pwb(
     goal_yaw: float | None = None,
     curvature: dict | None = None,
     heading_min: float = 0.0,
-    dense: bool | None = None,
-    screen: float | None = 0.5,
-    guess_points: np.ndarray | None = None,
     smoothness: float = 0.0,
+    assembly: Assembly | None = None,
 ) -> PWBProblem:
     """Assemble the PWB QP for ``corridor`` (vectorised: no Python loop per segment or row).
 
@@ -232,23 +254,18 @@ def build_pwb(
     heading_min : float
         Lower bound [m] on the length of a heading leg (0: the paper's ``>= 0``; a positive
         bound keeps the first/last segment from collapsing into a cusp at the pose).
-    dense : bool, optional
-        Dense NumPy matrices (default up to :data:`DENSE_BUILD_MAX_VARIABLES` variables) or
-        sparse CSC ones.
-    screen : float, optional
-        Distance [m] from the guess within which a safe-region row of a middle point starts
-        in the working set (twice that for a joint's rows; None: no working set, every row
-        from the start). The optimum does not depend on it.
-    guess_points : numpy.ndarray, optional
-        ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
-        QPs) instead of the corridor's guide.
     smoothness : float
         Weight ``w`` [dimensionless] of ``w sum_joints ||B''_{i+1} - B''_i||^2`` added to the
         objective (:func:`~hybridplan.smoothing.assembly.add_smoothness`): the jumps of the
         second derivative across the joints, which make the curvature jump. 0: the paper's
         objective exactly (the same matrices, bit for bit).
+    assembly : Assembly, optional
+        Dense or sparse matrices, the working set's screen and guess (:class:`Assembly`;
+        the optimum does not depend on it).
     """
     t_start = time.perf_counter()
+    asm = Assembly() if assembly is None else assembly
+    dense, screen, guess_points = asm.dense, asm.screen, asm.guess_points
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
     hs, hg = start_yaw is not None, goal_yaw is not None

@@ -241,7 +241,7 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
         else:
             P_start = curve.control_points
         out = limit_curvature(
-            setup.used, w.start.xy, w.goal.xy, setup.lam, pc, w.start.yaw, w.goal.yaw,
+            setup.used, w.start.xy, w.goal.xy, setup.lam, pc, (w.start.yaw, w.goal.yaw),
             kmax, P_start, heading_min=hmin, smoothness=w.smoothness_weight,
         )  # fmt: skip
         if out.curve is not None:
