@@ -133,3 +133,31 @@ def test_a_stage_that_produces_nan_is_an_error_naming_it(monkeypatch, capsys, tm
     err = capsys.readouterr().err
     assert code == 1 and "smooth stage" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "result.json").exists()
+
+
+def test_a_path_that_cannot_be_timed_is_not_ok(monkeypatch):
+    import hybridplan.timing as timing
+    from hybridplan.errors import TimingError
+
+    def fails(curve, robot, **kw):
+        raise TimingError("TOPPRA found no time-parameterisation")
+
+    monkeypatch.setattr(timing, "time_parameterize", fails)
+    res = hp.solve(hp.load_world(SPARSE), route="graph")
+    assert res.status == "infeasible" and res.metrics["infeasible_reason"] == "timing"
+    assert "TOPPRA" in res.message and res.curve is not None  # kept for inspection
+
+
+def test_ok_needs_the_drive_a_deadline_before_it_is_a_timeout(monkeypatch):
+    import importlib
+
+    solve_mod = importlib.import_module("hybridplan.pipeline.solve")
+    real = solve_mod._Ledger.remaining
+
+    def out_after_the_check(self):  # the budget runs out once the path has been checked
+        return -1.0 if "verify" in self.timings else real(self)
+
+    monkeypatch.setattr(solve_mod._Ledger, "remaining", out_after_the_check)
+    res = hp.solve(hp.load_world(SPARSE), route="graph")
+    assert res.status == "timeout" and "before the timing stage" in res.message
+    assert res.curve is None and res.trajectory is None

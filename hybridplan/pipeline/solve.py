@@ -13,7 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import DecompositionError, HybridPlanError, RoutingError
+from ..errors import (
+    DecompositionError,
+    HybridPlanError,
+    RoutingError,
+    TimingError,
+    TrackingError,
+)
 from ..evaluation.evaluate import Checked, Driven, drive
 from ..options import Options
 from ..result import Result
@@ -257,10 +263,17 @@ def _finish(
     status, message = chk.status, chk.message
     why = _drivable(world, opts, curve, chk) if status == "ok" else ""
     driven: Driven | None = None
-    if status == "ok" and not why and opts.track and ledger.remaining() <= 0:
-        ledger.warnings.append("the deadline ran out before the path was timed and driven")
-    elif status == "ok" and not why and opts.track:
-        driven = drive(world, curve, opts.lookahead_distance, opts.lookahead)
+    if status == "ok" and not why and opts.track:
+        late = ledger.timeout("timing")
+        if late is not None:  # ok needs the drive: a path that was not driven is not ok
+            return late
+        try:
+            driven = drive(world, curve, opts.lookahead_distance, opts.lookahead)
+        except TimingError as e:  # the path keeps the margin; TOPPRA could not time it
+            why = f"timing: the path could not be timed: {e}"
+        except TrackingError as e:
+            why = f"driving: the path could not be driven: {e}"
+    if driven is not None:
         _finite("timing", driven.trajectory.x, driven.trajectory.y, driven.trajectory.v)
         _finite("tracking", driven.tracking.x, driven.tracking.y)
         for k, v in driven.times.items():
