@@ -65,7 +65,8 @@ def dense_distance(curve, pts: np.ndarray, n: int = 400) -> np.ndarray:
     """Distance [m] of each point to a dense polygon of ``curve`` (independent checker)."""
     P = curve.control_points
     t = np.linspace(0.0, 1.0, n)[:, None, None]
-    S = ((1 - t) ** 2 * P[:, 0] + 2 * (1 - t) * t * P[:, 1] + t**2 * P[:, 2]).reshape(-1, 2)
+    S = (1 - t) ** 2 * P[:, 0] + 2 * (1 - t) * t * P[:, 1] + t**2 * P[:, 2]  # (n, M, 2)
+    S = S.transpose(1, 0, 2).reshape(-1, 2)  # segment by segment, in order along the curve
     line = shapely.LineString(S)
     return shapely.distance(shapely.points(pts), line)
 

@@ -1,5 +1,16 @@
 """The pure-pursuit loop of :func:`~hybridplan.tracking.pure_pursuit.track`, one gear segment
-at a time, and the stop at a cusp between two of them."""
+at a time, and the stop at a cusp between two of them.
+
+With the adaptive rule a gear segment ends on its stop line (the line through its end point
+normal to the path): the distance left is measured along the path, the last step's speed is
+cut so that the robot lands on the line, the look-ahead shrinks with the distance left
+(:meth:`~hybridplan.tracking.lookahead.AdaptiveLookahead.stop_lookahead`) and its target lies
+on the path's continuation beyond the end (the arc of the end curvature), so the robot arrives
+on the path with the path's heading instead of turning toward the end point. The goal is
+reached when the robot is on its stop line within the goal tolerance; a robot on the line
+farther off has missed it, and the run ends there (it does not circle back). The paper's rule
+and a fixed look-ahead distance keep their end test (within the tolerance, or past a cusp).
+"""
 
 from __future__ import annotations
 
@@ -13,6 +24,9 @@ from .lookahead import AdaptiveLookahead, reference_curvature
 from .vehicle import BicycleModel
 
 __all__ = ["DriveSetup", "DriveState", "GearReference", "drive_gear", "stop_at_cusp"]
+
+#: Distance [m] to its stop line at which a gear segment driven with the adaptive rule ends.
+STOP_TOLERANCE = 1e-3
 
 #: Speed used after the end of a followed speed profile, while the goal is not reached yet,
 #: as a fraction of ``robot.max_speed``.
@@ -66,14 +80,48 @@ class DriveState:
 @dataclass(frozen=True, eq=False)
 class GearReference:
     """One gear segment to drive: reference samples ``(K, 2)`` [m] every ``spacing`` metres,
-    direction (+1 / -1), the gear's speed limit [m/s], whether it ends at the goal, and the
-    time window ``(t0, t1)`` [s] of its part of a followed speed profile."""
+    direction (+1 / -1), the gear's speed limit [m/s], whether it ends at the goal, the
+    time window ``(t0, t1)`` [s] of its part of a followed speed profile, the unit tangent
+    at its end in the direction of travel (None: the last chord's) and its signed curvature
+    there [1/m] (turning left positive)."""
 
     ref: np.ndarray
     direction: int
     v_limit: float
     last: bool
     window: tuple[float, float] = (0.0, math.inf)
+    end_tangent: np.ndarray | None = None
+    end_curvature: float = 0.0
+
+    def tangent(self) -> np.ndarray:
+        """Unit tangent at the end, in the direction of travel."""
+        if self.end_tangent is not None:
+            return self.end_tangent
+        d = self.ref[-1] - self.ref[-2] if len(self.ref) > 1 else np.array([1.0, 0.0])
+        n = float(np.linalg.norm(d))
+        return d / n if n > 0 else np.array([1.0, 0.0])
+
+    def extended(self, length: float, spacing: float) -> np.ndarray:
+        """The reference samples followed by ``length`` [m] of the path's continuation
+        beyond the end (the arc of the end curvature, at most a quarter turn), every
+        ``spacing`` [m]."""
+        k = self.end_curvature
+        if abs(k) > 0:
+            length = min(length, 0.5 * math.pi / abs(k))
+        u = np.arange(1, int(math.ceil(length / spacing)) + 1) * spacing
+        t = self.tangent()
+        th = math.atan2(t[1], t[0])
+        if abs(k) * length < 1e-9:
+            pts = self.ref[-1] + u[:, None] * t
+        else:
+            pts = (
+                self.ref[-1]
+                + np.column_stack(
+                    [np.sin(th + k * u) - math.sin(th), math.cos(th) - np.cos(th + k * u)]
+                )
+                / k
+            )
+        return np.vstack([self.ref, pts])
 
 
 def _steer_command(pose: np.ndarray, target: np.ndarray, direction: int, L: float) -> float:
@@ -109,7 +157,12 @@ def _speed(setup: DriveSetup, g: GearReference, t_local: float, curv_ahead: floa
 
 def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     """Drive one gear segment with pure pursuit until its end (the goal, within the tolerance;
-    a cusp, within the tolerance or once passed) or the time-out. Returns True at the end."""
+    a cusp, within the tolerance or once passed) or the time-out. Returns True at the end.
+
+    With the adaptive rule: until the robot is on the segment's stop line (see the module's
+    docstring); True when it got there (at the goal: within the tolerance)."""
+    if setup.adaptive is not None:
+        return _drive_gear_adaptive(setup, state, g, setup.adaptive)
     ref, K, sp = g.ref, len(g.ref), setup.spacing
     L = setup.robot.wheelbase
     goal = ref[-1]
@@ -156,6 +209,47 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     return reached
 
 
+def _distance_left(g: GearReference, arc: np.ndarray, idx: int, pose: np.ndarray) -> float:
+    """Distance [m] along the path from the robot's projection to the segment's end
+    (negative once past the stop line); on the last reference interval, to the stop line."""
+    ref, K = g.ref, len(g.ref)
+    if idx >= K - 2:
+        return -float(np.dot(pose[:2] - ref[-1], g.tangent()))
+    d = ref[idx + 1] - ref[idx]
+    along = float(np.dot(pose[:2] - ref[idx], d)) / max(float(np.linalg.norm(d)), 1e-300)
+    return float(arc[-1] - arc[idx]) - along
+
+
+def _drive_gear_adaptive(
+    setup: DriveSetup, state: DriveState, g: GearReference, ad: AdaptiveLookahead
+) -> bool:
+    """:func:`drive_gear` with the adaptive rule ``ad``, up to the stop line."""
+    robot, sp = setup.robot, setup.spacing
+    ref, K = g.ref, len(g.ref)
+    ld_max = ad.distances(robot)[1]
+    ext = g.extended(ld_max + sp, sp)
+    curv = reference_curvature(ref)
+    n_nom = int(math.ceil(ld_max / sp))
+    window = n_nom + 10
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+    step0, idx = state.step, 0
+    while state.step < setup.n_max:
+        pose = state.pose
+        hi = min(K, idx + window + 1)
+        idx = idx + int(np.argmin(np.sum((ref[idx:hi] - pose[:2]) ** 2, axis=1)))
+        left = _distance_left(g, arc, idx, pose)
+        if left <= STOP_TOLERANCE and idx >= K - 1 - n_nom:
+            return (not g.last) or math.hypot(*(pose[:2] - ref[-1])) <= setup.goal_tolerance
+        t_local = (state.step - step0) * setup.dt
+        c_ahead = float(curv[idx : idx + n_nom + 1].max())
+        v = min(_speed(setup, g, t_local, c_ahead, max(left, 0.0)), left / setup.dt)
+        j = _first_beyond(ext, idx, pose, ad.stop_lookahead(v, left, robot))
+        cmd = _steer_command(pose, ext[j], g.direction, robot.wheelbase)
+        state.steer = setup.model.saturate(cmd, state.steer, setup.dt)
+        state.advance(setup, g.direction * v, state.steer)
+    return False
+
+
 def _first_beyond(ref: np.ndarray, idx: int, pose: np.ndarray, dist: float, n: int = 64) -> int:
     """First reference sample from ``idx`` on at least ``dist`` [m] from the robot (else the
     last one). The next ``n`` samples are searched first, then the rest (same answer)."""
@@ -181,14 +275,17 @@ def stop_at_cusp(setup: DriveSetup, state: DriveState, nxt: GearReference) -> No
     turns the wheels toward the next gear's first pure-pursuit command."""
     state.stop_times.append(state.step * setup.dt)
     pose = state.pose
-    ld = (
-        setup.adaptive.distances(setup.robot)[0]
-        if setup.adaptive is not None
-        else (setup.fixed_distance or setup.n_ahead * setup.spacing)
-    )
-    j = _first_beyond(nxt.ref, 0, pose, ld)
+    ref = nxt.ref
+    if setup.adaptive is not None:  # the target of the first step of the next gear
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
+        hi = setup.adaptive.distances(setup.robot)[1]
+        ref = nxt.extended(hi + setup.spacing, setup.spacing)
+        ld = setup.adaptive.stop_lookahead(0.0, _distance_left(nxt, arc, 0, pose), setup.robot)
+    else:
+        ld = setup.fixed_distance or setup.n_ahead * setup.spacing
+    j = _first_beyond(ref, 0, pose, ld)
     cmd = setup.model.saturate(
-        _steer_command(pose, nxt.ref[j], nxt.direction, setup.robot.wheelbase), 0.0, 1e9
+        _steer_command(pose, ref[j], nxt.direction, setup.robot.wheelbase), 0.0, 1e9
     )
     for k in range(MAX_STOP_STEPS):
         if state.step >= setup.n_max or (k and abs(state.steer - cmd) <= 1e-9):

@@ -11,7 +11,11 @@ the robot (known in advance, so the robot slows down before a turn, not in it):
   smallest radius of curvature of the path within the next ``max_distance`` metres;
 * near the end of a gear segment (a cusp or the goal), ``v`` is also held below
   ``v_max * max(d_left / approach_distance, approach_min_fraction)``;
-* the look-ahead distance is ``clip(|v| * lookahead_time, min_distance, max_distance)``.
+* the look-ahead distance is ``clip(|v| * lookahead_time, min_distance, max_distance)``;
+  where the distance left to the stop is shorter, the look-ahead shrinks to it, down to
+  ``stop_min_distance``, and the target lies on the path's continuation beyond the stop
+  (:meth:`AdaptiveLookahead.stop_lookahead`), so the robot arrives on the path with the
+  path's heading.
 
 The lengths default to multiples of the robot's minimum turning radius ``rho = 1 / kappa_max``
 (0.5 m for the paper's robot), so the behaviour scales with the robot.
@@ -49,6 +53,9 @@ class AdaptiveLookahead:
         Distance [turning radii] before a cusp or the goal over which the speed is reduced.
     approach_min_fraction : float
         Lowest approach speed, as a fraction of the gear's speed limit.
+    stop_min_distance : float
+        Shortest look-ahead distance [turning radii] near a stop (default 0.3: 0.15 m for the
+        paper's robot), at most ``min_distance``.
     """
 
     lookahead_time: float = 0.8
@@ -58,14 +65,21 @@ class AdaptiveLookahead:
     min_speed_fraction: float = 0.35
     approach_distance: float = 1.0
     approach_min_fraction: float = 0.1
+    stop_min_distance: float = 0.3
 
     def __post_init__(self) -> None:
-        for k in ("lookahead_time", "min_distance", "regulation_radius", "approach_distance"):
+        keys = ("lookahead_time", "min_distance", "regulation_radius", "approach_distance")
+        for k in (*keys, "stop_min_distance"):
             if not (getattr(self, k) > 0 and math.isfinite(getattr(self, k))):
                 raise TrackingError(f"{k} must be a finite number > 0, got {getattr(self, k)}")
         if not self.max_distance >= self.min_distance:
             raise TrackingError(
                 f"max_distance ({self.max_distance}) must be >= min_distance ({self.min_distance})"
+            )
+        if not self.stop_min_distance <= self.min_distance:
+            raise TrackingError(
+                f"stop_min_distance ({self.stop_min_distance}) must be <= min_distance"
+                f" ({self.min_distance})"
             )
         for k in ("min_speed_fraction", "approach_min_fraction"):
             if not 0 < getattr(self, k) <= 1:
@@ -92,6 +106,13 @@ class AdaptiveLookahead:
         """Look-ahead distance [m] at speed ``speed`` [m/s]."""
         lo, hi = self.distances(robot)
         return min(hi, max(lo, abs(speed) * self.lookahead_time))
+
+    def stop_lookahead(self, speed: float, dist_left: float, robot: Robot) -> float:
+        """Look-ahead distance [m] at speed ``speed`` [m/s] with ``dist_left`` [m] left to the
+        next stop: :meth:`distance`, shortened to ``dist_left`` but not below
+        ``stop_min_distance`` turning radii."""
+        floor = self.stop_min_distance / robot.kappa_max
+        return max(floor, min(self.distance(speed, robot), dist_left))
 
 
 def reference_curvature(ref: np.ndarray) -> np.ndarray:

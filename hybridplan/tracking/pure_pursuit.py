@@ -353,9 +353,29 @@ def _gear_references(
                 v_limit=robot.max_speed if pc.direction > 0 else robot.reverse_speed_limit,
                 last=k == len(pieces) - 1,
                 window=(bounds[k], bounds[k + 1]),
+                end_tangent=_end_tangent(pc.curve),
+                end_curvature=_end_curvature(pc.curve, robot),
             )
         )
     return out
+
+
+def _end_tangent(curve: BezierCurve | Polyline) -> np.ndarray:
+    """Unit tangent at the end of ``curve``, in the direction of its parameter."""
+    th = path_heading(curve, curve.s_max)
+    return np.array([math.cos(th), math.sin(th)])
+
+
+def _end_curvature(curve: BezierCurve | Polyline, robot: Robot) -> float:
+    """Signed curvature [1/m] at the end of ``curve`` (a polyline's last edge: 0), clipped to
+    the robot's limit (a zero-length end leg gives no finite value: 0)."""
+    if not isinstance(curve, BezierCurve):
+        return 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = float(curve.curvature(np.array([curve.s_max]))[0])
+    if not math.isfinite(k):
+        return 0.0
+    return min(max(k, -robot.kappa_max), robot.kappa_max)
 
 
 def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wall) -> Tracking:
