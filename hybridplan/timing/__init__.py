@@ -11,7 +11,9 @@ The stage follows toppra's own layout:
   objects;
 * :mod:`~hybridplan.timing.trajectory`: :func:`time_parameterize`, the driver, and its result
   :class:`Trajectory`, sampled uniformly in time with its limit checks and curvature
-  violations.
+  violations;
+* :mod:`~hybridplan.timing.short`: the closed-form rest-to-rest timing of a gear run too short
+  for TOPPRA (under 5 cm), under the same limits.
 
 toppra is imported only when a path is timed: importing this package does not load it.
 """

@@ -116,7 +116,9 @@ def time_parameterize(
     on one time axis. A forward-only curve is timed in one run, as before.
 
     The limits used are ``robot.max_speed`` (on the norm of the velocity) and, when given,
-    ``max_accel`` (longitudinal), ``max_lat_accel`` and ``max_steering_rate``. The
+    ``max_accel`` (longitudinal), ``max_lat_accel`` and ``max_steering_rate``. A gear run
+    shorter than 5 cm (``short.SHORT_RUN``), where TOPPRA reports "not controllable", is
+    timed by a closed-form rest-to-rest profile under the same limits. The
     steering-angle limit is geometric: where the curvature exceeds ``robot.kappa_max`` it is
     reported in ``curvature_violations``, not fixed.
 
@@ -173,8 +175,13 @@ def time_parameterize(
 
 
 def _time_run(curve, robot: Robot, n_per_segment: int, dt: float, corners: str, blend: float):
-    """One TOPPRA run over the whole of ``curve``, from rest to rest (one gear)."""
+    """One TOPPRA run over the whole of ``curve``, from rest to rest (one gear); a run shorter
+    than :data:`~.short.SHORT_RUN` is timed in closed form (:mod:`~.short`)."""
     path = toppra_path(curve)
+    from .short import SHORT_RUN, time_short_run
+
+    if curve.length < SHORT_RUN:
+        return time_short_run(curve, robot, n_per_segment, dt, corners, blend)
     try:
         from .loader import import_toppra
 

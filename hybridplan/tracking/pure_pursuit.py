@@ -73,7 +73,9 @@ class Tracking:
     reached_goal : bool
         The robot came within ``goal_tolerance`` of the path's end after progressing along it.
     timed_out : bool
-        The run was stopped at the timeout.
+        The run was stopped at the timeout (with the adaptive rule a run also ends, not
+        timed out, when the robot reaches the goal's stop line farther than the tolerance
+        from the goal: ``reached_goal`` false).
     reference : numpy.ndarray
         The reference samples ``(K, 2)`` [m] the controller pursued.
     wall_time : float
@@ -279,7 +281,8 @@ def track(
         reached = drive_gear(setup, state, g)
         if not reached:
             break
-    return _tracking(state, reached, np.vstack([g.ref for g in gears]), dt, t_wall)
+    timed_out = not reached and state.step >= setup.n_max
+    return _tracking(state, reached, timed_out, np.vstack([g.ref for g in gears]), dt, t_wall)
 
 
 def _profile_and_time_limit(
@@ -378,7 +381,9 @@ def _end_curvature(curve: BezierCurve | Polyline, robot: Robot) -> float:
     return min(max(k, -robot.kappa_max), robot.kappa_max)
 
 
-def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wall) -> Tracking:
+def _tracking(
+    state: DriveState, reached: bool, timed_out: bool, ref: np.ndarray, dt: float, t_wall
+) -> Tracking:
     P = np.array(state.poses)
     vs = [*state.vs, 0.0]
     steers = [*state.steers, state.steers[-1] if state.steers else 0.0]
@@ -390,7 +395,7 @@ def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wa
         v=np.array(vs),
         steer=np.array(steers),
         reached_goal=reached,
-        timed_out=not reached,
+        timed_out=timed_out,
         reference=ref,
         wall_time=time.perf_counter() - t_wall,
         stop_times=tuple(state.stop_times),
