@@ -73,7 +73,9 @@ class Tracking:
     reached_goal : bool
         The robot came within ``goal_tolerance`` of the path's end after progressing along it.
     timed_out : bool
-        The run was stopped at the timeout.
+        The run was stopped at the timeout (with the adaptive rule a run also ends, not
+        timed out, when the robot reaches the goal's stop line farther than the tolerance
+        from the goal: ``reached_goal`` false).
     reference : numpy.ndarray
         The reference samples ``(K, 2)`` [m] the controller pursued.
     wall_time : float
@@ -279,7 +281,8 @@ def track(
         reached = drive_gear(setup, state, g)
         if not reached:
             break
-    return _tracking(state, reached, np.vstack([g.ref for g in gears]), dt, t_wall)
+    timed_out = not reached and state.step >= setup.n_max
+    return _tracking(state, reached, timed_out, np.vstack([g.ref for g in gears]), dt, t_wall)
 
 
 def _profile_and_time_limit(
@@ -353,12 +356,34 @@ def _gear_references(
                 v_limit=robot.max_speed if pc.direction > 0 else robot.reverse_speed_limit,
                 last=k == len(pieces) - 1,
                 window=(bounds[k], bounds[k + 1]),
+                end_tangent=_end_tangent(pc.curve),
+                end_curvature=_end_curvature(pc.curve, robot),
             )
         )
     return out
 
 
-def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wall) -> Tracking:
+def _end_tangent(curve: BezierCurve | Polyline) -> np.ndarray:
+    """Unit tangent at the end of ``curve``, in the direction of its parameter."""
+    th = path_heading(curve, curve.s_max)
+    return np.array([math.cos(th), math.sin(th)])
+
+
+def _end_curvature(curve: BezierCurve | Polyline, robot: Robot) -> float:
+    """Signed curvature [1/m] at the end of ``curve`` (a polyline's last edge: 0), clipped to
+    the robot's limit (a zero-length end leg gives no finite value: 0)."""
+    if not isinstance(curve, BezierCurve):
+        return 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = float(curve.curvature(np.array([curve.s_max]))[0])
+    if not math.isfinite(k):
+        return 0.0
+    return min(max(k, -robot.kappa_max), robot.kappa_max)
+
+
+def _tracking(
+    state: DriveState, reached: bool, timed_out: bool, ref: np.ndarray, dt: float, t_wall
+) -> Tracking:
     P = np.array(state.poses)
     vs = [*state.vs, 0.0]
     steers = [*state.steers, state.steers[-1] if state.steers else 0.0]
@@ -370,7 +395,7 @@ def _tracking(state: DriveState, reached: bool, ref: np.ndarray, dt: float, t_wa
         v=np.array(vs),
         steer=np.array(steers),
         reached_goal=reached,
-        timed_out=not reached,
+        timed_out=timed_out,
         reference=ref,
         wall_time=time.perf_counter() - t_wall,
         stop_times=tuple(state.stop_times),
