@@ -233,9 +233,10 @@ def _driven_badly(world: World, driven: Driven) -> str:
         )
     if m.get("reached_goal") is False:
         x, y = np.asarray(driven.tracking.poses)[-1, :2]
+        how = "within its time-out" if m.get("timed_out") else "within the goal tolerance"
         return (
-            "driving: the tracked robot did not reach the goal within its time-out (it "
-            f"stopped near ({x:.2f}, {y:.2f}) m)"
+            f"driving: the tracked robot did not reach the goal {how} (it stopped near "
+            f"({x:.2f}, {y:.2f}) m)"
         )
     return ""
 
