@@ -75,27 +75,32 @@ def _polyline_distance(P: np.ndarray, X: np.ndarray) -> np.ndarray:
 
 
 def _bezier_candidates(P: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(point, segment) pairs that can hold a point's nearest curve point.
+    """(point, segment) pairs that can hold a point's nearest curve point, sorted by point
+    then segment.
 
     A segment lies in the disc around the mean of its control points through the farthest of
     them (convex hull property), so ``|x - c| - r`` bounds its distance from below; the joints
     and the end lie on the curve, so the nearest of them bounds the distance from above. Only
     the segments whose lower bound does not exceed that are kept: the answer is unchanged.
+    Both searches use k-d trees (the nearest joint; the discs' centres within the upper bound
+    plus the largest radius), so the cost grows as ``N log M``, not ``N M``.
     """
+    from scipy.spatial import cKDTree
+
     cen = P.mean(axis=1)
     rad = np.max(np.linalg.norm(P - cen[:, None, :], axis=2), axis=1)
     on = np.vstack([P[:, 0], P[-1:, 2]])  # points of the curve
-    M = len(P)
-    ni, mi = [], []
-    step = max(1, _CHUNK // (M + 1))
-    for k in range(0, len(X), step):
-        x = X[k : k + step]
-        ub = np.sqrt(np.min(np.sum((x[:, None, :] - on[None]) ** 2, axis=-1), axis=1))
-        lb = np.linalg.norm(x[:, None, :] - cen[None], axis=-1) - rad
-        n_, m_ = np.nonzero(lb <= ub[:, None] * (1 + 1e-12) + 1e-12)
-        ni.append(n_ + k)
-        mi.append(m_)
-    return np.concatenate(ni), np.concatenate(mi)
+    _, k = cKDTree(on).query(X)
+    ub = np.sqrt(np.sum((X - on[k]) ** 2, axis=-1))
+    bound = ub * (1 + 1e-12) + 1e-12
+    reach = bound + float(rad.max()) * (1 + 1e-9) + 1e-9
+    lists = cKDTree(cen).query_ball_point(X, reach, return_sorted=True)
+    counts = np.fromiter((len(a) for a in lists), dtype=np.intp, count=len(lists))
+    mi = np.fromiter((m for a in lists for m in a), dtype=np.intp, count=int(counts.sum()))
+    ni = np.repeat(np.arange(len(X)), counts)
+    lb = np.linalg.norm(X[ni] - cen[mi], axis=-1) - rad[mi]
+    keep = lb <= bound[ni]
+    return ni[keep], mi[keep]
 
 
 def _bezier_distance(P: np.ndarray, X: np.ndarray) -> np.ndarray:

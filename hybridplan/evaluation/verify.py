@@ -11,7 +11,7 @@ import numpy as np
 
 from ..world.model import World
 
-__all__ = ["check_path", "sample_density", "grid_clearance"]
+__all__ = ["check_path", "sample_density", "grid_clearance", "min_obstacle_distance"]
 
 
 def sample_density(curve, spacing: float = 0.01) -> int:
@@ -48,6 +48,35 @@ def grid_clearance(world: World, points: np.ndarray) -> float:
     return float(min(d_grid, d_bounds.min()))
 
 
+def min_obstacle_distance(world: World, points: np.ndarray, stride: int = 16) -> float:
+    """Smallest signed distance [m] from ``points`` ``(N, 2)`` (consecutive samples of a
+    path) to the obstacles and bounds: the same value as
+    ``world.distance_to_obstacles(points).min()``, with far fewer distance queries.
+
+    Every ``stride``-th point (and the last) is measured first; their smallest distance ``U``
+    bounds the answer from above, and since the distance is 1-Lipschitz, a point ``p`` between
+    two measured points ``q`` cannot be nearer than ``max(d(q) - |p - q|)``. Only the points
+    whose bound does not exceed ``U`` (plus 1e-9 m for rounding) are measured as well.
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = len(P)
+    if n <= 4 * stride:
+        return float(world.distance_to_obstacles(P).min())
+    sub = np.unique(np.append(np.arange(0, n, stride), n - 1))
+    d_sub = world.distance_to_obstacles(P[sub])
+    upper = float(d_sub.min())
+    k = np.minimum(np.searchsorted(sub, np.arange(n), side="right") - 1, len(sub) - 1)
+    k1 = np.minimum(k + 1, len(sub) - 1)
+    lb = np.maximum(
+        d_sub[k] - np.linalg.norm(P - P[sub[k]], axis=1),
+        d_sub[k1] - np.linalg.norm(P - P[sub[k1]], axis=1),
+    )
+    cand = np.setdiff1d(np.flatnonzero(lb <= upper + 1e-9), sub)
+    if len(cand) == 0:
+        return upper
+    return float(min(upper, world.distance_to_obstacles(P[cand]).min()))
+
+
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
 
@@ -63,7 +92,7 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     if getattr(world, "grid", None) is not None:
         dmin = grid_clearance(world, pts)
     else:
-        dmin = float(world.distance_to_obstacles(pts).min())
+        dmin = min_obstacle_distance(world, pts)
     out: dict = {"min_clearance": dmin, "required_clearance": world.clearance}
     out["clearance_ok"] = bool(dmin >= world.clearance - 1e-6)
     if hasattr(curve, "continuity_residuals"):

@@ -30,17 +30,29 @@ __all__ = ["shortcut", "safe_region", "region_corridor"]
 _TOL = 1e-9
 
 
-def _clearance_ok(world: World, lines, r: float) -> np.ndarray:
+def _clearance_ok(world: World, lines, r: float, need=None) -> np.ndarray:
+    """Lines within the bounds shrunk by ``r`` [m] and at least ``need`` (default ``r``; a
+    scalar or one per line, >= ``r``) from the obstacles, both up to 1e-9 m."""
     xmin, ymin, xmax, ymax = world.bounds
     inner = box(xmin + r - _TOL, ymin + r - _TOL, xmax - r + _TOL, ymax - r + _TOL)
     ok = shapely.covers(inner, lines)
-    if world.obstacles:
-        ok &= shapely.distance(lines, world.obstacle_region) >= r - _TOL
+    if world.obstacles and ok.any():
+        thr = np.broadcast_to(np.asarray(r if need is None else need, float) - _TOL, ok.shape)
+        ok[ok] = ~world.obstacle_closer(lines[ok], thr[ok])
     return ok
+
+
+#: Shortcut candidates tried at first from each route point; doubled while the farthest
+#: admissible one lies in the far half of the window (so long straight runs still merge).
+SHORTCUT_WINDOW = 64
 
 
 def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> np.ndarray:
     """Greedy shortcuts of a polyline that keep clearance ``r`` [m] (exact, shapely).
+
+    From each kept point the farthest admissible point is taken among the next
+    :data:`SHORTCUT_WINDOW` points, the window doubled while that point lies in its far half
+    (so the work per point is bounded on a winding route, not proportional to its length).
 
     With ``extra`` > 0 a shortcut between two points must also keep
     ``r + min(extra, (c - r) / 2)``, ``c`` the smaller clearance of its two end points, so that
@@ -53,17 +65,30 @@ def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> 
     n = len(P)
     c = world.distance_to_obstacles(P) if extra > 0 else np.full(n, r)
     while i < n - 1:
-        cand = np.arange(n - 1, i, -1)
-        lines = shapely.linestrings(np.stack([np.broadcast_to(P[i], (len(cand), 2)), P[cand]], 1))
-        need = r + np.minimum(extra, 0.5 * np.maximum(np.minimum(c[i], c[cand]) - r, 0.0))
-        ok = _clearance_ok(world, lines, r)
-        if extra > 0 and world.obstacles:
-            ok &= shapely.distance(lines, world.obstacle_region) >= need - _TOL
-        ok[-1] = True  # the next point of the input
-        j = int(cand[np.argmax(ok)]) if ok.any() else i + 1
+        w = SHORTCUT_WINDOW
+        while True:
+            last = min(n - 1, i + w)
+            j = _farthest_shortcut(world, P, c, i, last, r, extra)
+            if last == n - 1 or j <= i + w // 2:
+                break
+            w *= 2
         keep.append(j)
         i = j
     return P[keep]
+
+
+def _farthest_shortcut(world: World, P, c, i: int, last: int, r: float, extra: float) -> int:
+    """The farthest point ``j`` in ``(i, last]`` whose chord from ``P[i]`` keeps the
+    clearance (``i + 1`` always does)."""
+    cand = np.arange(last, i, -1)
+    lines = shapely.linestrings(np.stack([np.broadcast_to(P[i], (len(cand), 2)), P[cand]], 1))
+    if extra > 0:  # need >= r: one test against need covers both
+        need = r + np.minimum(extra, 0.5 * np.maximum(np.minimum(c[i], c[cand]) - r, 0.0))
+        ok = _clearance_ok(world, lines, r, need)
+    else:
+        ok = _clearance_ok(world, lines, r)
+    ok[-1] = True  # the next point of the input
+    return int(cand[np.argmax(ok)])
 
 
 def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None):

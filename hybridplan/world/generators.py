@@ -23,6 +23,7 @@ __all__ = [
     "random_world",
     "field_world",
     "corridor_world",
+    "slalom_world",
     "random_heading_world",
     "start_goal_connected",
     "world_to_yaml",
@@ -400,6 +401,49 @@ def corridor_world(
         margin,
         robot_radius,
         10.0,
+    )
+
+
+def slalom_world(
+    n_gates: int,
+    pitch: float = 3.0,
+    height: float = 8.0,
+    gate: tuple[float, float] = (0.6, 5.0),
+    margin: float = 0.2,
+    lam: float = 10.0,
+) -> dict[str, Any]:
+    """A slalom of ``n_gates`` gates, for scaling benchmarks of the whole pipeline.
+
+    Bounds ``[0, 0, pitch (n + 1), height]`` [m]; gate ``i`` is a ``gate[0]`` x ``gate[1]`` [m]
+    box centred at ``x = pitch (i + 1)``, standing on the floor for even ``i`` and hanging from
+    the ceiling for odd ``i``, so the route weaves over and under every gate. The start is
+    ``(pitch / 3, 1)``, the goal ``(pitch (n + 1) - 1, 1)`` after a ceiling gate (``n`` even) or
+    ``(.., height - 1)`` after a floor gate. The defaults are the slalom of issue 16: bounds
+    ``[0, 0, 3n + 3, 8]``, 0.6 x 5 m gates at ``x = 3 + 3i``, start (1, 1), goal
+    ``(3n + 2, 1 or 7)``, margin 0.2 m, lambda 10.
+    """
+    w, h = gate
+    if n_gates < 1 or not (0 < w < pitch and 0 < h < height):
+        raise WorldError(
+            f"slalom_world: need n_gates >= 1, 0 < gate width < pitch and 0 < gate height < "
+            f"height (got {n_gates}, gate {gate}, pitch {pitch}, height {height})"
+        )
+    obstacles = []
+    for i in range(n_gates):
+        x0, x1 = pitch * (i + 1) - 0.5 * w, pitch * (i + 1) + 0.5 * w
+        y0, y1 = (0.0, h) if i % 2 == 0 else (height - h, height)
+        obstacles.append(np.round([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], DECIMALS))
+    length = pitch * (n_gates + 1)
+    goal_y = 1.0 if n_gates % 2 == 0 else height - 1.0
+    return _base(
+        f"slalom-{n_gates}",
+        (0.0, 0.0, length, height),
+        obstacles,
+        [round(pitch / 3.0, DECIMALS), 1.0, 0.0],
+        [length - 1.0, goal_y, 0.0],
+        margin,
+        0.0,
+        lam,
     )
 
 

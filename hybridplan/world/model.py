@@ -231,21 +231,61 @@ class World:
         """Free space: the bounds minus the obstacles (shapely geometry)."""
         return box(*self.bounds).difference(self.obstacle_region)
 
+    @cached_property
+    def obstacle_tree(self):
+        """A shapely ``STRtree`` of the parts of :attr:`obstacle_region` (its connected
+        obstacles), for nearest-obstacle queries in O(log n) instead of O(n)."""
+        return shapely.STRtree(shapely.get_parts(self.obstacle_region))
+
+    def obstacle_distance(self, geoms) -> np.ndarray:
+        """Distance [m] from each shapely geometry of ``geoms`` to the obstacles (0 where it
+        meets one; +inf without obstacles).
+
+        The distance to the nearest part of :attr:`obstacle_region`, found with
+        :attr:`obstacle_tree`: the same value as ``shapely.distance(geoms, obstacle_region)``,
+        whose cost grows with the number of obstacles for every geometry.
+        """
+        geoms = np.asarray(geoms, dtype=object).reshape(-1)
+        out = np.full(len(geoms), np.inf)
+        if not self.obstacles or len(geoms) == 0:
+            return out
+        idx, dist = self.obstacle_tree.query_nearest(geoms, return_distance=True)
+        np.minimum.at(out, idx[0], dist)
+        return out
+
+    def obstacle_closer(self, geoms, distance) -> np.ndarray:
+        """Whether some obstacle is closer than ``distance`` [m] (scalar or one per geometry)
+        to each shapely geometry of ``geoms``: ``obstacle_distance(geoms) < distance``,
+        answered by an indexed within-distance query (no distance is computed where an
+        intersection or a bounding box settles it)."""
+        geoms = np.asarray(geoms, dtype=object).reshape(-1)
+        out = np.zeros(len(geoms), dtype=bool)
+        if not self.obstacles or len(geoms) == 0:
+            return out
+        # within (<=) the float just below ``distance`` is closer (<) than ``distance``
+        below = np.nextafter(np.broadcast_to(np.asarray(distance, float), out.shape), -np.inf)
+        hit = self.obstacle_tree.query(geoms, predicate="dwithin", distance=below)
+        out[hit[0]] = True
+        return out
+
     def distance_to_obstacles(self, points: np.ndarray) -> np.ndarray:
         """Distance [m] from each point ``(N, 2)`` to the nearest obstacle or bound (shapely).
 
         Points inside an obstacle or outside the bounds get a negative distance.
         """
-        pts = shapely.points(np.asarray(points, dtype=float).reshape(-1, 2))
+        xy = np.asarray(points, dtype=float).reshape(-1, 2)
+        pts = shapely.points(xy)
         bnd = box(*self.bounds)
         d_bound = shapely.distance(pts, bnd.exterior)
-        inside_b = shapely.contains_xy(bnd, np.asarray(points).reshape(-1, 2))
+        inside_b = shapely.contains_xy(bnd, xy)
         d_bound = np.where(inside_b, d_bound, -d_bound)
         if self.obstacles:
-            reg = self.obstacle_region
-            d_obs = shapely.distance(pts, reg)
-            inside = shapely.intersects(pts, reg)
-            d_obs = np.where(inside, -shapely.distance(pts, reg.boundary), d_obs)
+            d_obs = self.obstacle_distance(pts)
+            inside = np.flatnonzero(d_obs == 0.0)
+            if len(inside):  # on or in an obstacle: minus the distance to its boundary
+                reg = self.obstacle_region
+                hit = inside[shapely.intersects(pts[inside], reg)]
+                d_obs[hit] = -shapely.distance(pts[hit], reg.boundary)
             return np.minimum(d_bound, d_obs)
         return d_bound
 

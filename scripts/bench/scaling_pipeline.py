@@ -1,0 +1,153 @@
+"""Scaling of the whole pipeline (issue 16): every stage of :func:`hybridplan.solve` on slaloms
+of 10 ... 1000 gates and grid worlds of 100 ... 3000 obstacles, one run each, with the ratios.
+
+Each case is solved once after a warm-up solve of a small slalom (imports, caches), with the
+graph route (the stage figures) and then with the default OMPL route (status, fallback, total).
+The stage times come from ``res.metrics["timings"]`` of that one run [ms]. Ratios are taken
+between consecutive sizes of one family within this run (100 -> 300 gates: the issue's target
+is at most 3.5 per stage). Runnable standalone::
+
+    OMP_NUM_THREADS=1 python scripts/bench/scaling_pipeline.py --gates 10 30 100 300 1000
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from common import fail, table
+
+CSV = "scaling_pipeline.csv"
+STAGES = ("decompose", "route", "smooth", "verify", "timing", "tracking", "metrics", "total")
+
+
+def add_arguments(parser) -> None:
+    """``--gates``, ``--grid``: the sizes; ``--no-ompl``: skip the default-route runs."""
+    parser.add_argument(
+        "--gates", type=int, nargs="+", default=[10, 30, 100, 300, 1000], help="slalom gates"
+    )
+    parser.add_argument(
+        "--grid", type=int, nargs="+", default=[100, 1000, 3000], help="grid obstacles"
+    )
+    parser.add_argument("--no-ompl", action="store_true", help="graph route only")
+
+
+def grid_world(n_obstacles: int, side: float = 0.2, pitch: float = 1.0) -> dict:
+    """About ``n_obstacles`` squares of ``side`` [m] on a ``pitch`` [m] grid of aspect 8:5
+    (1000: 40 x 25), start and goal in opposite corners between four squares."""
+    ny = max(1, round((n_obstacles * 5 / 8) ** 0.5))
+    nx = max(1, round(n_obstacles / ny))
+    lo, hi = 0.5 * (pitch - side), 0.5 * (pitch + side)
+    obstacles = [
+        [[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
+        for i in range(nx)
+        for j in range(ny)
+    ]
+    return {
+        "name": f"grid-{nx * ny}",
+        "bounds": [0.0, 0.0, float(nx), float(ny)],
+        "obstacles": obstacles,
+        "start": [1.0, 1.0, 0.0],
+        "goal": [nx - 1.0, ny - 1.0, 0.0],
+        "safety_margin": 0.2,
+    }
+
+
+def _cases(args) -> list[tuple[str, str, int, dict]]:
+    from hybridplan.world.generators import slalom_world
+
+    out = [("slalom", "gates", n, slalom_world(n)) for n in args.gates]
+    out += [("grid", "obstacles", n, grid_world(n)) for n in args.grid]
+    return out
+
+
+def _solve_row(family: str, n: int, data: dict, route: str) -> dict:
+    """One solve of the world ``data`` with ``route``: stage times [ms] and outcome."""
+    from hybridplan import solve, world_from_dict
+
+    world = world_from_dict(data)
+    t = time.perf_counter()
+    res = solve(world, route=route)
+    wall = time.perf_counter() - t
+    tm = res.metrics.get("timings", {})
+    row = {"family": family, "size": n, "via": route, "status": res.status}
+    for s in STAGES:
+        row[s] = 1e3 * tm[s] if s in tm else None
+    row["wall"] = 1e3 * wall
+    why = res.metrics.get("route_fallback") or ""
+    # OMPL found no route (the graph route used), or the cells needed a curvature alternative
+    row["fallback"] = (
+        ("graph route" if "OMPL found no route" in why else "curvature") if why else ""
+    )
+    row["length"] = res.metrics.get("path_length")
+    row["cells"] = res.metrics.get("n_cells", res.metrics.get("cells"))
+    return row
+
+
+def _ratios(rows: list[dict]) -> list[dict]:
+    """Ratio of every stage between consecutive sizes of a family (graph route)."""
+    out = []
+    graph = [r for r in rows if r["via"] == "graph" and r["status"] == "ok"]
+    for fam in dict.fromkeys(r["family"] for r in graph):
+        fr = sorted((r for r in graph if r["family"] == fam), key=lambda r: r["size"])
+        for a, b in zip(fr[:-1], fr[1:], strict=True):
+            row = {
+                "family": fam,
+                "from": a["size"],
+                "to": b["size"],
+                "size x": b["size"] / a["size"],
+            }
+            for s in STAGES:
+                if a.get(s) and b.get(s) is not None:
+                    row[s] = b[s] / a[s]
+            out.append(row)
+    return out
+
+
+def run(args) -> dict[str, list[dict]]:
+    """The table of stage times per case and route, and the table of ratios."""
+    from hybridplan import solve, world_from_dict
+    from hybridplan.world.generators import slalom_world
+
+    solve(world_from_dict(slalom_world(3)), route="graph")  # warm-up: imports and caches
+    rows = []
+    routes = ("graph",) if getattr(args, "no_ompl", False) else ("graph", "ompl")
+    for family, unit, n, data in _cases(args):
+        for route in routes:
+            try:
+                rows.append(_solve_row(family, n, data, route))
+                r = rows[-1]
+                print(
+                    f"  {family} {n} {unit} {route}: {r['status']} {r['wall']:.0f} ms", flush=True
+                )
+            except Exception as e:  # noqa: BLE001
+                fail(f"scaling-pipeline {family} {n} route={route}", e)
+    cols = ["family", "size", "via", "status", "fallback", *STAGES, "cells", "length"]
+    table("scaling of the whole pipeline: stage times of one solve [ms]", rows, cols, ".4g")
+    ratios = _ratios(rows)
+    table(
+        "ratios between consecutive sizes (graph route)", ratios, list(ratios[0]) if ratios else []
+    )
+    return {CSV: rows, "scaling_pipeline_ratios.csv": ratios}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Standalone: parse ``--gates``, ``--grid``, ``--no-ompl``, ``--out``; print the tables."""
+    import argparse
+    from pathlib import Path
+
+    from common import ROOT, write_csv
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "results" / "bench"), help="CSV folder")
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, rows in run(args).items():
+        write_csv(out, name, rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
