@@ -44,34 +44,54 @@ def _nearest_cell(dec: Decomposition, p: np.ndarray) -> int:
     return int(np.argmin(dec.slack(p)))
 
 
-def _stack(dec: Decomposition) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell."""
+def _stack(dec: Decomposition) -> tuple[np.ndarray, ...]:
+    """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell,
+    rows per cell and each cell's bounding box ``lo``, ``hi`` ``(n_cells, 2)``."""
     H = np.concatenate([c.H for c in dec.cells])
     b = np.concatenate([c.b for c in dec.cells])
-    starts = np.cumsum([0] + [len(c.b) for c in dec.cells[:-1]])
-    return H, b, starts
+    counts = np.array([len(c.b) for c in dec.cells])
+    starts = np.cumsum(np.concatenate([[0], counts[:-1]]))
+    lo = np.array([c.vertices.min(axis=0) for c in dec.cells])
+    hi = np.array([c.vertices.max(axis=0) for c in dec.cells])
+    return H, b, starts, counts, lo, hi
+
+
+#: Padding [m] of the cells' bounding boxes when picking the cells a segment may cross (far
+#: above the rounding of a half-plane test, far below any cell).
+_BOX_PAD = 1e-6
 
 
 def _segment_intervals(
-    stack: tuple[np.ndarray, np.ndarray, np.ndarray], p0: np.ndarray, p1: np.ndarray
+    stack: tuple[np.ndarray, ...], p0: np.ndarray, p1: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the parameter interval ``[t_in, t_out]`` of ``p0 + t (p1 - p0)`` inside it.
 
     Returns arrays ``(t_in, t_out)`` of shape ``(n_cells,)``; empty cells have
-    ``t_in > t_out``.
+    ``t_in > t_out``. Only the cells whose bounding box meets the segment's are evaluated
+    (the others are empty), so a segment costs what its neighbourhood holds, not the map.
     """
-    H, b, starts = stack
+    H, b, starts, counts, lo, hi = stack
+    n = len(starts)
+    t_in, t_out = np.ones(n), np.zeros(n)
+    a, c = np.minimum(p0, p1) - _BOX_PAD, np.maximum(p0, p1) + _BOX_PAD
+    near = np.flatnonzero(np.all((lo <= c) & (hi >= a), axis=1))
+    if len(near) == 0:
+        return t_in, t_out
+    cnt = counts[near]
+    sub = np.cumsum(np.concatenate([[0], cnt[:-1]]))
+    rows = np.repeat(starts[near] - sub, cnt) + np.arange(int(cnt.sum()))
+    Hs = H[rows]
     d = p1 - p0
-    num = b - H @ p0  # row k: t * (H_k . d) <= num_k
-    den = H @ d
+    num = b[rows] - Hs @ p0  # row k: t * (H_k . d) <= num_k
+    den = Hs @ d
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
     lower = np.where(den < 0, ratio, -np.inf)
     upper = np.where(den > 0, ratio, np.inf)
     # Rows parallel to the segment: all or nothing.
     upper = np.where((den == 0) & (num < 0), -np.inf, upper)
-    t_in = np.maximum(np.maximum.reduceat(lower, starts), 0.0)
-    t_out = np.minimum(np.minimum.reduceat(upper, starts), 1.0)
+    t_in[near] = np.maximum(np.maximum.reduceat(lower, sub), 0.0)
+    t_out[near] = np.minimum(np.minimum.reduceat(upper, sub), 1.0)
     return t_in, t_out
 
 

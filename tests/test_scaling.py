@@ -1,0 +1,139 @@
+"""Long routes and large worlds (issue 16): the indexed structures give the values of the
+brute-force ones, and a long slalom still solves and passes the independent check.
+
+The brute-force references here are computed in the test (shapely on every obstacle, dense
+sampling of the curve); no timing is asserted (speed is in scripts/bench/scaling_pipeline.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from oracle import assert_safe
+from shapely.geometry import Polygon, box
+from shapely.ops import unary_union
+
+import hybridplan as hp
+from hybridplan.evaluation.metrics import distance_to_curve
+from hybridplan.evaluation.verify import min_obstacle_distance
+from hybridplan.smoothing.regions import SHORTCUT_WINDOW, shortcut
+from hybridplan.world.generators import random_world, slalom_world
+
+
+def _union(data: dict):
+    """The obstacles as the user wrote them, united and clipped to the bounds."""
+    return unary_union([Polygon(o) for o in data["obstacles"]]).intersection(box(*data["bounds"]))
+
+
+def test_slalom_world_is_the_issue_slalom():
+    d = slalom_world(5)
+    assert d["bounds"] == [0.0, 0.0, 18.0, 8.0]
+    assert d["start"][:2] == [1.0, 1.0] and d["goal"][:2] == [17.0, 7.0]  # after a floor gate
+    assert slalom_world(4)["goal"][:2] == [14.0, 1.0]  # after a ceiling gate
+    for i, o in enumerate(d["obstacles"]):
+        o = np.asarray(o)
+        assert np.allclose(o.mean(axis=0)[0], 3.0 + 3.0 * i)
+        assert np.allclose(np.ptp(o, axis=0), [0.6, 5.0])
+        assert (o[:, 1].min() == 0.0) if i % 2 == 0 else (o[:, 1].max() == 8.0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_indexed_obstacle_distances_equal_the_union_distance(seed):
+    data = random_world(seed, n_obstacles=25)
+    world = hp.world_from_dict(data)
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = world.bounds
+    X = rng.uniform([x0, y0], [x1, y1], (600, 2))
+    pts = shapely.points(X)
+    lines = shapely.linestrings(np.stack([X[:300], X[300:]], axis=1))
+    region = _union(data)
+    for geoms in (pts, lines):
+        ref = shapely.distance(geoms, region)
+        assert np.allclose(world.obstacle_distance(geoms), ref, rtol=0, atol=1e-12)
+        thr = rng.uniform(0.0, 2.0, len(geoms))
+        closer = world.obstacle_closer(geoms, thr)
+        assert closer.any() and not closer.all()
+        assert np.all(np.abs(ref - thr)[closer != (ref < thr)] < 1e-9)  # only rounding ties
+    # signed distances: negative inside an obstacle, against the bounds too
+    d = world.distance_to_obstacles(X)
+    inside = shapely.intersects(pts, region)
+    ref = np.where(inside, -shapely.distance(pts, region.boundary), shapely.distance(pts, region))
+    ref = np.minimum(ref, np.min([X[:, 0] - x0, x1 - X[:, 0], X[:, 1] - y0, y1 - X[:, 1]], 0))
+    assert np.allclose(d, ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_min_obstacle_distance_is_the_smallest_of_all_samples(seed):
+    data = random_world(seed, n_obstacles=25)
+    world = hp.world_from_dict(data)
+    rng = np.random.default_rng(seed)
+    # a wandering polyline of 3000 samples about 1 cm apart, crossing obstacles at times
+    steps = rng.normal(scale=0.01, size=(3000, 2)) + 0.004
+    X = np.asarray(data["start"][:2]) + np.cumsum(steps, axis=0)
+    region = _union(data)
+    pts = shapely.points(X)
+    inside = shapely.intersects(pts, region)
+    ref = np.where(inside, -shapely.distance(pts, region.boundary), shapely.distance(pts, region))
+    x0, y0, x1, y1 = world.bounds
+    ref = np.minimum(ref, np.min([X[:, 0] - x0, x1 - X[:, 0], X[:, 1] - y0, y1 - X[:, 1]], 0))
+    assert min_obstacle_distance(world, X) == pytest.approx(float(ref.min()), abs=1e-12)
+
+
+def test_distance_to_a_long_curve_matches_dense_sampling():
+    res = hp.solve(hp.world_from_dict(slalom_world(12)), route="graph", track=False)
+    assert res.status == "ok"
+    P = res.curve.control_points
+    t = np.linspace(0.0, 1.0, 1001)[:, None, None]
+    S = ((1 - t) ** 2 * P[:, 0] + 2 * t * (1 - t) * P[:, 1] + t**2 * P[:, 2]).reshape(-1, 2)
+    rng = np.random.default_rng(3)
+    # points near the curve, where several segments compete for the nearest point
+    X = S[rng.integers(0, len(S), 300)] + rng.normal(scale=0.3, size=(300, 2))
+    dense = np.array([np.sqrt(((S - x) ** 2).sum(-1)).min() for x in X])
+    d = distance_to_curve(res.curve, X)
+    assert np.all(d <= dense + 1e-12)  # the exact distance is never above a sample's
+    assert np.all(dense - d < 1e-3)  # and within the sampling error of it
+
+
+def test_shortcut_merges_a_long_straight_run_and_keeps_clearance():
+    # a 200 m aisle with a route of 500 collinear points: one chord, past many windows
+    data = {
+        "bounds": [0.0, 0.0, 202.0, 4.0],
+        "obstacles": [[[50.0, 3.0], [60.0, 3.0], [60.0, 4.0], [50.0, 4.0]]],
+        "start": [1.0, 1.0],
+        "goal": [201.0, 1.0],
+        "safety_margin": 0.2,
+    }
+    world = hp.world_from_dict(data)
+    pts = np.column_stack([np.linspace(1.0, 201.0, 500), np.full(500, 1.0)])
+    assert len(pts) > 4 * SHORTCUT_WINDOW
+    out = shortcut(world, pts, 0.2)
+    assert len(out) == 2 and np.array_equal(out, pts[[0, -1]])
+    # a zig-zag route: every kept chord keeps the margin (checked with shapely here)
+    data = slalom_world(8)
+    world = hp.world_from_dict(data)
+    zig = hp.solve(world, route="graph", track=False).route[:, :2]
+    kept = shortcut(world, zig, world.clearance)
+    assert 2 < len(kept) < len(zig)
+    chords = shapely.linestrings(np.stack([kept[:-1], kept[1:]], axis=1))
+    assert np.all(shapely.distance(chords, _union(data)) >= world.clearance - 1e-9)
+
+
+def test_a_30_gate_slalom_solves_and_passes_the_independent_check():
+    data = slalom_world(30)
+    res = hp.solve(hp.world_from_dict(data), route="graph")
+    assert res.status == "ok", res.message
+    rep = assert_safe(data, res.curve)
+    assert res.metrics["reached_goal"]
+    # the library's own check agrees with the oracle's to the sampling
+    assert res.metrics["min_clearance"] == pytest.approx(rep.min_clearance, abs=5e-3)
+    assert res.metrics["path_length"] > 3.0 * 30
+
+
+def test_the_default_route_on_a_30_gate_slalom_finds_a_route_or_falls_back():
+    data = slalom_world(30)
+    res = hp.solve(hp.world_from_dict(data))  # OMPL RRTConnect, 1 s
+    assert res.status == "ok", res.message
+    assert_safe(data, res.curve)
+    routes = [a for a in res.attempts if a["stage"] == "route"]
+    assert routes and routes[-1]["outcome"] == "ok"
