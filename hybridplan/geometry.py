@@ -134,10 +134,55 @@ def polygons_of(geom) -> list[Polygon]:
     return out
 
 
-def triangulate(geom) -> list[np.ndarray]:
-    """Constrained Delaunay triangles of a polygonal region, each CCW ``(3, 2)``."""
+def _strips(poly: Polygon, max_vertices: int) -> list[Polygon]:
+    """``poly`` cut into strips across its longer side, each with about ``max_vertices / 2``
+    of its vertices (``[poly]`` when it has at most ``max_vertices``).
+
+    Neighbouring strips share their cut line, so the pieces of both sides have the same
+    vertices on it and their triangulations conform.
+    """
+    n = int(shapely.get_num_coordinates(poly))
+    if n <= max_vertices:
+        return [poly]
+    x0, y0, x1, y1 = poly.bounds
+    axis = 0 if x1 - x0 >= y1 - y0 else 1
+    c = np.sort(shapely.get_coordinates(poly)[:, axis])
+    k = math.ceil(2 * n / max_vertices)
+    cuts = []
+    for j in (np.arange(1, k) * n) // k:
+        a, b = c[j - 1], c[j]
+        nxt = c[c > a]
+        if b == a and len(nxt):  # cut between two distinct coordinates, never through a vertex
+            b = nxt[0]
+        if b > a and (not cuts or 0.5 * (a + b) > cuts[-1]):
+            cuts.append(0.5 * (a + b))
+    lo, hi = (x0, x1) if axis == 0 else (y0, y1)
+    ends = [lo - 1.0, *cuts, hi + 1.0]
+    o0, o1 = (y0, y1) if axis == 0 else (x0, x1)
+    boxes = [
+        shapely.box(a, o0 - 1.0, b, o1 + 1.0)
+        if axis == 0
+        else shapely.box(o0 - 1.0, a, o1 + 1.0, b)
+        for a, b in zip(ends[:-1], ends[1:], strict=True)
+    ]
+    out: list[Polygon] = []
+    for piece in shapely.intersection(poly, boxes):
+        out.extend(polygons_of(piece))
+    return out
+
+
+def triangulate(geom, max_vertices: int | None = None) -> list[np.ndarray]:
+    """Constrained Delaunay triangles of a polygonal region, each CCW ``(3, 2)``.
+
+    With ``max_vertices``, a polygon with more vertices is first cut into strips of about
+    half that many (:func:`_strips`): the triangulation's cost grows faster than its size
+    (ear clipping), so long corridors and large maps are triangulated strip by strip.
+    """
     tris = []
-    for poly in polygons_of(geom):
+    polys = polygons_of(geom)
+    if max_vertices is not None:
+        polys = [q for p in polys for q in _strips(p, max_vertices)]
+    for poly in polys:
         parts = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
         if len(parts) == 0:
             continue

@@ -137,3 +137,25 @@ def test_the_default_route_on_a_30_gate_slalom_finds_a_route_or_falls_back():
     assert_safe(data, res.curve)
     routes = [a for a in res.attempts if a["stage"] == "route"]
     assert routes and routes[-1]["outcome"] == "ok"
+
+
+def test_a_long_corridor_triangulated_in_strips_is_a_conforming_cover():
+    from hybridplan.cells.decomposition import TILE_VERTICES, decompose
+
+    world = hp.world_from_dict(slalom_world(300))  # 8 vertices per gate: 2405
+    dec = decompose(world, "merged", world.clearance)
+    assert shapely.get_num_coordinates(dec.region) > TILE_VERTICES  # the strips are used
+    cells = [Polygon(c.vertices) for c in dec.cells]
+    # the cells cover the eroded free space exactly, without overlaps (shapely, here)
+    assert sum(c.area for c in cells) == pytest.approx(dec.region.area, rel=1e-9)
+    assert unary_union(cells).symmetric_difference(dec.region).area < 1e-9 * dec.region.area
+    # conforming: the cell graph is connected, every shared edge seen from both sides
+    seen = {(c.index, j) for c in dec.cells for j in c.neighbors if j >= 0}
+    assert all((j, i) in seen for i, j in seen)
+    reach, todo = {0}, [0]
+    while todo:
+        for j in dec.cells[todo.pop()].neighbors:
+            if j >= 0 and j not in reach:
+                reach.add(j)
+                todo.append(j)
+    assert len(reach) == len(dec.cells)

@@ -235,6 +235,12 @@ def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
     return tuple(cells)
 
 
+#: Free-space polygons with more vertices than this are triangulated in strips (see
+#: :func:`hybridplan.geometry.triangulate`): the constrained Delaunay triangulation's cost grows
+#: about quadratically with the vertices of one polygon.
+TILE_VERTICES = 2000
+
+
 def decompose(world: World, kind: str = "merged", clearance: float = 0.0) -> Decomposition:
     """Decompose the free space of ``world`` (eroded by ``clearance`` [m]) into convex cells.
 
@@ -258,7 +264,7 @@ def decompose(world: World, kind: str = "merged", clearance: float = 0.0) -> Dec
         raise DecompositionError(
             f"no free space is left after keeping {clearance:.3f} m from obstacles and bounds"
         )
-    tris = triangulate(region)
+    tris = triangulate(region, TILE_VERTICES)
     if not tris:
         raise DecompositionError("triangulation of free space produced no cells")
     polys = merge_convex(tris) if kind == "merged" else tris

@@ -48,33 +48,43 @@ def grid_clearance(world: World, points: np.ndarray) -> float:
     return float(min(d_grid, d_bounds.min()))
 
 
-def min_obstacle_distance(world: World, points: np.ndarray, stride: int = 16) -> float:
+def min_obstacle_distance(
+    world: World, points: np.ndarray, strides: tuple[int, ...] = (64, 16, 4, 1)
+) -> float:
     """Smallest signed distance [m] from ``points`` ``(N, 2)`` (consecutive samples of a
     path) to the obstacles and bounds: the same value as
     ``world.distance_to_obstacles(points).min()``, with far fewer distance queries.
 
-    Every ``stride``-th point (and the last) is measured first; their smallest distance ``U``
-    bounds the answer from above, and since the distance is 1-Lipschitz, a point ``p`` between
-    two measured points ``q`` cannot be nearer than ``max(d(q) - |p - q|)``. Only the points
-    whose bound does not exceed ``U`` (plus 1e-9 m for rounding) are measured as well.
+    Every ``strides[0]``-th point (and the last) is measured first; the smallest distance so
+    far, ``U``, bounds the answer from above. The distance is 1-Lipschitz, so a point ``p``
+    between two points ``q`` of the previous (coarser) stride cannot be nearer than
+    ``max(L(q) - |p - q|)``, with ``L(q)`` the measured distance of ``q`` or its own lower
+    bound. At each finer stride only the points whose bound does not exceed ``U`` (plus
+    1e-9 m for rounding) are measured, so the point that holds the minimum is always
+    measured and every skipped point is farther.
     """
     P = np.asarray(points, dtype=float).reshape(-1, 2)
     n = len(P)
-    if n <= 4 * stride:
+    if n <= 4 * strides[0]:
         return float(world.distance_to_obstacles(P).min())
-    sub = np.unique(np.append(np.arange(0, n, stride), n - 1))
-    d_sub = world.distance_to_obstacles(P[sub])
-    upper = float(d_sub.min())
-    k = np.minimum(np.searchsorted(sub, np.arange(n), side="right") - 1, len(sub) - 1)
-    k1 = np.minimum(k + 1, len(sub) - 1)
-    lb = np.maximum(
-        d_sub[k] - np.linalg.norm(P - P[sub[k]], axis=1),
-        d_sub[k1] - np.linalg.norm(P - P[sub[k1]], axis=1),
-    )
-    cand = np.setdiff1d(np.flatnonzero(lb <= upper + 1e-9), sub)
-    if len(cand) == 0:
-        return upper
-    return float(min(upper, world.distance_to_obstacles(P[cand]).min()))
+    L = np.full(n, -np.inf)  # lower bounds; exact where measured
+    first = np.unique(np.append(np.arange(0, n, strides[0]), n - 1))
+    L[first] = world.distance_to_obstacles(P[first])
+    upper = float(L[first].min())
+    for t, s in zip(strides[:-1], strides[1:], strict=True):
+        idx = np.arange(0, n - 1, s)
+        idx = idx[idx % t != 0]
+        lo = idx // t * t
+        hi = np.minimum(lo + t, n - 1)
+        L[idx] = np.maximum(
+            L[lo] - np.linalg.norm(P[idx] - P[lo], axis=1),
+            L[hi] - np.linalg.norm(P[idx] - P[hi], axis=1),
+        )
+        m = idx[L[idx] <= upper + 1e-9]
+        if len(m):
+            L[m] = world.distance_to_obstacles(P[m])
+            upper = min(upper, float(L[m].min()))
+    return upper
 
 
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
