@@ -63,6 +63,22 @@ def test_bench_scaling_section(tmp_path):
     assert int(big["route_cells"]) > int(rows[0]["route_cells"])
 
 
+def test_bench_scaling_pipeline_section(tmp_path):
+    out = tmp_path / "sp"
+    argv = ["--only", "scaling_pipeline", "--gates", "2", "4", "--grid", "12", "--no-ompl"]
+    p = _bench(*argv, "--out", out, timeout=300)
+    assert "failed" not in p.stdout, p.stdout
+    rows = _rows(out / "scaling_pipeline.csv")
+    assert [(r["family"], r["size"], r["via"]) for r in rows] == [
+        ("slalom", "2", "graph"),
+        ("slalom", "4", "graph"),
+        ("grid", "12", "graph"),
+    ]
+    assert all(r["status"] == "ok" and float(r["total"]) > 0 for r in rows)
+    ratios = _rows(out / "scaling_pipeline_ratios.csv")
+    assert len(ratios) == 1 and float(ratios[0]["size x"]) == 2.0
+
+
 def test_bench_startup_section(tmp_path):
     out = tmp_path / "e"
     _bench("--only", "startup", "--startup-repeats", "1", "--out", out)
