@@ -11,7 +11,7 @@ import numpy as np
 
 from ..world.model import World
 
-__all__ = ["check_path", "sample_density", "grid_clearance"]
+__all__ = ["check_path", "sample_density", "grid_clearance", "min_obstacle_distance"]
 
 
 def sample_density(curve, spacing: float = 0.01) -> int:
@@ -48,6 +48,45 @@ def grid_clearance(world: World, points: np.ndarray) -> float:
     return float(min(d_grid, d_bounds.min()))
 
 
+def min_obstacle_distance(
+    world: World, points: np.ndarray, strides: tuple[int, ...] = (64, 16, 4, 1)
+) -> float:
+    """Smallest signed distance [m] from ``points`` ``(N, 2)`` (consecutive samples of a
+    path) to the obstacles and bounds: the same value as
+    ``world.distance_to_obstacles(points).min()``, with far fewer distance queries.
+
+    Every ``strides[0]``-th point (and the last) is measured first; the smallest distance so
+    far, ``U``, bounds the answer from above. The distance is 1-Lipschitz, so a point ``p``
+    between two points ``q`` of the previous (coarser) stride cannot be nearer than
+    ``max(L(q) - |p - q|)``, with ``L(q)`` the measured distance of ``q`` or its own lower
+    bound. At each finer stride only the points whose bound does not exceed ``U`` (plus
+    1e-9 m for rounding) are measured, so the point that holds the minimum is always
+    measured and every skipped point is farther.
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    n = len(P)
+    if n <= 4 * strides[0]:
+        return float(world.distance_to_obstacles(P).min())
+    L = np.full(n, -np.inf)  # lower bounds; exact where measured
+    first = np.unique(np.append(np.arange(0, n, strides[0]), n - 1))
+    L[first] = world.distance_to_obstacles(P[first])
+    upper = float(L[first].min())
+    for t, s in zip(strides[:-1], strides[1:], strict=True):
+        idx = np.arange(0, n - 1, s)
+        idx = idx[idx % t != 0]
+        lo = idx // t * t
+        hi = np.minimum(lo + t, n - 1)
+        L[idx] = np.maximum(
+            L[lo] - np.linalg.norm(P[idx] - P[lo], axis=1),
+            L[hi] - np.linalg.norm(P[idx] - P[hi], axis=1),
+        )
+        m = idx[L[idx] <= upper + 1e-9]
+        if len(m):
+            L[m] = world.distance_to_obstacles(P[m])
+            upper = min(upper, float(L[m].min()))
+    return upper
+
+
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
 
@@ -63,7 +102,7 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     if getattr(world, "grid", None) is not None:
         dmin = grid_clearance(world, pts)
     else:
-        dmin = float(world.distance_to_obstacles(pts).min())
+        dmin = min_obstacle_distance(world, pts)
     out: dict = {"min_clearance": dmin, "required_clearance": world.clearance}
     out["clearance_ok"] = bool(dmin >= world.clearance - 1e-6)
     if hasattr(curve, "continuity_residuals"):
