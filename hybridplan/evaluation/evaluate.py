@@ -8,6 +8,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ..curves import BezierCurve, Polyline
 from ..world.model import World
 
@@ -97,8 +99,12 @@ def check(
         n_cusps=curve.n_cusps,
         **smoothness_metrics(curve),
     )
+    if "min_footprint_clearance_planned" in chk:  # only with a footprint (round: as before)
+        metrics["min_footprint_clearance_planned"] = chk["min_footprint_clearance_planned"]
     status, message = "ok", "verified path"
-    if not chk["clearance_ok"]:
+    # with a footprint the body along the curve decides (the disc is only the planner's means)
+    disc_ok = chk["clearance_ok"] or "footprint_ok" in chk
+    if not disc_ok:
         why = (
             " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
             if paper
@@ -108,6 +114,14 @@ def check(
         message = (
             f"independent check failed: clearance {chk['min_clearance']:.4f}"
             f" m < {world.clearance:.4f} m{why}"
+        )
+    elif not chk.get("footprint_ok", True):
+        x, y, yaw = chk["footprint_worst_pose"]
+        status = "error"
+        message = (
+            f"independent check failed: the footprint at ({x:.2f}, {y:.2f}) m, heading "
+            f"{yaw:.2f} rad, is {chk['min_footprint_clearance_planned']:.4f} m from an "
+            f"obstacle or the boundary, closer than the margin {world.safety_margin:.4f} m"
         )
     elif method.startswith("pwb"):
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
@@ -152,8 +166,16 @@ def drive(
     tr = pp_track(curve, world.robot, lookahead_distance=lookahead_distance, lookahead=lookahead)
     times["tracking"] = time.perf_counter() - t
     t = time.perf_counter()
-    checker = FootprintChecker(world)
-    metrics = tracking_metrics(curve, tr, world.robot, checker.clearances)
+    clearances = FootprintChecker(world).clearances
+    if world.robot.footprint is not None:  # the body measured by shapely too, the lower wins
+        from .footprint import footprint_clearances
+
+        fcl_clearances = clearances
+
+        def clearances(poses):
+            return np.minimum(fcl_clearances(poses), footprint_clearances(world, poses))
+
+    metrics = tracking_metrics(curve, tr, world.robot, clearances)
     metrics["trajectory_duration"] = traj.duration
     metrics["curvature_violations"] = len(traj.curvature_violations)
     times["metrics"] = time.perf_counter() - t

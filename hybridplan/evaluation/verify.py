@@ -57,7 +57,10 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         ``min_clearance`` [m] (sampled; shapely, or the grid in a map world),
         ``clearance_ok`` (>= the world's effective margin minus 1e-6), ``c0``/``c1``
         residuals [m], ``start_error``/``goal_error`` [m],
-        ``start_heading_error``/``goal_heading_error`` [rad] (None without a yaw).
+        ``start_heading_error``/``goal_heading_error`` [rad] (None without a yaw). With a
+        footprint also ``min_footprint_clearance_planned`` [m] (the body at poses sampled
+        along the curve, heading the tangent times the gear, shapely), ``footprint_ok``
+        (>= ``safety_margin`` minus 1e-6) and ``footprint_worst_pose`` (x, y, yaw).
     """
     pts = curve.sample(sample_density(curve, spacing))
     if getattr(world, "grid", None) is not None:
@@ -66,6 +69,13 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         dmin = float(world.distance_to_obstacles(pts).min())
     out: dict = {"min_clearance": dmin, "required_clearance": world.clearance}
     out["clearance_ok"] = bool(dmin >= world.clearance - 1e-6)
+    if world.robot.footprint is not None:
+        from .footprint import body_clearance
+
+        body, pose = body_clearance(world, curve, spacing)
+        out["min_footprint_clearance_planned"] = body
+        out["footprint_ok"] = bool(body >= world.safety_margin - 1e-6)
+        out["footprint_worst_pose"] = tuple(float(v) for v in pose)
     if hasattr(curve, "continuity_residuals"):
         out["c0"], out["c1"] = curve.continuity_residuals()
     else:

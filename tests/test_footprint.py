@@ -1,0 +1,158 @@
+"""The body of an elongated robot along a curve: the independent check and the poses at load.
+
+The checker here shares no code with hybridplan: poses from its own Bezier formula (heading
+from a central finite difference of positions, times the gear), distances between convex
+polygons from vertex-to-edge distances in NumPy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hybridplan.curves import BezierCurve, Polyline
+from hybridplan.evaluation.evaluate import check
+from hybridplan.evaluation.footprint import body_clearance
+from hybridplan.world.model import Pose, Robot, World
+
+TUGGER = [[-0.2, -0.3], [1.0, -0.3], [1.0, 0.3], [-0.2, 0.3]]
+
+
+def _tugger_world(bounds, obstacles=(), margin=0.1) -> World:
+    """A world built without the load checks (the poses are not the point here)."""
+    robot = Robot(footprint=np.array(TUGGER, float), wheelbase=0.8, max_steering=math.radians(40))
+    return World(
+        bounds=tuple(bounds),
+        obstacles=tuple(np.array(o, float) for o in obstacles),
+        start=Pose(1.0, 1.0, 0.0),
+        goal=Pose(2.0, 1.0, 0.0),
+        robot=robot,
+        safety_margin=margin,
+    )
+
+
+# --------------------------------------------------------------------- the independent oracle
+
+
+def _seg_dist(p, a, b):
+    ab = b - a
+    t = np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-300), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def _poly_dist(A, B):
+    """Distance between two disjoint convex polygons (vertex-edge pairs both ways)."""
+    best = math.inf
+    for P, Q in ((A, B), (B, A)):
+        for p in P:
+            for k in range(len(Q)):
+                best = min(best, _seg_dist(p, Q[k], Q[(k + 1) % len(Q)]))
+    return best
+
+
+def _overlap(A, B):
+    """Separating-axis test of two convex polygons."""
+    for P in (A, B):
+        for k in range(len(P)):
+            e = P[(k + 1) % len(P)] - P[k]
+            n = np.array([-e[1], e[0]])
+            a, b = A @ n, B @ n
+            if a.max() < b.min() or b.max() < a.min():
+                return False
+    return True
+
+
+def _oracle(bounds, obstacles, footprint, control_points, directions, n=400):
+    """Smallest distance of the body to obstacles and bounds, sampled; -1 on any overlap
+    (a body vertex inside an obstacle or outside the bounds; for the tests' shapes enough)."""
+    F = np.asarray(footprint, float)
+    xmin, ymin, xmax, ymax = bounds
+    best = math.inf
+    for P, g in zip(control_points, directions, strict=True):
+        P = np.asarray(P, float)
+        for t in np.linspace(0, 1, n + 1):
+            pos = (1 - t) ** 2 * P[0] + 2 * (1 - t) * t * P[1] + t**2 * P[2]
+            h = 1e-6
+            t0, t1 = max(t - h, 0.0), min(t + h, 1.0)
+            q0 = (1 - t0) ** 2 * P[0] + 2 * (1 - t0) * t0 * P[1] + t0**2 * P[2]
+            q1 = (1 - t1) ** 2 * P[0] + 2 * (1 - t1) * t1 * P[1] + t1**2 * P[2]
+            d = g * (q1 - q0)
+            yaw = math.atan2(d[1], d[0])
+            R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+            body = pos + F @ R.T
+            slack = min(
+                (body[:, 0] - xmin).min(),
+                (xmax - body[:, 0]).min(),
+                (body[:, 1] - ymin).min(),
+                (ymax - body[:, 1]).min(),
+            )
+            if slack < 0:
+                return -1.0
+            best = min(best, slack)
+            for obs in obstacles:
+                obs = np.asarray(obs, float)
+                if _overlap(body, obs):
+                    return -1.0
+                best = min(best, _poly_dist(body, obs))
+    return best
+
+
+# --------------------------------------------------------------------- the independent check
+
+
+def test_straight_forward_and_reverse_bodies():
+    """On a straight line the body leads (forward) or trails (reverse) the reference point."""
+    w = _tugger_world([0, 0, 20, 4])
+    line = [[[2.0, 2.0], [8.0, 2.0], [15.0, 2.0]]]
+    fwd, _ = body_clearance(w, BezierCurve(np.array(line)))
+    rev, pose = body_clearance(w, BezierCurve(np.array(line), directions=[-1]))
+    # forward: the walls 2 - 0.3 = 1.7 m from the sides, the rear 0.2 m behind x = 2
+    assert fwd == pytest.approx(1.7, abs=1e-9)
+    # reverse: the body faces -x, so its front (1.0 m) reaches x = 1.0 at the start
+    assert rev == pytest.approx(1.0, abs=1e-9)
+    assert abs(abs(pose[2]) - math.pi) < 1e-9
+
+
+@pytest.mark.parametrize("gear", [1, -1])
+def test_turning_body_matches_oracle(gear):
+    square = [[6.0, 5.0], [8.0, 5.0], [8.0, 7.0], [6.0, 7.0]]
+    obstacles = [square, [[2.0, 6.2], [2.9, 7.1], [1.8, 8.0]]]
+    w = _tugger_world([0, 0, 10, 10], obstacles)
+    P = np.array([[[1.5, 1.5], [5.0, 1.5], [5.0, 4.0]], [[5.0, 4.0], [5.0, 6.5], [3.5, 8.0]]])
+    dirs = [gear, gear]
+    got, _ = body_clearance(w, BezierCurve(P, directions=dirs))
+    want = _oracle(w.bounds, obstacles, TUGGER, P, dirs, n=800)
+    # both sample (a vertex moves at most 1 cm between the library's samples)
+    assert abs(got - want) <= 0.011
+
+
+def test_polyline_body_each_edge_heading():
+    w = _tugger_world([0, 0, 10, 10])
+    pl = Polyline(np.array([[2.0, 2.0], [8.0, 2.0], [8.0, 8.5]]))
+    got, pose = body_clearance(w, pl)
+    # up the second edge the front reaches y = 9.5 at its end: 0.5 m from the top
+    assert got == pytest.approx(0.5, abs=1e-9)
+    assert pose[2] == pytest.approx(math.pi / 2)
+
+
+def test_check_decides_by_the_body():
+    """The disc (1.144 m) fails in a 2 m corridor; the body (0.7 m to the walls) decides."""
+    w = _tugger_world([0, 0, 20, 2])
+    curve = BezierCurve(np.array([[[2.0, 1.0], [8.0, 1.0], [15.0, 1.0]]]))
+    chk = check(w, "pwl", curve, n_cells=1)
+    assert chk.metrics["min_clearance"] < w.clearance
+    assert chk.metrics["min_footprint_clearance_planned"] == pytest.approx(0.7, abs=1e-9)
+    assert chk.status == "ok"
+    # backing the same line from x = 1.05: the body's front passes the left wall
+    bad = BezierCurve(np.array([[[1.05, 1.0], [8.0, 1.0], [15.0, 1.0]]]), directions=[-1])
+    chk = check(w, "pwl", bad, n_cells=1)
+    assert chk.status == "error"
+    assert "footprint" in chk.message and "(1.05, 1.00)" in chk.message
+
+
+def test_check_of_a_round_robot_has_no_body_key():
+    w = World(bounds=(0, 0, 20, 4), obstacles=(), start=Pose(2, 2), goal=Pose(15, 2))
+    chk = check(w, "pwl", BezierCurve(np.array([[[2.0, 2.0], [8.0, 2.0], [15.0, 2.0]]])), 1)
+    assert chk.status == "ok" and "min_footprint_clearance_planned" not in chk.metrics
