@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from hybridplan.curves import BezierCurve, Polyline
+from hybridplan.errors import WorldError
 from hybridplan.evaluation.evaluate import check
 from hybridplan.evaluation.footprint import body_clearance
-from hybridplan.world.model import Pose, Robot, World
+from hybridplan.world.model import Pose, Robot, World, world_from_dict
 
 TUGGER = [[-0.2, -0.3], [1.0, -0.3], [1.0, 0.3], [-0.2, 0.3]]
 
@@ -156,3 +157,62 @@ def test_check_of_a_round_robot_has_no_body_key():
     w = World(bounds=(0, 0, 20, 4), obstacles=(), start=Pose(2, 2), goal=Pose(15, 2))
     chk = check(w, "pwl", BezierCurve(np.array([[[2.0, 2.0], [8.0, 2.0], [15.0, 2.0]]])), 1)
     assert chk.status == "ok" and "min_footprint_clearance_planned" not in chk.metrics
+
+
+# --------------------------------------------------------------------- poses at load
+
+
+def _tugger_dict(start, goal, obstacles=(), bounds=(0, 0, 20, 10)):
+    return dict(
+        bounds=list(bounds),
+        obstacles=[list(map(list, o)) for o in obstacles],
+        start=list(start),
+        goal=list(goal),
+        robot=dict(footprint=TUGGER, wheelbase=0.8, max_steering_deg=40),
+        safety_margin=0.1,
+    )
+
+
+def test_pose_with_yaw_is_checked_with_the_footprint():
+    """1.0 m from the left wall facing away: the body (0.2 m rear overhang) keeps 0.8 m, the
+    disc (1.144 m) would not."""
+    w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
+    assert w.start.yaw == 0.0
+    # facing the wall, the front (1.0 m) touches it: refused, with the footprint's distance
+    with pytest.raises(WorldError, match=r"key 'start'.*footprint at this pose is 0\.000 m"):
+        world_from_dict(_tugger_dict([1.0, 5.0, math.pi], [15.0, 5.0, 0.0]))
+
+
+def test_goal_between_shelves_and_backed_into_a_bay():
+    shelves = [[[4, 0], [12, 0], [12, 4.2], [4, 4.2]], [[4, 5.8], [12, 5.8], [12, 10], [4, 10]]]
+    # a 1.6 m aisle (y in [4.2, 5.8]): the 0.6 m body keeps 0.5 m to each side
+    w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [8.0, 5.0, 0.0], shelves))
+    assert w.goal.xy.tolist() == [8.0, 5.0]
+    # a 1.0 m wide bay, backed in (the body faces out of it, +y), 0.2 m to each side
+    bay = [[[8, 0], [9, 0], [9, 2], [8, 2]], [[10, 0], [11, 0], [11, 2], [10, 2]]]
+    world_from_dict(_tugger_dict([2.0, 5.0, 0.0], [9.5, 0.35, math.pi / 2], bay))
+    # the same goal turned across the bay does not fit
+    with pytest.raises(WorldError, match="key 'goal'.*footprint"):
+        world_from_dict(_tugger_dict([2.0, 5.0, 0.0], [9.5, 0.35, 0.0], bay))
+
+
+def test_pose_without_yaw_keeps_the_disc_and_says_why():
+    with pytest.raises(WorldError, match=r"key 'start'.*1\.144 m.*give \[x, y, yaw\]"):
+        world_from_dict(_tugger_dict([1.0, 5.0], [15.0, 5.0, 0.0]))
+
+
+def test_round_robot_message_unchanged():
+    d = _tugger_dict([0.2, 5.0, 0.0], [15.0, 5.0, 0.0])
+    d["robot"] = {"radius": 0.3}
+    msg = r"closer than safety_margin \+ robot size = 0\.400 m \(got"
+    with pytest.raises(WorldError, match=msg):
+        world_from_dict(d)
+
+
+def test_accepted_pose_the_disc_corridors_cannot_hold_is_infeasible_with_a_reason():
+    import hybridplan as hp
+
+    w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
+    res = hp.solve(w, route="graph", track=False)
+    assert res.status == "infeasible"
+    assert "start's footprint keeps the margin" in res.message

@@ -122,6 +122,12 @@ def prepare(world: World, options: Options) -> Prepared | Stop:
     if s is None or g is None:
         which = "start" if s is None else "goal"
         msg = f"the {which} is not inside the decomposed free space (a bug: please report)"
+        if world.robot.footprint is not None:  # its footprint keeps the margin (checked at load)
+            msg = (
+                f"the {which}'s footprint keeps the margin, but the corridors keep "
+                f"{world.clearance:.3f} m (safety_margin + the footprint's circumradius) with "
+                f"the reference point, and the {which} is closer than that to an obstacle"
+            )
         return Stop("infeasible", msg, "decompose", time.perf_counter() - t)
     comp = cell_components(dec)
     if comp[s] != comp[g]:

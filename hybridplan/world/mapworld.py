@@ -84,6 +84,8 @@ def check_poses(world, data: dict, source: str) -> None:
             raise _fail(
                 source, key, data[key], f"lies on an {kind} pixel (row {r}, column {c}) of the map"
             )
+        if world.robot.footprint is not None and pose.yaw is not None:
+            continue  # the footprint at its pose: checked against the obstacles by the model
         d = grid.near_blocked(pose.xy, world.clearance + grid.resolution)
         if d < world.clearance - 1e-9:
             raise _fail(

@@ -422,7 +422,8 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         from .mapworld import check_poses
 
         check_poses(world, data, source)
-    r = world.clearance
+    from .poses import check_pose_clearance
+
     for key in ("start", "goal"):
         pose = poses[key]
         pt = Point(pose.x, pose.y)
@@ -430,14 +431,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
             raise ctx.fail(key, data[key], f"lies outside the bounds {bounds}")
         if pieces and world.obstacle_region.covers(pt):
             raise ctx.fail(key, data[key], "lies inside an obstacle")
-        d = float(world.distance_to_obstacles(pose.xy[None])[0])
-        if d < r - 1e-9:
-            raise ctx.fail(
-                key,
-                data[key],
-                f"is {d:.3f} m from an obstacle or the boundary, closer than "
-                f"safety_margin + robot size = {r:.3f} m",
-            )
+        check_pose_clearance(world, key, data[key], ctx.fail)
     return world
 
 
