@@ -118,3 +118,15 @@ def test_bench_discovers_section_modules(tmp_path):
         (1, 1, 0.5),
         (2, 4, 0.5),
     ]
+
+
+def test_bench_footprint_section(tmp_path):
+    out = tmp_path / "f"
+    _bench("--only", "footprint", "--footprint-worlds", "2", "--out", out)
+    rows = _rows(out / "footprint.csv")
+    assert sorted(r["planner"] for r in rows) == ["hybridplan", "hybridplan", "ompl-rs", "ompl-rs"]
+    for r in rows:  # a body closer than the margin is flagged; no ok path may have one
+        if r["ok"] == "True" and r["body"]:
+            assert (float(r["body"]) < float(r["margin"]) - 1e-6) == (r["violation"] == "True")
+        if r["planner"] == "hybridplan" and r["ok"] == "True":
+            assert r["violation"] == "False"

@@ -216,3 +216,29 @@ def test_accepted_pose_the_disc_corridors_cannot_hold_is_infeasible_with_a_reaso
     res = hp.solve(w, route="graph", track=False)
     assert res.status == "infeasible"
     assert "start's footprint keeps the margin" in res.message
+
+
+# --------------------------------------------------------------------- the benchmark worlds
+
+
+def test_aisle_worlds_fit_the_body_not_the_disc():
+    from hybridplan.world.generators import aisle_world
+
+    refused = 0
+    for seed in range(9):
+        d = aisle_world(seed)
+        assert d == aisle_world(seed)  # deterministic
+        assert d["name"].startswith(("aisle", "shelves", "bay")[seed % 3])
+        fp = np.asarray(d["robot"]["footprint"])
+        length, width = np.ptp(fp, axis=0)
+        assert length >= 1.0 and width <= 0.8 and length > width
+        w = world_from_dict(d)  # start and goal keep the margin with the body
+        assert w.start.yaw is not None and w.goal.yaw is not None
+        disc = dict(d, robot=dict(d["robot"], footprint=None))
+        disc["robot"].pop("footprint")
+        disc["robot"]["radius"] = w.robot.circumradius
+        try:
+            world_from_dict(disc)
+        except WorldError:
+            refused += 1
+    assert refused >= 6  # most of them are refused for the disc of the same robot

@@ -17,8 +17,10 @@ import yaml
 from shapely.geometry import LineString, MultiPoint, Point, Polygon, box
 
 from ..errors import WorldError
+from .aisles import aisle_world
 
 __all__ = [
+    "aisle_world",
     "random_convex_polygon",
     "random_world",
     "field_world",

@@ -1,0 +1,155 @@
+"""Footprint-true clearance: elongated robots in random aisle, shelf-row and bay worlds
+(:func:`hybridplan.world.generators.aisle_world`), hybridplan against OMPL Reeds-Shepp with
+the exact footprint (FCL, the margin) and OMPL's simplification.
+
+For every world: success, path length, cusps, body clearance (poses sampled along each
+path, heading from the path and its gear, the footprint polygon measured with shapely: a
+violation is a body closer than the margin), and wall time; a summary per planner, and the
+cause of each hybridplan miss (its status and the first words of its message), counted.
+
+Run by hand (not in CI)::
+
+    OMP_NUM_THREADS=1 python scripts/bench --only footprint --footprint-worlds 120
+    OMP_NUM_THREADS=1 python scripts/bench/footprint.py --footprint-worlds 20
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import re
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import fail, median, table  # noqa: E402
+
+CSV = "footprint.csv"
+
+
+def add_arguments(parser) -> None:
+    """``--footprint-worlds N`` (seeds 0..N-1), ``--footprint-time-limit S`` (OMPL)."""
+    parser.add_argument("--footprint-worlds", type=int, default=120)
+    parser.add_argument("--footprint-time-limit", type=float, default=2.0)
+
+
+def _cusps(states: np.ndarray) -> int:
+    """Changes of gear along OMPL states: the motion against the yaw flips sign."""
+    d = np.diff(states[:, :2], axis=0)
+    along = d[:, 0] * np.cos(states[:-1, 2]) + d[:, 1] * np.sin(states[:-1, 2])
+    g = np.sign(along[np.abs(along) > 1e-9])
+    return int(np.count_nonzero(np.diff(g))) if len(g) else 0
+
+
+def _dense_states(states: np.ndarray, step: float = 0.01) -> np.ndarray:
+    """OMPL's states with positions and yaws interpolated about ``step`` [m] apart."""
+    out = [states[:1]]
+    for a, b in zip(states[:-1], states[1:], strict=True):
+        n = max(1, int(math.ceil(np.linalg.norm(b[:2] - a[:2]) / step)))
+        t = np.linspace(0, 1, n + 1)[1:, None]
+        dyaw = math.remainder(b[2] - a[2], 2 * math.pi)
+        xy = a[:2] + t * (b[:2] - a[:2])
+        out.append(np.column_stack([xy, a[2] + t[:, 0] * dyaw]))
+    return np.vstack(out)
+
+
+def _ompl_row(world, time_limit: float) -> dict:
+    from hybridplan.errors import HybridPlanError
+    from hybridplan.evaluation.footprint import footprint_clearances
+    from hybridplan.routing.ompl_route import plan_route
+
+    t = time.perf_counter()
+    try:
+        r = plan_route(world, space="reedsshepp", time_limit=time_limit, simplify=True)
+    except HybridPlanError as e:
+        return dict(ok=False, seconds=time.perf_counter() - t, why=str(e)[:60])
+    sec = time.perf_counter() - t
+    body = float(footprint_clearances(world, _dense_states(r.states)).min())
+    return dict(ok=True, seconds=sec, length=r.length, cusps=_cusps(r.states), body=body)
+
+
+def _hp_row(world) -> dict:
+    import hybridplan as hp
+    from hybridplan.evaluation.footprint import body_clearance
+
+    t = time.perf_counter()
+    res = hp.solve(world, track=False)
+    sec = time.perf_counter() - t
+    row = dict(ok=res.status == "ok", seconds=sec, status=res.status, why=res.message[:70])
+    if res.curve is not None:
+        row.update(length=res.curve.length, cusps=res.curve.n_cusps)
+        row["body"] = body_clearance(world, res.curve)[0]
+    return row
+
+
+def run(args) -> list[dict]:
+    """One row per world and planner; prints the tables."""
+    from hybridplan.world.generators import aisle_world
+    from hybridplan.world.model import world_from_dict
+
+    rows = []
+    for seed in range(args.footprint_worlds):
+        try:
+            d = aisle_world(seed)
+            w = world_from_dict(d)
+        except Exception as e:  # noqa: BLE001
+            fail(f"aisle_world({seed})", e)
+            continue
+        for planner, fn in (("hybridplan", _hp_row), ("ompl-rs", None)):
+            try:
+                r = fn(w) if fn else _ompl_row(w, args.footprint_time_limit)
+            except Exception as e:  # noqa: BLE001
+                fail(f"{planner} on {d['name']}", e)
+                r = dict(ok=False, seconds=math.nan, why=f"raised {type(e).__name__}")
+            r.update(world=d["name"], planner=planner, margin=w.safety_margin)
+            r["violation"] = bool(r.get("body", math.inf) < w.safety_margin - 1e-6)
+            rows.append(r)
+    _report(rows)
+    return rows
+
+
+def _report(rows: list[dict]) -> None:
+    by = collections.defaultdict(dict)
+    for r in rows:
+        by[r["world"]][r["planner"]] = r
+    summary = []
+    for planner in ("hybridplan", "ompl-rs"):
+        rs = [r for r in rows if r["planner"] == planner]
+        ok = [r for r in rs if r["ok"]]
+        both = [w for w, p in by.items() if all(p.get(k, {}).get("ok") for k in p)]
+        ratio = [by[w][planner]["length"] / by[w]["ompl-rs"]["length"] for w in both]
+        summary.append(
+            dict(
+                planner=planner,
+                ok=f"{len(ok)}/{len(rs)}",
+                violations=sum(r["violation"] for r in rs if "body" in r),
+                median_length=median([r["length"] for r in ok]) if ok else math.nan,
+                length_ratio_both=median(ratio) if ratio else math.nan,
+                median_cusps=median([r["cusps"] for r in ok]) if ok else math.nan,
+                median_body=median([r["body"] for r in ok]) if ok else math.nan,
+                median_ms=1e3 * median([r["seconds"] for r in rs]),
+            )
+        )
+    cols = list(summary[0])
+    table("Footprint worlds: hybridplan vs OMPL Reeds-Shepp (exact footprint)", summary, cols)
+    misses = collections.Counter(
+        (r.get("status", "?"), re.sub(r"-?\d+(\.\d+)?", "#", r.get("why", ""))[:70])
+        for r in rows
+        if r["planner"] == "hybridplan" and not r["ok"]
+    )
+    rs_ok = {w for w, p in by.items() if p.get("ompl-rs", {}).get("ok")}
+    print(f"\nworlds where OMPL Reeds-Shepp found a route: {len(rs_ok)}")
+    print("hybridplan misses (status, cause), count:")
+    for (status, why), n in misses.most_common():
+        print(f"  {n:4d}  {status}: {why}")
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(ap)
+    run(ap.parse_args())
