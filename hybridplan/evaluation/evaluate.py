@@ -122,6 +122,11 @@ def check(
             f"independent check failed: the footprint at ({x:.2f}, {y:.2f}) m, heading "
             f"{yaw:.2f} rad, is {chk['min_footprint_clearance_planned']:.4f} m from an "
             f"obstacle or the boundary, closer than the margin {world.safety_margin:.4f} m"
+            + (
+                " (the paper's safe polytopes do not guarantee it; use polytopes='eroded')"
+                if paper
+                else ""
+            )
         )
     elif method.startswith("pwb"):
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]
