@@ -362,7 +362,8 @@ def _footprint_pass(world: World, opts: Options, first: Result) -> Result:
     """When the disc found no verified path for a footprint robot: the same solve with cells
     that keep margin + the footprint's inscribed radius and PWB regions that keep the body
     over heading cones (:mod:`hybridplan.smoothing.body`). Its result if ok, else the first
-    one; the attempts of both are kept, the footprint pass's marked ``footprint:``."""
+    one with the footprint pass's message appended; the attempts of both are kept, the
+    footprint pass's marked ``footprint:``."""
     from ..smoothing.body import footprint_mode
 
     body_world = replace(world, body_corridor=True)
@@ -372,7 +373,8 @@ def _footprint_pass(world: World, opts: Options, first: Result) -> Result:
     second = _solve_once(body_world, replace(opts, deadline=left))
     tagged = [{**a, "what": "footprint: " + str(a.get("what", ""))} for a in second.attempts]
     if second.status != "ok":
-        return replace(first, attempts=[*first.attempts, *tagged])
+        msg = f"{first.message}; with the footprint's corridors: {second.message}"
+        return replace(first, message=msg, attempts=[*first.attempts, *tagged])
     return replace(second, attempts=[*first.attempts, *tagged], options=first.options)
 
 
