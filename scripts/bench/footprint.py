@@ -107,6 +107,10 @@ def run(args) -> list[dict]:
             r.update(world=d["name"], planner=planner, margin=w.safety_margin)
             r["violation"] = bool(r.get("body", math.inf) < w.safety_margin - 1e-6)
             rows.append(r)
+        h, o = rows[-2], rows[-1]
+        line = f"  {d['name']:>12}: hybridplan {h.get('status', '?'):>10} {h['seconds']:6.2f} s"
+        line += f" | ompl-rs {'ok' if o['ok'] else 'none':>4} {o['seconds']:6.2f} s"
+        print(line, flush=True)
     _report(rows)
     return rows
 
