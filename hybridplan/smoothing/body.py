@@ -182,4 +182,5 @@ def shifted_corridor(corridor, delta: float):
     from .corridor import Corridor
 
     b = tuple(np.asarray(bi) - delta for bi in corridor.b_in)
-    return Corridor(corridor.cells, corridor.H, b, b, corridor.portals, corridor.guide)
+    no_cones = (None,) * len(corridor.cells)  # no cone rows; feasibility decided by the LP first
+    return Corridor(corridor.cells, corridor.H, b, b, corridor.portals, corridor.guide, no_cones)

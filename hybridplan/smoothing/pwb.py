@@ -90,6 +90,9 @@ class PWBProblem:
     working : numpy.ndarray, optional
         Rows to start the screened solve with (see :func:`~hybridplan.smoothing.qp.solve_qp`):
         the safe-region rows within ``screen`` metres of ``guess`` and every other row.
+    lp_first : bool
+        Decide feasibility with the LP before any QP solver (heading-cone corridors: ProxSuite
+        was measured not to return on some infeasible ones).
     """
 
     qp: QProblem
@@ -100,6 +103,7 @@ class PWBProblem:
     heading: tuple[bool, bool] = (False, False)
     guess: np.ndarray | None = None
     working: np.ndarray | None = None
+    lp_first: bool = False
 
     @property
     def n_segments(self) -> int:
@@ -304,6 +308,7 @@ def build_pwb(
         heading=(hs, hg),
         guess=guess,
         working=working,
+        lp_first=corridor.cones is not None,
     )
 
 
@@ -315,6 +320,12 @@ def solve_pwb(
     Unless ``x0`` or ``working`` are given, the solve starts from the problem's guess and
     working set."""
     kw.setdefault("working", prob.working)
+    if prob.lp_first:
+        from .qp import lp_feasible
+
+        t0 = time.perf_counter()
+        if not lp_feasible(prob.qp):
+            return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0), None
     sol = solve_qp(prob.qp, x0=prob.guess if x0 is None else x0, **kw)
     if not sol.found:
         return sol, None
