@@ -209,19 +209,13 @@ def test_round_robot_message_unchanged():
         world_from_dict(d)
 
 
-def test_a_pose_the_disc_cannot_hold_goes_to_the_footprint_pass():
-    """1.0 m from the wall: the disc's cells do not hold the start (the first pass says so);
-    the footprint pass's cells (margin + 0.2 m inscribed) and body regions do."""
+def test_accepted_pose_the_disc_corridors_cannot_hold_is_infeasible_with_a_reason():
     import hybridplan as hp
 
     w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
     res = hp.solve(w, route="graph", track=False)
-    first = res.attempts[0]
-    assert first["outcome"] == "infeasible"
-    assert "start's footprint keeps the margin" in first["reason"]
-    assert any(str(a["what"]).startswith("footprint:") for a in res.attempts)
-    assert res.status == "ok", res.message
-    assert res.metrics["min_footprint_clearance_planned"] >= w.safety_margin - 1e-6
+    assert res.status == "infeasible"
+    assert "start's footprint keeps the margin" in res.message
 
 
 # --------------------------------------------------------------------- the benchmark worlds
@@ -248,106 +242,3 @@ def test_aisle_worlds_fit_the_body_not_the_disc():
         except WorldError:
             refused += 1
     assert refused >= 6  # most of them are refused for the disc of the same robot
-
-
-# --------------------------------------------------------------------- heading cones
-
-
-def test_cone_support_against_dense_rotation():
-    from hybridplan.smoothing.body import cone_support
-
-    rng = np.random.default_rng(3)
-    F = np.array(TUGGER, float)
-    for _ in range(40):
-        u = rng.normal(size=2)
-        phi, alpha = rng.uniform(-math.pi, math.pi), rng.uniform(0.0, 1.2)
-        th = np.linspace(phi - alpha, phi + alpha, 20001)
-        c, s = np.cos(th)[:, None], np.sin(th)[:, None]
-        # every vertex rotated by every theta, projected on u: the brute-force support
-        proj = (c * F[:, 0] - s * F[:, 1]) * u[0] + (s * F[:, 0] + c * F[:, 1]) * u[1]
-        want = proj.max()
-        got = float(cone_support(F, u[None], phi, alpha)[0])
-        assert want - 1e-12 <= got <= want + 1e-6 * np.linalg.norm(u)
-
-
-def test_inscribed_radius_and_the_disc_fallback():
-    from hybridplan.smoothing.body import cone_normals, inscribed_radius
-
-    assert inscribed_radius(np.array(TUGGER, float)) == pytest.approx(0.2)
-    assert inscribed_radius(np.array([[0.1, -0.3], [1.0, -0.3], [1.0, 0.3], [0.1, 0.3]])) == 0.0
-    M = cone_normals(0.3, 0.2)  # directions within 0.2 rad of 0.3 rad pass both rows
-    for ang, inside in ((0.3, True), (0.11, True), (0.49, True), (0.09, False), (0.51, False)):
-        d = np.array([math.cos(ang), math.sin(ang)])
-        assert bool(np.all(M @ d >= 0)) == inside
-
-
-def _issue_world(name):
-    rob = dict(footprint=TUGGER, wheelbase=0.8, max_steering_deg=40)
-    worlds = {
-        # a straight aisle 1.6 m wide: 0.4 m to spare on each side of the 0.6 m body
-        "aisle": dict(
-            bounds=[0, 0, 20, 6],
-            obstacles=[
-                [[5, 0], [15, 0], [15, 2.2], [5, 2.2]],
-                [[5, 3.8], [15, 3.8], [15, 6], [5, 6]],
-            ],
-            start=[1.5, 3, 0],
-            goal=[18, 3, 0],
-        ),
-        # a goal in a 1.6 m aisle between shelves
-        "shelf": dict(
-            bounds=[0, 0, 16, 8],
-            obstacles=[
-                [[6, 0], [14, 0], [14, 3.2], [6, 3.2]],
-                [[6, 4.8], [14, 4.8], [14, 8], [6, 8]],
-            ],
-            start=[1.5, 4, 0],
-            goal=[10, 4, 0],
-        ),
-    }
-    return dict(worlds[name], robot=rob, safety_margin=0.1)
-
-
-@pytest.mark.parametrize("name", ["aisle", "shelf"])
-def test_elongated_robot_through_an_aisle_its_body_fits(name):
-    """The disc (1.144 m about the rear axle) does not fit a 1.6 m aisle; the body does, and
-    the path's structure proves it: every segment's control points lie in its region and its
-    legs in its region's heading cone. The body is then measured by the oracle."""
-    from shapely.geometry import Point, Polygon
-
-    import hybridplan as hp
-
-    d = _issue_world(name)
-    w = world_from_dict(d)
-    res = hp.solve(w, track=False)
-    assert res.status == "ok", res.message
-    m = res.metrics
-    assert "cone" in m["footprint_regions"]
-    P, dirs = res.curve.control_points, res.curve.directions
-    assert np.all(dirs == 1)
-    seg = np.repeat(np.arange(len(m["regions"])), m["segments_per_cell"])
-    assert len(seg) == len(P)
-    for i, k in enumerate(seg):
-        region = Polygon(m["regions"][k]).buffer(1e-7)
-        assert all(region.covers(Point(*p)) for p in P[i])
-        cone = m["footprint_cones"][k]
-        if cone is None:
-            continue
-        phi, alpha = cone
-        for leg in (P[i, 1] - P[i, 0], P[i, 2] - P[i, 1]):
-            if np.linalg.norm(leg) > 1e-9:
-                off = abs(math.remainder(math.atan2(leg[1], leg[0]) - phi, 2 * math.pi))
-                assert off <= alpha + 1e-7
-    body = _oracle(d["bounds"], d["obstacles"], TUGGER, P, dirs, n=200)
-    assert body >= d["safety_margin"] - 0.011  # the oracle samples: up to 1 cm between poses
-    assert m["min_footprint_clearance_planned"] >= d["safety_margin"] - 1e-6
-
-
-def test_a_footprint_robot_the_disc_serves_keeps_the_disc():
-    import hybridplan as hp
-
-    d = _tugger_dict([2.0, 5.0, 0.0], [17.0, 5.0, 0.0], [[[9, 0], [11, 0], [11, 2], [9, 2]]])
-    res = hp.solve(world_from_dict(d), track=False)
-    assert res.status == "ok"
-    assert res.metrics["footprint_regions"] == "disc (regions)"
-    assert not any(str(a["what"]).startswith("footprint:") for a in res.attempts)

@@ -352,34 +352,6 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
         For an unknown or invalid option (before any work).
     """
     opts = Options.build(options, **kw)
-    res = _solve_once(world, opts)
-    if res.status in ("infeasible", "error") and world.robot.footprint is not None:
-        res = _footprint_pass(world, opts, res)
-    return res
-
-
-def _footprint_pass(world: World, opts: Options, first: Result) -> Result:
-    """When the disc found no verified path for a footprint robot: the same solve with cells
-    that keep margin + the footprint's inscribed radius and PWB regions that keep the body
-    over heading cones (:mod:`hybridplan.smoothing.body`). Its result if ok, else the first
-    one with the footprint pass's message appended; the attempts of both are kept, the
-    footprint pass's marked ``footprint:``."""
-    from ..smoothing.body import footprint_mode
-
-    body_world = replace(world, body_corridor=True)
-    left = opts.deadline - first.metrics.get("timings", {}).get("total", 0.0)
-    if footprint_mode(body_world, opts.method, opts.polytopes == "paper") is None or left <= 0:
-        return first
-    second = _solve_once(body_world, replace(opts, deadline=left))
-    tagged = [{**a, "what": "footprint: " + str(a.get("what", ""))} for a in second.attempts]
-    if second.status != "ok":
-        msg = f"{first.message}; with the footprint's corridors: {second.message}"
-        return replace(first, message=msg, attempts=[*first.attempts, *tagged])
-    return replace(second, attempts=[*first.attempts, *tagged], options=first.options)
-
-
-def _solve_once(world: World, opts: Options) -> Result:
-    """One pass of :func:`solve` with validated options."""
     ledger = _Ledger(world, opts)
     ledger.add("import", preload(opts))
     prep = prepare(world, opts)

@@ -109,15 +109,12 @@ def prepare(world: World, options: Options) -> Prepared | Stop:
     space does not connect them.
     """
     from ..routing.graph import cell_components
-    from ..smoothing.body import cells_clearance
 
     t = time.perf_counter()
     try:
         # the paper's way decomposes the exact free space and shifts the cells' rows instead
         eroded = options.polytopes == "eroded"
-        # a footprint robot's PWB regions keep its body: its cells keep margin + inscribed
-        r_cells = cells_clearance(world, options.method) if eroded else 0.0
-        dec = decompose(world, options.kind, r_cells)
+        dec = decompose(world, options.kind, world.clearance if eroded else 0.0)
     except DecompositionError as e:
         msg = f"no path keeps {world.clearance:.3f} m from obstacles: {e}"
         return Stop("infeasible", msg, "decompose", time.perf_counter() - t)

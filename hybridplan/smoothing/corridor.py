@@ -34,9 +34,6 @@ class Corridor:
     guide : tuple of numpy.ndarray, optional
         Per cell, a straight piece ``(2, 2)`` inside it that the route follows (the region
         corridors'); the QP starts its working set there. None: from the portals' midpoints.
-    cones : tuple, optional
-        Per cell, the heading cone ``(phi, alpha)`` [rad] its segments' legs keep (directions
-        within ``alpha`` of ``phi``), or None for no such rows; None: no cones at all.
     """
 
     cells: tuple[int, ...]
@@ -45,7 +42,6 @@ class Corridor:
     b_out: tuple[np.ndarray, ...]
     portals: tuple[np.ndarray, ...]
     guide: tuple[np.ndarray, ...] | None = None
-    cones: tuple | None = None
 
     def __len__(self) -> int:
         return len(self.cells)

@@ -41,7 +41,6 @@ from .assembly import (
     curvature_cones,
     guess_middle_points,
     guess_vector,
-    heading_cone_rows,
     leg_rows,
     no_rows,
     objective_terms,
@@ -90,9 +89,6 @@ class PWBProblem:
     working : numpy.ndarray, optional
         Rows to start the screened solve with (see :func:`~hybridplan.smoothing.qp.solve_qp`):
         the safe-region rows within ``screen`` metres of ``guess`` and every other row.
-    lp_first : bool
-        Decide feasibility with the LP before any QP solver (heading-cone corridors: ProxSuite
-        was measured not to return on some infeasible ones).
     """
 
     qp: QProblem
@@ -103,7 +99,6 @@ class PWBProblem:
     heading: tuple[bool, bool] = (False, False)
     guess: np.ndarray | None = None
     working: np.ndarray | None = None
-    lp_first: bool = False
 
     @property
     def n_segments(self) -> int:
@@ -268,8 +263,6 @@ def build_pwb(
         q[lay.i_sl :] = float(curvature.get("penalty", 1e4))
     rows = Rows()
     kind = region_rows(corridor, seg, maps, rows)
-    if corridor.cones is not None:  # a footprint's heading cones (after the region rows)
-        heading_cone_rows(corridor, seg, maps, rows)
     if hs or hg:
         rows.direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
     cone_K, cone_k = (None, None)
@@ -308,7 +301,6 @@ def build_pwb(
         heading=(hs, hg),
         guess=guess,
         working=working,
-        lp_first=corridor.cones is not None,
     )
 
 
@@ -320,12 +312,6 @@ def solve_pwb(
     Unless ``x0`` or ``working`` are given, the solve starts from the problem's guess and
     working set."""
     kw.setdefault("working", prob.working)
-    if prob.lp_first:
-        from .qp import lp_feasible
-
-        t0 = time.perf_counter()
-        if not lp_feasible(prob.qp):
-            return QSolution(False, "infeasible", None, "highs-lp", time.perf_counter() - t0), None
     sol = solve_qp(prob.qp, x0=prob.guess if x0 is None else x0, **kw)
     if not sol.found:
         return sol, None

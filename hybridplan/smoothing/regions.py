@@ -66,41 +66,18 @@ def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> 
     return P[keep]
 
 
-def _body_offsets(body_cone, n: np.ndarray) -> np.ndarray:
-    """Offset [m] of a face with inward unit normals ``n`` ``(N, 2)``: the margin plus the
-    support of the footprint over the cone in ``-n`` (:mod:`.body`)."""
-    from .body import cone_support
-
-    body, phi, alpha = body_cone
-    return body.margin + cone_support(body.footprint, -n, phi, alpha)
-
-
-def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None, body_cone=None):
+def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None):
     """Convex region ``(H, b, vertices)`` around the segment ``seg`` ``(2, 2)``, every point of
-    which keeps >= ``r`` from the obstacles and the bounds (see the module doc).
-
-    With ``body_cone = (body, phi, alpha)`` every face is offset instead by the margin plus
-    the support of the footprint over the heading cone ``[phi - alpha, phi + alpha]``: the
-    body at every point of the region with a heading in the cone keeps the margin (``r`` is
-    then only the reference point's clearance the route keeps)."""
+    which keeps >= ``r`` from the obstacles and the bounds (see the module doc)."""
     xmin, ymin, xmax, ymax = world.bounds
-    if body_cone is None:
-        off_lo, off_hi = np.array([r, r]), np.array([r, r])
-        reach = r
-    else:
-        off_lo = _body_offsets(body_cone, np.eye(2))
-        off_hi = _body_offsets(body_cone, -np.eye(2))
-        reach = body_cone[0].margin + body_cone[0].circumradius
-    lo = np.maximum(seg.min(axis=0) - pad, [xmin + off_lo[0], ymin + off_lo[1]])
-    hi = np.minimum(seg.max(axis=0) + pad, [xmax - off_hi[0], ymax - off_hi[1]])
-    if body_cone is not None and np.any(hi <= lo):
-        return None
+    lo = np.maximum(seg.min(axis=0) - pad, [xmin + r, ymin + r])
+    hi = np.minimum(seg.max(axis=0) + pad, [xmax - r, ymax - r])
     rect = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     rows_H, rows_b = [], []
     if world.obstacles:
         if tree is None:
             tree = shapely.STRtree([Polygon(o) for o in world.obstacles])
-        near = tree.query(box(lo[0] - reach, lo[1] - reach, hi[0] + reach, hi[1] + reach))
+        near = tree.query(box(lo[0] - r, lo[1] - r, hi[0] + r, hi[1] + r))
         if len(near):
             line = LineString(seg)
             polys = tree.geometries.take(near)
@@ -110,9 +87,8 @@ def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None, 
             if np.any(dist < r - 1e-7) or np.any(dist < 1e-12):
                 return None
             n = d / dist[:, None]
-            off = r if body_cone is None else _body_offsets(body_cone, n)
             rows_H.append(-n)
-            rows_b.append(-(np.einsum("ij,ij->i", n, sl[:, 1]) + off))
+            rows_b.append(-(np.einsum("ij,ij->i", n, sl[:, 1]) + r))
     if rows_H:
         H = np.concatenate(rows_H)
         b = np.concatenate(rows_b)
@@ -124,37 +100,6 @@ def safe_region(world: World, seg: np.ndarray, r: float, pad: float, tree=None, 
     Hv, bv = halfspaces(v)
     keep = np.any(Hv != 0, axis=1)
     return Hv[keep], bv[keep], v
-
-
-def _body_region(world: World, seg, r: float, pad: float, tree, body, cone):
-    """The region of a piece for the body, and the cone it keeps (None: the disc): the widest
-    cone of :func:`~hybridplan.smoothing.body.cone_tries` whose region holds the piece, else
-    the narrowest one's region."""
-    from .body import cone_tries
-
-    reg = None
-    for phi, alpha in cone_tries(cone):
-        reg = safe_region(world, seg, r, pad, tree, (body, phi, alpha))
-        if reg is not None and np.all(reg[0] @ seg.T <= reg[1][:, None] + 1e-9):
-            break
-    return reg, (None if cone is None else (phi, alpha))
-
-
-def _split_ends(pieces: list, end: float, first_heading: bool, last_heading: bool) -> list:
-    """Each route piece longer than three ``end`` lengths [m] split into an end piece of that
-    length at each end and the middle (heading pieces are kept whole)."""
-    out = []
-    for k, seg in enumerate(pieces):
-        a, c = seg
-        length = float(np.linalg.norm(c - a))
-        keep = (k == 0 and first_heading) or (k == len(pieces) - 1 and last_heading)
-        if keep or end <= 0 or length <= 3.0 * end:
-            out.append(seg)
-            continue
-        u = (c - a) / length
-        p, q = a + end * u, c - end * u
-        out += [np.array([a, p]), np.array([p, q]), np.array([q, c])]
-    return out
 
 
 def _heading_piece(
@@ -172,29 +117,17 @@ def _heading_piece(
 
 
 def region_corridor(
-    world: World,
-    points: np.ndarray,
-    r: float,
-    heading_length: float = 0.0,
-    extra: float = 0.0,
-    body=None,
+    world: World, points: np.ndarray, r: float, heading_length: float = 0.0, extra: float = 0.0
 ) -> tuple[Corridor, np.ndarray] | None:
     """Safe convex regions along a route polyline that keeps clearance ``r``.
 
     With ``heading_length`` > 0, a start (goal) yaw adds a region around a straight piece of up
     to that length along the heading, so that the first (last) leg can follow it.
 
-    With ``body`` (a :class:`~hybridplan.smoothing.body.Body`; ``r`` its reference point's
-    clearance) each piece gets a heading cone (:func:`~hybridplan.smoothing.body.piece_cones`)
-    and its region keeps the footprint over that cone; a piece whose cone would be too wide
-    keeps the disc of the circumradius (``Corridor.cones`` is None there).
-
     Returns the corridor (one region per straight piece), the end points of the pieces and
     which pieces follow a heading, or None when a region cannot be built (a piece touching an
     obstacle: no direction separates them), in which case the caller keeps the cell corridor.
     """
-    from .body import piece_cones
-
     r = max(r, 1e-6)  # with no margin, keep a micrometre so that every normal is defined
     route = shortcut(world, points, r, extra)
     tree = shapely.STRtree([Polygon(o) for o in world.obstacles]) if world.obstacles else None
@@ -207,16 +140,10 @@ def region_corridor(
         pieces.insert(0, hs)
     if hg is not None:
         pieces.append(hg[::-1])
-    if body is not None:  # the turns happen in short end pieces; the middles keep narrow cones
-        pieces = _split_ends(pieces, heading_length, hs is not None, hg is not None)
-    cones = piece_cones(pieces) if body is not None else [None] * len(pieces)
-    for k, seg in enumerate(pieces):
+    for seg in pieces:
         a, c = seg
         pad = max(2.0 * r, 0.5 * float(np.linalg.norm(c - a)), 1.0)
-        if body is None:
-            reg = safe_region(world, seg, r, pad, tree)
-        else:
-            reg, cones[k] = _body_region(world, seg, r, pad, tree, body, cones[k])
+        reg = safe_region(world, seg, r, pad, tree)
         if reg is None:
             return None
         H.append(reg[0])
@@ -227,7 +154,4 @@ def region_corridor(
     heading = np.zeros(len(pieces), dtype=bool)
     heading[0] = hs is not None
     heading[-1] = heading[-1] or hg is not None
-    cor = Corridor(ids, tuple(H), tuple(b), tuple(b), portals, tuple(pieces))
-    if body is not None:
-        cor = Corridor(ids, tuple(H), tuple(b), tuple(b), portals, tuple(pieces), tuple(cones))
-    return cor, ends, heading
+    return Corridor(ids, tuple(H), tuple(b), tuple(b), portals, tuple(pieces)), ends, heading

@@ -175,14 +175,6 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     if kind == "regions":
         info["regions"] = [region_vertices(h, b) for h, b in zip(used.H, used.b_in, strict=True)]
         info["n_regions"] = len(used)
-    if world.robot.footprint is not None and not settings.paper:  # how the body is kept
-        info["footprint_regions"] = (
-            ["disc" if c is None else "cone" for c in used.cones]
-            if used.cones is not None
-            else f"disc ({kind})"
-        )
-        if used.cones is not None:  # (phi, alpha) [rad] of each region's heading cone
-            info["footprint_cones"] = [None if c is None else list(c) for c in used.cones]
     setup = _PWBSetup(world, used, tries, settings.lam)
     curve = None
     for per_cell in tries:
@@ -282,21 +274,9 @@ def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
     (Corridor, list of segment counts, kind)
         ``kind`` is ``"regions"`` or ``"cells"``.
     """
-    from .body import footprint_mode, shifted_corridor
     from .regions import region_corridor
 
     start, goal = world.start.xy, world.goal.xy
-    body = footprint_mode(world, "pwb", corridor_kind != "regions")
-    if body is not None:  # the cells keep only margin + inscribed: regions keep the body
-        pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
-        kmax = world.robot.kappa_max
-        rc = region_corridor(
-            world, pts_r, body.point_clearance, 1.0 / kmax, REGION_EXTRA / kmax, body=body
-        )
-        if rc is None:  # the cells shrunk to the disc's clearance
-            cells = shifted_corridor(corridor, world.clearance - body.point_clearance)
-            return cells, [1, 2, 3], "cells"
-        corridor_kind = "body"
     if corridor_kind == "regions":
         # through the middles of the shared edges: away from the corners a PWL path hugs
         pts_r = np.vstack([start, *[e.mean(axis=0) for e in corridor.portals], goal])
@@ -307,7 +287,6 @@ def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
             heading_length=1.0 / world.robot.kappa_max,
             extra=REGION_EXTRA / world.robot.kappa_max,
         )
-    if corridor_kind in ("regions", "body"):
         if rc is not None:
             rcor, rroute, heading = rc
             lens = np.linalg.norm(np.diff(rroute, axis=0), axis=1)

@@ -196,10 +196,6 @@ class World:
         File the world came from ("<dict>" when built in memory).
     grid : OccupancyGrid or None
         The map of a map world (its blocked pixels lie inside ``obstacles``), else None.
-    body_corridor : bool
-        Set by the planner for its footprint pass (:mod:`hybridplan.smoothing.body`): the
-        cells keep ``safety_margin`` plus the footprint's inscribed radius and the PWB regions
-        keep the footprint over heading cones. Not part of the world file.
     """
 
     bounds: tuple[float, float, float, float]
@@ -214,7 +210,6 @@ class World:
     name: str = "world"
     source: str = "<dict>"
     grid: Any = None
-    body_corridor: bool = False
 
     @property
     def smoothness_weight(self) -> float:
