@@ -78,7 +78,9 @@ def _hp_row(world) -> dict:
     t = time.perf_counter()
     res = hp.solve(world, track=False)
     sec = time.perf_counter() - t
-    row = dict(ok=res.status == "ok", seconds=sec, status=res.status, why=res.message[:70])
+    # the footprint pass's reason when the disc's pass failed first
+    why = res.message.split("; with the footprint's corridors: ")[-1]
+    row = dict(ok=res.status == "ok", seconds=sec, status=res.status, why=why[:90])
     if res.curve is not None:
         row.update(length=res.curve.length, cusps=res.curve.n_cusps)
         row["body"] = body_clearance(world, res.curve)[0]
@@ -140,7 +142,7 @@ def _report(rows: list[dict]) -> None:
     cols = list(summary[0])
     table("Footprint worlds: hybridplan vs OMPL Reeds-Shepp (exact footprint)", summary, cols)
     misses = collections.Counter(
-        (r.get("status", "?"), re.sub(r"-?\d+(\.\d+)?", "#", r.get("why", ""))[:70])
+        (r.get("status", "?"), re.sub(r"-?\d+(\.\d+)?", "#", r.get("why", ""))[:90])
         for r in rows
         if r["planner"] == "hybridplan" and not r["ok"]
     )
