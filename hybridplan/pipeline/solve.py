@@ -355,7 +355,9 @@ def _fallbacks(ledger: _Ledger, world, prep, first: Candidate, lead: dict) -> Re
                 f"{name}: the {opts.route} route's cells with the first segment counts admit "
                 "no path within the curvature limit"
             )
-            return _finish(ledger, world, prep, cand, chk, {}, {"route_fallback": why})
+            length = cand.route.length
+            own = {"route_length": length} if length is not None else {}
+            return _finish(ledger, world, prep, cand, chk, own, {"route_fallback": why})
         outcome = "error" if chk.status != "ok" else "unbounded"
         reason = chk.message if chk.status != "ok" else "no path within the curvature limit"
         _attempt(ledger, cand, outcome, reason, chk.seconds)
