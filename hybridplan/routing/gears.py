@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import HybridPlanError, RoutingError
+from ..errors import RoutingError
 from ..world.model import Pose, World
 from .collision import FootprintChecker
-from .ompl_route import _checker_class, _choose_yaw, _step_length, state_space
+from .ompl_route import _checker_class, _choose_yaw, _step_length, ompl_call, state_space
 
 __all__ = ["GearSegment", "GearRoute", "plan_gear_route", "RHO_FACTOR", "DENSE_STEP"]
 
@@ -342,17 +342,10 @@ def plan_gear_route(
     buf = buffer
     for k in range(max(1, int(attempts))):
         buf, dw, checker, start, goal = _end_poses(world, buf, tried)
-        previous = ou.getLogLevel()
-        try:
+        with ompl_call(f"RRTConnect ({space})"):
             out = _solve_once(
                 dw, checker, start, goal, space, rho, float(time_limit), seed + k, level
             )
-        except HybridPlanError:
-            raise
-        except Exception as e:  # OMPL/nanobind errors must not leak as their own types
-            raise RoutingError(f"OMPL RRTConnect ({space}) failed: {e}") from e
-        finally:
-            ou.setLogLevel(previous)
         if out is None:
             tried.append(f"seed {seed + k}: no route in {time_limit:g} s")
             continue

@@ -8,6 +8,7 @@ every OMPL object lives inside one function call, so that none is alive at inter
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -182,6 +183,24 @@ def state_space(ob, space: str, rho: float, bounds):
     b.setHigh(1, ymax)
     sp.setBounds(b)
     return sp
+
+
+@contextlib.contextmanager
+def ompl_call(what: str):
+    """Run OMPL inside: its log level is restored afterwards, and an OMPL or nanobind error
+    is re-raised as :class:`~hybridplan.errors.RoutingError` naming ``what`` (the library's
+    own errors pass through)."""
+    from ompl import util as ou
+
+    previous = ou.getLogLevel()
+    try:
+        yield
+    except HybridPlanError:
+        raise
+    except Exception as e:  # OMPL/nanobind errors must not leak as their own types
+        raise RoutingError(f"OMPL {what} failed: {e}") from e
+    finally:
+        ou.setLogLevel(previous)
 
 
 def _checker_class(ob):
@@ -367,18 +386,11 @@ def plan_route(
         from ompl import util as ou
     except ImportError as e:
         raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
-    previous = ou.getLogLevel()
-    try:
-        level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    with ompl_call(PLANNERS[planner]):
         result = _solve(
             world, checker, start, goal, planner, space, float(time_limit), seed, simplify, level
         )
-    except HybridPlanError:
-        raise
-    except Exception as e:  # OMPL/nanobind errors must not leak as their own types
-        raise RoutingError(f"OMPL {PLANNERS[planner]} failed: {e}") from e
-    finally:
-        ou.setLogLevel(previous)
     if result is None:
         raise RoutingError(
             f"OMPL {PLANNERS[planner]} found no route in {float(time_limit):g} s "

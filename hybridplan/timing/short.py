@@ -26,7 +26,7 @@ from ..errors import TimingError
 from ..world.model import Robot
 from .constraints import x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_lengths, interval_segments, toppra_path
-from .trajectory import Trajectory, _curvature_violations, _heading
+from .trajectory import Trajectory, _curvature_violations, _heading, path_states
 
 __all__ = ["SHORT_RUN", "time_short_run"]
 
@@ -149,12 +149,7 @@ def _sample(path, curve, robot: Robot, profile, dt: float, ratios, solve_time) -
         seg = np.clip(np.floor(s).astype(int), 0, curve.n_segments - 1)
     else:
         seg = path.segment_of(s)
-    p = path.eval_in_segment(s, seg, 0)
-    d1 = path.eval_in_segment(s, seg, 1)
-    d2 = path.eval_in_segment(s, seg, 2)
-    n = np.linalg.norm(d1, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
+    p, d1, n, kappa = path_states(path, s, seg)
     return Trajectory(
         t=t,
         x=p[:, 0].copy(),

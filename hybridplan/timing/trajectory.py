@@ -338,6 +338,18 @@ def _heading(path, s, seg, d1, n) -> np.ndarray:
     return yaw
 
 
+def path_states(path, s: np.ndarray, seg: np.ndarray):
+    """Position ``(K, 2)`` [m], first derivative ``(K, 2)``, its norm ``(K,)`` and the signed
+    curvature ``(K,)`` [1/m] of ``path`` at parameters ``s`` in segments ``seg``."""
+    p = path.eval_in_segment(s, seg, 0)
+    d1 = path.eval_in_segment(s, seg, 1)
+    d2 = path.eval_in_segment(s, seg, 2)
+    n = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
+    return p, d1, n, kappa
+
+
 def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
     x = sd**2
     d = np.diff(grid)
@@ -354,12 +366,7 @@ def _sample(path, curve, grid, sd, dt, robot, ratios, solve_time) -> Trajectory:
     sdot = np.maximum(sd[i] + u[i] * tau, 0.0)
     s = np.clip(grid[i] + sd[i] * tau + 0.5 * u[i] * tau**2, grid[i], grid[i + 1])
     seg = interval_segments(path, grid)[i]
-    p = path.eval_in_segment(s, seg, 0)
-    d1 = path.eval_in_segment(s, seg, 1)
-    d2 = path.eval_in_segment(s, seg, 2)
-    n = np.linalg.norm(d1, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = np.nan_to_num(_cross(d1, d2) / n**3, nan=0.0)
+    p, d1, n, kappa = path_states(path, s, seg)
     yaw = np.unwrap(_heading(path, s, seg, d1, n))
     return Trajectory(
         t=t,
