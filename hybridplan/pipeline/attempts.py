@@ -26,6 +26,7 @@ __all__ = [
     "Candidate",
     "fallback_routes",
     "gear_candidate",
+    "body_prepared",
     "smooth_route",
     "check_candidate",
 ]
@@ -92,6 +93,11 @@ class Candidate:
         """The attempt's ``what``."""
         if self.route.source == "gears":
             n = self.smoothing.info.get("n_gear_segments", 0)
+            if self.smoothing.info.get("corridor") == "footprint gear regions":
+                return (
+                    f"footprint gear route ({n} gear segment(s)), regions that know the "
+                    "heading (the footprint swept over each run's cone of headings)"
+                )
             return f"gear route ({n} gear segment(s)), per-gear PWB from a feasible anchor"
         counts = "all segment counts" if self.retries else "first segment counts"
         bound = ", curvature bound" if options.curvature_limit else ""
@@ -111,9 +117,10 @@ def fallback_routes(options: Options) -> list[str]:
     return alts
 
 
-def gear_candidate(world: World, prep: Prepared, options: Options) -> Candidate:
+def gear_candidate(world: World, prep: Prepared, options: Options, body=None) -> Candidate:
     """The gear route's path as a candidate (raises RoutingError when OMPL finds no route
-    in the curvature-aware space)."""
+    in the curvature-aware space); with ``body`` (a :class:`~hybridplan.smoothing.body.Body`)
+    planned and smoothed with the footprint instead of the disc."""
     from .gears import solve_gears
 
     t = time.perf_counter()
@@ -123,13 +130,14 @@ def gear_candidate(world: World, prep: Prepared, options: Options) -> Candidate:
         seed=options.seed,
         dec=prep.dec,
         lam=options.resolved_lambda(world),
+        body=body,
     )
     cells = [c for seg in (out.cells or ()) for c in seg]
     states = np.vstack([seg.states[:, :2] for seg in out.route.segments])
     route = RouteStage("gears", states, cells, out.timings.get("route", 0.0), out.route.length)
     regions = [r for seg in out.regions for r in seg]
     info = {
-        "corridor": "gear regions",
+        "corridor": "gear regions" if body is None else "footprint gear regions",
         "n_regions": len(regions),
         "regions": regions,
         "n_gear_segments": len(out.gears),
@@ -138,11 +146,33 @@ def gear_candidate(world: World, prep: Prepared, options: Options) -> Candidate:
         "gear_sources": [g.source for g in out.gears],
         "curvature_limited": out.ok,
     }
+    if body is not None:
+        info["footprint_cones_deg"] = [
+            round(float(np.degrees(c)), 3) for g in out.gears for c in g.cones
+        ]
     if not out.ok:
         info["gear_failure"] = out.message
     curve = out.curve if out.curve is not None else None
     sm = Smoothing(curve, "ok" if out.ok else out.message, info)
     return Candidate(route, sm, True, time.perf_counter() - t)
+
+
+def body_prepared(world: World, options: Options, body) -> Prepared | None:
+    """A decomposition for the footprint pass: the free space eroded by ``margin +
+    inscribed radius`` (no pose whose body keeps the margin is lost), with the start's and
+    goal's cells; None when it cannot be made."""
+    from ..cells.decomposition import decompose
+    from ..errors import DecompositionError
+
+    t = time.perf_counter()
+    try:
+        dec = decompose(world, options.kind, body.point_clearance)
+    except DecompositionError:
+        return None
+    s, g = dec.locate(world.start.xy), dec.locate(world.goal.xy)
+    if s is None or g is None:
+        return None
+    return Prepared(dec, s, g, time.perf_counter() - t)
 
 
 def smooth_route(

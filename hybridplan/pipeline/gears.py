@@ -17,6 +17,7 @@ from ..cells.decomposition import decompose
 from ..errors import RoutingError
 from ..routing.cells import route_to_cells
 from ..routing.gears import plan_gear_route
+from ..smoothing.body import Body
 from ..smoothing.gears import GearOutcome, smooth_gears
 from ..world.model import World
 
@@ -31,6 +32,7 @@ def solve_gears(
     routes: int = 2,
     lam: float | None = None,
     iterations: int = 8,
+    body: Body | None = None,
 ) -> GearOutcome:
     """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
 
@@ -49,6 +51,10 @@ def solve_gears(
         Weight lambda (default ``world.lam``).
     iterations : int
         Most convex programs per gear segment.
+    body : Body, optional
+        Plan and smooth with the footprint (states checked with the polygon, regions that
+        know the heading: :func:`~hybridplan.smoothing.body.body_regions`) instead of the
+        disc; ``dec`` is then computed with the clearance ``margin + inscribed radius``.
 
     Returns
     -------
@@ -67,21 +73,21 @@ def solve_gears(
     t0 = time.perf_counter()
     timings = {"decompose": 0.0, "route": 0.0, "smooth": 0.0}
     if dec is None:
-        dec = decompose(world, "merged", world.clearance)
+        dec = decompose(world, "merged", world.clearance if body is None else body.point_clearance)
     timings["decompose"] = time.perf_counter() - t0
     out = None
     error = None
     for k in range(max(1, int(routes))):
         t1 = time.perf_counter()
         try:
-            route = plan_gear_route(world, time_limit, seed + 100 * k)
+            route = plan_gear_route(world, time_limit, seed + 100 * k, body=body is not None)
         except RoutingError as e:
             timings["route"] += time.perf_counter() - t1
             error = e
             continue
         timings["route"] += time.perf_counter() - t1
         t2 = time.perf_counter()
-        out = smooth_gears(world, route, lam, iterations=iterations)
+        out = smooth_gears(world, route, lam, iterations=iterations, body=body)
         timings["smooth"] += time.perf_counter() - t2
         out = dataclasses.replace(out, route=route)
         if out.ok:

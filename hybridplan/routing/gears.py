@@ -262,13 +262,18 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     return waypoints, poses, signs, float(path.length()), plan_time, simplify_time
 
 
-def _end_poses(world: World, buf: float, tried: list):
+def _body_world(world: World, buffer: float) -> World:
+    """``world`` with its footprint polygon kept and the margin grown by ``buffer``."""
+    return dataclasses.replace(world, safety_margin=world.safety_margin + buffer)
+
+
+def _end_poses(world: World, buf: float, tried: list, body: bool = False):
     """The planning world, its checker and the start and goal poses; without the buffer
     when a pose has less room than it (noted in ``tried``)."""
     sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
     toward = math.atan2(gy - sy, gx - sx)
     while True:
-        dw = _disc_world(world, buf)
+        dw = _body_world(world, buf) if body else _disc_world(world, buf)
         checker = FootprintChecker(dw, inflate=dw.safety_margin)
         try:
             start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
@@ -282,6 +287,16 @@ def _end_poses(world: World, buf: float, tried: list):
         return buf, dw, checker, start, goal
 
 
+def _dense_clearance(world: World, P: np.ndarray, body: bool) -> tuple[float, float]:
+    """Smallest exact clearance [m] of the dense poses ``P`` (the reference point's, or the
+    footprint polygon's at each pose with ``body``, by shapely) and the clearance required."""
+    if not body:
+        return float(world.distance_to_obstacles(P[:, :2]).min()), world.clearance
+    from ..evaluation.footprint import footprint_clearances
+
+    return float(footprint_clearances(world, P).min()), world.safety_margin
+
+
 def plan_gear_route(
     world: World,
     time_limit: float = 1.0,
@@ -290,6 +305,7 @@ def plan_gear_route(
     buffer: float = 0.02,
     attempts: int = 3,
     verbose: bool = False,
+    body: bool = False,
 ) -> GearRoute:
     """Plan a route of bounded curvature (RRTConnect, simplified) and split it at its cusps.
 
@@ -313,6 +329,10 @@ def plan_gear_route(
         closer than ``world.clearance`` to an obstacle is discarded.
     verbose : bool
         Let OMPL log at Info level.
+    body : bool
+        Check the states with the robot's footprint polygon at the margin + ``buffer`` (and
+        the dense route with the footprint, exactly) instead of the disc of its circumradius
+        at ``world.clearance + buffer``. The robot must have a footprint.
 
     Returns
     -------
@@ -341,7 +361,7 @@ def plan_gear_route(
     tried: list[str] = []
     buf = buffer
     for k in range(max(1, int(attempts))):
-        buf, dw, checker, start, goal = _end_poses(world, buf, tried)
+        buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
         with ompl_call(f"RRTConnect ({space})"):
             out = _solve_once(
                 dw, checker, start, goal, space, rho, float(time_limit), seed + k, level
@@ -351,11 +371,11 @@ def plan_gear_route(
             continue
         waypoints, poses, signs, length, t_plan, t_simp = out
         P = np.asarray(poses)
-        dmin = float(world.distance_to_obstacles(P[:, :2]).min())
-        if dmin < world.clearance - 1e-9:
+        dmin, need = _dense_clearance(world, P, body)
+        if dmin < need - 1e-9:
             tried.append(
                 f"seed {seed + k}: the dense route comes to {dmin:.4f} m of an obstacle "
-                f"(required {world.clearance:.4f} m)"
+                f"(required {need:.4f} m)"
             )
             continue
         segments = _split(poses, signs)

@@ -305,6 +305,27 @@ def region_rows(corridor: Corridor, seg: np.ndarray, maps: PointMaps, rows: Rows
     return kind
 
 
+def heading_cone_rows(corridor: Corridor, seg: np.ndarray, maps: PointMaps, rows: Rows) -> None:
+    """``m . leg >= 0`` for the two edge normals ``m`` of the cone of each segment's region
+    and both legs ``a = P1 - P0``, ``b = P2 - P1`` (four rows per segment,
+    :func:`~hybridplan.smoothing.body.cone_normals`): the tangent, a conic combination of the
+    legs, then stays in the cone."""
+    from .body import cone_normals
+
+    cones = corridor.cones
+    iS = np.array([i for i in range(len(seg)) if cones[seg[i]] is not None], dtype=int)
+    if not len(iS):
+        return
+    M = np.array([cone_normals(*cones[seg[i]]) for i in iS])  # (s, 2 normals, 2)
+    for j in (0, 1):
+        m = M[:, j]
+        for k in (0, 1):
+            Ak = np.zeros((len(iS), 3, 2))
+            Ak[:, k], Ak[:, k + 1] = -m, m
+            sh = point_rows(maps, rows.n, iS, Ak, rows.C)
+            rows.bounds(-sh, np.full(len(iS), np.inf))
+
+
 def leg_rows(maps: PointMaps, D: np.ndarray, i_ell: int, rows: Rows) -> None:
     """``d . leg - l >= 0`` for the legs ``a = P1 - P0`` and ``b = P2 - P1`` of every
     segment (directions ``D``, length variables from column ``i_ell``)."""

@@ -34,6 +34,9 @@ class Corridor:
     guide : tuple of numpy.ndarray, optional
         Per cell, a straight piece ``(2, 2)`` inside it that the route follows (the region
         corridors'); the QP starts its working set there. None: from the portals' midpoints.
+    cones : tuple, optional
+        Per cell, the cone of tangent directions ``(phi, alpha)`` [rad] its segments' legs
+        keep (within ``alpha`` of ``phi``; :mod:`.body`), or None: no cone rows.
     """
 
     cells: tuple[int, ...]
@@ -42,6 +45,7 @@ class Corridor:
     b_out: tuple[np.ndarray, ...]
     portals: tuple[np.ndarray, ...]
     guide: tuple[np.ndarray, ...] | None = None
+    cones: tuple | None = None
 
     def __len__(self) -> int:
         return len(self.cells)

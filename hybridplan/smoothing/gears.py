@@ -21,11 +21,15 @@ import numpy as np
 from ..curves import BezierCurve, quad_bezier_max_curvature
 from ..world.model import World
 from .anchor import ARC_STEP, anchor_regions, fit_anchor
+from .body import Body, body_regions
 
 __all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective"]
 
 #: Relative tolerance on the curvature bound of an accepted path.
 KAPPA_TOL = 1e-9
+#: Arc steps [rad] of the anchor tried with a footprint's regions, coarsest first: a segment
+#: turning by ``step`` sweeps a body vertex ``|f| step`` sideways.
+BODY_ARC_STEPS = (0.25 * ARC_STEP, 0.125 * ARC_STEP, 0.0625 * ARC_STEP)
 
 
 def paper_objective(P: np.ndarray, lam: float) -> float:
@@ -55,6 +59,8 @@ class GearSmoothing:
         Exact peak curvature [1/m] of the anchor and of the returned path.
     time : float
         Wall-clock time [s].
+    cones : tuple of float
+        Full width [rad] of each region's cone of headings (empty for the disc's regions).
     """
 
     direction: int
@@ -67,6 +73,7 @@ class GearSmoothing:
     anchor_max_curvature: float
     max_curvature: float
     time: float
+    cones: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,31 +135,41 @@ def _admissible(P: np.ndarray, kappa: float) -> bool:
     return bool(np.all(quad_bezier_max_curvature(P) <= kappa * (1 + KAPPA_TOL)))
 
 
-def _smooth_one(world, seg, rho, lam, kappa, iterations):
+def _regions(world, seg, rho, body):
+    """The anchor and its regions, at the coarsest arc step that gives them: ``(anchor,
+    corridor or None, runs or the failing segment)``. Finer arc steps bring the control points
+    closer to the route where it is tight; with a body they also narrow each segment's cone
+    of headings, hence the swept footprint."""
+    steps = BODY_ARC_STEPS if body is not None else (ARC_STEP, 0.5 * ARC_STEP, 0.25 * ARC_STEP)
+    for step in steps:
+        anchor = fit_anchor(seg.states, seg.direction, rho, step)
+        A = anchor.control_points
+        if body is None:
+            corridor, runs = anchor_regions(world, A, world.clearance)
+        else:
+            corridor, runs = body_regions(world, A, seg.direction, body)
+        if corridor is not None:
+            break
+    return anchor, corridor, runs
+
+
+def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None):
     """Smooth one gear segment; returns ``(control points or None, GearSmoothing, regions,
     failure message)``."""
     from .curvature import limit_curvature
 
     t0 = time.perf_counter()
-    for step in (ARC_STEP, 0.5 * ARC_STEP, 0.25 * ARC_STEP):
-        # finer arc steps bring the control points closer to the route where it is tight
-        anchor = fit_anchor(seg.states, seg.direction, rho, step)
-        A = anchor.control_points
-        corridor, runs = anchor_regions(world, A, world.clearance)
-        if corridor is not None:
-            break
+    anchor, corridor, runs = _regions(world, seg, rho, body)
+    A = anchor.control_points
     k_anchor = float(quad_bezier_max_curvature(A).max())
     if corridor is None:
         p = A[runs, 1]
-        return (
-            None,
-            None,
-            [],
-            (
-                f"the route comes closer than the clearance {world.clearance:.3f} m near "
-                f"({p[0]:.2f}, {p[1]:.2f})"
-            ),
+        what = (
+            f"the clearance {world.clearance:.3f} m"
+            if body is None
+            else f"the margin {body.margin:.3f} m with the footprint swept over its headings"
         )
+        return None, None, [], f"the route comes closer than {what} near ({p[0]:.2f}, {p[1]:.2f})"
     regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
     obj_anchor = paper_objective(A, lam)
     best = (A, "anchor") if _admissible(A, kappa) else (None, "none")
@@ -199,6 +216,7 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations):
         anchor_max_curvature=k_anchor,
         max_curvature=float(quad_bezier_max_curvature(P).max()),
         time=time.perf_counter() - t0,
+        cones=tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else (),
     )
     return P, info, regions, ""
 
@@ -211,8 +229,20 @@ def _vertices(H: np.ndarray, b: np.ndarray) -> list:
     return clip_convex(big, H, b).tolist()
 
 
-def _dense_clearance(world: World, P: np.ndarray, spacing: float = 0.01) -> tuple[float, int]:
-    """Smallest distance [m] of dense samples of ``P`` to the obstacles, and its segment."""
+def _dense_clearance(
+    world: World, P: np.ndarray, direction: int, body: Body | None, spacing: float = 0.01
+) -> tuple[float, int]:
+    """Smallest distance [m] of dense samples of ``P`` to the obstacles (of the body at the
+    poses along it, with a footprint), and its segment."""
+    if body is not None:
+        from ..evaluation.footprint import curve_poses, footprint_clearances
+
+        curve = BezierCurve(P, directions=np.full(len(P), direction))
+        poses = curve_poses(curve, body.footprint, spacing)
+        d = footprint_clearances(world, poses)
+        k = int(np.argmin(d))
+        near = np.linalg.norm(P[:, 1] - poses[k, :2], axis=1)
+        return float(d[k]), int(np.argmin(near))
     curve = BezierCurve(P)
     per = int(np.clip(np.ceil(curve.length / len(P) / spacing), 8, 400))
     pts = curve.sample(per)
@@ -227,6 +257,7 @@ def smooth_gears(
     lam: float | None = None,
     kappa_limit: float | None = None,
     iterations: int = 8,
+    body: Body | None = None,
 ) -> GearOutcome:
     """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
 
@@ -241,20 +272,25 @@ def smooth_gears(
         Curvature bound [1/m] (default ``world.robot.kappa_max``).
     iterations : int
         Most convex programs per gear segment.
+    body : Body, optional
+        Regions that know the heading (:func:`~hybridplan.smoothing.body.body_regions`):
+        the footprint keeps ``body.margin`` at every pose. None: the disc, every point of
+        the curve keeps ``world.clearance``.
 
     Returns
     -------
     GearOutcome
         ``ok`` only when every segment's exact peak curvature is within the bound and dense
-        samples (1 cm) of the curve keep ``world.clearance`` (shapely); otherwise the reason,
-        the place and the best curve found.
+        samples (1 cm) of the curve keep ``world.clearance`` (with a body: the footprint at
+        poses along the curve keeps the margin; shapely); otherwise the reason, the place
+        and the best curve found.
     """
     t0 = time.perf_counter()
     lam = world.lam if lam is None else float(lam)
     kappa = world.robot.kappa_max if kappa_limit is None else float(kappa_limit)
     parts, gears, regions = [], [], []
     for k, seg in enumerate(route.segments):
-        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations)
+        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations, body)
         regions.append(regs)
         if info is None:
             partial = _concat(parts + ([P] if P is not None else []), route, len(parts) + 1)
@@ -276,14 +312,16 @@ def smooth_gears(
     curve = _concat(parts, route, len(parts))
     kmax = curve.max_curvature
     status, reason, message = "ok", "", "ok"
+    need = world.clearance if body is None else body.margin
     for k, P in enumerate(parts):
-        dmin, i = _dense_clearance(world, P)
-        if dmin < world.clearance - 1e-6:  # the regions should make this impossible
+        dmin, i = _dense_clearance(world, P, route.segments[k].direction, body)
+        if dmin < need - 1e-6:  # the regions should make this impossible
             p = P[i, 1]
             status, reason = "infeasible", "clearance"
+            what = "the curve" if body is None else "the body along the curve"
             message = (
-                f"gear segment {k}: the curve comes to {dmin:.4f} m of an obstacle near "
-                f"({p[0]:.2f}, {p[1]:.2f}) (required {world.clearance:.4f} m)"
+                f"gear segment {k}: {what} comes to {dmin:.4f} m of an obstacle near "
+                f"({p[0]:.2f}, {p[1]:.2f}) (required {need:.4f} m)"
             )
             break
     if status == "ok" and kmax > kappa * (1 + KAPPA_TOL):

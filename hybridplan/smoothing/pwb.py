@@ -41,6 +41,7 @@ from .assembly import (
     curvature_cones,
     guess_middle_points,
     guess_vector,
+    heading_cone_rows,
     leg_rows,
     no_rows,
     objective_terms,
@@ -280,6 +281,8 @@ def build_pwb(
         q[lay.i_sl :] = float(curvature.get("penalty", 1e4))
     rows = Rows()
     kind = region_rows(corridor, seg, maps, rows)
+    if corridor.cones is not None:  # a footprint's heading cones (after the region rows)
+        heading_cone_rows(corridor, seg, maps, rows)
     if hs or hg:
         rows.direct([maps.i_sa] * hs + [maps.i_sb] * hg, heading_min, np.inf)
     cone_K, cone_k = (None, None)
