@@ -131,6 +131,8 @@ def gear_candidate(world: World, prep: Prepared, options: Options, body=None) ->
         dec=prep.dec,
         lam=options.resolved_lambda(world),
         body=body,
+        # a footprint path is measured by the independent body check right after
+        dense_check=body is None,
     )
     cells = [c for seg in (out.cells or ()) for c in seg]
     states = np.vstack([seg.states[:, :2] for seg in out.route.segments])

@@ -21,7 +21,10 @@ from ..smoothing.body import Body
 from ..smoothing.gears import GearOutcome, smooth_gears
 from ..world.model import World
 
-__all__ = ["solve_gears", "gear_cells"]
+__all__ = ["solve_gears", "gear_cells", "BODY_CANDIDATES"]
+
+#: Routes planned for a footprint while the best has a cusp (the fewest cusps is kept).
+BODY_CANDIDATES = 2
 
 
 def solve_gears(
@@ -33,6 +36,7 @@ def solve_gears(
     lam: float | None = None,
     iterations: int = 8,
     body: Body | None = None,
+    dense_check: bool = True,
 ) -> GearOutcome:
     """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
 
@@ -55,6 +59,8 @@ def solve_gears(
         Plan and smooth with the footprint (states checked with the polygon, regions that
         know the heading: :func:`~hybridplan.smoothing.body.body_regions`) instead of the
         disc; ``dec`` is then computed with the clearance ``margin + inscribed radius``.
+    dense_check : bool
+        See :func:`~hybridplan.smoothing.gears.smooth_gears`.
 
     Returns
     -------
@@ -80,14 +86,22 @@ def solve_gears(
     for k in range(max(1, int(routes))):
         t1 = time.perf_counter()
         try:
-            route = plan_gear_route(world, time_limit, seed + 100 * k, body=body is not None)
+            route = plan_gear_route(
+                world,
+                time_limit,
+                seed + 100 * k,
+                body=body is not None,
+                candidates=1 if body is None else BODY_CANDIDATES,
+            )
         except RoutingError as e:
             timings["route"] += time.perf_counter() - t1
             error = e
             continue
         timings["route"] += time.perf_counter() - t1
         t2 = time.perf_counter()
-        out = smooth_gears(world, route, lam, iterations=iterations, body=body)
+        out = smooth_gears(
+            world, route, lam, iterations=iterations, body=body, dense_check=dense_check
+        )
         timings["smooth"] += time.perf_counter() - t2
         out = dataclasses.replace(out, route=route)
         if out.ok:

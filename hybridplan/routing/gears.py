@@ -306,6 +306,7 @@ def plan_gear_route(
     attempts: int = 3,
     verbose: bool = False,
     body: bool = False,
+    candidates: int = 1,
 ) -> GearRoute:
     """Plan a route of bounded curvature (RRTConnect, simplified) and split it at its cusps.
 
@@ -333,6 +334,9 @@ def plan_gear_route(
         Check the states with the robot's footprint polygon at the margin + ``buffer`` (and
         the dense route with the footprint, exactly) instead of the disc of its circumradius
         at ``world.clearance + buffer``. The robot must have a footprint.
+    candidates : int
+        Routes to plan (seeds in turn) while the best so far has a cusp; the one with the
+        fewest cusps, then the shortest, is returned. 1: the first route found.
 
     Returns
     -------
@@ -359,8 +363,9 @@ def plan_gear_route(
         raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
     level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
     tried: list[str] = []
+    found: list[GearRoute] = []
     buf = buffer
-    for k in range(max(1, int(attempts))):
+    for k in range(max(1, int(attempts)) + max(1, int(candidates)) - 1):
         buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
         with ompl_call(f"RRTConnect ({space})"):
             out = _solve_once(
@@ -380,7 +385,7 @@ def plan_gear_route(
             continue
         segments = _split(poses, signs)
         tried.append(f"seed {seed + k}: route with {len(segments) - 1} cusps")
-        return GearRoute(
+        route = GearRoute(
             segments=segments,
             waypoints=waypoints,
             space=space,
@@ -392,7 +397,14 @@ def plan_gear_route(
             total_time=time.perf_counter() - t_all,
             seed=seed + k,
             buffer=buf,
-            attempts=tuple(tried),
+        )
+        found.append(route)
+        if route.n_cusps == 0 or len(found) >= candidates:
+            break
+    if found:  # the fewest cusps, then the shortest
+        best = min(found, key=lambda r: (r.n_cusps, r.length))
+        return dataclasses.replace(
+            best, total_time=time.perf_counter() - t_all, attempts=tuple(tried)
         )
     raise RoutingError(
         f"no drivable {space} route (turning radius {rho:.3f} m) from ({world.start.x:.3f}, "

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint, Polygon, box
+from shapely.geometry import Polygon, box
 
 from ..geometry import clip_convex, halfspaces
 from ..world.model import World
@@ -51,7 +51,7 @@ __all__ = [
 CONE_MIN = 1e-3
 #: Half-angles [rad] added to a run's own spread of headings, widest first; the widest whose
 #: swept body still keeps the margin is used (room for the curve to sway).
-CONE_PADS = tuple(math.radians(a) for a in (6.0, 3.0, 1.0, 0.3, 0.0))
+CONE_PADS = tuple(math.radians(a) for a in (4.0, 1.0, 0.0))
 #: Largest half-angle [rad] of a run's cone; a run turning more is split.
 CONE_MAX = math.radians(40.0)
 #: Longest angle step [rad] of the swept polygon's rotations.
@@ -171,7 +171,10 @@ def _sweep(pts: np.ndarray, body: Body, cone: tuple[float, float], direction: in
     headings are the tangent's turned by pi in reverse), as a shapely polygon."""
     phi, alpha = cone
     B = swept_polygon(body.footprint, phi + (0.0 if direction > 0 else math.pi), alpha)
-    return MultiPoint((pts[:, None, :] + B[None, :, :]).reshape(-1, 2)).convex_hull
+    # the hull of a line string through all the sums is the hull of the points (one geometry)
+    return shapely.convex_hull(
+        shapely.linestrings((pts[:, None, :] + B[None, :, :]).reshape(-1, 2))
+    )
 
 
 def _keeps(world: World, S, margin: float) -> bool:

@@ -258,6 +258,7 @@ def smooth_gears(
     kappa_limit: float | None = None,
     iterations: int = 8,
     body: Body | None = None,
+    dense_check: bool = True,
 ) -> GearOutcome:
     """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
 
@@ -276,6 +277,9 @@ def smooth_gears(
         Regions that know the heading (:func:`~hybridplan.smoothing.body.body_regions`):
         the footprint keeps ``body.margin`` at every pose. None: the disc, every point of
         the curve keeps ``world.clearance``.
+    dense_check : bool
+        Measure dense samples of the result (below); False leaves that to the caller's own
+        independent check (the regions guarantee it).
 
     Returns
     -------
@@ -313,7 +317,7 @@ def smooth_gears(
     kmax = curve.max_curvature
     status, reason, message = "ok", "", "ok"
     need = world.clearance if body is None else body.margin
-    for k, P in enumerate(parts):
+    for k, P in enumerate(parts if dense_check else ()):
         dmin, i = _dense_clearance(world, P, route.segments[k].direction, body)
         if dmin < need - 1e-6:  # the regions should make this impossible
             p = P[i, 1]
