@@ -209,13 +209,19 @@ def test_round_robot_message_unchanged():
         world_from_dict(d)
 
 
-def test_accepted_pose_the_disc_corridors_cannot_hold_is_infeasible_with_a_reason():
+def test_accepted_pose_the_disc_corridors_cannot_hold_is_planned_with_the_footprint():
     import hybridplan as hp
 
     w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
     res = hp.solve(w, route="graph", track=False)
-    assert res.status == "infeasible"
-    assert "start's footprint keeps the margin" in res.message
+    # the disc's corridors cannot hold the start; the footprint's own regions can
+    first = res.attempts[0]
+    assert first["outcome"] == "infeasible" and "start's footprint keeps" in first["reason"]
+    assert res.status == "ok", res.message
+    assert res.attempts[-1]["what"].startswith("footprint gear route")
+    assert "start's footprint keeps the margin" in res.metrics["footprint_pass"]
+    d = _oracle(w.bounds, w.obstacles, TUGGER, res.curve.control_points, res.curve.directions)
+    assert d >= w.safety_margin - 1e-6
 
 
 # --------------------------------------------------------------------- the benchmark worlds
@@ -242,3 +248,180 @@ def test_aisle_worlds_fit_the_body_not_the_disc():
         except WorldError:
             refused += 1
     assert refused >= 6  # most of them are refused for the disc of the same robot
+
+
+# ------------------------------------------------------------- regions that know the heading
+
+
+def _body_slack(bounds, obstacles, footprint, pose):
+    """The oracle's distance of the body at one pose (-1 on any overlap)."""
+    x, y, yaw = pose
+    R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    body = np.array([x, y]) + np.asarray(footprint, float) @ R.T
+    xmin, ymin, xmax, ymax = bounds
+    best = min(
+        (body[:, 0] - xmin).min(),
+        (xmax - body[:, 0]).min(),
+        (body[:, 1] - ymin).min(),
+        (ymax - body[:, 1]).min(),
+    )
+    if best < 0:
+        return -1.0
+    for obs in obstacles:
+        obs = np.asarray(obs, float)
+        if _overlap(body, obs):
+            return -1.0
+        best = min(best, _poly_dist(body, obs))
+    return best
+
+
+def _rotated(F, th):
+    c, s = np.cos(th), np.sin(th)
+    F = np.asarray(F, float)
+    return np.stack(
+        [c[:, None] * F[:, 0] - s[:, None] * F[:, 1], s[:, None] * F[:, 0] + c[:, None] * F[:, 1]],
+        -1,
+    )
+
+
+def test_cone_support_is_the_largest_support_over_the_cone():
+    from hybridplan.smoothing.body import cone_support
+
+    rng = np.random.default_rng(3)
+    for _ in range(25):
+        a, b, c, d = rng.uniform(0.1, 1.5, 4)
+        F = np.array([[-a, -c], [b, -c], [b, d], [-a, d]])
+        phi, alpha = rng.uniform(-math.pi, math.pi), rng.uniform(1e-3, 1.4)
+        U = rng.normal(size=(6, 2))
+        th = np.linspace(phi - alpha, phi + alpha, 20001)
+        sampled = np.einsum("tkd,ud->utk", _rotated(F, th), U).max(axis=(1, 2))
+        exact = cone_support(F, U, phi, alpha)
+        assert np.all(exact >= sampled - 1e-12)  # never below a rotation's support
+        assert np.all(exact <= sampled + 1e-6)  # and attained (to the sampling)
+
+
+def test_swept_polygon_holds_every_rotated_footprint():
+    from scipy.spatial import ConvexHull
+
+    from hybridplan.smoothing.body import swept_polygon
+
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        F = np.array(TUGGER) * rng.uniform(0.5, 2.0)
+        phi, alpha = rng.uniform(-math.pi, math.pi), rng.uniform(1e-3, 1.2)
+        hull = ConvexHull(swept_polygon(F, phi, alpha))
+        V = _rotated(F, rng.uniform(phi - alpha, phi + alpha, 400)).reshape(-1, 2)
+        assert (V @ hull.equations[:, :2].T + hull.equations[:, 2]).max() <= 1e-9
+
+
+def _aisle(seed):
+    from hybridplan.world.generators import aisle_world
+
+    d = aisle_world(seed)
+    return d, world_from_dict(d)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_regions_keep_the_body_at_every_heading_of_their_cone(seed):
+    """The anchor satisfies every row, and random reference points of each region at random
+    headings of its cone keep the body the margin away (the oracle's own distances)."""
+    from hybridplan.routing.gears import plan_gear_route
+    from hybridplan.smoothing.anchor import fit_anchor
+    from hybridplan.smoothing.body import body_of, body_regions
+    from hybridplan.smoothing.gears import BODY_ARC_STEPS
+
+    d, w = _aisle(seed)
+    body = body_of(w)
+    route = plan_gear_route(w, 2.0, 0, body=True)
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for seg in route.segments:
+        for step in BODY_ARC_STEPS:
+            P = fit_anchor(seg.states, seg.direction, route.rho, step).control_points
+            corridor, runs = body_regions(w, P, seg.direction, body)
+            if corridor is not None:
+                break
+        assert corridor is not None
+        first = np.concatenate([[0], np.cumsum(runs)[:-1]])
+        for H, b, (phi, alpha), i0, n in zip(
+            corridor.H, corridor.b_in, corridor.cones, first, runs, strict=True
+        ):
+            pts = P[i0 : i0 + n].reshape(-1, 2)
+            assert (pts @ H.T - b).max() <= 1e-9
+            legs = np.concatenate(
+                [P[i0 : i0 + n, 1] - P[i0 : i0 + n, 0], P[i0 : i0 + n, 2] - P[i0 : i0 + n, 1]]
+            )
+            off = (
+                np.remainder(np.arctan2(legs[:, 1], legs[:, 0]) - phi + math.pi, 2 * math.pi)
+                - math.pi
+            )
+            assert np.abs(off).max() <= alpha + 1e-9
+            cand = pts[rng.integers(len(pts), size=60)] + rng.normal(scale=0.3, size=(60, 2))
+            inside = cand[(cand @ H.T - b).max(axis=1) <= 0][:12]
+            heading = phi + (0.0 if seg.direction > 0 else math.pi)
+            for p in inside:
+                yaw = heading + rng.uniform(-alpha, alpha)
+                slack = _body_slack(w.bounds, d["obstacles"], body.footprint, (*p, yaw))
+                assert slack >= w.safety_margin - 1e-9
+                checked += 1
+    assert checked >= 50
+
+
+def _kappa(P, n=200):
+    """Peak curvature of quadratic Bezier segments (own formula)."""
+    t = np.linspace(0, 1, n)[:, None]
+    out = 0.0
+    for p in np.asarray(P, float):
+        d1 = 2 * ((1 - t) * (p[1] - p[0]) + t * (p[2] - p[1]))
+        d2 = 2 * (p[2] - 2 * p[1] + p[0])
+        cross = np.abs(d1[:, 0] * d2[1] - d1[:, 1] * d2[0])
+        out = max(out, float((cross / np.linalg.norm(d1, axis=1) ** 3).max()))
+    return out
+
+
+def test_issue_tugger_through_a_1_6_m_aisle_is_ok_and_drivable():
+    """The issue's tugger (disc radius 1.04 m) through a 1.6 m straight aisle: infeasible with
+    the disc (2.29 m needed), ok with the footprint; body, curvature and drive checked."""
+    import hybridplan as hp
+
+    shelves = [[[4, 0], [12, 0], [12, 4.2], [4, 4.2]], [[4, 5.8], [12, 5.8], [12, 10], [4, 10]]]
+    w = world_from_dict(_tugger_dict([1.5, 5.0, 0.0], [15.0, 5.0, 0.0], shelves))
+    res = hp.solve(w)
+    assert res.status == "ok", res.message
+    C = res.curve
+    assert _oracle(w.bounds, shelves, TUGGER, C.control_points, C.directions) >= 0.1 - 1e-6
+    assert _kappa(C.control_points) <= w.robot.kappa_max * (1 + 1e-6)
+    assert res.metrics["min_footprint_clearance"] >= 0.0  # the driven body touched nothing
+    assert res.metrics["reached_goal"] is True
+
+
+@pytest.mark.parametrize("seed", [0, 2, 5])
+def test_aisle_worlds_are_ok_with_the_body_kept_in_both_gears(seed):
+    import hybridplan as hp
+
+    d, w = _aisle(seed)
+    res = hp.solve(w, track=False)
+    assert res.status == "ok", res.message
+    C = res.curve
+    fp = d["robot"]["footprint"]
+    assert _oracle(w.bounds, d["obstacles"], fp, C.control_points, C.directions, 150) >= 0.1 - 1e-6
+    assert _kappa(C.control_points) <= w.robot.kappa_max * (1 + 1e-6)
+    P = C.control_points
+    assert np.abs(P[1:, 0] - P[:-1, 2]).max() <= 1e-9  # C0
+    t0 = C.directions[0] * np.array([math.cos(d["start"][2]), math.sin(d["start"][2])])
+    leg = P[0, 1] - P[0, 0]
+    assert np.dot(leg, t0) / np.linalg.norm(leg) >= 1 - 1e-9  # the start heading and gear
+
+
+def test_round_robot_never_takes_the_footprint_pass():
+    import hybridplan as hp
+
+    d = _tugger_dict(
+        [1.0, 5.0, 0.0],
+        [15.0, 5.0, 0.0],
+        [[[4, 0], [12, 0], [12, 4.7], [4, 4.7]], [[4, 5.3], [12, 5.3], [12, 10], [4, 10]]],
+    )
+    d["robot"] = {"radius": 0.3, "wheelbase": 0.8, "max_steering_deg": 40}
+    res = hp.solve(world_from_dict(d), track=False)
+    assert res.status == "infeasible"
+    assert not any("footprint" in a["what"] for a in res.attempts)
