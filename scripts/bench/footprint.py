@@ -4,8 +4,9 @@ the exact footprint (FCL, the margin) and OMPL's simplification.
 
 For every world: success, path length, cusps, body clearance (poses sampled along each
 path, heading from the path and its gear, the footprint polygon measured with shapely: a
-violation is a body closer than the margin), and wall time; a summary per planner, and the
-cause of each hybridplan miss (its status and the first words of its message), counted.
+violation is a body closer than the margin), and wall time (hybridplan's whole solve with the
+drive, and its decomposition + route + smoothing as ``plan``; OMPL's plan + simplification);
+a summary per planner, the cusps and lengths of both per world, and the cause of each hybridplan miss (its status and the first words of its message), counted.
 
 Run by hand (not in CI)::
 
@@ -68,7 +69,8 @@ def _ompl_row(world, time_limit: float) -> dict:
         return dict(ok=False, seconds=time.perf_counter() - t, why=str(e)[:60])
     sec = time.perf_counter() - t
     body = float(footprint_clearances(world, _dense_states(r.states)).min())
-    return dict(ok=True, seconds=sec, length=r.length, cusps=_cusps(r.states), body=body)
+    row = dict(ok=True, seconds=sec, length=r.length, cusps=_cusps(r.states), body=body)
+    return dict(row, plan_seconds=sec)
 
 
 def _hp_row(world) -> dict:
@@ -76,11 +78,13 @@ def _hp_row(world) -> dict:
     from hybridplan.evaluation.footprint import body_clearance
 
     t = time.perf_counter()
-    res = hp.solve(world, track=False)
+    res = hp.solve(world)  # default options: ok includes the drive
     sec = time.perf_counter() - t
     # the footprint pass's reason when the disc's pass failed first
-    why = res.message.split("; with the footprint's corridors: ")[-1]
+    why = res.message.split("; with the footprint's own regions: ")[-1]
+    tm = res.metrics.get("timings", {})
     row = dict(ok=res.status == "ok", seconds=sec, status=res.status, why=why[:90])
+    row["plan_seconds"] = sum(tm.get(k, 0.0) for k in ("decompose", "route", "smooth"))
     if res.curve is not None:
         row.update(length=res.curve.length, cusps=res.curve.n_cusps)
         row["body"] = body_clearance(world, res.curve)[0]
@@ -135,8 +139,10 @@ def _report(rows: list[dict]) -> None:
                 median_length=median([r["length"] for r in ok]) if ok else math.nan,
                 length_ratio_both=median(ratio) if ratio else math.nan,
                 median_cusps=median([r["cusps"] for r in ok]) if ok else math.nan,
+                mean_cusps=float(np.mean([r["cusps"] for r in ok])) if ok else math.nan,
                 median_body=median([r["body"] for r in ok]) if ok else math.nan,
                 median_ms=1e3 * median([r["seconds"] for r in rs]),
+                median_plan_ms=1e3 * median([r.get("plan_seconds", math.nan) for r in ok]),
             )
         )
     cols = list(summary[0])
@@ -146,11 +152,30 @@ def _report(rows: list[dict]) -> None:
         for r in rows
         if r["planner"] == "hybridplan" and not r["ok"]
     )
+    _pairs(by)
     rs_ok = {w for w, p in by.items() if p.get("ompl-rs", {}).get("ok")}
     print(f"\nworlds where OMPL Reeds-Shepp found a route: {len(rs_ok)}")
     print("hybridplan misses (status, cause), count:")
     for (status, why), n in misses.most_common():
         print(f"  {n:4d}  {status}: {why}")
+
+
+def _pairs(by: dict) -> None:
+    """Per world where both planned: cusps fewer / equal / more, the length ratios."""
+    both = [
+        p for p in by.values() if all(p.get(k, {}).get("ok") for k in ("hybridplan", "ompl-rs"))
+    ]
+    if not both:
+        return
+    hc = np.array([p["hybridplan"]["cusps"] for p in both])
+    oc = np.array([p["ompl-rs"]["cusps"] for p in both])
+    ratio = np.array([p["hybridplan"]["length"] / p["ompl-rs"]["length"] for p in both])
+    print(
+        f"\nboth planned {len(both)}: hybridplan has fewer cusps on {int((hc < oc).sum())}, "
+        f"as many on {int((hc == oc).sum())}, more on {int((hc > oc).sum())}; length ratio "
+        f"min {ratio.min():.3f} median {np.median(ratio):.3f} max {ratio.max():.3f}, "
+        f"within 5 %: {int((ratio <= 1.05).sum())}"
+    )
 
 
 if __name__ == "__main__":
