@@ -6,7 +6,8 @@ For every world: success, path length, cusps, body clearance (poses sampled alon
 path, heading from the path and its gear, the footprint polygon measured with shapely: a
 violation is a body closer than the margin), and wall time (hybridplan's whole solve with the
 drive, and its decomposition + route + smoothing as ``plan``; OMPL's plan + simplification);
-a summary per planner, the cusps and lengths of both per world, and the cause of each hybridplan miss (its status and the first words of its message), counted.
+a summary per planner, the cusps and lengths of both per world, and the cause of each
+hybridplan miss (its status and the first words of its message), counted.
 
 Run by hand (not in CI)::
 
