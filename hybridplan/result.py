@@ -136,10 +136,20 @@ class Result:
             kmax = m.get("kappa_limit")
             within = kmax and m["max_curvature"] <= kmax * (1 + 1e-6)
             verdict = "within" if within else "EXCEEDED"
+            if "min_footprint_clearance_planned" in m:  # the body decides (the disc may not)
+                body = m["min_footprint_clearance_planned"]
+                need = m.get("safety_margin")
+                where = f"min body clearance {body:.3f} m" + (
+                    f" (required margin {need:.3f} m)" if need is not None else ""
+                )
+            else:
+                where = (
+                    f"min clearance {m['min_clearance']:.3f} m "
+                    f"(required {m['required_clearance']:.3f} m)"
+                )
             lines.append(
                 f"  length {m['path_length']:.3f} m, {m['n_segments']} segments over "
-                f"{len(self.cells)} cells, min clearance {m['min_clearance']:.3f} m "
-                f"(required {m['required_clearance']:.3f} m)"
+                f"{len(self.cells)} cells, {where}"
             )
             lines.append(
                 f"  peak curvature {m['max_curvature']:.3f} 1/m"

@@ -8,6 +8,7 @@ polygons from vertex-to-edge distances in NumPy.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -425,3 +426,17 @@ def test_round_robot_never_takes_the_footprint_pass():
     res = hp.solve(world_from_dict(d), track=False)
     assert res.status == "infeasible"
     assert not any("footprint" in a["what"] for a in res.attempts)
+
+
+def test_bundled_tugger_bay_backs_in_with_the_body_kept():
+    import hybridplan as hp
+    from hybridplan.world.model import load_world
+
+    path = Path(__file__).resolve().parents[1] / "worlds" / "footprint" / "tugger_bay.yaml"
+    w = load_world(path)
+    res = hp.solve(w)
+    assert res.status == "ok", res.message
+    C = res.curve
+    assert C.n_cusps >= 1 and -1 in C.directions  # backed into the bay
+    obstacles = [np.asarray(o) for o in w.obstacles]
+    assert _oracle(w.bounds, obstacles, TUGGER, C.control_points, C.directions, 40) >= 0.1 - 1e-6

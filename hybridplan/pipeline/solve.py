@@ -486,7 +486,11 @@ def _body_candidate(ledger: _Ledger, world: World, prep: Prepared, body, disc: R
         _attempt(ledger, cand, "error" if chk.status != "ok" else "unbounded", reason, chk.seconds)
         return reason
     _attempt(ledger, cand, "ok", "", chk.seconds)
-    own = {"route_length": cand.route.length, "footprint_pass": disc.message}
+    own = {
+        "route_length": cand.route.length,
+        "footprint_pass": disc.message,
+        "safety_margin": world.safety_margin,
+    }
     res = _finish(ledger, world, prep, cand, chk, own, {})
     if res.status == "ok" or disc.curve is None:
         return res

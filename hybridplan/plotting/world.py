@@ -69,15 +69,16 @@ def fill_polygon(ax, poly, **kw) -> None:
     ax.add_patch(PathPatch(MPath(np.concatenate(verts), codes), **kw))
 
 
-def plot_margin_zone(ax, world, **kw) -> None:
-    """Shade the band of width safety_margin + robot size along the bounds and around the
-    obstacles (where no path point may be)."""
+def plot_margin_zone(ax, world, width: float | None = None, **kw) -> None:
+    """Shade the band of ``width`` [m] (default safety_margin + robot size: where no path point
+    may be) along the bounds and around the obstacles."""
     from shapely.geometry import box
 
     from ..geometry import polygons_of
 
-    inner = box(*world.bounds).buffer(-world.clearance, join_style="mitre")
-    zone = box(*world.bounds).difference(inner).union(world.obstacle_region.buffer(world.clearance))
+    r = world.clearance if width is None else float(width)
+    inner = box(*world.bounds).buffer(-r, join_style="mitre")
+    zone = box(*world.bounds).difference(inner).union(world.obstacle_region.buffer(r))
     style = {"color": "0.8", "alpha": 0.6, "lw": 0, "zorder": 2} | kw
     for p in polygons_of(zone):
         fill_polygon(ax, p, **style)
@@ -193,9 +194,13 @@ def plot_result(world, result, path: Path) -> None:
     fig, ax = new_axes(world, f"{world.name}: {result.method} - {result.status}")
     plot_grid(ax, world)
     plot_world(ax, world)
-    if world.clearance > 0:
-        plot_margin_zone(ax, world)
-        ax.plot([], [], color="0.8", lw=6, label=f"margin zone ({world.clearance:.2f} m)")
+    m = result.metrics
+    body = m.get("corridor") == "footprint gear regions"  # the body keeps the margin
+    zone = world.safety_margin if body else world.clearance
+    if zone > 0:
+        plot_margin_zone(ax, world, zone)
+        what = "margin zone of the body" if body else "margin zone"
+        ax.plot([], [], color="0.8", lw=6, label=f"{what} ({zone:.2f} m)")
     for k, c in enumerate(result.cell_polygons):
         v = np.vstack([c, c[:1]])
         ax.fill(v[:, 0], v[:, 1], color="tab:cyan", alpha=0.18, lw=0, zorder=1)
@@ -246,7 +251,9 @@ def plot_result(world, result, path: Path) -> None:
         txt.append(
             f"peak curvature {m['max_curvature']:.2f} 1/m (limit {world.robot.kappa_max:.2f})"
         )
-    if m.get("min_clearance") is not None:
+    if m.get("min_footprint_clearance_planned") is not None:
+        txt.append(f"min body clearance {m['min_footprint_clearance_planned']:.3f} m")
+    elif m.get("min_clearance") is not None:
         txt.append(f"min clearance {m['min_clearance']:.3f} m")
     if m.get("max_deviation") is not None:
         txt.append(f"max deviation {m['max_deviation']:.3f} m")
@@ -323,6 +330,7 @@ def plot_footprints(ax, curve, robot, spacing: float = 1.0, max_count: int = 40)
             fp = robot.footprint @ np.array([[c, si], [-si, c]]) + [x, y]
             fp = np.vstack([fp, fp[:1]])
             ax.plot(fp[:, 0], fp[:, 1], color="tab:olive", lw=0.6, zorder=4, label=lab)
+            lab = None
         elif robot.radius > 0:
             t = np.linspace(0.0, 2 * np.pi, 33)
             ax.plot(
