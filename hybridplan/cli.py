@@ -134,8 +134,9 @@ def _solve_parser(sub) -> None:
     p.add_argument(
         "--lookahead",
         default="adaptive",
-        metavar="adaptive|paper",
-        help="pure-pursuit look-ahead rule: regulated by curvature and speed (default) or the "
+        metavar="adaptive|tight|paper",
+        help="pure-pursuit look-ahead rule: regulated by curvature and speed (default; a drive "
+        "that touches is repeated with tight), tight (shorter look-ahead, slower) or the "
         "paper's 15 samples",
     )
     p.add_argument(

@@ -46,8 +46,9 @@ KINDS = ("merged", "triangular")
 #: ``paper``: the paper's safe polytopes, rows of the exact cells shifted by the margin.
 POLYTOPES = ("eroded", "paper")
 #: Pure-pursuit look-ahead rules: ``adaptive`` (regulated by the path's curvature and the
-#: speed, default) or ``paper`` (the paper's 15 reference samples).
-LOOKAHEADS = ("adaptive", "paper")
+#: speed, default), ``tight`` (the same rule with shorter look-aheads and lower speeds, for
+#: paths close to obstacles) or ``paper`` (the paper's 15 reference samples).
+LOOKAHEADS = ("adaptive", "tight", "paper")
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
 
@@ -116,10 +117,13 @@ class Options:
         Time-parameterise (TOPPRA) and drive (pure pursuit) the path, adding the metrics.
     verbose : bool
         Show OMPL's log (and, on the CLI, the attempts).
-    lookahead : {"adaptive", "paper"}
+    lookahead : {"adaptive", "tight", "paper"}
         Pure-pursuit look-ahead rule: regulated by the path's curvature and the speed
-        (default; keeps the driven path within the margin on the bundled worlds), or the
-        paper's 15 reference samples (1.5 m at 1 m/s and 0.1 s).
+        (default; keeps the driven path within the margin on the bundled worlds; when its
+        drive touches an obstacle or misses the goal, the path is driven again with
+        ``tight`` and the result says so), ``tight`` alone
+        (:data:`~hybridplan.tracking.lookahead.TIGHT`), or the paper's 15 reference samples
+        (1.5 m at 1 m/s and 0.1 s).
     lookahead_distance : float or None
         A fixed pure-pursuit look-ahead [m] (overrides ``lookahead``).
     polytopes : {"eroded", "paper"}

@@ -276,12 +276,10 @@ def _finish(
         except TrackingError as e:
             why = f"driving: the path could not be driven: {e}"
     if driven is not None:
-        _finite("timing", driven.trajectory.x, driven.trajectory.y, driven.trajectory.v)
-        _finite("tracking", driven.tracking.x, driven.tracking.y)
-        for k, v in driven.times.items():
-            ledger.add(k, v)
+        driven, why = _drove(ledger, world, curve, driven)
         metrics.update(driven.metrics)
-        why = _driven_badly(world, driven)
+        if driven.metrics.get("tracker") == "tight":
+            metrics["tracker_retry"] = ledger.warnings[-1]
     if why:
         status, message = "infeasible", why
         metrics["infeasible_reason"] = why.split(":", 1)[0]
@@ -295,6 +293,38 @@ def _finish(
     if driven is not None:
         res.trajectory, res.tracking = driven.trajectory, driven.tracking
     return res
+
+
+def _drove(ledger: _Ledger, world: World, curve, driven: Driven) -> tuple[Driven, str]:
+    """The drive that counts and why it breaks ``ok`` (or ``""``). When the default
+    (adaptive) tracker's drive touches an obstacle or misses the goal, the path is driven again
+    with the ``tight`` rule (shorter look-ahead, slower in turns); that drive counts if it
+    is clean (``metrics.tracker``: ``tight``, with a warning), else the first one does."""
+    _finite("timing", driven.trajectory.x, driven.trajectory.y, driven.trajectory.v)
+    _finite("tracking", driven.tracking.x, driven.tracking.y)
+    for k, v in driven.times.items():
+        ledger.add(k, v)
+    why = _driven_badly(world, driven)
+    opts = ledger.options
+    if not why or opts.lookahead != "adaptive" or opts.lookahead_distance is not None:
+        return driven, why
+    if ledger.remaining() <= 0:  # no time for a second drive: the first one's verdict
+        return driven, why
+    try:
+        again = drive(world, curve, None, "tight")
+    except (TimingError, TrackingError):
+        return driven, why
+    for k, v in again.times.items():
+        ledger.add(k, v)
+    if _driven_badly(world, again):
+        return driven, why
+    ledger.warnings.append(
+        f"tracking: with the default look-ahead the robot {why.split('robot', 1)[-1].strip()}; "
+        "driven again with lookahead='tight' (look-ahead 0.2 to 0.8 turning radii, slower in "
+        "turns), which kept clear and reached the goal"
+    )
+    again.metrics["tracker"] = "tight"
+    return again, ""
 
 
 def _no_path(ledger: _Ledger, prep: Prepared, cand: Candidate, lead: dict) -> Result:

@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import TrackingError
 from ..world.model import Robot
 
-__all__ = ["AdaptiveLookahead", "reference_curvature"]
+__all__ = ["AdaptiveLookahead", "TIGHT", "reference_curvature"]
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,21 @@ class AdaptiveLookahead:
         ``stop_min_distance`` turning radii."""
         floor = self.stop_min_distance / robot.kappa_max
         return max(floor, min(self.distance(speed, robot), dist_left))
+
+
+#: The ``tight`` rule: look-ahead 0.5 s of speed within 0.2 to 0.8 turning radii (a quarter of
+#: the default's range: pure pursuit cuts a turn by about ``l_d^2 kappa / 2``), speed down to
+#: 15 % in turns, stops approached from 0.15 turning radii. Measured on 120 random aisle worlds
+#: with elongated bodies (0.1 m margin): every one the default's drive touched was driven
+#: clear with it, and its drives took 2 to 10 % less time there (it also slows down less
+#: before a stop).
+TIGHT = AdaptiveLookahead(
+    lookahead_time=0.5,
+    min_distance=0.2,
+    max_distance=0.8,
+    min_speed_fraction=0.15,
+    stop_min_distance=0.15,
+)
 
 
 def reference_curvature(ref: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from ..curves import BezierCurve, GearPiece, Polyline, body_yaw, split_gears
 from ..errors import TrackingError
 from ..world.model import Robot
 from .drive import CREEP_FRACTION, DriveSetup, DriveState, GearReference, drive_gear, stop_at_cusp
-from .lookahead import AdaptiveLookahead
+from .lookahead import TIGHT, AdaptiveLookahead
 from .vehicle import BicycleModel
 
 if TYPE_CHECKING:
@@ -230,7 +230,7 @@ def track(
         Simulated time limit [s]; default 3 x nominal duration + 10 s (nominal: the profile's
         duration, or the sum of length / speed limit over the gear segments; with the
         adaptive rule divided by its ``min_speed_fraction``).
-    lookahead : {"adaptive", "paper"} or AdaptiveLookahead
+    lookahead : {"adaptive", "tight", "paper"} or AdaptiveLookahead
         "adaptive" (default): speed regulated by the path's curvature ahead and the distance
         to the next stop, look-ahead distance scaled by the speed
         (:class:`~hybridplan.tracking.lookahead.AdaptiveLookahead` with its defaults, or the
@@ -327,10 +327,12 @@ def _check_args(dt, lookahead_steps, lookahead_distance, goal_tolerance, lookahe
         return lookahead
     if lookahead == "adaptive":
         return AdaptiveLookahead()
+    if lookahead == "tight":
+        return TIGHT
     if lookahead == "paper":
         return None
     raise TrackingError(
-        f"lookahead must be 'adaptive', 'paper' or an AdaptiveLookahead, got {lookahead!r}"
+        f"lookahead must be 'adaptive', 'tight', 'paper' or an AdaptiveLookahead, got {lookahead!r}"
     )
 
 
