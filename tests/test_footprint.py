@@ -440,3 +440,24 @@ def test_bundled_tugger_bay_backs_in_with_the_body_kept():
     assert C.n_cusps >= 1 and -1 in C.directions  # backed into the bay
     obstacles = [np.asarray(o) for o in w.obstacles]
     assert _oracle(w.bounds, obstacles, TUGGER, C.control_points, C.directions, 40) >= 0.1 - 1e-6
+
+
+def test_a_drive_that_touches_is_repeated_with_the_tight_tracker_and_said():
+    """aisle_world(4): the default look-ahead's drive cuts a turn into a shelf; the path is
+    driven again with lookahead='tight' (recorded), and every driven pose keeps its body clear
+    by the oracle's own distances."""
+    import hybridplan as hp
+
+    d, w = _aisle(4)
+    res = hp.solve(w)
+    assert res.status == "ok", res.message
+    assert res.metrics.get("tracker") == "tight"
+    assert any("lookahead='tight'" in x for x in res.warnings)
+    assert res.metrics["tracker_retry"] == res.warnings[-1]
+    poses = np.asarray(res.tracking.poses)[::5]
+    fp = d["robot"]["footprint"]
+    assert min(_body_slack(w.bounds, d["obstacles"], fp, p) for p in poses) >= 0.0
+    # the same path with the tight rule asked for directly: no retry, the same drive
+    again = hp.solve(w, lookahead="tight")
+    assert again.status == "ok" and "tracker" not in again.metrics
+    assert np.allclose(np.asarray(again.tracking.poses), np.asarray(res.tracking.poses))

@@ -86,6 +86,7 @@ def _hp_row(world) -> dict:
     tm = res.metrics.get("timings", {})
     row = dict(ok=res.status == "ok", seconds=sec, status=res.status, why=why[:90])
     row["plan_seconds"] = sum(tm.get(k, 0.0) for k in ("decompose", "route", "smooth"))
+    row["tracker"] = res.metrics.get("tracker", "adaptive")
     if res.curve is not None:
         row.update(length=res.curve.length, cusps=res.curve.n_cusps)
         row["body"] = body_clearance(world, res.curve)[0]
@@ -154,6 +155,8 @@ def _report(rows: list[dict]) -> None:
         if r["planner"] == "hybridplan" and not r["ok"]
     )
     _pairs(by)
+    tight = sum(r.get("tracker") == "tight" for r in rows if r["planner"] == "hybridplan")
+    print(f"hybridplan drives repeated with lookahead='tight' (the default's touched): {tight}")
     rs_ok = {w for w, p in by.items() if p.get("ompl-rs", {}).get("ok")}
     print(f"\nworlds where OMPL Reeds-Shepp found a route: {len(rs_ok)}")
     print("hybridplan misses (status, cause), count:")
