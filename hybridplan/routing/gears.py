@@ -267,13 +267,56 @@ def _body_world(world: World, buffer: float) -> World:
     return dataclasses.replace(world, safety_margin=world.safety_margin + buffer)
 
 
+class _NearEndsRelaxed:
+    """Validity of the footprint at ``margin + buffer``, relaxed to ``margin`` within
+    ``radius`` [m] of the start and the goal (a pose with less room than the buffer then
+    costs the buffer only near it, not along the whole route)."""
+
+    def __init__(self, strict: FootprintChecker, plain: FootprintChecker, ends, radius: float):
+        self.strict, self.plain = strict, plain
+        self.inflate = plain.inflate
+        self.ends = [(float(x), float(y)) for x, y in ends]
+        self.r2 = float(radius) ** 2
+
+    def is_valid(self, x: float, y: float, yaw: float = 0.0) -> bool:
+        """Valid at the margin, and at margin + buffer away from the ends."""
+        if not self.plain.is_valid(x, y, yaw):
+            return False
+        if any((x - ex) ** 2 + (y - ey) ** 2 <= self.r2 for ex, ey in self.ends):
+            return True
+        return self.strict.is_valid(x, y, yaw)
+
+    def distance(self, x: float, y: float, yaw: float = 0.0) -> float:
+        """The footprint's clearance [m] at the pose."""
+        return self.plain.distance(x, y, yaw)
+
+
+def _body_end_poses(world: World, buf: float, tried: list):
+    """As :func:`_end_poses` for the footprint: the poses need only the margin; when one has
+    less room than ``margin + buf``, the buffer is relaxed near the start and the goal only."""
+    sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
+    toward = math.atan2(gy - sy, gx - sx)
+    plain = FootprintChecker(world, inflate=world.safety_margin)
+    start = (sx, sy, _choose_yaw(plain, sx, sy, world.start.yaw, toward, "start"))
+    goal = (gx, gy, _choose_yaw(plain, gx, gy, world.goal.yaw, toward, "goal"))
+    dw = _body_world(world, buf)
+    strict = FootprintChecker(dw, inflate=dw.safety_margin)
+    if buf <= 0 or (strict.is_valid(*start) and strict.is_valid(*goal)):
+        return buf, dw, strict, start, goal
+    radius = world.robot.circumradius + 1.0 / world.robot.kappa_max
+    tried.append(f"buffer {buf:g} m relaxed within {radius:.2f} m of the start and the goal")
+    return buf, dw, _NearEndsRelaxed(strict, plain, (start[:2], goal[:2]), radius), start, goal
+
+
 def _end_poses(world: World, buf: float, tried: list, body: bool = False):
     """The planning world, its checker and the start and goal poses; without the buffer
     when a pose has less room than it (noted in ``tried``)."""
+    if body:
+        return _body_end_poses(world, buf, tried)
     sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
     toward = math.atan2(gy - sy, gx - sx)
     while True:
-        dw = _body_world(world, buf) if body else _disc_world(world, buf)
+        dw = _disc_world(world, buf)
         checker = FootprintChecker(dw, inflate=dw.safety_margin)
         try:
             start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
@@ -373,6 +416,9 @@ def plan_gear_route(
             )
         if out is None:
             tried.append(f"seed {seed + k}: no route in {time_limit:g} s")
+            if body and buf > 0:  # the buffer may be what closes a passage: plan without it
+                buf = 0.0
+                tried.append("the next attempts without the buffer")
             continue
         waypoints, poses, signs, length, t_plan, t_simp = out
         P = np.asarray(poses)

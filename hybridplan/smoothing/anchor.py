@@ -50,6 +50,9 @@ RUN_SEGMENTS = 12
 #: Most intervals of one arc (when balancing an inflection).
 MAX_ARC_INTERVALS = 60
 RUN_LENGTH = 3.0
+#: An arc turning less than this [rad] next to a line becomes part of the line: its legs
+#: (``rho tan(phi / 2)``) would be far shorter than the line's, a kink of huge curvature.
+MIN_ARC_TURN = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,6 +124,26 @@ def _pieces(s: np.ndarray, yu: np.ndarray, rho: float) -> tuple[list, list]:
     out.append((cur, start, float(s[-1])))
     psi.append(float(yu[-1]))
     return out, psi
+
+
+def _merge_tiny_arcs(pieces: list, psi: list) -> tuple[list, list]:
+    """The pieces with every arc turning less than :data:`MIN_ARC_TURN` next to a line made
+    part of that line (consecutive lines joined); the heading change is absorbed along the
+    line as the chain's drift."""
+    P = len(pieces)
+    out: list = []
+    ps = [psi[0]]
+    for k, (c, a, b) in enumerate(pieces):
+        near_line = (k > 0 and pieces[k - 1][0] == 0) or (k + 1 < P and pieces[k + 1][0] == 0)
+        if c and near_line and abs(psi[k + 1] - psi[k]) < MIN_ARC_TURN:
+            c = 0
+        if c == 0 and out and out[-1][0] == 0:
+            out[-1] = (0, out[-1][1], b)
+            ps[-1] = psi[k + 1]
+        else:
+            out.append((c, a, b))
+            ps.append(psi[k + 1])
+    return out, ps
 
 
 def _arc_counts(pieces: list, psi: list, rho: float, arc_step: float) -> list[int]:
@@ -199,7 +222,7 @@ def fit_anchor(
     X = np.asarray(states, dtype=float)[:, :2]
     yu = np.unwrap(np.asarray(states, dtype=float)[:, 2])
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(X, axis=0), axis=1))])
-    pieces, psi = _pieces(s, yu, rho)
+    pieces, psi = _merge_tiny_arcs(*_pieces(s, yu, rho))
     pos = lambda t: np.column_stack([np.interp(t, s, X[:, 0]), np.interp(t, s, X[:, 1])])  # noqa: E731
     for k, (c, a, b) in enumerate(pieces):  # a line's heading: its chord, where it is long
         if c == 0 and b - a > 0.05:

@@ -29,7 +29,7 @@ __all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective"]
 KAPPA_TOL = 1e-9
 #: Arc steps [rad] of the anchor tried with a footprint's regions, coarsest first: a segment
 #: turning by ``step`` sweeps a body vertex ``|f| step`` sideways.
-BODY_ARC_STEPS = (0.25 * ARC_STEP, 0.125 * ARC_STEP, 0.0625 * ARC_STEP)
+BODY_ARC_STEPS = tuple(ARC_STEP / 2**k for k in (2, 3, 4, 5, 6))
 
 
 def paper_objective(P: np.ndarray, lam: float) -> float:
