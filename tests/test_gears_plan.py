@@ -229,3 +229,22 @@ def test_anchor_through_inflections_and_tiny_arcs_keeps_the_bound_and_the_route(
     gap = shapely.distance(shapely.points(_samples(P)), route).max()
     assert gap <= 0.01  # within a centimetre of the route everywhere
     assert np.allclose(P[0, 0], states[0, :2]) and np.allclose(P[-1, 2], states[-1, :2])
+
+
+@pytest.mark.parametrize("tiny", [1.6e-4, 6e-4])
+def test_a_tiny_arc_before_a_line_leaves_no_kink(tiny):
+    """A Reeds-Shepp route may begin with an arc of a fraction of a milliradian; its legs
+    (rho tan(phi / 2), a tenth of a millimetre) next to a line's made a kink of hundreds of
+    1/m. Such an arc is part of the line now: the bound holds, the end headings too."""
+    rho = 1.2
+    pieces = [(1, tiny), (0, 3.0), (-1, 0.8), (0, 0.5), (1, tiny), (0, 2.0)]
+    states = _route(pieces, rho)
+    A = fit_anchor(states, 1, rho)
+    P = A.control_points
+    assert quad_bezier_max_curvature(P).max() <= 1.0 / (rho * math.cos(0.35 / 2)) * 1.001
+    t0 = P[0, 1] - P[0, 0]
+    assert abs(math.remainder(math.atan2(t0[1], t0[0]) - states[0, 2], 2 * math.pi)) < 1e-9
+    t1 = P[-1, 2] - P[-1, 1]
+    assert abs(math.remainder(math.atan2(t1[1], t1[0]) - states[-1, 2], 2 * math.pi)) < 1e-9
+    gap = shapely.distance(shapely.points(_samples(P)), shapely.LineString(states[:, :2])).max()
+    assert gap <= 0.01
