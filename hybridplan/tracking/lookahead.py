@@ -118,9 +118,9 @@ class AdaptiveLookahead:
 #: The ``tight`` rule: look-ahead 0.5 s of speed within 0.2 to 0.8 turning radii (a quarter of
 #: the default's range: pure pursuit cuts a turn by about ``l_d^2 kappa / 2``), speed down to
 #: 15 % in turns, stops approached from 0.15 turning radii. Measured on 120 random aisle worlds
-#: with elongated bodies (0.1 m margin): every one the default's drive touched was driven
-#: clear with it, and its drives took 2 to 10 % less time there (it also slows down less
-#: before a stop).
+#: with elongated bodies (0.1 m margin): each of the 8 whose default drive touched a shelf was
+#: driven clear with it (largest deviation under 2 cm against 0.08 to 0.27 m), in 5 to 17 %
+#: less time.
 TIGHT = AdaptiveLookahead(
     lookahead_time=0.5,
     min_distance=0.2,
