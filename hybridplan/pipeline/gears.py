@@ -23,8 +23,8 @@ from ..world.model import World
 
 __all__ = ["solve_gears", "gear_cells", "BODY_CANDIDATES"]
 
-#: Routes planned for a footprint while the best has a cusp (the fewest cusps is kept).
-BODY_CANDIDATES = 2
+#: Routes planned for a footprint (the one with the fewest cusps, then the shortest, is kept).
+BODY_CANDIDATES = 3
 
 
 def solve_gears(

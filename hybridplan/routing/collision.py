@@ -131,6 +131,20 @@ class FootprintChecker:
         self._pose: tuple[float, float, float] | None = None
         # Footprint vertices as Python floats: faster than NumPy for a handful of vertices.
         self._fp_list = None if self._footprint is None else self._footprint.tolist()
+        # how far any point of the robot reaches from the reference point: a pose at least
+        # that plus `inflate` inside every side keeps the bounds (no per-vertex test needed)
+        reach = (
+            self._radius
+            if self._footprint is None
+            else float(np.linalg.norm(self._footprint, axis=1).max())
+        )
+        self._inner = (
+            xmin + reach + inflate,
+            ymin + reach + inflate,
+            xmax - reach - inflate,
+            ymax - reach - inflate,
+        )
+        self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
 
     # ------------------------------------------------------------------ internals
 
@@ -230,15 +244,18 @@ class FootprintChecker:
         """
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
             return False
-        c, s = math.cos(yaw), math.sin(yaw)
-        if self._boundary_slack(x, y, c, s) < self.inflate:
-            return False
+        ix0, iy0, ix1, iy1 = self._inner
+        if not (ix0 <= x <= ix1 and iy0 <= y <= iy1):  # near a side: the exact slack
+            c, s = math.cos(yaw), math.sin(yaw)
+            if self._boundary_slack(x, y, c, s) < self.inflate:
+                return False
         if not self._objects:
             return True
         # the footprint is only moved when the proxy meets an obstacle's box: in open space a
         # query costs one broad-phase test (about 2 of the 5 us of a query, measured)
         self._place_proxy(x, y, yaw)
-        data = self._fcl.CollisionData()
+        data = self._collision_data
+        data.done = False
         self._manager.collide(self._proxy, data, self._narrow_phase)
         return not data.done
 

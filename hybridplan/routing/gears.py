@@ -378,8 +378,8 @@ def plan_gear_route(
         the dense route with the footprint, exactly) instead of the disc of its circumradius
         at ``world.clearance + buffer``. The robot must have a footprint.
     candidates : int
-        Routes to plan (seeds in turn) while the best so far has a cusp; the one with the
-        fewest cusps, then the shortest, is returned. 1: the first route found.
+        Routes to plan (seeds in turn); the one with the fewest cusps, then the shortest, is
+        returned. 1: the first route found.
 
     Returns
     -------
@@ -445,7 +445,7 @@ def plan_gear_route(
             buffer=buf,
         )
         found.append(route)
-        if route.n_cusps == 0 or len(found) >= candidates:
+        if len(found) >= candidates:
             break
     if found:  # the fewest cusps, then the shortest
         best = min(found, key=lambda r: (r.n_cusps, r.length))
