@@ -39,7 +39,9 @@ def test_ompl_without_a_route_falls_back_to_the_graph_route():
     res = hp.solve(w, time_limit=1e-4, track=False)
     assert res.ok, res.message
     assert res.attempts[0]["outcome"] == "no_route"
-    assert res.attempts[1] == {**res.attempts[1], "what": "graph", "outcome": "ok"}
+    # the corridor-guided OMPL attempt comes second (no route either in 50 us), then the graph
+    assert res.attempts[1] == {**res.attempts[1], "what": "ompl-guided", "outcome": "no_route"}
+    assert res.attempts[2] == {**res.attempts[2], "what": "graph", "outcome": "ok"}
     assert res.warnings and "OMPL found no route" in res.warnings[0]
     assert res.metrics["route_fallback"] == res.warnings[0]
 

@@ -37,6 +37,7 @@ from .stages import (
     RouteStage,
     Stop,
     graph_cells,
+    guided_route,
     prepare,
     primary_route,
     user_cells,
@@ -403,6 +404,8 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
     lead = {"route_length": route.length} if route.length is not None else {}
     if ledger.warnings and route.source == "graph" and opts.route == "ompl":
         lead["route_fallback"] = ledger.warnings[-1]
+    if route.source == "ompl-guided":
+        lead["route_guided"] = ledger.warnings[-1]
     first = _smooth(ledger, world, prep, route, retries=route.source == "graph")
     if first.smoothing.curve is None:
         return _no_path(ledger, prep, first, lead)
@@ -419,32 +422,63 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
 
 
 def _route(ledger: _Ledger, world: World, prep: Prepared) -> RouteStage | Result:
-    """The first route: the options' own; when OMPL finds none within its time limit (the
-    decomposition already connects start and goal), the graph route over the cells, with a
-    warning (``route_fallback``) and both attempts recorded."""
+    """The first route: the options' own; when OMPL finds none within its share of the time
+    limit (the decomposition already connects start and goal), OMPL's PRM sampling the graph
+    route's cells (:func:`guided_route`), then the graph route itself, each with a warning
+    (``route_guided`` / ``route_fallback``) and every attempt recorded."""
     late = ledger.timeout("route")
     if late is not None:
         return late
-    route = primary_route(world, prep, ledger.budgeted())
+    route = primary_route(world, prep, _share(ledger, first=True))
     if isinstance(route, Stop) and route.status == "no_route":
         ledger.add("route", route.seconds)
         why = route.message
         ledger.attempts.append(Attempt("route", "ompl", "no_route", why, route.seconds))
         t = time.perf_counter()
         try:
-            route = graph_cells(world, prep)
+            graph = graph_cells(world, prep)
         except RoutingError as e:
             msg = f"{why}; the graph route over the cells found none either: {e}"
             return ledger.stopped(Stop("no_route", msg, "route", time.perf_counter() - t))
-        ledger.warnings.append(
-            f"graph: OMPL found no route ({why}); the graph route over the cells (which "
-            "connect start and goal) is used instead"
-        )
+        ledger.add("route", graph.seconds)  # the guided attempt's corridor, or the route
+        guided = guided_route(world, prep, _share(ledger, first=False), graph)
+        if isinstance(guided, RouteStage):
+            ledger.warnings.append(
+                f"ompl-guided: {why}; OMPL PRM sampling the graph route's {len(graph.cells)} "
+                "cells found a route, which is used instead"
+            )
+            route = guided
+        else:
+            ledger.add("route", guided.seconds)
+            out = guided.message
+            ledger.attempts.append(Attempt("route", "ompl-guided", "no_route", out, guided.seconds))
+            ledger.warnings.append(
+                f"graph: OMPL found no route ({why}; {out}); the graph route over the cells "
+                "(which connect start and goal) is used instead"
+            )
+            ledger.attempts.append(Attempt("route", "graph", "ok", "", graph.seconds))
+            return graph
     if isinstance(route, Stop):
         return ledger.stopped(route)
     ledger.add("route", route.seconds)
     ledger.attempts.append(Attempt("route", route.source, "ok", "", route.seconds))
     return route
+
+
+def _share(ledger: _Ledger, first: bool) -> Options:
+    """The options of the first OMPL attempt (``first``) or of the guided one: with a planner
+    that returns at its first solution (RRTConnect) the guided attempt gets ``GUIDED_SHARE`` of
+    the time limit and the first the rest (a route it finds comes in milliseconds on the
+    bundled worlds); optimising planners, whose route depends on their time, keep the whole
+    limit for each. Both are cut to what remains of the deadline."""
+    from ..routing.guided import GUIDED_SHARE
+    from ..routing.ompl_route import OPTIMISING
+
+    opts = ledger.options
+    limit = opts.time_limit
+    if opts.route == "ompl" and opts.planner not in OPTIMISING:
+        limit *= (1.0 - GUIDED_SHARE) if first else GUIDED_SHARE
+    return replace(opts, time_limit=max(min(limit, ledger.remaining()), 1e-3))
 
 
 def smooth(path, world: World, options: Options | dict | None = None, **kw: Any) -> Result:

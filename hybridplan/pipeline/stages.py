@@ -24,6 +24,7 @@ __all__ = [
     "prepare",
     "lead_points",
     "primary_route",
+    "guided_route",
     "graph_cells",
     "user_cells",
     "user_route_warnings",
@@ -222,6 +223,34 @@ def primary_route(world: World, prep: Prepared, options: Options) -> RouteStage 
         dt = time.perf_counter() - t
         return Stop("infeasible", str(e), "route", dt, pts, {"route_length": r.length})
     return RouteStage("ompl", pts, cells, time.perf_counter() - t, r.length)
+
+
+def guided_route(
+    world: World, prep: Prepared, options: Options, corridor: RouteStage
+) -> RouteStage | Stop:
+    """The second OMPL attempt: PRM sampling the cells of ``corridor`` (the graph route's),
+    between the lead poses when they keep the margin, else between the poses
+    (:func:`hybridplan.routing.guided.plan_guided_route`); ``no_route`` when it finds none
+    within ``options.time_limit`` or its route leaves the cells."""
+    from ..routing.cells import route_to_cells
+    from ..routing.guided import plan_guided_route
+
+    t = time.perf_counter()
+    polygons = [prep.dec.cells[c].vertices for c in corridor.cells]
+    try:
+        r = plan_guided_route(
+            world,
+            polygons,
+            time_limit=options.time_limit,
+            seed=options.seed,
+            space=options.space,
+            verbose=options.verbose,
+            leads=lead_points(world, prep.dec),
+        )
+        cells = route_to_cells(prep.dec, r.points)
+    except RoutingError as e:
+        return Stop("no_route", str(e), "route", time.perf_counter() - t)
+    return RouteStage("ompl-guided", r.points, cells, time.perf_counter() - t, r.length)
 
 
 def user_cells(world: World, prep: Prepared, points: np.ndarray) -> RouteStage | Stop:

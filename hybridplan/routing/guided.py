@@ -1,0 +1,423 @@
+"""A second OMPL attempt guided by the cell decomposition: OMPL's PRM sampling the corridor.
+
+When the planner of :func:`~hybridplan.routing.ompl_route.plan_route` finds no route although
+the decomposition connects start and goal (a long slalom: RRTConnect's uniform samples rarely
+fall where the next gate is passed), :func:`plan_guided_route` runs OMPL's PRM with a valid-state
+sampler that draws from a *corridor*: a sequence of convex cells (the graph route's). Each batch
+of samples takes the corridor's cells in a fresh random order (every cell once per pass:
+stratified, so no cell waits for its turn as with independent draws), a point uniformly inside
+the cell (a triangle of its fan by area, then uniformly in it) and a heading along the corridor
+there (the direction from the previous cell's centre to the next one's) with a normal spread of
+:data:`YAW_SPREAD`; a share :data:`UNIFORM_SHARE` of the samples is uniform over the bounds, so
+the roadmap is not confined to the corridor. Every sample is checked with the FCL footprint
+checker at ``world.safety_margin``, as OMPL's own states are.
+
+In SE(2) a motion is a straight segment with the yaw interpolated, so every point of the
+footprint stays within the circumradius of the segment: a segment at least ``world.clearance``
+from every obstacle and inside the bounds eroded by it is valid (one indexed shapely query
+instead of a state check every few centimetres). For a disc robot that is also necessary, so
+the test is exact (and continuous, where OMPL's discrete check samples the motion); for a
+footprint robot a segment that fails it is handed to OMPL's discrete check. Reeds-Shepp motions
+are checked by OMPL's discrete check.
+
+Reproducible: PRM checks for a solution in a second thread while the roadmap grows, so the
+roadmap it answers from would depend on thread timing. Here the roadmap grows in the calling
+thread (``growRoadmap``) until the components of its accepted motions (tracked here, as PRM
+adds an edge exactly when a motion is valid) join the start and the goal; only then is PRM's
+``solve`` called, with the sampler switched off, to extract the path from that roadmap. The
+same world, corridor and seed give the same route.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..errors import RoutingError
+from ..world.model import World
+from .collision import FootprintChecker
+from .ompl_route import (
+    Route,
+    _checker_class,
+    _choose_yaw,
+    _step_length,
+    ompl_call,
+    path_to_array,
+    state_space,
+)
+
+__all__ = ["plan_guided_route", "GUIDED_SHARE", "UNIFORM_SHARE", "YAW_SPREAD"]
+
+#: Share of the route's time limit given to the guided attempt when the planner returns at its
+#: first solution (RRTConnect): the plain attempt keeps the rest.
+GUIDED_SHARE = 0.5
+#: Share of the guided samples drawn uniformly over the bounds instead of from the corridor.
+UNIFORM_SHARE = 0.1
+#: Standard deviation [rad] of a corridor sample's heading about the corridor's direction.
+YAW_SPREAD = 0.3
+#: Nearest roadmap neighbours PRM tries to connect to each new milestone (PRM's default).
+NEIGHBOURS = 10
+#: Rounds of OMPL's vertex reduction at most.
+_REDUCE_ROUNDS = 8
+#: Samples drawn per batch.
+_BATCH = 4096
+
+
+class _Corridor:
+    """Draws batches of ``(x, y, yaw)`` samples from a corridor of convex cells."""
+
+    def __init__(self, polygons: Sequence[np.ndarray], bounds, rng: np.random.Generator):
+        tris, owner = [], []
+        for k, v in enumerate(polygons):
+            v = np.asarray(v, dtype=float)
+            for i in range(1, len(v) - 1):
+                tris.append((v[0], v[i], v[i + 1]))
+                owner.append(k)
+        if not tris:
+            raise RoutingError("the guided route needs a corridor of at least one cell")
+        T = np.array(tris)
+        self.origin, self.e1, self.e2 = T[:, 0], T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
+        self.owner = np.array(owner)
+        area = 0.5 * np.abs(self.e1[:, 0] * self.e2[:, 1] - self.e1[:, 1] * self.e2[:, 0])
+        self.cum = np.cumsum(area)
+        base = np.concatenate([[0.0], self.cum])
+        n = len(polygons)
+        self.first = np.searchsorted(self.owner, np.arange(n))  # owner is sorted
+        self.end = np.searchsorted(self.owner, np.arange(n), side="right")
+        self.lo, self.hi = base[self.first], base[self.end]
+        cen = np.array([np.asarray(v, dtype=float).mean(axis=0) for v in polygons])
+        ahead = np.vstack([cen[1:], cen[-1:]])
+        behind = np.vstack([cen[:1], cen[:-1]])
+        d = ahead - behind
+        self.yaw = np.arctan2(d[:, 1], d[:, 0])
+        self.n = n
+        self.bounds = bounds
+        self.rng = rng
+
+    def batch(self, m: int = _BATCH) -> list[list[float]]:
+        """``m`` samples ``[x, y, yaw]`` [m, m, rad], yaw in [-pi, pi)."""
+        rng = self.rng
+        passes = -(-m // self.n)
+        cells = np.concatenate([rng.permutation(self.n) for _ in range(passes)])[:m]
+        # a triangle of the cell by area, then a point uniformly inside it
+        t = np.searchsorted(self.cum, self.lo[cells] + rng.random(m) * (self.hi - self.lo)[cells])
+        t = np.clip(t, self.first[cells], self.end[cells] - 1)
+        u, v = rng.random(m), rng.random(m)
+        flip = u + v > 1.0
+        u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+        P = self.origin[t] + u[:, None] * self.e1[t] + v[:, None] * self.e2[t]
+        yaw = self.yaw[cells] + rng.normal(scale=YAW_SPREAD, size=m)
+        uniform = rng.random(m) < UNIFORM_SHARE
+        x0, y0, x1, y1 = self.bounds
+        P[uniform] = rng.uniform([x0, y0], [x1, y1], (int(uniform.sum()), 2))
+        yaw[uniform] = rng.uniform(-math.pi, math.pi, int(uniform.sum()))
+        yaw = np.remainder(yaw + math.pi, 2.0 * math.pi) - math.pi
+        return np.column_stack([P, yaw]).tolist()
+
+
+class _Components:
+    """Union-find over states keyed by their ``(x, y)`` [m]: the roadmap's components."""
+
+    def __init__(self):
+        self.parent: dict[tuple[float, float], tuple[float, float]] = {}
+
+    def find(self, k):
+        p = self.parent.setdefault(k, k)
+        while p != k:
+            self.parent[k] = self.parent.setdefault(p, p)
+            k, p = p, self.parent[p]
+        return k
+
+    def union(self, a, b) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[ra] = rb
+
+    def joined(self, a, b) -> bool:
+        return a in self.parent and b in self.parent and self.find(a) == self.find(b)
+
+
+def _classes(ob):
+    """The sampler and motion-validator subclasses of OMPL's (``ob`` is ``ompl.base``)."""
+
+    class CorridorSampler(ob.ValidStateSampler):
+        def __init__(self, si, draws: _Corridor, validity, stats: dict):
+            super().__init__(si)
+            self.setName("corridor")
+            self._draws, self._valid, self._stats = draws, validity, stats
+            self._buf: list[list[float]] = []
+            self.enabled = True
+
+        def sample(self, state) -> bool:
+            if not self.enabled:
+                return False
+            for _ in range(100):
+                if not self._buf:
+                    self._buf = self._draws.batch()
+                    self._buf.reverse()
+                x, y, yaw = self._buf.pop()
+                self._stats["samples"] += 1
+                state.setX(x)
+                state.setY(y)
+                state.setYaw(yaw)
+                if self._valid.isValid(state):
+                    return True
+            return False
+
+        def sampleNear(self, state, near, distance) -> bool:  # noqa: N802 (OMPL's name)
+            return False  # PRM's roadmap growth uses sample() only
+
+    class TrackedMotions(ob.MotionValidator):
+        """Straight SE(2) motions by the clearance of their segment (see the module notes),
+        others by OMPL's discrete check; every valid motion joins its states' components."""
+
+        def __init__(self, si, world: World, discrete, segment_test: bool, comps, stats):
+            super().__init__(si)
+            self._discrete, self._comps, self._stats = discrete, comps, stats
+            self._segment = segment_test
+            self._exact = world.robot.footprint is None
+            self._tree = world.obstacle_tree if world.obstacles else None
+            r = world.clearance
+            self._below = float(np.nextafter(r, -np.inf))
+            x0, y0, x1, y1 = world.bounds
+            self._box = (x0 + r, y0 + r, x1 - r, y1 - r)
+
+        def _clear(self, ax, ay, bx, by) -> bool:
+            x0, y0, x1, y1 = self._box
+            if not (min(ax, bx) >= x0 and max(ax, bx) <= x1):
+                return False
+            if not (min(ay, by) >= y0 and max(ay, by) <= y1):
+                return False
+            if self._tree is None:
+                return True
+            import shapely
+
+            seg = shapely.LineString([(ax, ay), (bx, by)])
+            return len(self._tree.query(seg, predicate="dwithin", distance=self._below)) == 0
+
+        def checkMotion(self, a, b) -> bool:  # noqa: N802 (OMPL's name)
+            self._stats["motions"] += 1
+            ax, ay, bx, by = a.getX(), a.getY(), b.getX(), b.getY()
+            ok = False
+            if self._segment:
+                ok = self._clear(ax, ay, bx, by)
+                if not ok and not self._exact:
+                    ok = self._discrete.checkMotion(a, b)
+            else:
+                ok = self._discrete.checkMotion(a, b)
+            if ok:
+                self._comps.union((ax, ay), (bx, by))
+            return ok
+
+    return CorridorSampler, TrackedMotions
+
+
+def plan_guided_route(
+    world: World,
+    corridor: Sequence[np.ndarray],
+    time_limit: float = 1.0,
+    seed: int = 0,
+    space: str = "se2",
+    simplify: bool = True,
+    verbose: bool = False,
+    leads: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Route:
+    """Plan a route with OMPL's PRM sampling the cells of ``corridor`` (see the module notes).
+
+    Parameters
+    ----------
+    world : World
+        Its start and goal are the route's ends; states keep the footprint at least
+        ``world.safety_margin`` [m] from obstacles and bounds, as with :func:`plan_route`.
+    corridor : sequence of (K, 2) arrays
+        Convex cells [m] (vertices in order) from start to goal, e.g. the graph route's cells
+        of the decomposition eroded by ``world.clearance``.
+    time_limit : float
+        Planning time limit [s] (roadmap growth; extraction and simplification after it).
+    seed : int
+        Seed of OMPL's generator (``seed + 1``, as in :func:`plan_route`) and of the corridor
+        sampler's.
+    space : {"se2", "reedsshepp"}
+        The state space (PRM's roadmap is undirected: the asymmetric Dubins space is refused).
+    simplify : bool
+        Apply OMPL's vertex reduction (shortcuts between states of the path) in rounds
+        until one removes nothing (at most 8).
+    verbose : bool
+        Let OMPL log at Info level.
+    leads : pair of (2,) arrays, optional
+        Points [m] to plan between instead of the start and the goal (e.g. one turning radius
+        ahead of the start and behind the goal), with the poses' yaws, when both keep the
+        margin; the route then runs start, leads' route, goal.
+
+    Returns
+    -------
+    Route
+        From the world's start to its goal. ``planner`` is ``"prm-corridor"``; ``checks``
+        counts the footprint checks of samples and states (motions checked by their segment
+        are not counted).
+
+    Raises
+    ------
+    RoutingError
+        For the Dubins space, an empty corridor, a start or goal pose too close to an
+        obstacle, or when no route is found within ``time_limit``.
+    """
+    if space not in ("se2", "reedsshepp"):
+        raise RoutingError(
+            f"the guided route needs a state space with symmetric motions (se2 or reedsshepp), "
+            f"got {space!r}"
+        )
+    if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
+        raise RoutingError(f"time_limit must be finite and > 0 [s] (got {time_limit!r})")
+    checker = FootprintChecker(world, inflate=world.safety_margin)
+    start, goal, led = _ends(world, checker, leads)
+    draws = _Corridor(corridor, world.bounds, np.random.default_rng(seed))
+    try:
+        from ompl import util as ou
+    except ImportError as e:
+        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
+    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    with ompl_call("PRM (corridor-guided)"):
+        out = _solve(
+            world, checker, draws, start, goal, space, float(time_limit), seed, simplify, level
+        )
+    if out is None:
+        raise RoutingError(
+            f"OMPL PRM sampling the {len(corridor)} corridor cells found no route in "
+            f"{float(time_limit):g} s (space {space})"
+        )
+    states, length, plan_time, simplify_time, checks = out
+    for i, (x, y, yaw) in enumerate(states.tolist()):
+        if not checker.is_valid(x, y, yaw):
+            raise RoutingError(
+                f"the guided OMPL route's state {i} ({x:.3f}, {y:.3f}, {yaw:.3f}) violates the "
+                f"safety margin (space {space})"
+            )
+    if led:  # the straight lead pieces keep the clearance (see lead_points)
+        ends = []
+        for pose, planned in ((world.start, start), (world.goal, goal)):
+            ends.append((pose.x, pose.y, planned[2] if pose.yaw is None else pose.yaw))
+        states = np.vstack([ends[0], states, ends[1]])
+    return Route(
+        points=states[:, :2],
+        states=states,
+        planner="prm-corridor",
+        space=space,
+        plan_time=plan_time,
+        length=length,
+        simplify_time=simplify_time,
+        checks=checks,
+        seed=int(seed),
+    )
+
+
+def _ends(world: World, checker: FootprintChecker, leads):
+    """The poses ``(x, y, yaw)`` to plan between: the lead points' when both keep the margin,
+    else the start's and the goal's; and whether the leads are used."""
+    sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
+    toward = math.atan2(gy - sy, gx - sx)
+    if leads is not None:
+        (ax, ay), (bx, by) = (tuple(map(float, p)) for p in leads)
+        moved = (ax, ay) != (sx, sy) or (bx, by) != (gx, gy)
+        try:
+            a = (ax, ay, _choose_yaw(checker, ax, ay, world.start.yaw, toward, "lead-out"))
+            b = (bx, by, _choose_yaw(checker, bx, by, world.goal.yaw, toward, "lead-in"))
+            if moved:
+                return a, b, True
+        except RoutingError:
+            pass
+    start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
+    goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
+    return start, goal, False
+
+
+def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify, level):
+    """Grow PRM's roadmap until it joins start and goal, then extract and simplify the path;
+    ``None`` when the time runs out first. Every OMPL object is local to this call."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+    ou.RNG.setSeed(seed + 1)
+    ou.setLogLevel(level)
+    sp = state_space(ob, space, 1.0 / world.robot.kappa_max, world.bounds)
+    ss = og.SimpleSetup(sp)
+    si = ss.getSpaceInformation()
+    validity = _checker_class(ob)(si, checker)
+    ss.setStateValidityChecker(validity)
+    step = _step_length(world, space)
+    si.setStateValidityCheckingResolution(min(0.01, step / sp.getMaximumExtent()))
+    Sampler, Motions = _classes(ob)
+    stats = {"samples": 0, "motions": 0}
+    comps = _Components()
+    motions = Motions(si, world, si.getMotionValidator(), space == "se2", comps, stats)
+    si.setMotionValidator(motions)
+    samplers = []
+
+    def allocate(si_):
+        s = Sampler(si_, draws, validity, stats)
+        samplers.append(s)  # OMPL holds it by reference: keep it alive here
+        return s
+
+    si.setValidStateSamplerAllocator(allocate)
+    s0, s1 = sp.allocState(), sp.allocState()
+    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+    ss.setStartAndGoalStates(s0, s1)
+    prm = og.PRM(si)
+    prm.setMaxNearestNeighbors(NEIGHBOURS)
+    ss.setPlanner(prm)
+    t0 = time.perf_counter()
+    ss.setup()
+    # PRM adds the start and the goal to the roadmap in its first solve: one that ends at once
+    ss.solve(ob.plannerAlwaysTerminatingCondition())
+    a, b = (start[0], start[1]), (goal[0], goal[1])
+    comps.find(a), comps.find(b)
+    t_end = t0 + time_limit
+    if not comps.joined(a, b):
+        prm.growRoadmapPtc(
+            ob.PlannerTerminationCondition(
+                lambda: comps.joined(a, b) or time.perf_counter() > t_end
+            )
+        )
+    if not comps.joined(a, b):
+        return None
+    for s in samplers:
+        s.enabled = False
+    # the roadmap joins them: PRM's solution thread finds the path at its first look
+    ss.solve(
+        ob.plannerOrTerminationCondition(
+            ob.exactSolnPlannerTerminationCondition(ss.getProblemDefinition()),
+            ob.timedPlannerTerminationCondition(max(1.0, time_limit)),
+        )
+    )
+    plan_time = time.perf_counter() - t0
+    if not ss.haveExactSolutionPath():
+        return None
+    simplify_time = 0.0
+    path = ss.getSolutionPath()
+    if simplify:
+        # vertex reduction only, in rounds until one removes nothing: OMPL's full
+        # simplification took 3 s on the 230 states of a 100-gate slalom's route and 207 s
+        # on 750 (quadratic), and it is random, so bounding it by time would not reproduce
+        t1 = time.perf_counter()
+        simplifier = ss.getPathSimplifier()
+        for _ in range(_REDUCE_ROUNDS):
+            if not simplifier.reduceVertices(path):
+                break
+        simplify_time = time.perf_counter() - t1
+    if space == "se2":
+        states = path_to_array(path)
+        length = float(np.sum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)))
+    else:
+        length = float(path.length())
+        count = int(min(5000, max(path.getStateCount(), math.ceil(length / step) + 1)))
+        path.interpolate(count)
+        states = path_to_array(path)
+    return states, length, plan_time, simplify_time, validity.calls
