@@ -30,6 +30,15 @@ def add_arguments(parser) -> None:
         "--grid", type=int, nargs="+", default=[100, 1000, 3000], help="grid obstacles"
     )
     parser.add_argument("--no-ompl", action="store_true", help="graph route only")
+    parser.add_argument(
+        "--planners",
+        type=float,
+        nargs=2,
+        metavar=("PLAIN", "GUIDED"),
+        default=None,
+        help="also time plain RRTConnect and the corridor-guided PRM alone on every slalom, "
+        "with these time limits [s]",
+    )
 
 
 def grid_world(n_obstacles: int, side: float = 0.2, pitch: float = 1.0) -> dict:
@@ -80,8 +89,50 @@ def _solve_row(family: str, n: int, data: dict, route: str) -> dict:
         ("graph route" if "OMPL found no route" in why else "curvature") if why else ""
     )
     row["length"] = res.metrics.get("path_length")
+    if res.metrics.get("route_guided"):
+        row["fallback"] = "guided OMPL"
+    row["routes"] = "; ".join(
+        f"{a['what']} {a['outcome']} {a['seconds']:.2f} s"
+        for a in res.attempts
+        if a["stage"] == "route"
+    )
     row["cells"] = res.metrics.get("n_cells", res.metrics.get("cells"))
     return row
+
+
+def _planner_rows(sizes: list[int], plain: float, guided: float) -> list[dict]:
+    """Plain RRTConnect (between the poses, ``plain`` [s]) and the corridor-guided PRM (the
+    graph route's cells, ``guided`` [s]) alone on each slalom: found or not, and the time."""
+    from hybridplan import world_from_dict
+    from hybridplan.errors import RoutingError
+    from hybridplan.options import Options
+    from hybridplan.pipeline.stages import graph_cells, prepare
+    from hybridplan.routing.guided import plan_guided_route
+    from hybridplan.routing.ompl_route import plan_route
+    from hybridplan.world.generators import slalom_world
+
+    out = []
+    for n in sizes:
+        world = world_from_dict(slalom_world(n))
+        prep = prepare(world, Options(route="graph"))
+        cells = [prep.dec.cells[c].vertices for c in graph_cells(world, prep).cells]
+        row = {"gates": n, "corridor cells": len(cells)}
+        for name, plan, limit in (
+            ("plain", lambda w=world: plan_route(w, time_limit=plain), plain),
+            ("guided", lambda w=world, c=cells: plan_guided_route(w, c, time_limit=guided), guided),
+        ):
+            t = time.perf_counter()
+            try:
+                r = plan()
+                row[f"{name} found"] = "yes"
+                row[f"{name} plan [s]"] = r.plan_time
+                row[f"{name} simplify [s]"] = r.simplify_time
+            except RoutingError:
+                row[f"{name} found"] = f"no ({limit:g} s)"
+            row[f"{name} total [s]"] = time.perf_counter() - t
+        print(f"  planners {n} gates: plain {row['plain found']}, guided {row['guided found']}")
+        out.append(row)
+    return out
 
 
 def _ratios(rows: list[dict]) -> list[dict]:
@@ -124,11 +175,23 @@ def run(args) -> dict[str, list[dict]]:
                 fail(f"scaling-pipeline {family} {n} route={route}", e)
     cols = ["family", "size", "via", "status", "fallback", *STAGES, "cells", "length"]
     table("scaling of the whole pipeline: stage times of one solve [ms]", rows, cols, ".4g")
+    ompl = [r for r in rows if r["via"] == "ompl"]
+    if ompl:
+        table("route attempts of the default (OMPL) route", ompl, ["family", "size", "routes"])
     ratios = _ratios(rows)
     table(
         "ratios between consecutive sizes (graph route)", ratios, list(ratios[0]) if ratios else []
     )
-    return {CSV: rows, "scaling_pipeline_ratios.csv": ratios}
+    out = {CSV: rows, "scaling_pipeline_ratios.csv": ratios}
+    limits = getattr(args, "planners", None)
+    if limits:
+        prow = _planner_rows(list(args.gates), *limits)
+        cols = ["gates", "corridor cells"]
+        for name in ("plain", "guided"):
+            cols += [f"{name} {k}" for k in ("found", "plan [s]", "simplify [s]", "total [s]")]
+        table("OMPL alone on the slaloms: plain RRTConnect and the guided PRM", prow, cols)
+        out["scaling_pipeline_planners.csv"] = prow
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
