@@ -159,3 +159,25 @@ def test_a_long_corridor_triangulated_in_strips_is_a_conforming_cover():
                 reach.add(j)
                 todo.append(j)
     assert len(reach) == len(dec.cells)
+
+
+@pytest.mark.parametrize(
+    "footprint", [None, [[-0.1, -0.15], [0.45, -0.15], [0.45, 0.15], [-0.1, 0.15]]]
+)
+def test_min_pose_clearance_is_the_smallest_of_all_poses(footprint):
+    from hybridplan.evaluation.metrics import min_pose_clearance
+    from hybridplan.routing.collision import FootprintChecker
+
+    data = random_world(4, n_obstacles=25)
+    if footprint is not None:
+        data["robot"] = {"footprint": footprint}
+    world = hp.world_from_dict(data)
+    rng = np.random.default_rng(5)
+    # a run of 4000 poses about 1 cm and 0.01 rad apart, in and out of obstacles at times
+    steps = np.column_stack([rng.normal(0.006, 0.01, (4000, 2)), rng.normal(0, 0.01, 4000)])
+    Q = np.array([*data["start"][:2], 0.3]) + np.cumsum(steps, axis=0)
+    fn = FootprintChecker(world).clearances
+    R = world.robot.circumradius
+    # the whole run (it enters obstacles: the negative minimum), and its free first part
+    for poses in (Q, Q[: int(np.argmax(fn(Q) < 0.05)) or len(Q)]):
+        assert min_pose_clearance(fn, poses, R) == float(np.min(fn(poses)))

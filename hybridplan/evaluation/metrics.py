@@ -230,7 +230,7 @@ def tracking_metrics(
     )
     clearance = None
     if clearance_fn is not None:
-        clearance = float(np.min(clearance_fn(tracking.poses)))
+        clearance = min_pose_clearance(clearance_fn, tracking.poses, robot.circumradius)
     out = {
         "execution_time": float(tracking.t[-1]),
         "max_deviation": float(dev.max()),
@@ -244,6 +244,30 @@ def tracking_metrics(
         "timed_out": bool(tracking.timed_out),
     }
     return {k: out[k] for k in METRIC_KEYS}
+
+
+def min_pose_clearance(
+    clearance_fn: Callable[[np.ndarray], np.ndarray], poses: np.ndarray, radius: float
+) -> float:
+    """``min(clearance_fn(poses))`` [m] for consecutive poses ``(N, 3)`` of a run, measuring
+    few of them: between two poses every point of a body within ``radius`` [m] of the
+    reference point moves by at most ``|dxy| + radius |dyaw|`` (``dyaw`` wrapped to
+    [-pi, pi]), a bound on the change of its clearance while it is not negative
+    (:func:`hybridplan.evaluation.verify.strided_min`, slack 1e-6 m for the distance
+    queries' accuracy). A negative minimum (a collision, where the signed clearance need not
+    be continuous) is taken over all the poses. The same value as the full minimum."""
+    from .verify import strided_min
+
+    Q = np.asarray(poses, dtype=float)
+    if len(Q) == 0:
+        return float(np.min(clearance_fn(Q)))
+
+    def gap(i, j):
+        turn = np.abs(np.remainder(Q[i, 2] - Q[j, 2] + np.pi, 2.0 * np.pi) - np.pi)
+        return np.linalg.norm(Q[i, :2] - Q[j, :2], axis=1) + radius * turn
+
+    low = strided_min(lambda i: clearance_fn(Q[i]), gap, len(Q), slack=1e-6)
+    return low if low >= 0.0 else float(np.min(clearance_fn(Q)))
 
 
 def smoothness_metrics(

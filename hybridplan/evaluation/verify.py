@@ -7,11 +7,19 @@ C0/C1 residuals and end points are checked from the control points.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from ..world.model import World
 
-__all__ = ["check_path", "sample_density", "grid_clearance", "min_obstacle_distance"]
+__all__ = [
+    "check_path",
+    "sample_density",
+    "grid_clearance",
+    "min_obstacle_distance",
+    "strided_min",
+]
 
 
 def sample_density(curve, spacing: float = 0.01) -> int:
@@ -48,43 +56,58 @@ def grid_clearance(world: World, points: np.ndarray) -> float:
     return float(min(d_grid, d_bounds.min()))
 
 
-def min_obstacle_distance(
-    world: World, points: np.ndarray, strides: tuple[int, ...] = (64, 16, 4, 1)
+def strided_min(
+    measure: Callable[[np.ndarray], np.ndarray],
+    gap: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    n: int,
+    strides: tuple[int, ...] = (64, 16, 4, 1),
+    slack: float = 1e-9,
 ) -> float:
-    """Smallest signed distance [m] from ``points`` ``(N, 2)`` (consecutive samples of a
-    path) to the obstacles and bounds: the same value as
-    ``world.distance_to_obstacles(points).min()``, with far fewer distance queries.
+    """The smallest of ``n`` values of a Lipschitz sequence, measuring far fewer of them.
 
-    Every ``strides[0]``-th point (and the last) is measured first; the smallest distance so
-    far, ``U``, bounds the answer from above. The distance is 1-Lipschitz, so a point ``p``
-    between two points ``q`` of the previous (coarser) stride cannot be nearer than
-    ``max(L(q) - |p - q|)``, with ``L(q)`` the measured distance of ``q`` or its own lower
-    bound. At each finer stride only the points whose bound does not exceed ``U`` (plus
-    1e-9 m for rounding) are measured, so the point that holds the minimum is always
-    measured and every skipped point is farther.
+    Every ``strides[0]``-th item (and the last) is measured first (``measure(idx)`` gives the
+    values of the items ``idx``); the smallest value so far, ``U``, bounds the answer from
+    above. ``gap(i, j)`` bounds ``|value(i) - value(j)|``, so an item ``p`` between two items
+    ``q`` of the previous (coarser) stride cannot be smaller than ``max(L(q) - gap(p, q))``,
+    with ``L(q)`` the measured value of ``q`` or its own lower bound. At each finer stride
+    only the items whose bound does not exceed ``U + slack`` are measured, so the item that
+    holds the minimum is always measured and every skipped item is larger.
     """
-    P = np.asarray(points, dtype=float).reshape(-1, 2)
-    n = len(P)
     if n <= 4 * strides[0]:
-        return float(world.distance_to_obstacles(P).min())
+        return float(measure(np.arange(n)).min())
     L = np.full(n, -np.inf)  # lower bounds; exact where measured
     first = np.unique(np.append(np.arange(0, n, strides[0]), n - 1))
-    L[first] = world.distance_to_obstacles(P[first])
+    L[first] = measure(first)
     upper = float(L[first].min())
     for t, s in zip(strides[:-1], strides[1:], strict=True):
         idx = np.arange(0, n - 1, s)
         idx = idx[idx % t != 0]
         lo = idx // t * t
         hi = np.minimum(lo + t, n - 1)
-        L[idx] = np.maximum(
-            L[lo] - np.linalg.norm(P[idx] - P[lo], axis=1),
-            L[hi] - np.linalg.norm(P[idx] - P[hi], axis=1),
-        )
-        m = idx[L[idx] <= upper + 1e-9]
+        L[idx] = np.maximum(L[lo] - gap(idx, lo), L[hi] - gap(idx, hi))
+        m = idx[L[idx] <= upper + slack]
         if len(m):
-            L[m] = world.distance_to_obstacles(P[m])
+            L[m] = measure(m)
             upper = min(upper, float(L[m].min()))
     return upper
+
+
+def min_obstacle_distance(
+    world: World, points: np.ndarray, strides: tuple[int, ...] = (64, 16, 4, 1)
+) -> float:
+    """Smallest signed distance [m] from ``points`` ``(N, 2)`` (consecutive samples of a
+    path) to the obstacles and bounds: the same value as
+    ``world.distance_to_obstacles(points).min()``, with far fewer distance queries
+    (:func:`strided_min`: the distance is 1-Lipschitz, ``gap`` the points' distance, slack
+    1e-9 m for rounding).
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 2)
+    return strided_min(
+        lambda i: world.distance_to_obstacles(P[i]),
+        lambda i, j: np.linalg.norm(P[i] - P[j], axis=1),
+        len(P),
+        strides,
+    )
 
 
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
