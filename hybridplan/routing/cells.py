@@ -44,16 +44,20 @@ def _nearest_cell(dec: Decomposition, p: np.ndarray) -> int:
     return int(np.argmin(dec.slack(p)))
 
 
-def _stack(dec: Decomposition) -> tuple[np.ndarray, ...]:
+def _stack(dec: Decomposition) -> tuple:
     """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell,
-    rows per cell and each cell's bounding box ``lo``, ``hi`` ``(n_cells, 2)``."""
+    rows per cell, each cell's bounding box ``lo``, ``hi`` ``(n_cells, 2)`` and an STRtree
+    of those boxes (their diagonals: a segment's envelope is its box)."""
+    import shapely
+
     H = np.concatenate([c.H for c in dec.cells])
     b = np.concatenate([c.b for c in dec.cells])
     counts = np.array([len(c.b) for c in dec.cells])
     starts = np.cumsum(np.concatenate([[0], counts[:-1]]))
     lo = np.array([c.vertices.min(axis=0) for c in dec.cells])
     hi = np.array([c.vertices.max(axis=0) for c in dec.cells])
-    return H, b, starts, counts, lo, hi
+    boxes = shapely.STRtree(shapely.linestrings(np.stack([lo, hi], axis=1)))
+    return H, b, starts, counts, lo, hi, boxes
 
 
 #: Padding [m] of the cells' bounding boxes when picking the cells a segment may cross (far
@@ -62,21 +66,24 @@ _BOX_PAD = 1e-6
 
 
 def _segment_intervals(
-    stack: tuple[np.ndarray, ...], p0: np.ndarray, p1: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell, the parameter interval ``[t_in, t_out]`` of ``p0 + t (p1 - p0)`` inside it.
+    stack: tuple, p0: np.ndarray, p1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cells whose bounding box meets the segment's, ascending, and per such cell the
+    parameter interval ``[t_in, t_out]`` of ``p0 + t (p1 - p0)`` inside it.
 
-    Returns arrays ``(t_in, t_out)`` of shape ``(n_cells,)``; empty cells have
-    ``t_in > t_out``. Only the cells whose bounding box meets the segment's are evaluated
-    (the others are empty), so a segment costs what its neighbourhood holds, not the map.
+    Returns arrays ``(cells, t_in, t_out)``; empty cells have ``t_in > t_out``; every other
+    cell is empty. The candidates come from an STRtree of the boxes (envelopes, closed), and
+    the same closed box test as before picks the cells among them, so a segment costs what its
+    neighbourhood holds, not the map.
     """
-    H, b, starts, counts, lo, hi = stack
-    n = len(starts)
-    t_in, t_out = np.ones(n), np.zeros(n)
+    import shapely
+
+    H, b, starts, counts, lo, hi, boxes = stack
     a, c = np.minimum(p0, p1) - _BOX_PAD, np.maximum(p0, p1) + _BOX_PAD
-    near = np.flatnonzero(np.all((lo <= c) & (hi >= a), axis=1))
+    cand = np.sort(boxes.query(shapely.linestrings([a, c])))
+    near = cand[np.all((lo[cand] <= c) & (hi[cand] >= a), axis=1)]
     if len(near) == 0:
-        return t_in, t_out
+        return near, np.ones(0), np.zeros(0)
     cnt = counts[near]
     sub = np.cumsum(np.concatenate([[0], cnt[:-1]]))
     rows = np.repeat(starts[near] - sub, cnt) + np.arange(int(cnt.sum()))
@@ -90,9 +97,9 @@ def _segment_intervals(
     upper = np.where(den > 0, ratio, np.inf)
     # Rows parallel to the segment: all or nothing.
     upper = np.where((den == 0) & (num < 0), -np.inf, upper)
-    t_in[near] = np.maximum(np.maximum.reduceat(lower, sub), 0.0)
-    t_out[near] = np.minimum(np.minimum.reduceat(upper, sub), 1.0)
-    return t_in, t_out
+    t_in = np.maximum(np.maximum.reduceat(lower, sub), 0.0)
+    t_out = np.minimum(np.minimum.reduceat(upper, sub), 1.0)
+    return near, t_in, t_out
 
 
 def _crossings(
@@ -112,16 +119,16 @@ def _crossings(
         seg_len = float(np.linalg.norm(p1 - p0))
         if seg_len == 0.0:
             continue
-        t_in, t_out = _segment_intervals(stack, p0, p1)
+        near, t_in, t_out = _segment_intervals(stack, p0, p1)
         eps = 1e-12 / seg_len
         hit = np.flatnonzero(t_out - t_in > eps)
         hit = hit[np.lexsort((t_out[hit], t_in[hit]))]
         covered = 0.0  # the segment is covered by cells on [0, covered]
-        for c in hit.tolist():
-            if t_in[c] > covered + eps:
-                budget = _sample_gap(dec, P, k, covered, t_in[c], gap_step, events, budget)
-            events.append((k, float(t_in[c]), c, p0 + t_out[c] * (p1 - p0)))
-            covered = max(covered, float(t_out[c]))
+        for h in hit.tolist():
+            if t_in[h] > covered + eps:
+                budget = _sample_gap(dec, P, k, covered, t_in[h], gap_step, events, budget)
+            events.append((k, float(t_in[h]), int(near[h]), p0 + t_out[h] * (p1 - p0)))
+            covered = max(covered, float(t_out[h]))
         if covered < 1.0 - eps:
             budget = _sample_gap(dec, P, k, covered, 1.0, gap_step, events, budget)
     events.sort(key=lambda e: (e[0], e[1]))

@@ -123,10 +123,17 @@ def graph_route(
 
 
 def _drop_loops(cells: list[int]) -> list[int]:
+    """``cells`` with every loop cut (a cell met again truncates back to its first visit),
+    with a position index instead of list searches (linear, not quadratic)."""
     out: list[int] = []
+    where: dict[int, int] = {}
     for c in cells:
-        if c in out:
-            out = out[: out.index(c) + 1]
+        if c in where:
+            cut = where[c] + 1
+            for d in out[cut:]:
+                del where[d]
+            del out[cut:]
         else:
+            where[c] = len(out)
             out.append(c)
     return out
