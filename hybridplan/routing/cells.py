@@ -103,7 +103,7 @@ def _segment_intervals(
 
 
 def _crossings(
-    dec: Decomposition, P: np.ndarray, gap_step: float
+    dec: Decomposition, P: np.ndarray, gap_step: _GapStep
 ) -> list[tuple[int, np.ndarray | None]]:
     """Cells visited by the polyline, in order: a list of ``(cell, exit point or None)``.
 
@@ -135,20 +135,36 @@ def _crossings(
     return [(c, q) for _, _, c, q in events]
 
 
+class _GapStep:
+    """The sampling step [m] of route stretches outside every cell: half the smallest cell's
+    size (at least 1e-4 of the route's extent), computed when a first gap needs it (the cells'
+    areas cost more than the whole crossing search on a large map)."""
+
+    def __init__(self, dec: Decomposition, P: np.ndarray):
+        self._dec, self._P, self._step = dec, P, None
+
+    def __call__(self) -> float:
+        if self._step is None:
+            lo, hi = self._P.min(axis=0), self._P.max(axis=0)
+            sizes = [math.sqrt(max(c.area, 0.0)) for c in self._dec.cells]
+            self._step = max(0.5 * min(sizes), 1e-4 * float(np.linalg.norm(hi - lo)), 1e-9)
+        return self._step
+
+
 def _sample_gap(
     dec: Decomposition,
     P: np.ndarray,
     k: int,
     t0: float,
     t1: float,
-    step: float,
+    step: _GapStep,
     events: list,
     budget: int,
 ) -> int:
     """Map samples of segment ``k`` on ``(t0, t1)``, outside every cell, to nearest cells."""
     p0, p1 = P[k], P[k + 1]
     length = (t1 - t0) * float(np.linalg.norm(p1 - p0))
-    n = max(1, min(budget, math.ceil(length / step)))
+    n = max(1, min(budget, math.ceil(length / step())))
     for t in t0 + (np.arange(n) + 0.5) / n * (t1 - t0):
         q = p0 + t * (p1 - p0)
         events.append((k, float(t), _nearest_cell(dec, q), None))
@@ -249,7 +265,6 @@ def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int
     for i, j in dec.adjacency:
         nbrs[i].append(j)
         nbrs[j].append(i)
-    centroids = np.array([c.centroid for c in dec.cells])
     label = _components(n, nbrs)
 
     start_cell = dec.locate(P[0], _LOCATE_TOL)
@@ -259,10 +274,7 @@ def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int
     if len(P) == 1:
         return [start_cell]
 
-    lo, hi = P.min(axis=0), P.max(axis=0)
-    sizes = [math.sqrt(max(c.area, 0.0)) for c in dec.cells]
-    gap_step = max(0.5 * min(sizes), 1e-4 * float(np.linalg.norm(hi - lo)), 1e-9)
-    visits = [(start_cell, P[0]), *_crossings(dec, P, gap_step), (goal_cell, P[-1])]
+    visits = [(start_cell, P[0]), *_crossings(dec, P, _GapStep(dec, P)), (goal_cell, P[-1])]
 
     if label[goal_cell] != label[start_cell]:
         # The exit point: where the route last leaves a cell of the start's component before
@@ -281,10 +293,13 @@ def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int
         )
 
     seq: list[int] = []
+    centroids = None  # only needed to join cells that are not adjacent (rare)
     for c, _ in visits:
         if label[c] != label[start_cell] or (seq and seq[-1] == c):
             continue
         if seq and c not in nbrs[seq[-1]]:
+            if centroids is None:
+                centroids = np.array([cell.centroid for cell in dec.cells])
             seq.extend(_shortest_path(seq[-1], c, nbrs, centroids)[1:])
         else:
             seq.append(c)
