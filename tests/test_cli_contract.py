@@ -42,7 +42,9 @@ def test_a_planner_that_finds_nothing_gives_no_route_from_solve(monkeypatch):
 def test_ompl_finding_nothing_falls_back_to_the_graph_route(monkeypatch):
     monkeypatch.setattr(ompl_route, "plan_route", _no_route)
     res = solve(load_world(SPARSE), route="ompl", track=False)
-    assert res.ok and "OMPL found no route" in res.warnings[0]
+    # the corridor-guided OMPL attempt comes before the graph route (either may give it)
+    assert res.ok and "found no route" in res.warnings[0]
+    assert res.attempts[1]["what"] == "ompl-guided"
 
 
 def test_no_route_exits_4_and_says_so_on_stderr(monkeypatch, capsys, tmp_path):
