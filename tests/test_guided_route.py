@@ -144,3 +144,26 @@ def test_an_optimising_planner_keeps_its_whole_time_limit(monkeypatch):
         hp.world_from_dict(slalom_world(4)), planner="rrtstar", time_limit=2.0, track=False
     )
     assert "found no route in 2 s" in res.attempts[0]["reason"]
+
+
+def test_a_guided_route_between_lead_points_starts_and_ends_at_the_poses():
+    data = slalom_world(6)
+    world = hp.world_from_dict(data)
+    a, b = np.array([1.3, 1.0]), np.array([data["goal"][0] - 0.3, data["goal"][1]])
+    r = plan_guided_route(world, _corridor(world), time_limit=20.0, leads=(a, b))
+    assert np.allclose(r.points[0], data["start"][:2]) and np.allclose(r.points[1], a)
+    assert np.allclose(r.points[-1], data["goal"][:2]) and np.allclose(r.points[-2], b)
+    assert _segments_clearance(data, r.points) >= data["safety_margin"] - 1e-9
+    # lead points too close to a wall: planned between the poses themselves
+    r = plan_guided_route(world, _corridor(world), time_limit=20.0, leads=(a, [b[0], 0.05]))
+    assert not np.allclose(r.points[1], a)  # not through the lead points
+    assert np.allclose(r.points[-1], data["goal"][:2])
+
+
+def test_a_reeds_shepp_guided_route_has_valid_states():
+    data = slalom_world(5)
+    world = hp.world_from_dict(data)
+    r = plan_guided_route(world, _corridor(world), time_limit=20.0, space="reedsshepp")
+    assert r.space == "reedsshepp" and len(r.states) > 10  # the curves, sampled
+    d = shapely.distance(shapely.points(r.points), _union(data))
+    assert d.min() >= data["safety_margin"] - 1e-9
