@@ -34,12 +34,20 @@ def test_a_curvature_fallback_is_an_attempt_with_its_reason():
     assert "route_fallback" in res.metrics
 
 
-def test_ompl_without_a_route_falls_back_to_the_graph_route():
+def test_ompl_without_a_route_falls_back_to_the_graph_route(monkeypatch):
+    from hybridplan.errors import RoutingError
+    from hybridplan.routing import guided, ompl_route
+
+    def no_route(*a, **kw):  # independent of the machine's speed: neither OMPL attempt finds one
+        raise RoutingError(f"OMPL found no route in {kw.get('time_limit', 0):g} s (test)")
+
+    monkeypatch.setattr(ompl_route, "plan_route", no_route)
+    monkeypatch.setattr(guided, "plan_guided_route", no_route)
     w = hp.load_world(SPARSE)
-    res = hp.solve(w, time_limit=1e-4, track=False)
+    res = hp.solve(w, track=False)
     assert res.ok, res.message
     assert res.attempts[0]["outcome"] == "no_route"
-    # the corridor-guided OMPL attempt comes second (no route either in 50 us), then the graph
+    # the corridor-guided OMPL attempt comes second (no route either), then the graph
     assert res.attempts[1] == {**res.attempts[1], "what": "ompl-guided", "outcome": "no_route"}
     assert res.attempts[2] == {**res.attempts[2], "what": "graph", "outcome": "ok"}
     assert res.warnings and "OMPL found no route" in res.warnings[0]
@@ -153,13 +161,13 @@ def test_a_path_that_cannot_be_timed_is_not_ok(monkeypatch):
 def test_ok_needs_the_drive_a_deadline_before_it_is_a_timeout(monkeypatch):
     import importlib
 
-    solve_mod = importlib.import_module("hybridplan.pipeline.solve")
-    real = solve_mod._Ledger.remaining
+    solve_mod = importlib.import_module("hybridplan.pipeline.ledger")
+    real = solve_mod.Ledger.remaining
 
     def out_after_the_check(self):  # the budget runs out once the path has been checked
         return -1.0 if "verify" in self.timings else real(self)
 
-    monkeypatch.setattr(solve_mod._Ledger, "remaining", out_after_the_check)
+    monkeypatch.setattr(solve_mod.Ledger, "remaining", out_after_the_check)
     res = hp.solve(hp.load_world(SPARSE), route="graph")
     assert res.status == "timeout" and "before the timing stage" in res.message
     assert res.curve is None and res.trajectory is None

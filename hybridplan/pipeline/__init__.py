@@ -6,7 +6,11 @@ drive.
 * :mod:`~hybridplan.pipeline.attempts`: the fallback chain as data, one :class:`Attempt` per
   cell sequence tried;
 * :mod:`~hybridplan.pipeline.solve`: :func:`solve` and :func:`smooth`, which run the stages
-  and assemble the :class:`~hybridplan.result.Result` from their values.
+  and assemble the :class:`~hybridplan.result.Result` from their values;
+* :mod:`~hybridplan.pipeline.finish`: the check, the drive and what ``ok`` promises;
+* :mod:`~hybridplan.pipeline.footprint`: the footprint pass (regions that know the heading);
+* :mod:`~hybridplan.pipeline.ledger`: the timings and attempts a solve records;
+* :mod:`~hybridplan.pipeline.gears`: planning from any pose with a gear route.
 """
 
 from __future__ import annotations
