@@ -32,6 +32,7 @@ __all__ = [
 
 
 def cells_fields(prep: Prepared, route: RouteStage) -> dict[str, Any]:
+    """The cells, their polygons and the route of a result, from the route stage."""
     return {
         "cells": route.cells,
         "cell_polygons": [prep.dec.cells[c].vertices for c in route.cells],
@@ -56,12 +57,14 @@ def finite(stage: str, *values) -> None:
 
 
 def run_check(ledger: Ledger, world, prep, cand: Candidate) -> Checked:
+    """The independent check of a candidate, its time added to ``verify``."""
     chk = check_candidate(world, prep, cand, ledger.options)
     ledger.add("verify", chk.seconds)
     return chk
 
 
 def record(ledger: Ledger, cand: Candidate, outcome: str, reason: str, extra: float = 0.0):
+    """Record the smoothing attempt of ``cand`` with its outcome and reason."""
     what = cand.describe(ledger.options)
     ledger.attempts.append(Attempt("smooth", what, outcome, reason, cand.seconds + extra))
 
@@ -85,6 +88,7 @@ def drivable_reason(world: World, opts: Options, curve, chk: Checked) -> str:
 
 
 def _segment_peaks(curve):
+    """Exact peak curvature [1/m] of every segment of ``curve``."""
     from ..curves import quad_bezier_max_curvature
 
     return quad_bezier_max_curvature(curve.control_points)

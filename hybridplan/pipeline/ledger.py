@@ -38,6 +38,7 @@ class Ledger:
     t0: float = field(default_factory=time.perf_counter)
 
     def add(self, stage: str, seconds: float) -> None:
+        """Add ``seconds`` [s] to the time of ``stage``."""
         self.timings[stage] = self.timings.get(stage, 0.0) + seconds
 
     def remaining(self) -> float:
@@ -64,9 +65,12 @@ class Ledger:
         return self.result("timeout", msg, {})
 
     def closed_timings(self) -> dict[str, float]:
+        """The stage times with ``total`` (since the solve began) [s]."""
         return {**self.timings, "total": time.perf_counter() - self.t0}
 
     def result(self, status: str, message: str, metrics: dict, **fields: Any) -> Result:
+        """A :class:`~hybridplan.result.Result` with the timings, options, attempts and
+        warnings recorded so far."""
         metrics = {**metrics, "timings": self.closed_timings()}
         return Result(
             status,
@@ -81,6 +85,7 @@ class Ledger:
         )
 
     def stopped(self, stop: Stop, route: np.ndarray | None = None) -> Result:
+        """The result of a stage that could not go on (its status and message)."""
         self.add(stop.stage, stop.seconds)
         self.attempts.append(Attempt(stop.stage, stop.stage, stop.status, stop.message, 0.0))
         pts = stop.route if stop.route is not None else route

@@ -37,6 +37,7 @@ __all__ = ["solve", "smooth", "NumericError"]
 
 
 def _smooth(ledger: Ledger, world, prep, route: RouteStage, retries: bool) -> Candidate:
+    """Smooth in ``route``'s cells, the time added to ``smooth``."""
     cand = smooth_route(world, prep, route, ledger.options, retries)
     ledger.add("smooth", cand.seconds)
     finite("smooth", cand.smoothing.curve)
