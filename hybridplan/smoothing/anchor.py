@@ -39,7 +39,7 @@ from ..geometry import clip_convex, halfspaces
 from ..world.model import World
 from .corridor import Corridor
 
-__all__ = ["Anchor", "fit_anchor", "anchor_regions", "ARC_STEP", "LINE_STEP"]
+__all__ = ["Anchor", "fit_anchor", "anchor_regions", "region_around", "ARC_STEP", "LINE_STEP"]
 
 #: Angle [rad] between control points on the route's arcs (step ``rho * ARC_STEP`` [m]).
 ARC_STEP = 0.35
@@ -385,14 +385,22 @@ def _keeps(world: World, pts: np.ndarray, r: float) -> bool:
 
 def _region(world: World, pts: np.ndarray, r: float, pad: float, tree):
     """``(H, b)`` of a convex region holding the hull of ``pts`` whose points keep ``r``."""
+    return region_around(world, MultiPoint(pts).convex_hull, r, pad, tree)
+
+
+def region_around(world: World, hull, r: float, pad: float, tree) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, b)`` of a convex region holding the convex shapely geometry ``hull`` whose points
+    keep ``r`` [m] from the obstacles (those of the STRtree ``tree``, or None) and the bounds:
+    ``hull``'s box grown by ``pad`` [m] within the bounds shrunk by ``r``, cut from every
+    nearby obstacle by the hyperplane through the two sets' nearest points, moved by ``r``."""
     xmin, ymin, xmax, ymax = world.bounds
-    lo = np.maximum(pts.min(axis=0) - pad, [xmin + r, ymin + r])
-    hi = np.minimum(pts.max(axis=0) + pad, [xmax - r, ymax - r])
+    x0, y0, x1, y1 = hull.bounds
+    lo = np.maximum([x0 - pad, y0 - pad], [xmin + r, ymin + r])
+    hi = np.minimum([x1 + pad, y1 + pad], [xmax - r, ymax - r])
     rect = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
     if tree is not None:
         near = tree.query(box(lo[0] - r, lo[1] - r, hi[0] + r, hi[1] + r))
         if len(near):
-            hull = MultiPoint(pts).convex_hull
             sl = shapely.get_coordinates(
                 shapely.shortest_line(hull, tree.geometries.take(near))
             ).reshape(-1, 2, 2)

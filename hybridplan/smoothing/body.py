@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box
+from shapely.geometry import Polygon
 
-from ..geometry import clip_convex, halfspaces
 from ..world.model import World
+from .anchor import region_around
 from .corridor import Corridor
 
 __all__ = [
@@ -193,24 +193,7 @@ def _keeps(world: World, S, margin: float) -> bool:
 def _region(world: World, S, body: Body, cone, direction: int, pad: float, tree):
     """``(H, b)`` of the reference point's region: the workspace region ``W`` around ``S``
     keeping the margin, each face moved in by the footprint's support over the cone."""
-    xmin, ymin, xmax, ymax = world.bounds
-    r = body.margin
-    x0, y0, x1, y1 = S.bounds
-    lo = np.maximum([x0 - pad, y0 - pad], [xmin + r, ymin + r])
-    hi = np.minimum([x1 + pad, y1 + pad], [xmax - r, ymax - r])
-    W = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-    if tree is not None:
-        near = tree.query(box(lo[0] - r, lo[1] - r, hi[0] + r, hi[1] + r))
-        if len(near):
-            sl = shapely.get_coordinates(
-                shapely.shortest_line(S, tree.geometries.take(near))
-            ).reshape(-1, 2, 2)
-            d = sl[:, 0] - sl[:, 1]
-            n = d / np.linalg.norm(d, axis=1)[:, None]
-            W = clip_convex(W, -n, -(np.einsum("ij,ij->i", n, sl[:, 1]) + r))
-    H, b = halfspaces(W)
-    keep = np.any(H != 0, axis=1)
-    H, b = H[keep], b[keep]
+    H, b = region_around(world, S, body.margin, pad, tree)
     phi, alpha = cone
     heading = phi + (0.0 if direction > 0 else math.pi)
     return H, b - cone_support(body.footprint, H, heading, alpha)
