@@ -26,7 +26,14 @@ import numpy as np
 from ..errors import RoutingError
 from ..world.model import Pose, World
 from .collision import FootprintChecker
-from .ompl_route import _checker_class, _choose_yaw, _step_length, ompl_call, state_space
+from .ompl_route import (
+    _checker_class,
+    _choose_yaw,
+    _step_length,
+    ompl_call,
+    set_start_goal,
+    state_space,
+)
 
 __all__ = ["GearSegment", "GearRoute", "plan_gear_route", "RHO_FACTOR", "DENSE_STEP"]
 
@@ -239,12 +246,7 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     si.setStateValidityCheckingResolution(
         min(0.01, _step_length(world, space) / sp.getMaximumExtent())
     )
-    s0, s1 = sp.allocState(), sp.allocState()
-    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
-        st.setX(x)
-        st.setY(y)
-        st.setYaw(yaw)
-    ss.setStartAndGoalStates(s0, s1)
+    set_start_goal(ss, sp, start, goal)
     ss.setPlanner(og.RRTConnect(si))
     t0 = time.perf_counter()
     ss.setup()

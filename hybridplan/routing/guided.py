@@ -47,6 +47,7 @@ from .ompl_route import (
     _step_length,
     ompl_call,
     path_to_array,
+    set_start_goal,
     state_space,
 )
 
@@ -285,12 +286,7 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
         return s
 
     si.setValidStateSamplerAllocator(allocate)
-    s0, s1 = sp.allocState(), sp.allocState()
-    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
-        st.setX(x)
-        st.setY(y)
-        st.setYaw(yaw)
-    ss.setStartAndGoalStates(s0, s1)
+    set_start_goal(ss, sp, start, goal)
     prm = og.PRM(si)
     prm.setMaxNearestNeighbors(NEIGHBOURS)
     ss.setPlanner(prm)

@@ -203,6 +203,17 @@ def ompl_call(what: str):
         ou.setLogLevel(previous)
 
 
+def set_start_goal(ss, sp, start: tuple, goal: tuple) -> None:
+    """Give the OMPL ``SimpleSetup`` ``ss`` (state space ``sp``, SE(2)-like) the start and
+    goal poses ``(x [m], y [m], yaw [rad])``."""
+    s0, s1 = sp.allocState(), sp.allocState()
+    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+    ss.setStartAndGoalStates(s0, s1)
+
+
 def _checker_class(ob):
     """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker.
 
@@ -264,13 +275,7 @@ def _solve(
     ss.setStateValidityChecker(validity)
     step = _step_length(world, space)
     si.setStateValidityCheckingResolution(min(0.01, step / sp.getMaximumExtent()))
-    s0 = sp.allocState()
-    s1 = sp.allocState()
-    for st, (x, y, yaw) in ((s0, start), (s1, goal)):
-        st.setX(x)
-        st.setY(y)
-        st.setYaw(yaw)
-    ss.setStartAndGoalStates(s0, s1)
+    set_start_goal(ss, sp, start, goal)
     if planner in OPTIMISING:
         ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
     ss.setPlanner(getattr(og, PLANNERS[planner])(si))
