@@ -461,3 +461,19 @@ def test_a_drive_that_touches_is_repeated_with_the_tight_tracker_and_said():
     again = hp.solve(w, lookahead="tight")
     assert again.status == "ok" and "tracker" not in again.metrics
     assert np.allclose(np.asarray(again.tracking.poses), np.asarray(res.tracking.poses))
+
+
+def test_the_footprint_pass_keeps_the_deadline_and_says_so():
+    """A forward-only tugger in an aisle world has no route (its dead end needs reversing):
+    the footprint pass stops planning at the deadline and the result is a timeout, naming it."""
+    import copy
+
+    import hybridplan as hp
+    from hybridplan.world.generators import aisle_world
+
+    d = copy.deepcopy(aisle_world(300))
+    d["robot"]["reverse"] = False
+    res = hp.solve(world_from_dict(d), deadline=1.5)
+    assert res.status == "timeout"
+    assert "deadline of 1.5 s ran out in the footprint pass" in res.message
+    assert "the deadline ran out" in res.message

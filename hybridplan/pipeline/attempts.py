@@ -117,10 +117,13 @@ def fallback_routes(options: Options) -> list[str]:
     return alts
 
 
-def gear_candidate(world: World, prep: Prepared, options: Options, body=None) -> Candidate:
+def gear_candidate(
+    world: World, prep: Prepared, options: Options, body=None, until: float | None = None
+) -> Candidate:
     """The gear route's path as a candidate (raises RoutingError when OMPL finds no route
     in the curvature-aware space); with ``body`` (a :class:`~hybridplan.smoothing.body.Body`)
-    planned and smoothed with the footprint instead of the disc."""
+    planned and smoothed with the footprint instead of the disc; no route is planned past
+    ``until`` (a ``time.perf_counter()`` deadline)."""
     from .gears import solve_gears
 
     t = time.perf_counter()
@@ -133,6 +136,7 @@ def gear_candidate(world: World, prep: Prepared, options: Options, body=None) ->
         body=body,
         # a footprint path is measured by the independent body check right after
         dense_check=body is None,
+        until=until,
     )
     cells = [c for seg in (out.cells or ()) for c in seg]
     states = np.vstack([seg.states[:, :2] for seg in out.route.segments])

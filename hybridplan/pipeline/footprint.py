@@ -49,7 +49,14 @@ def body_pass(ledger: Ledger, world: World, body, disc: Result) -> Result:
         why = _body_candidate(ledger, world, prep, body, disc)
         if isinstance(why, Result):
             return why
-    disc.message = f"{disc.message}; with the footprint's own regions: {why}"
+    if "deadline ran out" in why and ledger.remaining() <= 0:  # cut short: no verdict
+        disc.status = "timeout"
+        disc.message = (
+            f"the deadline of {opts.deadline:g} s ran out in the footprint pass ({why}); "
+            f"before it, with the disc: {disc.message}"
+        )
+    else:
+        disc.message = f"{disc.message}; with the footprint's own regions: {why}"
     disc.attempts = [a.to_dict() for a in ledger.attempts]
     disc.metrics["timings"] = ledger.closed_timings()
     return disc
@@ -59,7 +66,7 @@ def _body_candidate(ledger: Ledger, world: World, prep: Prepared, body, disc: Re
     """The footprint pass's result (a Result to return) or why it failed (a string)."""
     t = time.perf_counter()
     try:
-        cand = gear_candidate(world, prep, ledger.budgeted(), body)
+        cand = gear_candidate(world, prep, ledger.budgeted(), body, ledger.until)
     except (RoutingError, DecompositionError) as e:
         ledger.add("route", time.perf_counter() - t)
         ledger.attempts.append(Attempt("route", "footprint gears", "no_route", str(e), 0.0))

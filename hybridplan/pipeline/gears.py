@@ -37,6 +37,7 @@ def solve_gears(
     iterations: int = 8,
     body: Body | None = None,
     dense_check: bool = True,
+    until: float | None = None,
 ) -> GearOutcome:
     """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
 
@@ -61,6 +62,8 @@ def solve_gears(
         disc; ``dec`` is then computed with the clearance ``margin + inscribed radius``.
     dense_check : bool
         See :func:`~hybridplan.smoothing.gears.smooth_gears`.
+    until : float, optional
+        A deadline (a ``time.perf_counter()`` value): no route is planned past it.
 
     Returns
     -------
@@ -84,6 +87,10 @@ def solve_gears(
     out = None
     error = None
     for k in range(max(1, int(routes))):
+        if k and until is not None and time.perf_counter() >= until:
+            if out is None and error is not None:
+                error = RoutingError(f"{error}; the deadline ran out before route {k + 1}")
+            break
         t1 = time.perf_counter()
         try:
             route = plan_gear_route(
@@ -92,6 +99,7 @@ def solve_gears(
                 seed + 100 * k,
                 body=body is not None,
                 candidates=1 if body is None else BODY_CANDIDATES,
+                until=until,
             )
         except RoutingError as e:
             timings["route"] += time.perf_counter() - t1

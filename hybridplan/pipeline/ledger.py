@@ -41,6 +41,11 @@ class Ledger:
         """Add ``seconds`` [s] to the time of ``stage``."""
         self.timings[stage] = self.timings.get(stage, 0.0) + seconds
 
+    @property
+    def until(self) -> float:
+        """The deadline as a ``time.perf_counter()`` value."""
+        return self.t0 + self.options.deadline
+
     def remaining(self) -> float:
         """Seconds left of the options' deadline."""
         return self.options.deadline - (time.perf_counter() - self.t0)

@@ -47,7 +47,7 @@ def _smooth(ledger: Ledger, world, prep, route: RouteStage, retries: bool) -> Ca
 def _alternative(ledger: Ledger, world, prep, first: Candidate, name: str) -> Candidate:
     """The smoothed candidate of fallback ``name`` (raises when it has no route)."""
     if name == "gears":
-        cand = gear_candidate(world, prep, ledger.budgeted())
+        cand = gear_candidate(world, prep, ledger.budgeted(), until=ledger.until)
         ledger.add("route", cand.route.seconds)
         ledger.add("smooth", cand.seconds - cand.route.seconds)
         return cand

@@ -352,6 +352,7 @@ def plan_gear_route(
     verbose: bool = False,
     body: bool = False,
     candidates: int = 1,
+    until: float | None = None,
 ) -> GearRoute:
     """Plan a route of bounded curvature (RRTConnect, simplified) and split it at its cusps.
 
@@ -382,6 +383,8 @@ def plan_gear_route(
     candidates : int
         Routes to plan (seeds in turn); the one with the fewest cusps, then the shortest, is
         returned. 1: the first route found.
+    until : float, optional
+        A deadline (a ``time.perf_counter()`` value): no attempt plans past it.
 
     Returns
     -------
@@ -411,13 +414,17 @@ def plan_gear_route(
     found: list[GearRoute] = []
     buf = buffer
     for k in range(max(1, int(attempts)) + max(1, int(candidates)) - 1):
+        limit = float(time_limit)
+        if until is not None:  # never plan past the caller's deadline
+            limit = min(limit, until - time.perf_counter())
+            if limit <= 0:
+                tried.append("the deadline ran out")
+                break
         buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
         with ompl_call(f"RRTConnect ({space})"):
-            out = _solve_once(
-                dw, checker, start, goal, space, rho, float(time_limit), seed + k, level
-            )
+            out = _solve_once(dw, checker, start, goal, space, rho, limit, seed + k, level)
         if out is None:
-            tried.append(f"seed {seed + k}: no route in {time_limit:g} s")
+            tried.append(f"seed {seed + k}: no route in {limit:g} s")
             if body and buf > 0:  # the buffer may be what closes a passage: plan without it
                 buf = 0.0
                 tried.append("the next attempts without the buffer")
