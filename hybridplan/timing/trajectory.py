@@ -29,7 +29,7 @@ from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
 
-__all__ = ["Trajectory", "time_parameterize"]
+__all__ = ["Trajectory", "time_parameterize", "grid_intervals", "GRID_BUDGET", "MIN_PER_SEGMENT"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,10 +99,29 @@ class Trajectory:
         return {k: getattr(self, k).tolist() for k in ("t", "x", "y", "yaw", "v", "kappa")}
 
 
+#: Gridpoints of a long path's TOPPRA grid before refinement (see :func:`grid_intervals`).
+GRID_BUDGET = 8000
+#: Fewest grid intervals per segment of a long path.
+MIN_PER_SEGMENT = 6
+
+
+def grid_intervals(n_segments: int) -> int:
+    """Default TOPPRA grid intervals per segment for a path of ``n_segments`` segments: 20 up
+    to ``GRID_BUDGET / 20`` (400) segments, then ``GRID_BUDGET // n_segments``, at least
+    :data:`MIN_PER_SEGMENT`.
+
+    Measured on slaloms (300 gates, 2 407 segments; 1000 gates, 8 009): 6 intervals instead of
+    20 give a trajectory 0.023 % / 0.016 % longer in time (the limits hold between gridpoints
+    with either grid: :mod:`.constraints`) in a third of the time (0.96 -> 0.31 s, 3.5 ->
+    1.1 s); paths of up to 400 segments keep the 20 intervals exactly.
+    """
+    return int(min(20, max(MIN_PER_SEGMENT, GRID_BUDGET // max(1, int(n_segments)))))
+
+
 def time_parameterize(
     curve: BezierCurve | Polyline,
     robot: Robot,
-    n_per_segment: int = 20,
+    n_per_segment: int | None = None,
     dt: float = 0.01,
     corners: Literal["arc", "stop"] = "arc",
     blend_length: float | None = None,
@@ -127,8 +146,12 @@ def time_parameterize(
     curve : BezierCurve or Polyline
         The path; a polyline is timed by arc length.
     robot : Robot
-    n_per_segment : int
-        TOPPRA grid intervals per segment (>= 1); the grid is aligned with the joints.
+    n_per_segment : int, optional
+        TOPPRA grid intervals per segment (>= 1); the grid is aligned with the joints (and
+        refined where the bounds vary). Default: 20 for up to :data:`GRID_BUDGET` / 20
+        segments, then ``GRID_BUDGET // segments`` but at least :data:`MIN_PER_SEGMENT`
+        (:func:`grid_intervals`), so that TOPPRA's cost grows with the path's length, not 20
+        times it.
     dt : float
         Sampling period of the returned arrays [s].
     corners : {"arc", "stop"}
@@ -157,6 +180,8 @@ def time_parameterize(
         raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
     if not isinstance(curve, (BezierCurve, Polyline)):
         toppra_path(curve)  # raises the TimingError that names the type
+    if n_per_segment is None:
+        n_per_segment = grid_intervals(curve.n_segments)
     pieces = split_gears(curve)
     if len(pieces) == 1 and pieces[0].direction > 0:
         return _time_run(curve, robot, n_per_segment, dt, corners, blend)
