@@ -63,6 +63,33 @@ def test_indexed_obstacle_distances_equal_the_union_distance(seed):
     assert np.allclose(d, ref, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_block_local_distances_equal_the_union_distance(seed):
+    """Scattered points and a wandering path (inside obstacles and out of the bounds at times):
+    the candidates of each block of points hold every point's nearest obstacle."""
+    from hybridplan.evaluation.verify import local_distances
+
+    data = random_world(seed, n_obstacles=40)
+    world = hp.world_from_dict(data)
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = world.bounds
+    scattered = rng.uniform([x0 - 1, y0 - 1], [x1 + 1, y1 + 1], (700, 2))
+    walk = np.asarray(data["start"][:2]) + np.cumsum(rng.normal(scale=0.05, size=(900, 2)), 0)
+    region = _union(data)
+    for X in (scattered, walk):
+        pts = shapely.points(X)
+        inside = shapely.intersects(pts, region)
+        ref = np.where(
+            inside, -shapely.distance(pts, region.boundary), shapely.distance(pts, region)
+        )
+        edge = np.min([X[:, 0] - x0, x1 - X[:, 0], X[:, 1] - y0, y1 - X[:, 1]], 0)
+        dx = np.maximum.reduce([x0 - X[:, 0], np.zeros(len(X)), X[:, 0] - x1])
+        dy = np.maximum.reduce([y0 - X[:, 1], np.zeros(len(X)), X[:, 1] - y1])
+        edge = np.where(edge >= 0, edge, -np.hypot(dx, dy))  # outside: minus the way back in
+        ref = np.minimum(ref, edge)
+        assert np.allclose(local_distances(world, X), ref, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_min_obstacle_distance_is_the_smallest_of_all_samples(seed):
     data = random_world(seed, n_obstacles=25)

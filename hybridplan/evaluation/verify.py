@@ -92,6 +92,49 @@ def strided_min(
     return upper
 
 
+#: Consecutive points that share one candidate query in :func:`local_distances`.
+BLOCK = 64
+
+
+def local_distances(world: World, points: np.ndarray) -> np.ndarray:
+    """``world.distance_to_obstacles(points)``, the same values, from a few candidate obstacles
+    per block of :data:`BLOCK` consecutive points instead of a nearest-obstacle search per point
+    (whose cost grows with the number of obstacles).
+
+    A block with centre ``c`` and radius ``R`` (its farthest point from ``c``), whose centre is
+    ``d0`` from the nearest obstacle: every point ``p`` of it has an obstacle within ``d0 + R``,
+    and every obstacle within ``d0 + R`` of ``p`` is within ``d0 + 2 R`` of ``c``; those are the
+    candidates, so the nearest one of every point is among them. Exact for any points, fast
+    for consecutive samples of a path.
+    """
+    import shapely
+
+    xy = np.asarray(points, dtype=float).reshape(-1, 2)
+    if not world.obstacles or len(xy) <= BLOCK:
+        return world.distance_to_obstacles(xy)
+    tree = world.obstacle_tree
+    nb = -(-len(xy) // BLOCK)
+    blk = np.arange(len(xy)) // BLOCK
+    centre = np.stack([np.bincount(blk, xy[:, k]) for k in (0, 1)], 1) / np.bincount(blk)[:, None]
+    radius = np.zeros(nb)
+    np.maximum.at(radius, blk, np.linalg.norm(xy - centre[blk], axis=1))
+    cpts = shapely.points(centre)
+    _, d0 = tree.query_nearest(cpts, return_distance=True, all_matches=False)
+    b_i, o_i = tree.query(cpts, predicate="dwithin", distance=d0 + 2 * radius + 1e-9)
+    # every (point, candidate) pair: the points of block b with each candidate of b
+    starts = np.searchsorted(b_i, np.arange(nb))
+    counts = np.bincount(b_i, minlength=nb)
+    per_pt = counts[blk]
+    pt_of = np.repeat(np.arange(len(xy)), per_pt)
+    first = np.repeat(starts[blk], per_pt)
+    within = np.arange(len(pt_of)) - np.repeat(np.cumsum(per_pt) - per_pt, per_pt)
+    cand = o_i[first + within]
+    pts = shapely.points(xy)
+    d_obs = np.full(len(xy), np.inf)
+    np.minimum.at(d_obs, pt_of, shapely.distance(pts[pt_of], tree.geometries.take(cand)))
+    return world.distance_to_obstacles(xy, d_obs)
+
+
 def min_obstacle_distance(
     world: World, points: np.ndarray, strides: tuple[int, ...] = (64, 16, 4, 1)
 ) -> float:
@@ -103,7 +146,7 @@ def min_obstacle_distance(
     """
     P = np.asarray(points, dtype=float).reshape(-1, 2)
     return strided_min(
-        lambda i: world.distance_to_obstacles(P[i]),
+        lambda i: local_distances(world, P[i]),
         lambda i, j: np.linalg.norm(P[i] - P[j], axis=1),
         len(P),
         strides,

@@ -268,10 +268,14 @@ class World:
         out[hit[0]] = True
         return out
 
-    def distance_to_obstacles(self, points: np.ndarray) -> np.ndarray:
+    def distance_to_obstacles(
+        self, points: np.ndarray, obstacle_distances: np.ndarray | None = None
+    ) -> np.ndarray:
         """Distance [m] from each point ``(N, 2)`` to the nearest obstacle or bound (shapely).
 
         Points inside an obstacle or outside the bounds get a negative distance.
+        ``obstacle_distances``, when given, are the points' :meth:`obstacle_distance` values,
+        already computed.
         """
         xy = np.asarray(points, dtype=float).reshape(-1, 2)
         pts = shapely.points(xy)
@@ -280,7 +284,11 @@ class World:
         inside_b = shapely.contains_xy(bnd, xy)
         d_bound = np.where(inside_b, d_bound, -d_bound)
         if self.obstacles:
-            d_obs = self.obstacle_distance(pts)
+            d_obs = (
+                self.obstacle_distance(pts)
+                if obstacle_distances is None
+                else np.array(obstacle_distances, dtype=float)
+            )
             inside = np.flatnonzero(d_obs == 0.0)
             if len(inside):  # on or in an obstacle: minus the distance to its boundary
                 reg = self.obstacle_region
