@@ -477,3 +477,30 @@ def test_the_footprint_pass_keeps_the_deadline_and_says_so():
     assert res.status == "timeout"
     assert "deadline of 1.5 s ran out in the footprint pass" in res.message
     assert "the deadline ran out" in res.message
+
+
+def test_a_working_set_proxsuite_cannot_settle_does_not_eat_the_deadline():
+    """random_heading_world(5) with a small car: a screened QP whose working set is infeasible
+    ran ProxSuite's 4000 x 1500 iterations (18 s), three times, and the deadline ended the
+    search before the gear route; with the screened solve's iterations bounded the full solve
+    and the LP settle it, and the gear route gives an ok path that keeps the body clear."""
+    import hybridplan as hp
+    from hybridplan.world.generators import random_heading_world
+
+    d = random_heading_world(5)
+    d["robot"] = {
+        "footprint": [[-0.1, -0.2], [0.5, -0.2], [0.5, 0.2], [-0.1, 0.2]],
+        "wheelbase": 0.35,
+        "max_steering_deg": 35,
+    }
+    w = world_from_dict(d)
+    res = hp.solve(w, track=False)
+    assert res.status == "ok", res.message
+    assert not any(a["outcome"] == "timeout" for a in res.attempts)
+    C = res.curve
+    fp = d["robot"]["footprint"]
+    obstacles = [np.asarray(o) for o in w.obstacles]
+    assert (
+        _oracle(w.bounds, obstacles, fp, C.control_points, C.directions, 60)
+        >= w.safety_margin - 1e-6
+    )

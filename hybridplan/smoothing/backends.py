@@ -57,6 +57,15 @@ def proxsuite_solve(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bo
     return ok, np.array(qp.results.x), int(qp.results.info.iter), str(st).split(".")[-1]
 
 
+#: ProxSuite's outer and inner iterations in one round of the screened solve. The screened
+#: solves of the bundled worlds take 10 to 100 outer iterations; ProxSuite's defaults (1 500
+#: inner per outer, here 4 000 outer) let a working set it does not recognise as infeasible
+#: run for 18 s on a 30-variable QP of a random heading world, which the full solve and the
+#: LP then settle in milliseconds. Past these limits the round counts as failed and the full
+#: problem is solved.
+SCREEN_MAX_ITER = 1_000
+MAX_ITER_IN = 50
+
 #: Rounds of the screened solve before it gives way to the full problem.
 SCREEN_MAX_ROUNDS = 8
 
@@ -105,7 +114,8 @@ def screened_solve(
         qp = proxsuite.proxqp.dense.QP(n, 0, len(W))
         qp.settings.eps_abs = eps
         qp.settings.eps_rel = 0.0
-        qp.settings.max_iter = 4_000
+        qp.settings.max_iter = SCREEN_MAX_ITER
+        qp.settings.max_iter_in = MAX_ITER_IN
         qp.settings.verbose = False
         # measured on the bundled worlds: 1e-2 took 10 to 40 % fewer iterations than the default
         # 1e-1, and 1e-3 another 12 % fewer (90 against 103 in all)
