@@ -104,17 +104,35 @@ class Candidate:
         return f"{self.route.source} cells ({len(self.route.cells)}), {counts}{bound}"
 
 
-def fallback_routes(options: Options) -> list[str]:
+def fallback_routes(options: Options, world: World | None = None) -> list[str]:
     """The cell sequences tried, in order, when the first route's cells admit no
     curvature-bounded path: the graph route's (when the first was not it), then (OMPL route)
     the first route's cells again with every segment count, then a gear route (Reeds-Shepp,
     or Dubins without reversing) whose gear segments are smoothed one by one from a
-    curvature-feasible anchor (:func:`hybridplan.pipeline.gears.solve_gears`)."""
+    curvature-feasible anchor (:func:`hybridplan.pipeline.gears.solve_gears`).
+
+    For a robot with a footprint polygon (``world`` given) the disc's gear route is left out:
+    the footprint pass that follows (:mod:`hybridplan.pipeline.footprint`) plans its gear route
+    with the polygon, which admits every route the circumscribing disc does (measured: a
+    failing disc gear route cost up to 6 s before it on random heading worlds)."""
     alts = []
     if options.route != "graph":
         alts += ["graph", "more segments"]
-    alts.append("gears")
+    if world is None or not _footprint_follows(world, options):
+        alts.append("gears")
     return alts
+
+
+def _footprint_follows(world: World, options: Options) -> bool:
+    """Whether the footprint pass would follow a failed disc pass (see
+    :func:`hybridplan.pipeline.footprint.footprint_body`)."""
+    if not (options.method == "pwb" and options.curvature_limit):
+        return False
+    if options.polytopes != "eroded":
+        return False
+    from ..smoothing.body import body_of
+
+    return body_of(world) is not None
 
 
 def gear_candidate(

@@ -65,7 +65,7 @@ def _fallbacks(ledger: Ledger, world, prep, first: Candidate, lead: dict) -> Res
     the first route's path (checked only now) with the alternatives recorded."""
     opts = ledger.options
     tried = []
-    for name in fallback_routes(opts):
+    for name in fallback_routes(opts, world):
         if ledger.remaining() <= 0:
             tried.append(f"{name}: not tried (deadline)")
             ledger.attempts.append(Attempt("smooth", name, "timeout", "deadline ran out", 0.0))
