@@ -104,6 +104,8 @@ def solve_gears(
         except RoutingError as e:
             timings["route"] += time.perf_counter() - t1
             error = e
+            if body is not None:  # its attempts found no route at all: more seeds rarely do
+                break
             continue
         timings["route"] += time.perf_counter() - t1
         t2 = time.perf_counter()

@@ -428,6 +428,8 @@ def plan_gear_route(
             if body and buf > 0:  # the buffer may be what closes a passage: plan without it
                 buf = 0.0
                 tried.append("the next attempts without the buffer")
+            if not found and k + 1 >= attempts:  # extra seeds choose among routes only
+                break
             continue
         waypoints, poses, signs, length, t_plan, t_simp = out
         P = np.asarray(poses)
