@@ -437,7 +437,7 @@ def anchor_regions(
     seglen = np.linalg.norm(P[:, 1] - P[:, 0], axis=1) + np.linalg.norm(P[:, 2] - P[:, 1], axis=1)
     tree = shapely.STRtree([Polygon(o) for o in world.obstacles]) if world.obstacles else None
     runs: list[int] = []
-    H, b, guide = [], [], []
+    H, b = [], []
     i = 0
     while i < S:
         if not _keeps(world, P[i], r):
@@ -454,12 +454,25 @@ def anchor_regions(
         Hk, bk = _region(world, pts, r, pad, tree)
         H.append(Hk)
         b.append(bk)
-        guide.append(np.array([P[i, 1], P[j - 1, 1]]))
         runs.append(j - i)
         i = j
+    return runs_corridor(P, runs, H, b), np.asarray(runs, dtype=int)
+
+
+def runs_corridor(P: np.ndarray, runs: list[int], H: list, b: list, cones=None) -> Corridor:
+    """The corridor of consecutive runs of the segments ``P`` (``runs[k]`` segments in region
+    ``k``, rows ``H[k] x <= b[k]``, optional cones): each run's guide is from its first to its
+    last middle control point, and consecutive runs meet at the joint between them."""
     ends = np.cumsum(runs)[:-1]
     portals = tuple(np.array([P[k, 0], P[k, 0]]) for k in ends)
-    corridor = Corridor(
-        tuple(range(len(runs))), tuple(H), tuple(b), tuple(b), portals, tuple(guide)
+    first = np.concatenate([[0], ends]).astype(int)
+    guide = tuple(np.array([P[f, 1], P[f + n - 1, 1]]) for f, n in zip(first, runs, strict=True))
+    return Corridor(
+        tuple(range(len(runs))),
+        tuple(H),
+        tuple(b),
+        tuple(b),
+        portals,
+        guide,
+        None if cones is None else tuple(cones),
     )
-    return corridor, np.asarray(runs, dtype=int)

@@ -33,7 +33,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from ..world.model import World
-from .anchor import region_around
+from .anchor import region_around, runs_corridor
 from .corridor import Corridor
 
 __all__ = [
@@ -236,7 +236,7 @@ def body_regions(
         return _keeps(world, sweep, body.margin)
 
     runs: list[int] = []
-    H, b, guide, cones = [], [], [], []
+    H, b, cones = [], [], []
     i = 0
     while i < S:
         if not keeps(i, i + 1, 0.0):
@@ -257,12 +257,6 @@ def body_regions(
         H.append(Hk)
         b.append(bk)
         cones.append(cone)
-        guide.append(np.array([P[i, 1], P[j - 1, 1]]))
         runs.append(j - i)
         i = j
-    ends = np.cumsum(runs)[:-1]
-    portals = tuple(np.array([P[k, 0], P[k, 0]]) for k in ends)
-    corridor = Corridor(
-        tuple(range(len(runs))), tuple(H), tuple(b), tuple(b), portals, tuple(guide), tuple(cones)
-    )
-    return corridor, np.asarray(runs, dtype=int)
+    return runs_corridor(P, runs, H, b, cones), np.asarray(runs, dtype=int)
