@@ -223,11 +223,14 @@ def _cmd_validate(args) -> int:
 
     w = load_world(args.world)
     yaw = lambda p: "" if p.yaw is None else f", yaw {p.yaw:.2f}"  # noqa: E731
+    robot = f"robot {w.robot.circumradius:g} m"
+    if w.robot.footprint is not None:
+        xs, ys = zip(*(map(float, v) for v in w.robot.footprint), strict=True)
+        robot += f" (footprint {max(xs) - min(xs):g} x {max(ys) - min(ys):g} m)"
     print(
         f"{args.world}: ok: '{w.name}', bounds {list(w.bounds)}, {len(w.obstacles)} convex "
         f"obstacle pieces, start ({w.start.x:g}, {w.start.y:g}{yaw(w.start)}), goal "
-        f"({w.goal.x:g}, {w.goal.y:g}{yaw(w.goal)}), margin {w.safety_margin:g} m + robot "
-        f"{w.robot.circumradius:g} m"
+        f"({w.goal.x:g}, {w.goal.y:g}{yaw(w.goal)}), margin {w.safety_margin:g} m + {robot}"
     )
     return EXIT_OK
 
