@@ -26,6 +26,7 @@ import hybridplan.world.model as hw
 from hybridplan import WorldError, load_world, solve, world_from_dict
 from hybridplan.smoothing import qp as hqp
 from hybridplan.smoothing.qp import QProblem, lp_feasible, solve_qp
+from hybridplan.world.generators import grid_world
 
 #: Grid of small squares for the many-obstacles test: NX x NY obstacles (1000). How long it
 #: takes is measured by the benchmarks, not asserted here.
@@ -43,25 +44,6 @@ def _env(**extra: str) -> dict[str, str]:
 def _cli() -> list[str]:
     exe = Path(sys.executable).with_name("hybridplan")
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "hybridplan.cli"]
-
-
-def grid_world(nx: int, ny: int, side: float = 0.2, pitch: float = 1.0) -> dict:
-    """``nx * ny`` squares of ``side`` [m] on a ``pitch`` [m] grid; start/goal in opposite corners
-    between four squares (0.57 m from the nearest one), every gap 0.8 m wide."""
-    lo, hi = 0.5 * (pitch - side), 0.5 * (pitch + side)
-    obstacles = [
-        [[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
-        for i in range(nx)
-        for j in range(ny)
-    ]
-    return {
-        "name": f"grid-{nx * ny}",
-        "bounds": [0.0, 0.0, float(nx), float(ny)],
-        "obstacles": obstacles,
-        "start": [1.0, 1.0, 0.0],
-        "goal": [nx - 1.0, ny - 1.0, 0.0],
-        "safety_margin": 0.2,
-    }
 
 
 # ----------------------------------------------------------------------------- sizes

@@ -145,6 +145,7 @@ def drive(
     curve: BezierCurve | Polyline,
     lookahead_distance: float | None = None,
     lookahead: str = "adaptive",
+    trajectory=None,
 ) -> Driven:
     """Time-parameterise ``curve`` (TOPPRA, per gear segment) and drive it (pure pursuit).
 
@@ -157,6 +158,9 @@ def drive(
     lookahead : {"adaptive", "paper"}
         The look-ahead rule: regulated by the path's curvature and the speed (default), or
         the paper's 15 reference samples.
+    trajectory : Trajectory, optional
+        The curve's TOPPRA trajectory, when already computed (it does not depend on the
+        look-ahead): reused, and ``times["timing"]`` is 0.
     """
     from ..routing.collision import FootprintChecker
     from ..timing import time_parameterize
@@ -165,7 +169,7 @@ def drive(
 
     times = {}
     t = time.perf_counter()
-    traj = time_parameterize(curve, world.robot)
+    traj = time_parameterize(curve, world.robot) if trajectory is None else trajectory
     times["timing"] = time.perf_counter() - t
     t = time.perf_counter()
     tr = pp_track(curve, world.robot, lookahead_distance=lookahead_distance, lookahead=lookahead)

@@ -27,6 +27,7 @@ __all__ = [
     "fallback_routes",
     "gear_candidate",
     "body_prepared",
+    "footprint_pass_body",
     "smooth_route",
     "check_candidate",
 ]
@@ -118,21 +119,22 @@ def fallback_routes(options: Options, world: World | None = None) -> list[str]:
     alts = []
     if options.route != "graph":
         alts += ["graph", "more segments"]
-    if world is None or not _footprint_follows(world, options):
+    if world is None or footprint_pass_body(world, options) is None:
         alts.append("gears")
     return alts
 
 
-def _footprint_follows(world: World, options: Options) -> bool:
-    """Whether the footprint pass would follow a failed disc pass (see
-    :func:`hybridplan.pipeline.footprint.footprint_body`)."""
+def footprint_pass_body(world: World, options: Options):
+    """The robot's body (:class:`~hybridplan.smoothing.body.Body`) when a failed disc pass is
+    followed by the footprint pass (a robot with a footprint, PWB with the curvature limit,
+    eroded polytopes), else None."""
     if not (options.method == "pwb" and options.curvature_limit):
-        return False
+        return None
     if options.polytopes != "eroded":
-        return False
+        return None
     from ..smoothing.body import body_of
 
-    return body_of(world) is not None
+    return body_of(world)
 
 
 def gear_candidate(

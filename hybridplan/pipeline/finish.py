@@ -188,7 +188,7 @@ def drove(ledger: Ledger, world: World, curve, driven: Driven) -> tuple[Driven, 
     if ledger.remaining() <= 0:  # no time for a second drive: the first one's verdict
         return driven, why
     try:
-        again = drive(world, curve, None, "tight")
+        again = drive(world, curve, None, "tight", trajectory=driven.trajectory)
     except (TimingError, TrackingError):
         return driven, why
     for k, v in again.times.items():

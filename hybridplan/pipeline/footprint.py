@@ -10,7 +10,7 @@ from ..errors import DecompositionError, RoutingError
 from ..options import Options
 from ..result import Result
 from ..world.model import World
-from .attempts import Attempt, body_prepared, gear_candidate
+from .attempts import Attempt, body_prepared, footprint_pass_body, gear_candidate
 from .finish import bounded, finish, record, run_check
 from .ledger import Ledger
 from .stages import Prepared
@@ -19,15 +19,11 @@ __all__ = ["footprint_body", "body_pass"]
 
 
 def footprint_body(world: World, opts: Options, res: Result):
-    """The robot's body when the disc's result is not ok and the footprint pass applies (a
-    footprint robot, PWB with the curvature limit, eroded polytopes), else None."""
+    """The robot's body when the disc's result is not ok and the footprint pass applies
+    (:func:`~hybridplan.pipeline.attempts.footprint_pass_body`), else None."""
     if res.status not in ("infeasible", "no_route", "error"):
         return None
-    if not (opts.method == "pwb" and opts.curvature_limit and opts.polytopes == "eroded"):
-        return None
-    from ..smoothing.body import body_of
-
-    return body_of(world)
+    return footprint_pass_body(world, opts)
 
 
 def body_pass(ledger: Ledger, world: World, body, disc: Result) -> Result:

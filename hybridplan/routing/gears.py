@@ -27,11 +27,11 @@ from ..errors import RoutingError
 from ..world.model import Pose, World
 from .collision import FootprintChecker
 from .ompl_route import (
-    _checker_class,
     _choose_yaw,
-    _step_length,
     ompl_call,
+    ompl_log_level,
     set_start_goal,
+    set_validity,
     state_space,
 )
 
@@ -242,10 +242,7 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     sp = state_space(ob, space, rho, world.bounds)
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
-    ss.setStateValidityChecker(_checker_class(ob)(si, checker))
-    si.setStateValidityCheckingResolution(
-        min(0.01, _step_length(world, space) / sp.getMaximumExtent())
-    )
+    set_validity(ss, ob, world, checker, space)
     set_start_goal(ss, sp, start, goal)
     ss.setPlanner(og.RRTConnect(si))
     t0 = time.perf_counter()
@@ -342,6 +339,32 @@ def _dense_clearance(world: World, P: np.ndarray, body: bool) -> tuple[float, fl
     return float(footprint_clearances(world, P).min()), world.safety_margin
 
 
+def _checked_route(world: World, out: tuple, body: bool, space: str, rho: float, seed: int, buf):
+    """The route of one OMPL solve's output, split at its cusps, or None when its dense
+    poses come closer than required (``world.clearance``, or the margin with the body);
+    with what it gave, in words."""
+    waypoints, poses, signs, length, t_plan, t_simp = out
+    dmin, need = _dense_clearance(world, np.asarray(poses), body)
+    if dmin < need - 1e-9:
+        why = f"the dense route comes to {dmin:.4f} m of an obstacle (required {need:.4f} m)"
+        return None, why
+    segments = _split(poses, signs)
+    route = GearRoute(
+        segments=segments,
+        waypoints=waypoints,
+        space=space,
+        rho=rho,
+        length=length,
+        min_clearance=dmin,
+        plan_time=t_plan,
+        simplify_time=t_simp,
+        total_time=0.0,
+        seed=seed,
+        buffer=buf,
+    )
+    return route, f"route with {len(segments) - 1} cusps"
+
+
 def plan_gear_route(
     world: World,
     time_limit: float = 1.0,
@@ -405,11 +428,7 @@ def plan_gear_route(
         reverse = bool(getattr(world.robot, "reverse", True))
     space = "reedsshepp" if reverse else "dubins"
     rho = RHO_FACTOR / world.robot.kappa_max
-    try:
-        from ompl import util as ou
-    except ImportError as e:
-        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
-    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    level = ompl_log_level(verbose)
     tried: list[str] = []
     found: list[GearRoute] = []
     buf = buffer
@@ -431,31 +450,11 @@ def plan_gear_route(
             if not found and k + 1 >= attempts:  # extra seeds choose among routes only
                 break
             continue
-        waypoints, poses, signs, length, t_plan, t_simp = out
-        P = np.asarray(poses)
-        dmin, need = _dense_clearance(world, P, body)
-        if dmin < need - 1e-9:
-            tried.append(
-                f"seed {seed + k}: the dense route comes to {dmin:.4f} m of an obstacle "
-                f"(required {need:.4f} m)"
-            )
+        route, why = _checked_route(world, out, body, space, rho, seed + k, buf)
+        tried.append(f"seed {seed + k}: {why}")
+        if route is None:
             continue
-        segments = _split(poses, signs)
-        tried.append(f"seed {seed + k}: route with {len(segments) - 1} cusps")
-        route = GearRoute(
-            segments=segments,
-            waypoints=waypoints,
-            space=space,
-            rho=rho,
-            length=length,
-            min_clearance=dmin,
-            plan_time=t_plan,
-            simplify_time=t_simp,
-            total_time=time.perf_counter() - t_all,
-            seed=seed + k,
-            buffer=buf,
-        )
-        found.append(route)
+        found.append(dataclasses.replace(route, total_time=time.perf_counter() - t_all))
         if len(found) >= candidates:
             break
     if found:  # the fewest cusps, then the shortest

@@ -42,12 +42,14 @@ from .collision import FootprintChecker
 from .corridor_draws import UNIFORM_SHARE, YAW_SPREAD, Components, CorridorDraws
 from .ompl_route import (
     Route,
-    _checker_class,
     _choose_yaw,
     _step_length,
+    check_states,
     ompl_call,
+    ompl_log_level,
     path_to_array,
     set_start_goal,
+    set_validity,
     state_space,
 )
 
@@ -197,11 +199,7 @@ def plan_guided_route(
     checker = FootprintChecker(world, inflate=world.safety_margin)
     start, goal, led = _ends(world, checker, leads)
     draws = CorridorDraws(corridor, world.bounds, np.random.default_rng(seed))
-    try:
-        from ompl import util as ou
-    except ImportError as e:
-        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
-    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    level = ompl_log_level(verbose)
     with ompl_call("PRM (corridor-guided)"):
         out = _solve(
             world, checker, draws, start, goal, space, float(time_limit), seed, simplify, level
@@ -212,12 +210,7 @@ def plan_guided_route(
             f"{float(time_limit):g} s (space {space})"
         )
     states, length, plan_time, simplify_time, checks = out
-    for i, (x, y, yaw) in enumerate(states.tolist()):
-        if not checker.is_valid(x, y, yaw):
-            raise RoutingError(
-                f"the guided OMPL route's state {i} ({x:.3f}, {y:.3f}, {yaw:.3f}) violates the "
-                f"safety margin (space {space})"
-            )
+    check_states(checker, states, "the corridor-guided OMPL PRM", space)
     if led:  # the straight lead pieces keep the clearance (see lead_points)
         ends = []
         for pose, planned in ((world.start, start), (world.goal, goal)):
@@ -269,10 +262,7 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
     sp = state_space(ob, space, 1.0 / world.robot.kappa_max, world.bounds)
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
-    validity = _checker_class(ob)(si, checker)
-    ss.setStateValidityChecker(validity)
-    step = _step_length(world, space)
-    si.setStateValidityCheckingResolution(min(0.01, step / sp.getMaximumExtent()))
+    validity = set_validity(ss, ob, world, checker, space)
     Sampler, Motions = _classes(ob)
     stats = {"samples": 0, "motions": 0}
     comps = Components()
@@ -334,6 +324,7 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
         length = float(np.sum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)))
     else:
         length = float(path.length())
+        step = _step_length(world, space)
         count = int(min(5000, max(path.getStateCount(), math.ceil(length / step) + 1)))
         path.interpolate(count)
         states = path_to_array(path)

@@ -203,6 +203,39 @@ def ompl_call(what: str):
         ou.setLogLevel(previous)
 
 
+def ompl_log_level(verbose: bool):
+    """OMPL's log level for a planning call (Info when ``verbose``, else Warn); raises
+    RoutingError when OMPL does not import."""
+    try:
+        from ompl import util as ou
+    except ImportError as e:
+        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
+    return ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+
+
+def set_validity(ss, ob, world: World, checker: FootprintChecker, space: str):
+    """Give the ``SimpleSetup`` ``ss`` the footprint checker as its state validity checker,
+    with the motion resolution of :func:`_step_length`; returns the checker object (its
+    ``calls`` count the queries)."""
+    si = ss.getSpaceInformation()
+    validity = _checker_class(ob)(si, checker)
+    ss.setStateValidityChecker(validity)
+    extent = ss.getStateSpace().getMaximumExtent()
+    si.setStateValidityCheckingResolution(min(0.01, _step_length(world, space) / extent))
+    return validity
+
+
+def check_states(checker: FootprintChecker, states: np.ndarray, what: str, space: str) -> None:
+    """Raise RoutingError when a returned state ``(x, y, yaw)`` is not valid for ``checker``
+    (OMPL validated them already: a failure is a planner/space mismatch)."""
+    for i, (x, y, yaw) in enumerate(np.asarray(states).tolist()):
+        if not checker.is_valid(x, y, yaw):
+            raise RoutingError(
+                f"{what} returned a route whose state {i} ({x:.3f}, {y:.3f}, {yaw:.3f}) "
+                f"violates the safety margin (space {space})"
+            )
+
+
 def set_start_goal(ss, sp, start: tuple, goal: tuple) -> None:
     """Give the OMPL ``SimpleSetup`` ``ss`` (state space ``sp``, SE(2)-like) the start and
     goal poses ``(x [m], y [m], yaw [rad])``."""
@@ -271,10 +304,7 @@ def _solve(
     sp = state_space(ob, space, rho, (xmin, ymin, xmax, ymax))
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
-    validity = _checker_class(ob)(si, checker)
-    ss.setStateValidityChecker(validity)
-    step = _step_length(world, space)
-    si.setStateValidityCheckingResolution(min(0.01, step / sp.getMaximumExtent()))
+    validity = set_validity(ss, ob, world, checker, space)
     set_start_goal(ss, sp, start, goal)
     if planner in OPTIMISING:
         ss.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
@@ -301,6 +331,7 @@ def _solve(
     else:
         # Curves between the states: sample them so that the polyline follows the motion.
         length = float(path.length())
+        step = _step_length(world, space)
         count = int(min(_MAX_ROUTE_STATES, max(path.getStateCount(), math.ceil(length / step) + 1)))
         path.interpolate(count)
         states = path_to_array(path)
@@ -387,11 +418,7 @@ def plan_route(
     start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
     goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
 
-    try:
-        from ompl import util as ou
-    except ImportError as e:
-        raise RoutingError(f"OMPL is not installed or fails to import: {e}") from e
-    level = ou.LogLevel.LOG_INFO if verbose else ou.LogLevel.LOG_WARN
+    level = ompl_log_level(verbose)
     with ompl_call(PLANNERS[planner]):
         result = _solve(
             world, checker, start, goal, planner, space, float(time_limit), seed, simplify, level
@@ -402,13 +429,7 @@ def plan_route(
             f"(space {space}, from ({sx:.3f}, {sy:.3f}) to ({gx:.3f}, {gy:.3f}))"
         )
     states, length, plan_time, simplify_time, checks = result
-    # OMPL validated these states already; a failure here is a planner/space mismatch.
-    for i, (x, y, yaw) in enumerate(states.tolist()):
-        if not checker.is_valid(x, y, yaw):
-            raise RoutingError(
-                f"OMPL {PLANNERS[planner]} returned a route whose state {i} "
-                f"({x:.3f}, {y:.3f}, {yaw:.3f}) violates the safety margin (space {space})"
-            )
+    check_states(checker, states, f"OMPL {PLANNERS[planner]}", space)
     return Route(
         points=states[:, :2],
         states=states,

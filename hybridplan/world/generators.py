@@ -26,6 +26,7 @@ __all__ = [
     "field_world",
     "corridor_world",
     "slalom_world",
+    "grid_world",
     "random_heading_world",
     "start_goal_connected",
     "world_to_yaml",
@@ -404,6 +405,26 @@ def corridor_world(
         robot_radius,
         10.0,
     )
+
+
+def grid_world(nx: int, ny: int, side: float = 0.2, pitch: float = 1.0) -> dict[str, Any]:
+    """``nx * ny`` squares of ``side`` [m] on a ``pitch`` [m] grid, start and goal in opposite
+    corners between four squares (every gap ``pitch - side`` wide), margin 0.2 m: a world
+    with many obstacles for scaling runs."""
+    lo, hi = 0.5 * (pitch - side), 0.5 * (pitch + side)
+    obstacles = [
+        [[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
+        for i in range(nx)
+        for j in range(ny)
+    ]
+    return {
+        "name": f"grid-{nx * ny}",
+        "bounds": [0.0, 0.0, float(nx), float(ny)],
+        "obstacles": obstacles,
+        "start": [1.0, 1.0, 0.0],
+        "goal": [nx - 1.0, ny - 1.0, 0.0],
+        "safety_margin": 0.2,
+    }
 
 
 def slalom_world(

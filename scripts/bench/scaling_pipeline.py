@@ -43,23 +43,13 @@ def add_arguments(parser) -> None:
 
 def grid_world(n_obstacles: int, side: float = 0.2, pitch: float = 1.0) -> dict:
     """About ``n_obstacles`` squares of ``side`` [m] on a ``pitch`` [m] grid of aspect 8:5
-    (1000: 40 x 25), start and goal in opposite corners between four squares."""
+    (1000: 40 x 25), start and goal in opposite corners between four squares
+    (:func:`hybridplan.world.generators.grid_world`)."""
+    from hybridplan.world.generators import grid_world as squares
+
     ny = max(1, round((n_obstacles * 5 / 8) ** 0.5))
     nx = max(1, round(n_obstacles / ny))
-    lo, hi = 0.5 * (pitch - side), 0.5 * (pitch + side)
-    obstacles = [
-        [[i + lo, j + lo], [i + hi, j + lo], [i + hi, j + hi], [i + lo, j + hi]]
-        for i in range(nx)
-        for j in range(ny)
-    ]
-    return {
-        "name": f"grid-{nx * ny}",
-        "bounds": [0.0, 0.0, float(nx), float(ny)],
-        "obstacles": obstacles,
-        "start": [1.0, 1.0, 0.0],
-        "goal": [nx - 1.0, ny - 1.0, 0.0],
-        "safety_margin": 0.2,
-    }
+    return squares(nx, ny, side, pitch)
 
 
 def _cases(args) -> list[tuple[str, str, int, dict]]:
