@@ -167,3 +167,28 @@ def test_a_reeds_shepp_guided_route_has_valid_states():
     assert r.space == "reedsshepp" and len(r.states) > 10  # the curves, sampled
     d = shapely.distance(shapely.points(r.points), _union(data))
     assert d.min() >= data["safety_margin"] - 1e-9
+
+
+@pytest.mark.parametrize("timed_out", [True, False])
+def test_the_poses_get_a_second_ompl_attempt_only_when_the_lead_poses_could_not_start(
+    monkeypatch, timed_out
+):
+    from hybridplan.routing import ompl_route
+
+    calls = []
+
+    def fails(world, **kw):
+        calls.append((world.start.x, world.start.y))
+        if timed_out:
+            raise ompl_route.NoRouteInTime(f"found no route in {kw['time_limit']:g} s (test)")
+        raise RoutingError("the start pose is too close to an obstacle (test)")
+
+    monkeypatch.setattr(ompl_route, "plan_route", fails)
+    world = hp.world_from_dict(slalom_world(4))
+    res = hp.solve(world, track=False)
+    assert res.ok, res.message
+    # out of time between the lead poses: no second full time limit between the poses
+    assert len(calls) == (1 if timed_out else 2)
+    assert calls[0] != (world.start.x, world.start.y)  # the first one starts at the lead point
+    if not timed_out:
+        assert calls[1] == (world.start.x, world.start.y)

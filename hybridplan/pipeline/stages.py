@@ -180,9 +180,11 @@ def graph_cells(world: World, prep: Prepared) -> RouteStage:
 
 
 def _ompl_route(world: World, prep: Prepared, options: Options, space: str):
-    """An OMPL route between the lead poses (the poses at its ends), else between the poses;
-    raises RoutingError when neither is found."""
-    from ..routing.ompl_route import plan_route
+    """An OMPL route between the lead poses (the poses at its ends); between the poses
+    themselves when the lead poses cannot start a plan (e.g. a lead pose too close to an
+    obstacle), not when OMPL ran out of time between them (a second full time limit would
+    double the cost of a world OMPL cannot solve). Raises RoutingError when none is found."""
+    from ..routing.ompl_route import NoRouteInTime, plan_route
 
     kw = dict(
         planner=options.planner,
@@ -200,6 +202,8 @@ def _ompl_route(world: World, prep: Prepared, options: Options, space: str):
         )
         r = plan_route(leads, **kw)
         return r, np.vstack([world.start.xy, r.points, world.goal.xy])
+    except NoRouteInTime:
+        raise
     except RoutingError:
         r = plan_route(world, **kw)
         return r, r.points

@@ -21,7 +21,7 @@ from ..errors import HybridPlanError, RoutingError
 from ..world.model import World
 from .collision import FootprintChecker
 
-__all__ = ["Route", "plan_route", "path_to_array", "PLANNERS", "SPACES"]
+__all__ = ["Route", "NoRouteInTime", "plan_route", "path_to_array", "PLANNERS", "SPACES"]
 
 #: Planner names accepted by :func:`plan_route` and the OMPL classes they select.
 PLANNERS = {
@@ -112,6 +112,11 @@ class Route:
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+class NoRouteInTime(RoutingError):
+    """OMPL ran for its whole time limit and found no route (the planning itself was set up:
+    start, goal and options were valid)."""
 
 
 def _wrap_yaw(yaw: float) -> float:
@@ -424,7 +429,7 @@ def plan_route(
             world, checker, start, goal, planner, space, float(time_limit), seed, simplify, level
         )
     if result is None:
-        raise RoutingError(
+        raise NoRouteInTime(
             f"OMPL {PLANNERS[planner]} found no route in {float(time_limit):g} s "
             f"(space {space}, from ({sx:.3f}, {sy:.3f}) to ({gx:.3f}, {gy:.3f}))"
         )
