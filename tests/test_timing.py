@@ -310,9 +310,9 @@ def test_the_default_robot_accelerates_gently_and_null_means_none():
 
 def test_long_paths_get_a_coarser_grid_within_a_bound_of_the_fine_one():
     """Up to 400 segments the grid has 20 intervals per segment as always; beyond, the budget
-    of 8000 gridpoints sets it (at least 6). On a 900-segment wave the coarse grid's duration
-    is within 0.1 % of the 20-interval one and never below it by more than TOPPRA's own
-    tolerance, and the speed limit holds at every sample."""
+    of 8000 gridpoints sets it (at least 4). On a 2000-segment wave (4 intervals) the coarse
+    grid's duration is within 0.1 % of the 20-interval one and never below it by more than
+    TOPPRA's own tolerance, and the speed limit holds at every sample."""
     from hybridplan.timing.trajectory import grid_intervals
 
     assert [grid_intervals(n) for n in (1, 400, 401, 800, 1333, 2000, 10**6)] == [
@@ -321,10 +321,10 @@ def test_long_paths_get_a_coarser_grid_within_a_bound_of_the_fine_one():
         19,
         10,
         6,
-        6,
-        6,
+        4,
+        4,
     ]
-    x = np.linspace(0.0, 180.0, 2 * 900 + 1)
+    x = np.linspace(0.0, 400.0, 2 * 2000 + 1)
     pts = np.column_stack([x, 0.6 * np.sin(x / 1.7)])
     P = np.stack([pts[:-1:2], pts[1::2], pts[2::2]], axis=1)
     P[1:, 0] = P[:-1, 2] = 0.5 * (P[:-1, 1] + P[1:, 1])  # C1 joints

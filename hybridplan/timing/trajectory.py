@@ -102,7 +102,7 @@ class Trajectory:
 #: Gridpoints of a long path's TOPPRA grid before refinement (see :func:`grid_intervals`).
 GRID_BUDGET = 8000
 #: Fewest grid intervals per segment of a long path.
-MIN_PER_SEGMENT = 6
+MIN_PER_SEGMENT = 4
 
 
 def grid_intervals(n_segments: int) -> int:
@@ -113,7 +113,9 @@ def grid_intervals(n_segments: int) -> int:
     Measured on slaloms (300 gates, 2 407 segments; 1000 gates, 8 009): 6 intervals instead of
     20 give a trajectory 0.023 % / 0.016 % longer in time (the limits hold between gridpoints
     with either grid: :mod:`.constraints`) in a third of the time (0.96 -> 0.31 s, 3.5 ->
-    1.1 s); paths of up to 400 segments keep the 20 intervals exactly.
+    1.1 s); 4 intervals, +0.049 % at 300 gates, in half the time of 6 (0.52 -> 0.24 s, one
+    run). Paths of up to 400 segments keep the 20 intervals exactly, and up to 1 333 get at
+    least 6.
     """
     return int(min(20, max(MIN_PER_SEGMENT, GRID_BUDGET // max(1, int(n_segments)))))
 
