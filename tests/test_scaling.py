@@ -208,3 +208,77 @@ def test_min_pose_clearance_is_the_smallest_of_all_poses(footprint):
     # the whole run (it enters obstacles: the negative minimum), and its free first part
     for poses in (Q, Q[: int(np.argmax(fn(Q) < 0.05)) or len(Q)]):
         assert min_pose_clearance(fn, poses, R) == float(np.min(fn(poses)))
+
+
+def _reference_portal_length(dec, start, goal, s_cell, g_cell, spacing=1.0) -> float:
+    """Shortest portal path length by a plain heap Dijkstra over nodes built edge by edge
+    (the midpoint and more every ``spacing`` m, at most 7 per shared edge, as documented)."""
+    import heapq
+    import math
+
+    pts = [tuple(start), tuple(goal)]
+    members: dict[int, list[int]] = {s_cell: [0], g_cell: [1]}
+    for c in dec.cells:
+        for k, j in enumerate(c.neighbors):
+            if j <= c.index:
+                continue
+            a = c.vertices[k]
+            b = c.vertices[(k + 1) % len(c.vertices)]
+            n = min(7, max(1, math.ceil(math.dist(a, b) / spacing)))
+            for m in range(n):
+                t = (m + 0.5) / n
+                pts.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+                members.setdefault(c.index, []).append(len(pts) - 1)
+                members.setdefault(j, []).append(len(pts) - 1)
+    nbrs: dict[int, set] = {}
+    for nodes in members.values():
+        for u in nodes:
+            nbrs.setdefault(u, set()).update(nodes)
+    best = {0: 0.0}
+    heap = [(0.0, 0)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u == 1:
+            return d
+        if d > best[u]:
+            continue
+        for v in nbrs[u] - {u}:
+            nd = d + math.dist(pts[u], pts[v])
+            if nd < best.get(v, math.inf):
+                best[v] = nd
+                heapq.heappush(heap, (nd, v))
+    return math.inf
+
+
+@pytest.mark.parametrize("case", ["random3", "random11", "grid", "slalom", "office"])
+def test_the_graph_route_is_the_shortest_portal_path(case):
+    """The vectorised graph route against a heap Dijkstra written here: the same length, a
+    cell sequence of neighbours from the start's cell to the goal's, every inner point on the
+    shared edge of two cells of the route."""
+    from pathlib import Path
+
+    from hybridplan.cells.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.world.generators import grid_world
+
+    if case.startswith("random"):
+        world = hp.world_from_dict(random_world(seed=int(case[6:])))
+    elif case == "grid":
+        world = hp.world_from_dict(grid_world(12, 8, 0.2, 1.0))
+    elif case == "slalom":
+        world = hp.world_from_dict(slalom_world(12))
+    else:
+        world = hp.load_world(Path(__file__).parents[1] / "worlds" / "office.yaml")
+    dec = decompose(world, "merged", world.clearance)
+    s, g = dec.locate(world.start.xy), dec.locate(world.goal.xy)
+    cells, pts = graph_route(dec, world.start.xy, world.goal.xy, s, g)
+    ref = _reference_portal_length(dec, world.start.xy, world.goal.xy, s, g)
+    length = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    assert length == pytest.approx(ref, rel=1e-9, abs=1e-9)
+    assert cells[0] == s and cells[-1] == g and len(set(cells)) == len(cells)
+    for a, b in zip(cells[:-1], cells[1:], strict=True):
+        assert b in dec.cells[a].neighbors
+    route = set(cells)
+    for p in pts[1:-1]:
+        on = [c.index for c in dec.cells if c.index in route and np.max(c.H @ p - c.b) <= 1e-9]
+        assert len(on) >= 2  # on the boundary of two route cells: a shared edge

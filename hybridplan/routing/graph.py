@@ -45,6 +45,64 @@ def cell_components(dec: Decomposition) -> np.ndarray:
     return connected_components(g, directed=False)[1]
 
 
+def _shared_edges(dec: Decomposition) -> tuple[list[tuple[int, int]], np.ndarray]:
+    """The adjacency pairs ``(i, j)``, ``i < j``, and their shared edges ``(n, 2, 2)`` (as
+    :meth:`~hybridplan.cells.decomposition.Decomposition.shared_edge`: cell ``i``'s edge, the
+    longest if it has several toward ``j``), from every cell's edges at once."""
+    adj = dec.adjacency
+    cells = dec.cells
+    V = np.concatenate([c.vertices for c in cells])
+    size = np.array([len(c.vertices) for c in cells])
+    first = np.cumsum(size) - size
+    owner = np.repeat(np.arange(len(cells)), size)
+    after = (np.arange(len(V)) - first[owner] + 1) % size[owner] + first[owner]  # next vertex
+    nb = np.concatenate([np.asarray(c.neighbors, dtype=np.int64) for c in cells])
+    row = np.flatnonzero(nb > owner)  # cell i's edges toward a larger index j
+    key = owner[row] * len(cells) + nb[row]
+    want = np.array([i * len(cells) + j for i, j in adj], dtype=np.int64)
+    order = np.argsort(key, kind="stable")
+    pos = np.searchsorted(key[order], want)
+    segs = np.empty((len(adj), 2, 2))
+    if len(adj):
+        hit = order[np.minimum(pos, len(order) - 1)] if len(order) else np.zeros(0, int)
+        r = row[hit]
+        segs[:, 0] = V[r]
+        segs[:, 1] = V[after[r]]
+        # several edges toward one neighbour, or one listed only by the larger cell: the
+        # cell's own choice (rare)
+        many = np.bincount(np.searchsorted(want, key), minlength=len(adj))[: len(adj)]
+        odd = np.flatnonzero((many != 1) | (key[hit] != want))
+        for e in odd:
+            segs[e] = dec.shared_edge(*adj[e])
+    return adj, segs
+
+
+def _portal_nodes(segs: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`portal_points` of every shared edge, concatenated, and the edge of each point."""
+    d = segs[:, 1] - segs[:, 0]
+    length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
+    q = length / max(spacing, 1e-9)
+    k = np.clip(np.ceil(q), 1, 7).astype(np.int64)
+    # where the count sits on an integer boundary, the scalar formula decides (same rounding)
+    for e in np.flatnonzero(np.abs(q - np.rint(q)) <= 1e-9 * np.maximum(q, 1.0)):
+        k[e] = len(portal_points(segs[e], spacing))
+    edge = np.repeat(np.arange(len(segs)), k)
+    local = np.arange(len(edge)) - np.repeat(np.cumsum(k) - k, k)
+    t = (local + 0.5) / k[edge]
+    return segs[edge, 0] + t[:, None] * d[edge], edge
+
+
+def _within_cell_pairs(group: np.ndarray, node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair ``(u, v)`` of nodes that share a group (``group`` sorted), each once."""
+    size = np.bincount(group)
+    start = np.cumsum(size) - size
+    local = np.arange(len(group)) - start[group]
+    later = size[group] - 1 - local  # partners after each node in its group
+    a = np.repeat(np.arange(len(group)), later)
+    b = a + 1 + (np.arange(len(a)) - np.repeat(np.cumsum(later) - later, later))
+    return node[a], node[b]
+
+
 def graph_route(
     dec: Decomposition,
     start: np.ndarray,
@@ -69,38 +127,36 @@ def graph_route(
     """
     if start_cell == goal_cell:
         return [start_cell], np.array([start, goal], dtype=float)
-    pts = [np.asarray(start, float), np.asarray(goal, float)]
-    cell_nodes: dict[int, list[int]] = {start_cell: [0], goal_cell: [1]}
-    cell_nodes.setdefault(goal_cell, [1])
-    if 1 not in cell_nodes[goal_cell]:
-        cell_nodes[goal_cell].append(1)
-    for i, j in dec.adjacency:
-        for p in portal_points(dec.shared_edge(i, j), spacing):
-            idx = len(pts)
-            pts.append(p)
-            cell_nodes.setdefault(i, []).append(idx)
-            cell_nodes.setdefault(j, []).append(idx)
-    P = np.array(pts)
-    rows, cols, w = [], [], []
-    node_cells: dict[int, list[int]] = {}  # the cells (by position in cell_nodes) of a node
-    for k, nodes in enumerate(cell_nodes.values()):
-        for x in nodes:
-            node_cells.setdefault(x, []).append(k)
-    for nodes in cell_nodes.values():
-        nodes = np.array(nodes)
-        a, b = _pairs(len(nodes))
-        u, v = nodes[a], nodes[b]
-        d = np.linalg.norm(P[u] - P[v], axis=1) + 1e-12
-        rows += [u, v]
-        cols += [v, u]
-        w += [d, d]
-    if not rows:
+    adj, segs = _shared_edges(dec)
+    portals, edge = _portal_nodes(segs, spacing)
+    P = np.vstack([np.asarray(start, float), np.asarray(goal, float), portals])
+    # the cells in order of first mention (start, goal, then the pairs): when two cells hold
+    # both ends of a route edge, the later one is that edge's cell
+    pairs = np.asarray(adj, dtype=np.int64).reshape(-1, 2)
+    mention = np.concatenate([[start_cell, goal_cell], pairs.ravel()])
+    ids, first = np.unique(mention, return_index=True)
+    rank = np.empty(len(ids), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(ids))
+    cell_ids = ids[np.argsort(first, kind="stable")]
+
+    def pos(c):
+        return rank[np.searchsorted(ids, c)]
+
+    nodes = np.arange(len(P))
+    member_cell = np.concatenate(
+        [pos([start_cell, goal_cell]), pos(pairs[edge, 0]), pos(pairs[edge, 1])]
+    )
+    member_node = np.concatenate([[0, 1], nodes[2:], nodes[2:]])
+    order = np.argsort(member_cell, kind="stable")
+    u, v = _within_cell_pairs(member_cell[order], member_node[order])
+    if not len(u):
         raise RoutingError("the cell graph has no edges")
+    d = np.linalg.norm(P[u] - P[v], axis=1) + 1e-12
     # two portal points of one shared edge lie in both of its cells: keep their edge once
     # (a sparse matrix would add the duplicates up and count that distance twice)
-    r_, c_, w_ = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
-    _, first = np.unique(r_ * len(P) + c_, return_index=True)
-    G = sp.csr_matrix((w_[first], (r_[first], c_[first])), shape=(len(P), len(P)))
+    r_, c_, w_ = np.concatenate([u, v]), np.concatenate([v, u]), np.concatenate([d, d])
+    _, once = np.unique(r_ * len(P) + c_, return_index=True)
+    G = sp.csr_matrix((w_[once], (r_[once], c_[once])), shape=(len(P), len(P)))
     dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         raise RoutingError(f"cells {start_cell} (start) and {goal_cell} (goal) are not connected")
@@ -108,11 +164,15 @@ def graph_route(
     while path[-1] != 0:
         path.append(int(pred[path[-1]]))
     path.reverse()
-    cell_ids = list(cell_nodes)
+
+    def held(x: int) -> set:
+        if x < 2:
+            return {int(pos(start_cell if x == 0 else goal_cell))}
+        return {int(pos(pairs[edge[x - 2], 0])), int(pos(pairs[edge[x - 2], 1]))}
+
     cells: list[int] = []
     for x, y in zip(path[:-1], path[1:], strict=True):
-        # the cell of this edge; when two cells hold both nodes, the last one (as before)
-        c = cell_ids[max(set(node_cells[x]) & set(node_cells[y]))]
+        c = int(cell_ids[max(held(x) & held(y))])
         if not cells or cells[-1] != c:
             cells.append(c)
     if cells[0] != start_cell:
