@@ -20,8 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..world.model import Robot
-from .lookahead import AdaptiveLookahead, reference_curvature
-from .vehicle import BicycleModel
+from .lookahead import AdaptiveLookahead, ScaledLookahead, reference_curvature
+from .scan import StopDistance, first_beyond, interp, nearest, window_max
+from .vehicle import BicycleModel, bicycle_step_xy
 
 __all__ = ["DriveSetup", "DriveState", "GearReference", "drive_gear", "stop_at_cusp"]
 
@@ -58,10 +59,11 @@ class DriveSetup:
 
 @dataclass
 class DriveState:
-    """The run so far (mutated by the loop): poses, commands, applied steering, step count."""
+    """The run so far (mutated by the loop): the current pose, the poses (rows ``(x, y, yaw)``,
+    arrays or tuples of floats), commands, applied steering, step count."""
 
     pose: np.ndarray
-    poses: list[np.ndarray] = field(default_factory=list)
+    poses: list = field(default_factory=list)
     vs: list[float] = field(default_factory=list)
     steers: list[float] = field(default_factory=list)
     steer: float = 0.0
@@ -126,33 +128,88 @@ class GearReference:
 
 def _steer_command(pose: np.ndarray, target: np.ndarray, direction: int, L: float) -> float:
     """Pure-pursuit steering angle [rad] toward ``target`` [m] in the gear ``direction``."""
-    dx, dy = target - pose[:2]
+    x, y, yaw = (float(c) for c in pose[:3])
+    return _steer_xy(x, y, yaw, float(target[0]), float(target[1]), direction, L)
+
+
+def _steer_xy(x: float, y: float, yaw: float, tx: float, ty: float, direction: int, L: float):
+    """:func:`_steer_command` from the pose ``(x, y, yaw)`` toward ``(tx, ty)`` [m]."""
+    dx, dy = tx - x, ty - y
     ld = math.hypot(dx, dy)
     if ld <= 1e-9:
         return 0.0
-    heading = pose[2] if direction > 0 else pose[2] + math.pi
+    heading = yaw if direction > 0 else yaw + math.pi
     alpha = math.atan2(dy, dx) - heading
     cmd = math.atan(2.0 * L * math.sin(alpha) / ld)
     return cmd if direction > 0 else -cmd
 
 
-def _speed(setup: DriveSetup, g: GearReference, t_local: float, curv_ahead: float, left: float):
-    """Speed magnitude [m/s] for the next step."""
-    robot, dt = setup.robot, setup.dt
-    if setup.profile is not None:
-        prof_t, prof_s = setup.profile
-        t0, t1 = g.window
-        tp = t0 + t_local
-        s0, s1 = np.interp([tp, min(tp + dt, t1)], prof_t, prof_s)
-        v = (s1 - s0) / dt
-        if tp + dt > t1:
-            v = max(v, CREEP_FRACTION * robot.max_speed)
-    else:
-        v = g.v_limit
-    if setup.adaptive is not None:
-        radius = 1.0 / curv_ahead if curv_ahead > 0 else math.inf
-        v = min(v, setup.adaptive.speed(g.v_limit, radius, left, robot))
-    return v
+class _Speed:
+    """Speed magnitude [m/s] for the next step of one gear segment: the gear's limit or the
+    followed profile's mean speed over the step, capped by the adaptive rule ``scaled``."""
+
+    def __init__(self, setup: DriveSetup, g: GearReference, scaled: ScaledLookahead | None):
+        self.dt, self.g, self.scaled = setup.dt, g, scaled
+        self.creep = CREEP_FRACTION * setup.robot.max_speed
+        self.profile = setup.profile
+        if self.profile is not None:
+            prof_t, prof_s = self.profile
+            self.xp, self.fp = prof_t.tolist(), prof_s.tolist()
+            # the scalar interpolation is np.interp's for a sorted abscissa only
+            self.sorted = len(self.xp) > 0 and bool(np.all(np.diff(prof_t) >= 0))
+
+    def __call__(self, t_local: float, curv_ahead: float, left: float) -> float:
+        """At ``t_local`` [s] into the segment, curvature ahead [1/m], distance left [m]."""
+        g, dt = self.g, self.dt
+        if self.profile is not None:
+            t0, t1 = g.window
+            tp = t0 + t_local
+            if self.sorted:
+                s0 = interp(tp, self.xp, self.fp)
+                s1 = interp(min(tp + dt, t1), self.xp, self.fp)
+            else:
+                s0, s1 = np.interp([tp, min(tp + dt, t1)], *self.profile)
+            v = (s1 - s0) / dt
+            if tp + dt > t1:
+                v = max(v, self.creep)
+        else:
+            v = g.v_limit
+        if self.scaled is not None:
+            radius = 1.0 / curv_ahead if curv_ahead > 0 else math.inf
+            v = min(v, self.scaled.speed(g.v_limit, radius, left))
+        return v
+
+
+class _Run:
+    """The loop's view of a :class:`DriveState`: the pose as floats, the records appended
+    directly; :meth:`close` writes the pose, steering and step count back."""
+
+    def __init__(self, setup: DriveSetup, state: DriveState) -> None:
+        self.state, self.setup = state, setup
+        self.x, self.y, self.yaw = (float(c) for c in state.pose[:3])
+        self.steer, self.step = state.steer, state.step
+        self.vs, self.steers, self.poses = state.vs.append, state.steers.append, state.poses.append
+        self.L = setup.robot.wheelbase
+        self.saturate = setup.model.saturate
+
+    def drive(self, cmd: float, v: float) -> None:
+        """Saturate ``cmd`` [rad], apply it with the signed speed ``v`` [m/s] for a period."""
+        dt = self.setup.dt
+        self.steer = self.saturate(cmd, self.steer, dt)
+        self.vs(float(v))
+        self.steers(self.steer)
+        self.x, self.y, self.yaw = pose = bicycle_step_xy(
+            self.x, self.y, self.yaw, v, self.steer, dt, self.setup.model.wheelbase
+        )
+        self.poses(pose)
+        self.step += 1
+
+    def close(self) -> None:
+        """Write the pose, steering and step count back into the state."""
+        st = self.state
+        if st.step != self.step:
+            st.pose = np.array([self.x, self.y, self.yaw])
+        st.steer, st.step = self.steer, self.step
 
 
 def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
@@ -164,110 +221,94 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     if setup.adaptive is not None:
         return _drive_gear_adaptive(setup, state, g, setup.adaptive)
     ref, K, sp = g.ref, len(g.ref), setup.spacing
-    L = setup.robot.wheelbase
-    goal = ref[-1]
-    end_dir = ref[-1] - ref[-2] if K > 1 else np.zeros(2)
-    if setup.adaptive is not None:
-        ld_nominal = setup.adaptive.distances(setup.robot)[1]
-        curv = reference_curvature(ref)
-    else:
-        fixed = setup.fixed_distance
-        ld_nominal = fixed if fixed is not None else setup.n_ahead * sp
+    xs, ys = ref[:, 0].tolist(), ref[:, 1].tolist()
+    end = _EndTest(ref, setup.goal_tolerance, g.last)
+    fixed = setup.fixed_distance
+    ld_nominal = fixed if fixed is not None else setup.n_ahead * sp
     n_nom = int(math.ceil(ld_nominal / sp))
     window = n_nom + 10
     near_end = max(0, K - 1 - n_nom)
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
-    step0 = state.step
-    idx = 0
-    reached = False
-    while state.step < setup.n_max:
-        pose = state.pose
+    speed = _Speed(setup, g, None)
+    run = _Run(setup, state)
+    step0, idx, reached = run.step, 0, False
+    while run.step < setup.n_max:
+        x, y = run.x, run.y
         # nearest reference sample, forward of the previous one
-        hi = min(K, idx + window + 1)
-        idx = idx + int(np.argmin(np.sum((ref[idx:hi] - pose[:2]) ** 2, axis=1)))
-        if idx >= near_end and _at_end(pose, goal, end_dir, setup.goal_tolerance, g.last):
+        idx = nearest(xs, ys, idx, min(K, idx + window + 1), x, y)
+        if idx >= near_end and end(x, y):
             reached = True
             break
-        t_local = (state.step - step0) * setup.dt
-        if setup.adaptive is not None:
-            c_ahead = float(curv[idx : idx + n_nom + 1].max())
-            v = _speed(setup, g, t_local, c_ahead, float(arc[-1] - arc[idx]))
-            j = _first_beyond(ref, idx, pose, setup.adaptive.distance(v, setup.robot))
+        v = speed((run.step - step0) * setup.dt, 0.0, 0.0)
+        if fixed is None:
+            j = min(idx + setup.n_ahead, K - 1)
         else:
-            v = _speed(setup, g, t_local, 0.0, 0.0)
-            if setup.fixed_distance is None:
-                j = min(idx + setup.n_ahead, K - 1)
-            else:
-                j = _first_beyond(ref, idx, pose, setup.fixed_distance)
-        cmd = _steer_command(pose, ref[j], g.direction, L)
-        state.steer = setup.model.saturate(cmd, state.steer, setup.dt)
-        state.advance(setup, g.direction * v, state.steer)
+            j = first_beyond(xs, ys, idx, x, y, fixed)
+        run.drive(_steer_xy(x, y, run.yaw, xs[j], ys[j], g.direction, run.L), g.direction * v)
     if not reached:  # the last step may have ended at the end
-        pose = state.pose
-        idx += int(np.argmin(np.sum((ref[idx : min(K, idx + window + 1)] - pose[:2]) ** 2, 1)))
-        reached = idx >= near_end and _at_end(pose, goal, end_dir, setup.goal_tolerance, g.last)
+        idx = nearest(xs, ys, idx, min(K, idx + window + 1), run.x, run.y)
+        reached = idx >= near_end and end(run.x, run.y)
+    run.close()
     return reached
-
-
-def _distance_left(g: GearReference, arc: np.ndarray, idx: int, pose: np.ndarray) -> float:
-    """Distance [m] along the path from the robot's projection to the segment's end
-    (negative once past the stop line); on the last reference interval, to the stop line."""
-    ref, K = g.ref, len(g.ref)
-    if idx >= K - 2:
-        return -float(np.dot(pose[:2] - ref[-1], g.tangent()))
-    d = ref[idx + 1] - ref[idx]
-    along = float(np.dot(pose[:2] - ref[idx], d)) / max(float(np.linalg.norm(d)), 1e-300)
-    return float(arc[-1] - arc[idx]) - along
 
 
 def _drive_gear_adaptive(
     setup: DriveSetup, state: DriveState, g: GearReference, ad: AdaptiveLookahead
 ) -> bool:
     """:func:`drive_gear` with the adaptive rule ``ad``, up to the stop line."""
-    robot, sp = setup.robot, setup.spacing
-    ref, K = g.ref, len(g.ref)
-    ld_max = ad.distances(robot)[1]
+    robot, sp, dt = setup.robot, setup.spacing, setup.dt
+    K = len(g.ref)
+    scaled = ad.scaled(robot)
+    ld_max = scaled.d_max
     ext = g.extended(ld_max + sp, sp)
-    curv = reference_curvature(ref)
+    ex, ey = ext[:, 0].tolist(), ext[:, 1].tolist()
     n_nom = int(math.ceil(ld_max / sp))
     window = n_nom + 10
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
-    step0, idx = state.step, 0
-    while state.step < setup.n_max:
-        pose = state.pose
-        hi = min(K, idx + window + 1)
-        idx = idx + int(np.argmin(np.sum((ref[idx:hi] - pose[:2]) ** 2, axis=1)))
-        left = _distance_left(g, arc, idx, pose)
+    curv_ahead = window_max(reference_curvature(g.ref), n_nom + 1)
+    left_of = StopDistance(g.ref, g.tangent())
+    xs, ys = left_of.xs, left_of.ys
+    speed = _Speed(setup, g, scaled)
+    run = _Run(setup, state)
+    step0, idx = run.step, 0
+    reached = False
+    while run.step < setup.n_max:
+        x, y = run.x, run.y
+        idx = nearest(xs, ys, idx, min(K, idx + window + 1), x, y)
+        left = left_of(idx, x, y)
         if left <= STOP_TOLERANCE and idx >= K - 1 - n_nom:
-            return (not g.last) or math.hypot(*(pose[:2] - ref[-1])) <= setup.goal_tolerance
-        t_local = (state.step - step0) * setup.dt
-        c_ahead = float(curv[idx : idx + n_nom + 1].max())
-        v = min(_speed(setup, g, t_local, c_ahead, max(left, 0.0)), left / setup.dt)
-        j = _first_beyond(ext, idx, pose, ad.stop_lookahead(v, left, robot))
-        cmd = _steer_command(pose, ext[j], g.direction, robot.wheelbase)
-        state.steer = setup.model.saturate(cmd, state.steer, setup.dt)
-        state.advance(setup, g.direction * v, state.steer)
-    return False
+            reached = (not g.last) or math.hypot(x - xs[-1], y - ys[-1]) <= setup.goal_tolerance
+            break
+        v = min(speed((run.step - step0) * dt, curv_ahead[idx], max(left, 0.0)), left / dt)
+        j = first_beyond(ex, ey, idx, x, y, scaled.stop_lookahead(v, left))
+        run.drive(_steer_xy(x, y, run.yaw, ex[j], ey[j], g.direction, run.L), g.direction * v)
+    run.close()
+    return reached
 
 
-def _first_beyond(ref: np.ndarray, idx: int, pose: np.ndarray, dist: float, n: int = 64) -> int:
+def _first_beyond(ref: np.ndarray, idx: int, pose: np.ndarray, dist: float) -> int:
     """First reference sample from ``idx`` on at least ``dist`` [m] from the robot (else the
-    last one). The next ``n`` samples are searched first, then the rest (same answer)."""
-    for lo, hi in ((idx, min(len(ref), idx + n)), (min(len(ref), idx + n), len(ref))):
-        if lo >= hi:
-            continue
-        far = np.flatnonzero(np.linalg.norm(ref[lo:hi] - pose[:2], axis=1) >= dist)
-        if len(far):
-            return lo + int(far[0])
-    return len(ref) - 1
+    last one)."""
+    xs, ys = ref[:, 0].tolist(), ref[:, 1].tolist()
+    return first_beyond(xs, ys, idx, float(pose[0]), float(pose[1]), dist)
 
 
-def _at_end(pose, goal, end_dir, tol: float, last: bool) -> bool:
-    """Within ``tol`` [m] of ``goal``; before a cusp (not ``last``) also once the rear axle
-    has passed the line through the cusp normal to the path."""
-    if math.hypot(*(pose[:2] - goal)) < tol:
-        return True
-    return (not last) and float(np.dot(pose[:2] - goal, end_dir)) >= 0.0
+class _EndTest:
+    """Within ``tol`` [m] of the reference's end; before a cusp (not ``last``) also once the
+    rear axle has passed the line through the cusp normal to the last chord."""
+
+    def __init__(self, ref: np.ndarray, tol: float, last: bool) -> None:
+        self.gx, self.gy = float(ref[-1, 0]), float(ref[-1, 1])
+        self.end_dir = ref[-1] - ref[-2] if len(ref) > 1 else np.zeros(2)
+        self.tol, self.last = tol, last
+        self._u = np.empty(2)
+
+    def __call__(self, x: float, y: float) -> bool:
+        """For the rear axle at ``(x, y)`` [m]."""
+        if math.hypot(x - self.gx, y - self.gy) < self.tol:
+            return True
+        if self.last:
+            return False
+        self._u[0], self._u[1] = x - self.gx, y - self.gy
+        return float(np.dot(self._u, self.end_dir)) >= 0.0
 
 
 def stop_at_cusp(setup: DriveSetup, state: DriveState, nxt: GearReference) -> None:
@@ -277,10 +318,10 @@ def stop_at_cusp(setup: DriveSetup, state: DriveState, nxt: GearReference) -> No
     pose = state.pose
     ref = nxt.ref
     if setup.adaptive is not None:  # the target of the first step of the next gear
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ref, axis=0), axis=1))])
         hi = setup.adaptive.distances(setup.robot)[1]
+        left = StopDistance(ref, nxt.tangent())(0, float(pose[0]), float(pose[1]))
         ref = nxt.extended(hi + setup.spacing, setup.spacing)
-        ld = setup.adaptive.stop_lookahead(0.0, _distance_left(nxt, arc, 0, pose), setup.robot)
+        ld = setup.adaptive.stop_lookahead(0.0, left, setup.robot)
     else:
         ld = setup.fixed_distance or setup.n_ahead * setup.spacing
     j = _first_beyond(ref, 0, pose, ld)

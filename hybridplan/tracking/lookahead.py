@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import TrackingError
 from ..world.model import Robot
 
-__all__ = ["AdaptiveLookahead", "TIGHT", "reference_curvature"]
+__all__ = ["AdaptiveLookahead", "ScaledLookahead", "TIGHT", "reference_curvature"]
 
 
 @dataclass(frozen=True)
@@ -90,29 +90,63 @@ class AdaptiveLookahead:
         rho = 1.0 / robot.kappa_max
         return self.min_distance * rho, self.max_distance * rho
 
+    def scaled(self, robot: Robot) -> ScaledLookahead:
+        """The rule with its lengths in metres for ``robot`` (what the drive evaluates)."""
+        rho = 1.0 / robot.kappa_max
+        lo, hi = self.distances(robot)
+        return ScaledLookahead(
+            rule=self,
+            d_min=lo,
+            d_max=hi,
+            stop_floor=self.stop_min_distance / robot.kappa_max,
+            regulation_length=self.regulation_radius * rho,
+            approach_length=self.approach_distance * rho,
+        )
+
     def speed(self, v_limit: float, radius_ahead: float, dist_left: float, robot: Robot) -> float:
         """Regulated speed [m/s] (>= 0) from the gear's limit ``v_limit`` [m/s], the smallest
         radius of curvature ahead [m] and the distance left to the next stop [m]."""
-        rho = 1.0 / robot.kappa_max
-        f_curv = min(
-            1.0, max(radius_ahead / (self.regulation_radius * rho), self.min_speed_fraction)
-        )
-        f_appr = min(
-            1.0, max(dist_left / (self.approach_distance * rho), self.approach_min_fraction)
-        )
-        return v_limit * min(1.0, f_curv, f_appr)
+        return self.scaled(robot).speed(v_limit, radius_ahead, dist_left)
 
     def distance(self, speed: float, robot: Robot) -> float:
         """Look-ahead distance [m] at speed ``speed`` [m/s]."""
-        lo, hi = self.distances(robot)
-        return min(hi, max(lo, abs(speed) * self.lookahead_time))
+        return self.scaled(robot).distance(speed)
 
     def stop_lookahead(self, speed: float, dist_left: float, robot: Robot) -> float:
         """Look-ahead distance [m] at speed ``speed`` [m/s] with ``dist_left`` [m] left to the
         next stop: :meth:`distance`, shortened to ``dist_left`` but not below
         ``stop_min_distance`` turning radii."""
-        floor = self.stop_min_distance / robot.kappa_max
-        return max(floor, min(self.distance(speed, robot), dist_left))
+        return self.scaled(robot).stop_lookahead(speed, dist_left)
+
+
+@dataclass(frozen=True)
+class ScaledLookahead:
+    """An :class:`AdaptiveLookahead` for one robot, its lengths in metres
+    (:meth:`AdaptiveLookahead.scaled`): ``d_min``, ``d_max`` bound the look-ahead distance,
+    ``stop_floor`` is the shortest one near a stop, ``regulation_length`` and
+    ``approach_length`` are the regulation radius and the approach distance [m]."""
+
+    rule: AdaptiveLookahead
+    d_min: float
+    d_max: float
+    stop_floor: float
+    regulation_length: float
+    approach_length: float
+
+    def speed(self, v_limit: float, radius_ahead: float, dist_left: float) -> float:
+        """See :meth:`AdaptiveLookahead.speed`."""
+        rule = self.rule
+        f_curv = min(1.0, max(radius_ahead / self.regulation_length, rule.min_speed_fraction))
+        f_appr = min(1.0, max(dist_left / self.approach_length, rule.approach_min_fraction))
+        return v_limit * min(1.0, f_curv, f_appr)
+
+    def distance(self, speed: float) -> float:
+        """See :meth:`AdaptiveLookahead.distance`."""
+        return min(self.d_max, max(self.d_min, abs(speed) * self.rule.lookahead_time))
+
+    def stop_lookahead(self, speed: float, dist_left: float) -> float:
+        """See :meth:`AdaptiveLookahead.stop_lookahead`."""
+        return max(self.stop_floor, min(self.distance(speed), dist_left))
 
 
 #: The ``tight`` rule: look-ahead 0.5 s of speed within 0.2 to 0.8 turning radii (a quarter of

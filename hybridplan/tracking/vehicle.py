@@ -15,7 +15,11 @@ import numpy as np
 from ..errors import TrackingError
 from ..world.model import Robot
 
-__all__ = ["BicycleModel", "bicycle_step"]
+__all__ = ["BicycleModel", "bicycle_step", "bicycle_step_xy"]
+
+
+#: What ``np.sinc`` puts in place of a zero argument (after scaling by pi).
+_SINC_EPS = float(np.finfo(float).eps)
 
 
 def bicycle_step(
@@ -42,13 +46,25 @@ def bicycle_step(
         The new pose ``(3,)``; yaw is not wrapped.
     """
     x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
+    return np.array(bicycle_step_xy(x, y, yaw, v, steer, dt, wheelbase))
+
+
+def bicycle_step_xy(
+    x: float, y: float, yaw: float, v: float, steer: float, dt: float, wheelbase: float
+) -> tuple[float, float, float]:
+    """:func:`bicycle_step` on floats: the pose ``(x [m], y [m], yaw [rad])`` after ``dt``
+    [s] at speed ``v`` [m/s] and steering angle ``steer`` [rad], wheelbase [m]."""
     dist = v * dt
     dyaw = dist * math.tan(steer) / wheelbase
     # chord of the arc: length dist * sinc(dyaw / 2), direction yaw + dyaw / 2 (exact, and
-    # well conditioned as dyaw -> 0)
-    chord = dist * float(np.sinc(dyaw / (2.0 * math.pi)))
+    # well conditioned as dyaw -> 0); sinc evaluated as np.sinc does (its argument times pi,
+    # zero replaced by eps, NumPy's sine) so that the floats are np.sinc's
+    u = math.pi * (dyaw / (2.0 * math.pi))
+    if u == 0:
+        u = _SINC_EPS
+    chord = dist * (float(np.sin(u)) / u)
     mid = yaw + 0.5 * dyaw
-    return np.array([x + chord * math.cos(mid), y + chord * math.sin(mid), yaw + dyaw])
+    return x + chord * math.cos(mid), y + chord * math.sin(mid), yaw + dyaw
 
 
 @dataclass(frozen=True)

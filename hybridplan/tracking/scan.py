@@ -1,0 +1,120 @@
+"""Searches of a reference polyline on Python floats, for the pure-pursuit loop.
+
+The loop runs one control period at a time, so NumPy's per-call overhead on 2-vectors and
+windows of a few dozen samples dominated it. These helpers compute the same floats with
+scalar arithmetic (``+ - * /`` and ``sqrt`` round identically in Python and NumPy):
+
+* a squared distance ``dx * dx + dy * dy`` is what ``np.sum(d ** 2, axis=1)`` gives on two
+  columns, and its square root what ``np.linalg.norm(d, axis=1)`` gives;
+* the nearest sample is the first minimum, as ``np.argmin``;
+* :func:`interp` follows ``np.interp``'s formula and special cases for one point;
+* a dot product of 2-vectors stays NumPy's (``np.dot`` may round differently from
+  ``a0 * b0 + a1 * b1``): :class:`StopDistance` calls it on a reused buffer and takes the
+  norms of the reference chords from ``np.vecdot``, which calls the same dot kernel per row.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+
+import numpy as np
+
+__all__ = ["StopDistance", "first_beyond", "interp", "nearest", "window_max"]
+
+
+def nearest(xs: list[float], ys: list[float], lo: int, hi: int, px: float, py: float) -> int:
+    """Index in ``[lo, hi)`` (``lo < hi``) of the reference sample ``(xs[k], ys[k])`` [m]
+    nearest to ``(px, py)`` [m]: the first one at the smallest squared distance."""
+    dx, dy = xs[lo] - px, ys[lo] - py
+    best, k_best = dx * dx + dy * dy, lo
+    for k in range(lo + 1, hi):
+        dx, dy = xs[k] - px, ys[k] - py
+        d = dx * dx + dy * dy
+        if d < best:
+            best, k_best = d, k
+    return k_best
+
+
+def first_beyond(xs: list[float], ys: list[float], lo: int, px: float, py: float, dist) -> int:
+    """First index from ``lo`` on whose sample is at least ``dist`` [m] from ``(px, py)``
+    [m], else the last index."""
+    sqrt = math.sqrt
+    for k in range(lo, len(xs)):
+        dx, dy = xs[k] - px, ys[k] - py
+        if sqrt(dx * dx + dy * dy) >= dist:
+            return k
+    return len(xs) - 1
+
+
+def window_max(values: np.ndarray, width: int) -> list[float]:
+    """``max(values[i : i + width])`` for every ``i`` (windows cut at the end), as floats.
+
+    By doubling: the maxima over windows of 1, 2, 4, ... samples, then two overlapping
+    windows of the largest power of two not above ``width``; a maximum is exact, so each
+    value equals the slice's ``max()``."""
+    n = len(values)
+    if n == 0:
+        return []
+    width = max(1, min(int(width), n))
+    m = np.concatenate([np.asarray(values, dtype=float), np.full(width, -np.inf)])
+    p = 1
+    while 2 * p <= width:
+        m = np.maximum(m[:-p], m[p:])
+        p *= 2
+    # m[i] = max(values[i : i + p]) (padding -inf); combine [i, i + p) and [i + width - p, ..)
+    return np.maximum(m[:n], m[width - p : width - p + n]).tolist()
+
+
+def interp(x: float, xp: list[float], fp: list[float]) -> float:
+    """``np.interp(x, xp, fp)`` for one point ``x``, with ``xp`` non-decreasing: the same
+    index (the last ``j`` with ``xp[j] <= x``), formula ``slope * (x - xp[j]) + fp[j]`` and
+    special cases (outside: the end values; on a sample or at the last one: its value;
+    NaN in one direction: the other)."""
+    n = len(xp)
+    if n == 1:
+        return fp[0]
+    if x != x:
+        return x
+    if x > xp[-1]:
+        return fp[-1]
+    if x < xp[0]:
+        return fp[0]
+    j = bisect.bisect_right(xp, x) - 1
+    if j == n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    out = slope * (x - xp[j]) + fp[j]
+    if out != out:
+        out = slope * (x - xp[j + 1]) + fp[j + 1]
+        if out != out and fp[j] == fp[j + 1]:
+            out = fp[j]
+    return out
+
+
+class StopDistance:
+    """Distance [m] along a gear segment's reference ``(K, 2)`` from the robot's projection
+    to its end (negative once past the stop line); on the last reference interval, to the
+    stop line through the end normal to ``tangent`` (the unit tangent at the end)."""
+
+    def __init__(self, ref: np.ndarray, tangent: np.ndarray) -> None:
+        ref = np.ascontiguousarray(ref, dtype=float)
+        self.K = len(ref)
+        self.xs, self.ys = ref[:, 0].tolist(), ref[:, 1].tolist()
+        chords = np.diff(ref, axis=0)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(chords, axis=1))])
+        self.arc = arc.tolist()
+        self.rows = list(chords)
+        self.norms = np.sqrt(np.vecdot(chords, chords)).tolist()
+        self.tangent = tangent
+        self._u = np.empty(2)
+
+    def __call__(self, idx: int, px: float, py: float) -> float:
+        """From the robot at ``(px, py)`` [m], nearest to sample ``idx``."""
+        u = self._u
+        if idx >= self.K - 2:
+            u[0], u[1] = px - self.xs[-1], py - self.ys[-1]
+            return -float(np.dot(u, self.tangent))
+        u[0], u[1] = px - self.xs[idx], py - self.ys[idx]
+        along = float(np.dot(u, self.rows[idx])) / max(self.norms[idx], 1e-300)
+        return (self.arc[-1] - self.arc[idx]) - along
