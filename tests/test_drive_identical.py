@@ -30,7 +30,14 @@ from hybridplan.timing import time_parameterize
 from hybridplan.tracking.drive import GearReference
 from hybridplan.tracking.lookahead import AdaptiveLookahead
 from hybridplan.tracking.pure_pursuit import track
-from hybridplan.tracking.scan import StopDistance, first_beyond, interp, nearest, window_max
+from hybridplan.tracking.scan import (
+    ReferenceSearch,
+    StopDistance,
+    first_beyond,
+    interp,
+    nearest,
+    window_max,
+)
 from hybridplan.tracking.vehicle import bicycle_step_xy
 from hybridplan.world.generators import slalom_world
 from hybridplan.world.model import Robot, load_world, world_from_dict
@@ -199,3 +206,21 @@ def test_stop_distance_is_the_numpy_distance_left():
             idx = int(rng.integers(0, K))
             pose = np.r_[ref[idx] + rng.normal(scale=0.1, size=2), 0.0]
             assert left(idx, *pose[:2].tolist()) == distance_left_reference(g, arc, idx, pose)
+
+
+def test_reference_search_skips_only_samples_that_cannot_be_the_nearest():
+    rng = np.random.default_rng(6)
+    for trial in range(200):
+        n = int(rng.integers(1, 80))
+        steps = rng.normal(scale=0.1, size=(n, 2))
+        if trial % 3 == 0:  # hairpins: the path comes back next to itself
+            steps[n // 2 :] *= -1
+        ref = np.cumsum(steps, axis=0).round(int(rng.integers(1, 4)))  # ties, repeated points
+        width = int(rng.integers(1, 30))
+        search = ReferenceSearch(ref, len(ref), width, head=int(rng.integers(1, 6)))
+        for _ in range(20):
+            idx = int(rng.integers(0, len(ref)))
+            hi = min(len(ref), idx + int(rng.integers(1, width + 1)))
+            p = ref[int(rng.integers(0, len(ref)))] + rng.normal(scale=rng.choice([0, 0.01, 1]))
+            want = idx + int(np.argmin(np.sum((ref[idx:hi] - p) ** 2, axis=1)))
+            assert search.nearest(idx, hi, *p.tolist()) == want

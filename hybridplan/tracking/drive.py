@@ -21,7 +21,7 @@ import numpy as np
 
 from ..world.model import Robot
 from .lookahead import AdaptiveLookahead, ScaledLookahead, reference_curvature
-from .scan import StopDistance, first_beyond, interp, nearest, window_max
+from .scan import ReferenceSearch, StopDistance, first_beyond, interp, window_max
 from .vehicle import BicycleModel, bicycle_step_xy
 
 __all__ = ["DriveSetup", "DriveState", "GearReference", "drive_gear", "stop_at_cusp"]
@@ -221,12 +221,13 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     if setup.adaptive is not None:
         return _drive_gear_adaptive(setup, state, g, setup.adaptive)
     ref, K, sp = g.ref, len(g.ref), setup.spacing
-    xs, ys = ref[:, 0].tolist(), ref[:, 1].tolist()
     end = _EndTest(ref, setup.goal_tolerance, g.last)
     fixed = setup.fixed_distance
     ld_nominal = fixed if fixed is not None else setup.n_ahead * sp
     n_nom = int(math.ceil(ld_nominal / sp))
     window = n_nom + 10
+    search = ReferenceSearch(ref, K, window + 1)
+    xs, ys = search.xs, search.ys
     near_end = max(0, K - 1 - n_nom)
     speed = _Speed(setup, g, None)
     run = _Run(setup, state)
@@ -234,7 +235,7 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
     while run.step < setup.n_max:
         x, y = run.x, run.y
         # nearest reference sample, forward of the previous one
-        idx = nearest(xs, ys, idx, min(K, idx + window + 1), x, y)
+        idx = search.nearest(idx, min(K, idx + window + 1), x, y)
         if idx >= near_end and end(x, y):
             reached = True
             break
@@ -242,10 +243,10 @@ def drive_gear(setup: DriveSetup, state: DriveState, g: GearReference) -> bool:
         if fixed is None:
             j = min(idx + setup.n_ahead, K - 1)
         else:
-            j = first_beyond(xs, ys, idx, x, y, fixed)
+            j = search.first_beyond(idx, x, y, fixed)
         run.drive(_steer_xy(x, y, run.yaw, xs[j], ys[j], g.direction, run.L), g.direction * v)
     if not reached:  # the last step may have ended at the end
-        idx = nearest(xs, ys, idx, min(K, idx + window + 1), run.x, run.y)
+        idx = search.nearest(idx, min(K, idx + window + 1), run.x, run.y)
         reached = idx >= near_end and end(run.x, run.y)
     run.close()
     return reached
@@ -259,26 +260,27 @@ def _drive_gear_adaptive(
     K = len(g.ref)
     scaled = ad.scaled(robot)
     ld_max = scaled.d_max
-    ext = g.extended(ld_max + sp, sp)
-    ex, ey = ext[:, 0].tolist(), ext[:, 1].tolist()
     n_nom = int(math.ceil(ld_max / sp))
     window = n_nom + 10
+    # the reference and its continuation beyond the end (same first K samples)
+    search = ReferenceSearch(g.extended(ld_max + sp, sp), K, window + 1)
+    ex, ey = search.xs, search.ys
     curv_ahead = window_max(reference_curvature(g.ref), n_nom + 1)
     left_of = StopDistance(g.ref, g.tangent())
-    xs, ys = left_of.xs, left_of.ys
     speed = _Speed(setup, g, scaled)
     run = _Run(setup, state)
     step0, idx = run.step, 0
     reached = False
     while run.step < setup.n_max:
         x, y = run.x, run.y
-        idx = nearest(xs, ys, idx, min(K, idx + window + 1), x, y)
+        idx = search.nearest(idx, min(K, idx + window + 1), x, y)
         left = left_of(idx, x, y)
         if left <= STOP_TOLERANCE and idx >= K - 1 - n_nom:
-            reached = (not g.last) or math.hypot(x - xs[-1], y - ys[-1]) <= setup.goal_tolerance
+            gx, gy = left_of.xs[-1], left_of.ys[-1]
+            reached = (not g.last) or math.hypot(x - gx, y - gy) <= setup.goal_tolerance
             break
         v = min(speed((run.step - step0) * dt, curv_ahead[idx], max(left, 0.0)), left / dt)
-        j = first_beyond(ex, ey, idx, x, y, scaled.stop_lookahead(v, left))
+        j = search.first_beyond(idx, x, y, scaled.stop_lookahead(v, left))
         run.drive(_steer_xy(x, y, run.yaw, ex[j], ey[j], g.direction, run.L), g.direction * v)
     run.close()
     return reached

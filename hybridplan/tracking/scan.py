@@ -8,6 +8,8 @@ scalar arithmetic (``+ - * /`` and ``sqrt`` round identically in Python and NumP
   columns, and its square root what ``np.linalg.norm(d, axis=1)`` gives;
 * the nearest sample is the first minimum, as ``np.argmin``;
 * :func:`interp` follows ``np.interp``'s formula and special cases for one point;
+* :class:`ReferenceSearch` skips samples that cannot be the nearest, by the triangle
+  inequality with a margin far above the rounding errors;
 * a dot product of 2-vectors stays NumPy's (``np.dot`` may round differently from
   ``a0 * b0 + a1 * b1``): :class:`StopDistance` calls it on a reused buffer and takes the
   norms of the reference chords from ``np.vecdot``, which calls the same dot kernel per row.
@@ -15,12 +17,12 @@ scalar arithmetic (``+ - * /`` and ``sqrt`` round identically in Python and NumP
 
 from __future__ import annotations
 
-import bisect
 import math
+from bisect import bisect_right
 
 import numpy as np
 
-__all__ = ["StopDistance", "first_beyond", "interp", "nearest", "window_max"]
+__all__ = ["ReferenceSearch", "StopDistance", "first_beyond", "interp", "nearest", "window_max"]
 
 
 def nearest(xs: list[float], ys: list[float], lo: int, hi: int, px: float, py: float) -> int:
@@ -45,6 +47,56 @@ def first_beyond(xs: list[float], ys: list[float], lo: int, px: float, py: float
         if sqrt(dx * dx + dy * dy) >= dist:
             return k
     return len(xs) - 1
+
+
+#: Relative and absolute [m] slack of the bounds that let :class:`ReferenceSearch` skip
+#: samples: far larger than the rounding errors of the distances (~1e-16 relative).
+_REL, _ABS = 1e-9, 1e-12
+
+
+class ReferenceSearch:
+    """:func:`nearest` and :func:`first_beyond` over the samples ``pts`` ``(N, 2)`` [m], with
+    the same answers; the nearest sample is searched from a pivot ``idx`` (one of the first
+    ``n_pivots`` samples) over at most ``width`` samples.
+
+    For each pivot the smallest distance to the samples ``head`` to ``width - 1`` places
+    after it is tabled. With ``D`` the robot's distance to the pivot, a sample farther than
+    ``2 D`` from the pivot is farther from the robot than the pivot, so not the nearest:
+    when the tabled distance exceeds ``2 D`` (with the slack ``_REL``, ``_ABS``), only the
+    first ``head`` samples are searched.
+    """
+
+    def __init__(self, pts: np.ndarray, n_pivots: int, width: int, head: int = 4) -> None:
+        pts = np.asarray(pts, dtype=float)
+        N = len(pts)
+        self.xs, self.ys = pts[:, 0].tolist(), pts[:, 1].tolist()
+        self.head = head
+        far = np.full(n_pivots, np.inf)
+        for m in range(head, width):
+            n = min(n_pivots, N - m)  # the pivots with a sample m places after them
+            if n <= 0:
+                break
+            d = pts[m : m + n] - pts[:n]
+            np.minimum(far[:n], np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), out=far[:n])
+        self.far = far.tolist()
+
+    def nearest(self, idx: int, hi: int, px: float, py: float) -> int:
+        """:func:`nearest` over ``[idx, hi)``, ``hi <= idx + width``."""
+        xs, ys = self.xs, self.ys
+        dx, dy = xs[idx] - px, ys[idx] - py
+        best, k_best = dx * dx + dy * dy, idx
+        if self.far[idx] > 2.0 * math.sqrt(best) * (1.0 + _REL) + _ABS:
+            hi = min(hi, idx + self.head)
+        for k in range(idx + 1, hi):
+            dx, dy = xs[k] - px, ys[k] - py
+            d = dx * dx + dy * dy
+            if d < best:
+                best, k_best = d, k
+        return k_best
+
+    def first_beyond(self, idx: int, px: float, py: float, dist) -> int:
+        """:func:`first_beyond` from ``idx``."""
+        return first_beyond(self.xs, self.ys, idx, px, py, dist)
 
 
 def window_max(values: np.ndarray, width: int) -> list[float]:
@@ -80,7 +132,7 @@ def interp(x: float, xp: list[float], fp: list[float]) -> float:
         return fp[-1]
     if x < xp[0]:
         return fp[0]
-    j = bisect.bisect_right(xp, x) - 1
+    j = bisect_right(xp, x) - 1
     if j == n - 1 or xp[j] == x:
         return fp[j]
     slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
