@@ -4,6 +4,7 @@ float. Only the loop is copied (nearest sample, look-ahead search, distance left
 regulated look-ahead's formulas, steering, the bicycle step, the stop at a cusp); the data
 it works on (``DriveSetup``, ``GearReference``) is the library's. :func:`track_reference`
 is :func:`hybridplan.tracking.pure_pursuit.track` with this loop in place of the library's.
+:func:`bezier_distance` is the drive metrics' distance to a Bezier curve as it was.
 """
 
 from __future__ import annotations
@@ -221,3 +222,71 @@ def track_reference(*args, **kwargs):
     """:func:`hybridplan.tracking.pure_pursuit.track` with the reference loop."""
     with reference_loop():
         return pp.track(*args, **kwargs)
+
+
+def bezier_candidates(P, X):
+    from scipy.spatial import cKDTree
+
+    cen = P.mean(axis=1)
+    rad = np.max(np.linalg.norm(P - cen[:, None, :], axis=2), axis=1)
+    on = np.vstack([P[:, 0], P[-1:, 2]])  # points of the curve
+    _, k = cKDTree(on).query(X)
+    ub = np.sqrt(np.sum((X - on[k]) ** 2, axis=-1))
+    bound = ub * (1 + 1e-12) + 1e-12
+    reach = bound + float(rad.max()) * (1 + 1e-9) + 1e-9
+    lists = cKDTree(cen).query_ball_point(X, reach, return_sorted=True)
+    counts = np.fromiter((len(a) for a in lists), dtype=np.intp, count=len(lists))
+    mi = np.fromiter((m for a in lists for m in a), dtype=np.intp, count=int(counts.sum()))
+    ni = np.repeat(np.arange(len(X)), counts)
+    lb = np.linalg.norm(X[ni] - cen[mi], axis=-1) - rad[mi]
+    keep = lb <= bound[ni]
+    return ni[keep], mi[keep]
+
+
+def bezier_distance(P, X):
+    # B(t) = P0 + 2 t a + t^2 d, and g(t) = (B(t) - x).B'(t) / 2 = c3 t^3 + c2 t^2 + c1 t + c0
+    a = P[:, 1] - P[:, 0]
+    d = P[:, 2] - 2.0 * P[:, 1] + P[:, 0]
+    c3 = np.einsum("ij,ij->i", d, d)
+    c2 = 3.0 * np.einsum("ij,ij->i", a, d)
+    c1a = 2.0 * np.einsum("ij,ij->i", a, a)
+    tg = np.linspace(0.0, 1.0, 16 + 1)
+    out = np.full(len(X), np.inf)
+    NI, MI = bezier_candidates(P, X)
+    step = max(1, 200_000 // (16 + 1))
+    for k in range(0, len(NI), step):
+        ni, mi = NI[k : k + step], MI[k : k + step]
+        w = P[mi, 0] - X[ni]  # (K, 2): P0 - x
+        c1 = c1a[mi] + np.einsum("kj,kj->k", w, d[mi])
+        c0 = np.einsum("kj,kj->k", w, a[mi])
+        # squared distance and g on the bracketing grid: (K, 17)
+        am, dm = a[mi], d[mi]
+        q = w[:, None, :] + 2.0 * tg[None, :, None] * am[:, None, :]
+        q = q + (tg**2)[None, :, None] * dm[:, None, :]
+        best = np.sum(q**2, axis=-1).min(axis=1)
+        tt = tg[None, :]
+        C3, C2 = c3[mi][:, None], c2[mi][:, None]
+        gv = ((C3 * tt + C2) * tt + c1[:, None]) * tt + c0[:, None]
+        # a local minimum of the squared distance lies where g changes sign from - to +
+        pi, ji = np.nonzero((gv[:, :-1] < 0) & (gv[:, 1:] >= 0))
+        if len(pi):
+            C3, C2, C1, C0 = c3[mi[pi]], c2[mi[pi]], c1[pi], c0[pi]
+            lo, hi = tg[ji], tg[ji + 1]
+            t = 0.5 * (lo + hi)
+            for _ in range(40):  # safeguarded Newton (bisection when a step leaves the bracket)
+                gt = ((C3 * t + C2) * t + C1) * t + C0
+                neg = gt < 0
+                lo = np.where(neg, t, lo)
+                hi = np.where(neg, hi, t)
+                slope = (3.0 * C3 * t + 2.0 * C2) * t + C1
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    tn = t - gt / slope
+                t_new = np.where((slope > 0) & (tn > lo) & (tn < hi), tn, 0.5 * (lo + hi))
+                done = np.max(np.abs(t_new - t)) < 1e-15
+                t = t_new
+                if done:
+                    break
+            r = w[pi] + 2.0 * t[:, None] * am[pi] + (t**2)[:, None] * dm[pi]
+            np.minimum.at(best, pi, np.sum(r**2, axis=1))
+        np.minimum.at(out, ni, best)
+    return np.sqrt(out)

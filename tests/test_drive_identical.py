@@ -6,7 +6,8 @@ times, poses, speeds and steering angles; the flags, the stops and the reference
 equal): the bundled worlds, a 30-gate slalom, gear paths with cusps (saved solver paths and a
 hand-built three-point turn), every look-ahead rule, a fixed look-ahead distance, a followed
 TOPPRA speed profile, a steering-rate limit and time-outs. The scalar helpers are checked
-against the NumPy expressions they stand for on random inputs, ties and edge cases included.
+against the NumPy expressions they stand for on random inputs, ties and edge cases included,
+and the drive metrics' distance to the curve against its former code.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drive_reference import bezier_distance as bezier_distance_reference
 from drive_reference import bicycle_step as bicycle_step_reference
 from drive_reference import distance_left as distance_left_reference
 from drive_reference import first_beyond as first_beyond_reference
@@ -26,6 +28,7 @@ from test_gears_drive import three_point_turn
 
 import hybridplan as hp
 from hybridplan.curves import BezierCurve
+from hybridplan.evaluation.metrics import distance_to_curve
 from hybridplan.timing import time_parameterize
 from hybridplan.tracking.drive import GearReference
 from hybridplan.tracking.lookahead import AdaptiveLookahead
@@ -224,3 +227,16 @@ def test_reference_search_skips_only_samples_that_cannot_be_the_nearest():
             p = ref[int(rng.integers(0, len(ref)))] + rng.normal(scale=rng.choice([0, 0.01, 1]))
             want = idx + int(np.argmin(np.sum((ref[idx:hi] - p) ** 2, axis=1)))
             assert search.nearest(idx, hi, *p.tolist()) == want
+
+
+def test_distance_to_curve_is_the_former_computation(slalom30):
+    world, curve = slalom30
+    tk = track(curve, world.robot)
+    rng = np.random.default_rng(7)
+    P = curve.control_points
+    for X in (
+        np.c_[tk.x, tk.y],  # the driven positions
+        rng.uniform(world.bounds[:2], world.bounds[2:], size=(3000, 2)),
+        P.reshape(-1, 2),  # on the curve and on the control polygon
+    ):
+        assert np.array_equal(distance_to_curve(curve, X), bezier_distance_reference(P, X))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from itertools import chain
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -95,8 +96,8 @@ def _bezier_candidates(P: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.nda
     bound = ub * (1 + 1e-12) + 1e-12
     reach = bound + float(rad.max()) * (1 + 1e-9) + 1e-9
     lists = cKDTree(cen).query_ball_point(X, reach, return_sorted=True)
-    counts = np.fromiter((len(a) for a in lists), dtype=np.intp, count=len(lists))
-    mi = np.fromiter((m for a in lists for m in a), dtype=np.intp, count=int(counts.sum()))
+    counts = np.fromiter(map(len, lists), dtype=np.intp, count=len(lists))
+    mi = np.fromiter(chain.from_iterable(lists), dtype=np.intp, count=int(counts.sum()))
     ni = np.repeat(np.arange(len(X)), counts)
     lb = np.linalg.norm(X[ni] - cen[mi], axis=-1) - rad[mi]
     keep = lb <= bound[ni]
@@ -111,6 +112,7 @@ def _bezier_distance(P: np.ndarray, X: np.ndarray) -> np.ndarray:
     c2 = 3.0 * np.einsum("ij,ij->i", a, d)
     c1a = 2.0 * np.einsum("ij,ij->i", a, a)
     tg = np.linspace(0.0, 1.0, _N_BRACKET + 1)
+    tg2, tgs = 2.0 * tg, tg**2
     out = np.full(len(X), np.inf)
     NI, MI = _bezier_candidates(P, X)
     step = max(1, _CHUNK // (_N_BRACKET + 1))
@@ -119,11 +121,12 @@ def _bezier_distance(P: np.ndarray, X: np.ndarray) -> np.ndarray:
         w = P[mi, 0] - X[ni]  # (K, 2): P0 - x
         c1 = c1a[mi] + np.einsum("kj,kj->k", w, d[mi])
         c0 = np.einsum("kj,kj->k", w, a[mi])
-        # squared distance and g on the bracketing grid: (K, 17)
+        # squared distance and g on the bracketing grid: (K, 17), one coordinate at a time
+        # (w + 2 t a + t^2 d, then the sum of the squares, as on (K, 17, 2) arrays)
         am, dm = a[mi], d[mi]
-        q = w[:, None, :] + 2.0 * tg[None, :, None] * am[:, None, :]
-        q = q + (tg**2)[None, :, None] * dm[:, None, :]
-        best = np.sum(q**2, axis=-1).min(axis=1)
+        qx = w[:, :1] + tg2[None, :] * am[:, :1] + tgs[None, :] * dm[:, :1]
+        qy = w[:, 1:] + tg2[None, :] * am[:, 1:] + tgs[None, :] * dm[:, 1:]
+        best = (qx * qx + qy * qy).min(axis=1)
         tt = tg[None, :]
         C3, C2 = c3[mi][:, None], c2[mi][:, None]
         gv = ((C3 * tt + C2) * tt + c1[:, None]) * tt + c0[:, None]
