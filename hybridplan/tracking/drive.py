@@ -10,6 +10,11 @@ on the path with the path's heading instead of turning toward the end point. The
 reached when the robot is on its stop line within the goal tolerance; a robot on the line
 farther off has missed it, and the run ends there (it does not circle back). The paper's rule
 and a fixed look-ahead distance keep their end test (within the tolerance, or past a cusp).
+
+The loop runs on Python floats: the pose, the reference samples as lists, the searches of
+:mod:`hybridplan.tracking.scan`, the curvature ahead and the chord norms tabled once per gear
+segment. Every step computes the floats the former NumPy loop computed (it is kept as the
+reference in ``tests/drive_reference.py``), at about a quarter of its cost.
 """
 
 from __future__ import annotations
