@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drive_reference import ad_distance, ad_speed, ad_stop_lookahead, track_reference
 from drive_reference import bezier_distance as bezier_distance_reference
 from drive_reference import bicycle_step as bicycle_step_reference
 from drive_reference import distance_left as distance_left_reference
 from drive_reference import first_beyond as first_beyond_reference
-from drive_reference import track_reference
 from test_gears_drive import three_point_turn
 
 import hybridplan as hp
@@ -31,7 +31,7 @@ from hybridplan.curves import BezierCurve
 from hybridplan.evaluation.metrics import distance_to_curve
 from hybridplan.timing import time_parameterize
 from hybridplan.tracking.drive import GearReference
-from hybridplan.tracking.lookahead import AdaptiveLookahead
+from hybridplan.tracking.lookahead import TIGHT, AdaptiveLookahead
 from hybridplan.tracking.pure_pursuit import track
 from hybridplan.tracking.scan import (
     ReferenceSearch,
@@ -240,3 +240,17 @@ def test_distance_to_curve_is_the_former_computation(slalom30):
         P.reshape(-1, 2),  # on the curve and on the control polygon
     ):
         assert np.array_equal(distance_to_curve(curve, X), bezier_distance_reference(P, X))
+
+
+def test_adaptive_rule_formulas_are_the_former_ones():
+    rng = np.random.default_rng(8)
+    rules = (AdaptiveLookahead(), TIGHT, AdaptiveLookahead(lookahead_time=0.3, max_distance=5.0))
+    for ad in rules:
+        for robot in (Robot(), Robot(wheelbase=0.9, max_steering=math.radians(25.0))):
+            for _ in range(500):
+                v, r, left = rng.uniform(-1.5, 1.5), rng.exponential(2.0), rng.normal(0.5, 1.0)
+                v_lim = float(rng.choice([0.5, 1.0]))
+                assert ad.speed(v_lim, r, left, robot) == ad_speed(ad, v_lim, r, left, robot)
+                assert ad.distance(v, robot) == ad_distance(ad, v, robot)
+                got = ad.stop_lookahead(v, left, robot)
+                assert got == ad_stop_lookahead(ad, v, left, robot)
