@@ -196,72 +196,12 @@ def triangulate(geom, max_vertices: int | None = None) -> list[np.ndarray]:
     return tris
 
 
-def _convex_at(ks: list, coords: dict, idx: tuple[int, ...], tol: float = 1e-9) -> bool:
-    """True when the polygon ``ks`` turns left (or goes straight) at the vertices ``idx``.
-
-    Merging two convex polygons across a shared edge can only create reflex angles at the
-    edge's two end points, so checking those is enough (Hertel-Mehlhorn).
-    """
-    n = len(ks)
-    for i in idx:
-        (px, py), (qx, qy), (rx, ry) = coords[ks[i - 1]], coords[ks[i]], coords[ks[(i + 1) % n]]
-        e1x, e1y, e2x, e2y = qx - px, qy - py, rx - qx, ry - qy
-        if e1x * e2y - e1y * e2x < -tol * math.hypot(e1x, e1y) * math.hypot(e2x, e2y):
-            return False
-    return True
-
-
 def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
-    """Hertel-Mehlhorn merge: join neighbours across shared edges while the union stays convex.
+    """Hertel-Mehlhorn merge of a conforming partition into convex polygons; see
+    :func:`hybridplan.cells.merge.merge_convex`."""
+    from .cells.merge import merge_convex as merge
 
-    The input polygons must form a conforming partition (neighbours share whole edges with
-    identical end points, as a constrained Delaunay triangulation does). Vertices are kept,
-    including collinear ones, so that the result is still conforming.
-    """
-    cells: dict[int, list[tuple[int, int]]] = {}
-    coords: dict[tuple[int, int], tuple[float, float]] = {}
-    for i, p in enumerate(polys):
-        p = np.asarray(p, dtype=float)
-        ks = list(map(tuple, np.rint(p * 1e9).astype(np.int64).tolist()))  # nanometre keys
-        for k, q in zip(ks, p.tolist(), strict=True):
-            coords.setdefault(k, tuple(q))  # Python floats: the loops below are scalar
-        cells[i] = ks
-    edge_owner: dict[tuple, int] = {}
-    for i, ks in cells.items():
-        for a, b in zip(ks, ks[1:] + ks[:1], strict=True):
-            edge_owner[(a, b)] = i
-
-    def arr(ks: list) -> np.ndarray:
-        return np.array([coords[k] for k in ks], dtype=float)
-
-    # Process longest shared edges first: removing long diagonals gives fatter cells.
-    shared = []
-    for (a, b), i in edge_owner.items():
-        j = edge_owner.get((b, a))
-        if j is not None and i < j:
-            (ax, ay), (bx, by) = coords[a], coords[b]
-            shared.append((math.hypot(bx - ax, by - ay), a, b))
-    shared.sort(reverse=True)
-    for _, a, b in shared:
-        i = edge_owner.get((a, b))
-        j = edge_owner.get((b, a))
-        if i is None or j is None or i == j:
-            continue
-        A, B = cells[i], cells[j]
-        ia = A.index(a)
-        A_rot = A[ia + 1 :] + A[: ia + 1]  # ... ends with a; starts after a, i.e. at b
-        jb = B.index(b)
-        B_rot = B[jb + 1 :] + B[: jb + 1]  # ends with b, starts at a
-        merged = A_rot + B_rot[1:-1]  # b ... a, then B's vertices strictly between a and b
-        if not _convex_at(merged, coords, (0, len(A_rot) - 1)):
-            continue
-        cells[i] = merged
-        del cells[j]
-        for x, y in zip(merged, merged[1:] + merged[:1], strict=True):
-            edge_owner[(x, y)] = i
-        edge_owner.pop((a, b), None)
-        edge_owner.pop((b, a), None)
-    return [arr(ks) for ks in cells.values()]
+    return merge(polys)
 
 
 def convex_pieces(poly: Polygon) -> list[np.ndarray]:

@@ -17,8 +17,9 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflate_convex_many, merge_convex, triangulate
+from ..geometry import halfspaces_many, inflate_convex_many, triangulate
 from ..world.model import World
+from .merge import edge_neighbors, merge_convex
 
 __all__ = ["Cell", "Decomposition", "decompose", "KINDS", "eroded_free_space"]
 
@@ -216,23 +217,23 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
 
 
 def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
-    # vertices as integer nanometre keys (one NumPy rounding per polygon, not per vertex)
-    keys = [list(map(tuple, np.rint(np.asarray(v) * 1e9).astype(np.int64).tolist())) for v in polys]
-    owner: dict[tuple, int] = {}
-    for i, ks in enumerate(keys):
-        for a, b in zip(ks, ks[1:] + ks[:1], strict=True):
-            owner[(a, b)] = i
-    # every cell's halfspaces at once (as geometry.halfspaces, row by row the same numbers)
-    sizes = np.array([len(v) for v in polys])
-    Hall, ball = halfspaces_many(np.concatenate(polys) if polys else np.zeros((0, 2)), sizes)
-    cut = np.cumsum(sizes)[:-1]
-    cells = []
-    for i, (v, ks, H, b) in enumerate(
-        zip(polys, keys, np.split(Hall, cut), np.split(ball, cut), strict=True)
-    ):
-        nb = tuple(owner.get((b_, a), -1) for a, b_ in zip(ks, ks[1:] + ks[:1], strict=True))
-        cells.append(Cell(index=i, vertices=v, H=H, b=b, neighbors=nb))
-    return tuple(cells)
+    """The cells of the CCW polygons ``polys``: their halfspaces and, per edge, the cell across
+    it (the last one holding the reversed edge, end points compared as nanometre keys)."""
+    sizes = np.fromiter(map(len, polys), dtype=np.int64, count=len(polys))
+    v = np.concatenate(polys) if polys else np.zeros((0, 2))
+    Hall, ball = halfspaces_many(v, sizes)  # as geometry.halfspaces, row by row the same
+    nb = edge_neighbors(v, sizes).tolist()
+    ends = np.cumsum(sizes).tolist()
+    return tuple(
+        Cell(
+            index=i,
+            vertices=p,
+            H=Hall[e - k : e],
+            b=ball[e - k : e],
+            neighbors=tuple(nb[e - k : e]),
+        )
+        for i, (p, e, k) in enumerate(zip(polys, ends, sizes.tolist(), strict=True))
+    )
 
 
 #: Free-space polygons with more vertices than this are triangulated in strips (see
