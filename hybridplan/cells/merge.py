@@ -9,11 +9,16 @@ union-find keeps which cell owns which edge.
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 from typing import NamedTuple
 
 import numpy as np
 
+from ..geometry import _cycle_links
+
 __all__ = ["merge_convex", "edge_neighbors"]
+
+_shape = attrgetter("shape")
 
 
 def _vertex_ids(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -27,18 +32,6 @@ def _vertex_ids(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ids = np.empty(len(k), dtype=np.int64)
     ids[order] = np.cumsum(new) - 1
     return ids, order[new]
-
-
-def _cycle_links(sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For polygons of ``sizes`` vertices stacked in one array: the first row of each, and
-    per row the rows of the next and previous vertex of its polygon (cyclic)."""
-    first = np.cumsum(sizes) - sizes
-    last = first + sizes - 1
-    nxt = np.arange(1, int(sizes.sum()) + 1)
-    nxt[last] = first
-    prv = np.arange(-1, int(sizes.sum()) - 1)
-    prv[first] = last
-    return first, nxt, prv
 
 
 def _find_rows(sorted_keys: np.ndarray, order: np.ndarray, keys: np.ndarray) -> np.ndarray:
@@ -95,19 +88,19 @@ class _Mesh(NamedTuple):
 
 
 def _mesh(polys: list[np.ndarray]) -> _Mesh | None:
-    """The edges of ``polys``; None unless they are conforming as the linked merge needs:
-    no polygon with two vertices on one nanometre key, no directed edge in two polygons."""
+    """The edges of ``polys``; None when a directed edge (as nanometre keys) is in two of them.
+    (A polygon through one key twice is caught by :func:`_cells_of`.)"""
     sizes = np.fromiter(map(len, polys), dtype=np.int64, count=len(polys))
     xy = np.concatenate(polys)
     tail, first_of = _vertex_ids(xy)
     first, nxt, prv = _cycle_links(sizes)
-    nv, n = len(first_of), len(xy)
+    nv = len(first_of)
     owner = np.repeat(np.arange(len(polys)), sizes)
     head = tail[nxt]
     pair = tail * nv + head
     order = np.argsort(pair, kind="stable")
     sp = pair[order]
-    if np.any(sp[1:] == sp[:-1]) or len(np.unique(owner * nv + tail)) < n:
+    if np.any(sp[1:] == sp[:-1]):
         return None
     twin = _find_rows(sp, order, head * nv + tail)
     return _Mesh(xy[first_of], tail, head, owner, first, nxt, prv, twin)
@@ -186,7 +179,8 @@ def _cells_of(m: _Mesh, s: _Merged) -> list[np.ndarray] | None:
     alive[s.removed] = False
     edges = np.flatnonzero(alive)
     cell = parent[m.owner[edges]]
-    if len(np.unique(cell * len(m.xy) + m.tail[edges])) < len(edges):
+    visits = np.sort(cell * len(m.xy) + m.tail[edges])
+    if np.any(visits[1:] == visits[:-1]):  # merges never drop a visit: none ever happened
         return None
     first = np.asarray(s.start)[roots]
     succ = np.append(np.where(alive, s.nxt, n), n)  # row n: a sentinel ending every list
@@ -274,7 +268,7 @@ def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
     if not arrs:
         return []
     m = None
-    if all(a.ndim == 2 and a.shape[1] == 2 and len(a) >= 3 for a in arrs):
+    if all(len(s) == 2 and s[0] >= 3 and s[1] == 2 for s in set(map(_shape, arrs))):
         m = _mesh(arrs)
     out = _cells_of(m, _splice(m)) if m is not None else None
     return out if out is not None else _merge_lists(arrs)
