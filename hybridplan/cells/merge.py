@@ -262,7 +262,16 @@ def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
     Returns
     -------
     list of numpy.ndarray
-        The merged CCW polygons, in the order of their lowest-numbered input polygon.
+        The merged CCW polygons ``(K, 2)`` [m], in input order: of the two cells that a merge
+        joins, the one on the side of the lower-numbered input polygon of the shared edge
+        keeps its place.
+
+    Notes
+    -----
+    The merge runs on edge cycles (:func:`_splice`). Where a cell would pass through one
+    vertex twice (triangles all around an interior vertex, a polygon through one key twice)
+    or a directed edge is in two polygons, the cycles and the original vertex lists can
+    disagree, so such partitions are merged on the lists (:func:`_merge_lists`, slower).
     """
     arrs = [np.asarray(p, dtype=float) for p in polys]
     if not arrs:
