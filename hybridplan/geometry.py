@@ -24,7 +24,6 @@ __all__ = [
     "triangulate",
     "inflate_convex",
     "inflate_convex_many",
-    "inflated_polygons",
     "halfspaces_many",
 ]
 
@@ -179,19 +178,22 @@ def triangulate(geom, max_vertices: int | None = None) -> list[np.ndarray]:
     half that many (:func:`_strips`): the triangulation's cost grows faster than its size
     (ear clipping), so long corridors and large maps are triangulated strip by strip.
     """
+    tris = []
     polys = polygons_of(geom)
     if max_vertices is not None:
         polys = [q for p in polys for q in _strips(p, max_vertices)]
-    if not polys:
-        return []
-    geoms = np.empty(len(polys), dtype=object)
-    geoms[:] = polys
-    parts = shapely.get_parts(shapely.constrained_delaunay_triangles(geoms))  # in polys' order
-    T = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
-    a, b, c = T[:, 0], T[:, 1], T[:, 2]
-    area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    T = np.where((area2 < 0)[:, None, None], T[:, ::-1], T)
-    return list(T[np.abs(area2) > 2e-14])
+    for poly in polys:
+        parts = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
+        if len(parts) == 0:
+            continue
+        T = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
+        a, b, c = T[:, 0], T[:, 1], T[:, 2]
+        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
+            c[:, 0] - a[:, 0]
+        )
+        T = np.where((area2 < 0)[:, None, None], T[:, ::-1], T)
+        tris.extend(T[np.abs(area2) > 2e-14])
+    return tris
 
 
 def merge_convex(polys: list[np.ndarray]) -> list[np.ndarray]:
@@ -231,21 +233,6 @@ def inflate_convex_many(polys: list[np.ndarray], r: float, sides: int = 12) -> l
     same vertices in the same order)."""
     if not polys or r <= 0:
         return [inflate_convex(v, r, sides) for v in polys]
-    xy, sizes = _inflated_rings(polys, r, sides)
-    return np.split(xy, np.cumsum(sizes)[:-1])
-
-
-def inflated_polygons(polys: list[np.ndarray], r: float, sides: int = 12) -> np.ndarray:
-    """:func:`inflate_convex_many` as an array of shapely polygons (``r > 0``), built at once:
-    the same rings as ``Polygon(v)`` of each."""
-    xy, sizes = _inflated_rings(polys, r, sides)
-    rings = shapely.linearrings(xy, indices=np.repeat(np.arange(len(sizes)), sizes))
-    return shapely.polygons(rings)
-
-
-def _inflated_rings(polys: list[np.ndarray], r: float, sides: int) -> tuple[np.ndarray, np.ndarray]:
-    """The CCW vertices of the :func:`inflate_convex` hulls of ``polys`` (``r > 0``), stacked,
-    and their counts; each ring is turned as :func:`orient_ccw` turns it."""
     ang = (np.arange(sides) + 0.5) * (2 * np.pi / sides)
     R = r / np.cos(np.pi / sides)
     disc = R * np.column_stack([np.cos(ang), np.sin(ang)])
@@ -256,30 +243,4 @@ def _inflated_rings(polys: list[np.ndarray], r: float, sides: int) -> tuple[np.n
     xy, idx = shapely.get_coordinates(hulls, return_index=True)
     last = np.r_[idx[1:] != idx[:-1], True]  # drop each ring's closing vertex
     xy, idx = xy[~last], idx[~last]
-    counts = np.bincount(idx)
-    first = np.cumsum(counts) - counts
-    # the sign of each ring's area as signed_area gives it: certain when the sum is far from
-    # 0 against its rounding error (any summation order), else computed as signed_area does
-    _, nxt, _ = _cycle_links(counts)
-    t = xy[:, 0] * xy[nxt, 1] - xy[nxt, 0] * xy[:, 1]
-    total = np.add.reduceat(t, first)
-    scale = np.add.reduceat(np.abs(t), first) * (4 * counts * np.finfo(float).eps)
-    cw = total < 0
-    for k in np.flatnonzero(np.abs(total) <= scale):
-        cw[k] = signed_area(xy[first[k] : first[k] + counts[k]]) < 0
-    row = np.arange(len(xy))
-    flip = np.repeat(cw, counts)
-    row[flip] = (np.repeat(2 * first + counts - 1, counts) - row)[flip]  # reversed in place
-    return xy[row], counts
-
-
-def _cycle_links(sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For polygons of ``sizes`` vertices stacked in one array: the first row of each, and
-    per row the rows of the next and previous vertex of its polygon (cyclic)."""
-    first = np.cumsum(sizes) - sizes
-    last = first + sizes - 1
-    nxt = np.arange(1, int(sizes.sum()) + 1)
-    nxt[last] = first
-    prv = np.arange(-1, int(sizes.sum()) - 1)
-    prv[first] = last
-    return first, nxt, prv
+    return [orient_ccw(v) for v in np.split(xy, np.cumsum(np.bincount(idx))[:-1])]

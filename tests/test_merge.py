@@ -1,13 +1,12 @@
-"""The linked Hertel-Mehlhorn merge, the vectorised cell adjacency, triangulation and
-inflation give exactly the output of the original code, kept here as the reference.
+"""The linked Hertel-Mehlhorn merge and the vectorised cell adjacency give exactly the output
+of the original list-based code, kept here as the reference.
 
-The references are the code that ``merge_convex``, ``_build_cells``, ``triangulate``,
-``inflate_convex_many`` and ``eroded_free_space`` were before they were rewritten; the merge's
-shares nothing with the package's (vertex lists of nanometre key tuples, dictionaries of
-directed edges), the others call only package functions that were left unchanged. Equal means
-the same cells in the same order, each with the same vertices (``np.array_equal``: the same
-floats, the same cyclic order, the same first vertex), for decompositions the same ``H``, ``b``
-and neighbours, and for regions the same WKB bytes.
+The references (``reference_merge``, ``reference_cells``) are the code that ``merge_convex`` and
+``_build_cells`` were before they were rewritten, and share nothing with the package's merge:
+vertex lists of nanometre key tuples, dictionaries of directed edges (the halfspaces come from
+``geometry.halfspaces``, one polygon at a time). Equal means the same cells in the same order,
+each with the same vertices (``np.array_equal``: the same floats, the same cyclic order, the
+same first vertex), and for decompositions the same ``H``, ``b`` and neighbours.
 """
 
 from __future__ import annotations
@@ -18,27 +17,12 @@ import factory
 import numpy as np
 import pytest
 import shapely
-from shapely.ops import unary_union
 
 from hybridplan.cells import merge as linked
-from hybridplan.cells.decomposition import (
-    TILE_VERTICES,
-    _tangent_patch,
-    decompose,
-    eroded_free_space,
-)
+from hybridplan.cells.decomposition import TILE_VERTICES, decompose, eroded_free_space
 from hybridplan.cells.merge import edge_neighbors, merge_convex
 from hybridplan.errors import HybridPlanError
-from hybridplan.geometry import (
-    _strips,
-    halfspaces,
-    inflate_convex_many,
-    inflated_polygons,
-    orient_ccw,
-    polygons_of,
-    signed_area,
-    triangulate,
-)
+from hybridplan.geometry import halfspaces, triangulate
 from hybridplan.world.generators import grid_world, random_world, slalom_world
 from hybridplan.world.model import load_world, world_from_dict
 
@@ -113,61 +97,6 @@ def reference_cells(polys: list[np.ndarray]) -> list[tuple]:
     return out
 
 
-def reference_triangulate(geom, max_vertices: int | None = None) -> list[np.ndarray]:
-    """The original ``geometry.triangulate``: one triangulation call per polygon (the strips
-    are cut by the package's ``_strips``, unchanged)."""
-    tris = []
-    polys = polygons_of(geom)
-    if max_vertices is not None:
-        polys = [q for p in polys for q in _strips(p, max_vertices)]
-    for poly in polys:
-        parts = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
-        if len(parts) == 0:
-            continue
-        T = shapely.get_coordinates(parts).reshape(-1, 4, 2)[:, :3]
-        a, b, c = T[:, 0], T[:, 1], T[:, 2]
-        area2 = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (
-            c[:, 0] - a[:, 0]
-        )
-        T = np.where((area2 < 0)[:, None, None], T[:, ::-1], T)
-        tris.extend(T[np.abs(area2) > 2e-14])
-    return tris
-
-
-def reference_inflate(polys: list[np.ndarray], r: float, sides: int = 12) -> list[np.ndarray]:
-    """The original ``geometry.inflate_convex_many`` (``r > 0``): each hull turned CCW alone."""
-    ang = (np.arange(sides) + 0.5) * (2 * np.pi / sides)
-    R = r / np.cos(np.pi / sides)
-    disc = R * np.column_stack([np.cos(ang), np.sin(ang)])
-    sizes = np.array([len(v) for v in polys])
-    pts = (np.concatenate(polys)[:, None, :] + disc[None, :, :]).reshape(-1, 2)
-    owner = np.repeat(np.arange(len(polys)), sizes * sides)
-    hulls = shapely.convex_hull(shapely.multipoints(pts, indices=owner))
-    xy, idx = shapely.get_coordinates(hulls, return_index=True)
-    last = np.r_[idx[1:] != idx[:-1], True]
-    xy, idx = xy[~last], idx[~last]
-    return [orient_ccw(v) for v in np.split(xy, np.cumsum(np.bincount(idx))[:-1])]
-
-
-def reference_region(world, r: float):
-    """The original ``eroded_free_space`` (``r > 0``; the start and goal patches are the
-    package's ``_tangent_patch``, unchanged)."""
-    xmin, ymin, xmax, ymax = world.bounds
-    if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
-        return shapely.Polygon()
-    inner = shapely.box(xmin + r, ymin + r, xmax - r, ymax - r)
-    grown = unary_union([shapely.Polygon(v) for v in reference_inflate(list(world.obstacles), r)])
-    region = inner.difference(grown) if world.obstacles else inner
-    patches = []
-    for pose in (world.start, world.goal):
-        p = shapely.Point(*pose.xy)
-        if region.is_empty or region.distance(p) > 1e-9:
-            patch = _tangent_patch(world, pose.xy, r)
-            if not patch.is_empty:
-                patches.append(patch)
-    return unary_union([region, *patches]) if patches else region
-
-
 # --------------------------------------------------------------------------- comparisons
 
 
@@ -195,11 +124,8 @@ def assert_same_decomposition(world, kind: str, clearance: float) -> None:
     """``decompose`` gives the reference's region, triangles and cells."""
     dec = decompose(world, kind, clearance)
     region = eroded_free_space(world, clearance) if clearance > 0 else world.free_space
-    if clearance > 0:
-        assert shapely.to_wkb(region) == shapely.to_wkb(reference_region(world, clearance))
     assert shapely.to_wkb(dec.region) == shapely.to_wkb(region)
-    tris = reference_triangulate(region, TILE_VERTICES)
-    assert_same_polygons(triangulate(region, TILE_VERTICES), tris)
+    tris = triangulate(region, TILE_VERTICES)
     want = reference_cells(reference_merge(tris) if kind == "merged" else tris)
     assert len(dec.cells) == len(want)
     for c, (v, H, b, nb) in zip(dec.cells, want, strict=True):
@@ -251,7 +177,9 @@ def test_random_worlds_merge_as_the_reference(seed):
         assert_same_decomposition(world, "merged", world.clearance)
 
 
-@pytest.mark.parametrize("data", [slalom_world(30), grid_world(12, 8)], ids=["slalom30", "grid96"])
+@pytest.mark.parametrize(
+    "data", [slalom_world(30), grid_world(20, 15)], ids=["slalom30", "grid300"]
+)
 def test_slalom_and_grid_merge_as_the_reference(data):
     world = world_from_dict(data)
     for r in (0.0, world.clearance):
@@ -421,40 +349,3 @@ def test_edge_neighbors_are_the_last_polygon_holding_the_reversed_edge():
     want = [n for _, _, _, ns in reference_cells(polys) for n in ns]
     assert nb.tolist() == want
     assert nb.tolist()[:3] == [-1, 2, -1]  # a's diagonal: both b and c hold 0,1 -> 1,0; c last
-
-
-# --------------------------------------------------------------------------- inflation
-
-
-def test_inflated_rings_are_the_reference_hulls_turned_ccw():
-    rng = np.random.default_rng(7)
-    polys = [
-        orient_ccw(rng.uniform(0, 1, (int(rng.integers(3, 9)), 2)) + rng.uniform(-50, 50, 2))
-        for _ in range(40)
-    ]
-    polys = [np.asarray(shapely.Polygon(p).convex_hull.exterior.coords)[:-1] for p in polys]
-    for r in (1e-3, 0.2, 3.0):
-        want = reference_inflate(polys, r)
-        assert_same_polygons(inflate_convex_many(polys, r), want)
-        got = inflated_polygons(polys, r)
-        assert [shapely.to_wkb(g) for g in got] == [
-            shapely.to_wkb(shapely.Polygon(v)) for v in want
-        ]
-
-
-def test_rings_of_uncertain_orientation_are_turned_as_signed_area_turns_them(monkeypatch):
-    # picometre triangles 1 to 10 km from the origin: the vectorised area sum is within its
-    # rounding error of 0, so each such ring is turned by signed_area itself
-    import hybridplan.geometry as geometry
-
-    tri = np.array([[0.0, 0.0], [1e-11, 0.0], [0.0, 1e-11]])
-    polys = [tri + [1e3, 0.0], tri + [1e4, 0.0], tri * 1e11 + [5.0, 5.0]]
-    calls: list[int] = []
-    for r in (1e-12, 1e-11, 0.5):
-        want = reference_inflate(polys, r)
-        calls.clear()
-        with monkeypatch.context() as m:
-            m.setattr(geometry, "signed_area", lambda v: calls.append(1) or signed_area(v))
-            got = inflate_convex_many(polys, r)
-        assert_same_polygons(got, want)
-        assert (len(calls) > 0) == (r < 1e-6)  # some far rings by signed_area; none at 0.5 m

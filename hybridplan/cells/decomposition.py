@@ -17,7 +17,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflated_polygons, triangulate
+from ..geometry import halfspaces_many, inflate_convex_many, triangulate
 from ..world.model import World
 from .merge import edge_neighbors, merge_convex
 
@@ -202,10 +202,8 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
     if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
         return Polygon()
     inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
-    if world.obstacles:
-        region = inner.difference(unary_union(inflated_polygons(list(world.obstacles), r, sides)))
-    else:
-        region = inner
+    grown = unary_union([Polygon(v) for v in inflate_convex_many(list(world.obstacles), r, sides)])
+    region = inner.difference(grown) if world.obstacles else inner
     patches = []
     for pose in (world.start, world.goal):
         p = pose.xy

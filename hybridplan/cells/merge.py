@@ -14,8 +14,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..geometry import _cycle_links
-
 __all__ = ["merge_convex", "edge_neighbors"]
 
 _shape = attrgetter("shape")
@@ -32,6 +30,18 @@ def _vertex_ids(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ids = np.empty(len(k), dtype=np.int64)
     ids[order] = np.cumsum(new) - 1
     return ids, order[new]
+
+
+def _cycle_links(sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For polygons of ``sizes`` vertices stacked in one array: the first row of each, and
+    per row the rows of the next and previous vertex of its polygon (cyclic)."""
+    first = np.cumsum(sizes) - sizes
+    last = first + sizes - 1
+    nxt = np.arange(1, int(sizes.sum()) + 1)
+    nxt[last] = first
+    prv = np.arange(-1, int(sizes.sum()) - 1)
+    prv[first] = last
+    return first, nxt, prv
 
 
 def _find_rows(sorted_keys: np.ndarray, order: np.ndarray, keys: np.ndarray) -> np.ndarray:
