@@ -349,3 +349,17 @@ def test_edge_neighbors_are_the_last_polygon_holding_the_reversed_edge():
     want = [n for _, _, _, ns in reference_cells(polys) for n in ns]
     assert nb.tolist() == want
     assert nb.tolist()[:3] == [-1, 2, -1]  # a's diagonal: both b and c hold 0,1 -> 1,0; c last
+
+
+def test_lists_and_the_geometry_name_give_the_same_merge():
+    # plain lists of lists, and hybridplan.geometry.merge_convex (the name convex_pieces uses)
+    from hybridplan import geometry
+
+    t = np.linspace(0.0, np.pi, 9)
+    arc = np.column_stack([np.cos(t), np.sin(t)])
+    tris = [[[0.0, 0.0], arc[k].tolist(), arc[k + 1].tolist()] for k in range(len(arc) - 1)]
+    want = reference_merge(tris)
+    assert_same_polygons(merge_convex(tris), want)
+    assert_same_polygons(geometry.merge_convex(tris), want)
+    poly = shapely.Polygon([(0, 0), (4, 0), (4, 3), (2, 1), (0, 3)])  # not convex
+    assert_same_polygons(geometry.convex_pieces(poly), reference_merge(triangulate(poly)))
