@@ -190,15 +190,21 @@ def _cells_of(m: _Mesh, s: _Merged) -> list[np.ndarray] | None:
     edges = np.flatnonzero(alive)
     cell = parent[m.owner[edges]]
     visits = np.sort(cell * len(m.xy) + m.tail[edges])
-    if np.any(visits[1:] == visits[:-1]):  # merges never drop a visit: none ever happened
+    # a merged cell keeps every visit of its two cells but one each of a and b (both had them): no
+    # repeat at the end means none ever, the condition for the list merge's very result
+    if np.any(visits[1:] == visits[:-1]):
         return None
     first = np.asarray(s.start)[roots]
     succ = np.append(np.where(alive, s.nxt, n), n)  # row n: a sentinel ending every list
     succ[np.asarray(s.prv)[first]] = n  # each cell's list ends just before its first edge
     dist = np.append(alive.astype(np.int64), 0)
-    while np.any(succ != n):  # dist[e]: edges from e to the end of its list
+    for _ in range(2 + n.bit_length()):  # dist[e]: edges from e to the end of its list
+        if np.all(succ == n):
+            break
         dist = dist + dist[succ]
         succ = succ[succ]
+    else:  # a list without an end: never for cycles spliced as above
+        return None
     pos = np.empty(len(parent), dtype=np.int64)
     pos[roots] = np.arange(len(roots))
     order = edges[np.lexsort((-dist[edges], pos[cell]))]
