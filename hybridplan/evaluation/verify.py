@@ -92,8 +92,13 @@ def strided_min(
     return upper
 
 
-#: Consecutive points that share one candidate query in :func:`local_distances`.
-BLOCK = 64
+#: Consecutive points that share one candidate query in :func:`local_distances`. Smaller
+#: blocks have fewer candidates per point (the radius ``d0 + 2 R`` shrinks with the block);
+#: the centre queries are one vectorised call however many. Measured on the curves of
+#: ``solve``, same values: 8 instead of 64 took 10 ms instead of 86 on a 1000-obstacle grid,
+#: 30 instead of 210 on 3000, 49 instead of 72 on a 300-gate slalom (4 and 2: slower on the
+#: slalom).
+BLOCK = 8
 
 
 def local_distances(world: World, points: np.ndarray) -> np.ndarray:
