@@ -1,13 +1,14 @@
 """Scaling of the whole pipeline (issue 16): every stage of :func:`hybridplan.solve` on slaloms
 of 10 ... 1000 gates and grid worlds of 100 ... 3000 obstacles, one run each, with the ratios.
 
-Each case is solved once after a warm-up solve of a small slalom (imports, caches), with the
-graph route (the stage figures) and then with the default OMPL route (status, fallback, total).
-The stage times come from ``res.metrics["timings"]`` of that one run [ms]. Ratios are taken
+Each case is solved ``--repeats`` times (default once) after a warm-up solve of a small slalom
+(imports, caches), with the graph route (the stage figures) and then with the default OMPL
+route (status, fallback, total). The stage times come from ``res.metrics["timings"]`` [ms],
+the median over the repeats. Ratios are taken
 between consecutive sizes of one family within this run (100 -> 300 gates: the issue's target
 is at most 3.5 per stage). Runnable standalone::
 
-    OMP_NUM_THREADS=1 python scripts/bench/scaling_pipeline.py --gates 10 30 100 300 1000
+    OMP_NUM_THREADS=1 python scripts/bench/scaling_pipeline.py --gates 100 300 --repeats 3
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ STAGES = ("decompose", "route", "smooth", "verify", "timing", "tracking", "metri
 
 
 def add_arguments(parser) -> None:
-    """``--gates``, ``--grid``: the sizes; ``--no-ompl``: skip the default-route runs."""
+    """``--gates``, ``--grid``: the sizes; ``--no-ompl``: skip the default-route runs;
+    ``--repeats``: solves per case (medians)."""
     parser.add_argument(
         "--gates", type=int, nargs="+", default=[10, 30, 100, 300, 1000], help="slalom gates"
     )
@@ -30,6 +32,13 @@ def add_arguments(parser) -> None:
         "--grid", type=int, nargs="+", default=[100, 1000, 3000], help="grid obstacles"
     )
     parser.add_argument("--no-ompl", action="store_true", help="graph route only")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="solves per case; each stage time is the median of them (single runs on a shared "
+        "machine drift by up to 1.5 times)",
+    )
     parser.add_argument(
         "--planners",
         type=float,
@@ -60,19 +69,26 @@ def _cases(args) -> list[tuple[str, str, int, dict]]:
     return out
 
 
-def _solve_row(family: str, n: int, data: dict, route: str) -> dict:
-    """One solve of the world ``data`` with ``route``: stage times [ms] and outcome."""
+def _solve_row(family: str, n: int, data: dict, route: str, repeats: int = 1) -> dict:
+    """``repeats`` solves of the world ``data`` with ``route``: the median of each stage's
+    time [ms] and of the wall time, and the outcome (the same in every solve: the pipeline is
+    deterministic)."""
+    import statistics
+
     from hybridplan import solve, world_from_dict
 
     world = world_from_dict(data)
-    t = time.perf_counter()
-    res = solve(world, route=route)
-    wall = time.perf_counter() - t
-    tm = res.metrics.get("timings", {})
+    walls, times = [], []
+    for _ in range(max(1, repeats)):
+        t = time.perf_counter()
+        res = solve(world, route=route)
+        walls.append(time.perf_counter() - t)
+        times.append(res.metrics.get("timings", {}))
     row = {"family": family, "size": n, "via": route, "status": res.status}
     for s in STAGES:
-        row[s] = 1e3 * tm[s] if s in tm else None
-    row["wall"] = 1e3 * wall
+        got = [tm[s] for tm in times if s in tm]
+        row[s] = 1e3 * statistics.median(got) if got else None
+    row["wall"] = 1e3 * statistics.median(walls)
     why = res.metrics.get("route_fallback") or ""
     # OMPL found no route (the graph route used), or the cells needed a curvature alternative
     row["fallback"] = (
@@ -156,7 +172,7 @@ def run(args) -> dict[str, list[dict]]:
     for family, unit, n, data in _cases(args):
         for route in routes:
             try:
-                rows.append(_solve_row(family, n, data, route))
+                rows.append(_solve_row(family, n, data, route, getattr(args, "repeats", 1)))
                 r = rows[-1]
                 print(
                     f"  {family} {n} {unit} {route}: {r['status']} {r['wall']:.0f} ms", flush=True
