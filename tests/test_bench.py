@@ -65,7 +65,18 @@ def test_bench_scaling_section(tmp_path):
 
 def test_bench_scaling_pipeline_section(tmp_path):
     out = tmp_path / "sp"
-    argv = ["--only", "scaling_pipeline", "--gates", "2", "4", "--grid", "12", "--no-ompl", "--repeats", "2"]
+    argv = [
+        "--only",
+        "scaling_pipeline",
+        "--gates",
+        "2",
+        "4",
+        "--grid",
+        "12",
+        "--no-ompl",
+        "--repeats",
+        "2",
+    ]
     p = _bench(*argv, "--out", out, timeout=300)
     assert "failed" not in p.stdout, p.stdout
     rows = _rows(out / "scaling_pipeline.csv")

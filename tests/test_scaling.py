@@ -282,3 +282,42 @@ def test_the_graph_route_is_the_shortest_portal_path(case):
     for p in pts[1:-1]:
         on = [c.index for c in dec.cells if c.index in route and np.max(c.H @ p - c.b) <= 1e-9]
         assert len(on) >= 2  # on the boundary of two route cells: a shared edge
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_segments_closer_equals_the_union_distance(seed):
+    """World.segments_closer (distance bounds, then the exact query) against the distance to
+    the union of the obstacles as written, on a grid of small squares (where the bounds
+    settle most segments) and a random world; segments of every length, some of zero length,
+    distances asked near each segment's own distance."""
+    from hybridplan.world.generators import grid_world
+
+    rng = np.random.default_rng(seed)
+    for data in (grid_world(12, 9, 0.2, 1.0), random_world(seed=seed)):
+        world = hp.world_from_dict(data)
+        union = _union(data)
+        x0, y0, x1, y1 = data["bounds"]
+        a = rng.uniform([x0, y0], [x1, y1], size=(400, 2))
+        b = a + rng.normal(scale=rng.choice([0.05, 1.0, 6.0], size=(400, 1)), size=(400, 2))
+        b[:20] = a[:20]
+        lines = shapely.linestrings(np.stack([a, b], 1))
+        exact = shapely.distance(lines, union)
+        ask = np.maximum(exact + rng.choice([-1e-6, 1e-6, -0.05, 0.05, 0.3], size=400), 1e-3)
+        got = world.segments_closer(a, b, ask)
+        assert np.array_equal(got, exact < ask)
+    assert world._typical_radius == np.inf or len(world.obstacles) >= 64
+    assert hp.world_from_dict(grid_world(12, 9, 0.2, 1.0))._typical_radius < 0.3  # bounds used
+
+
+def test_a_zero_length_line_is_as_close_to_an_obstacle_as_its_point():
+    """GEOS's within-distance test finds nothing near a zero-length line; obstacle_closer
+    tests it as its point (it used to report such a line as clear of everything)."""
+    world = hp.world_from_dict(random_world(seed=0))
+    o = np.asarray(world.obstacles[0])
+    p = o[np.argmax(o[:, 0])] + [0.05, 0.0]  # just right of the obstacle's rightmost vertex
+    flat = shapely.linestrings([p, p])
+    d = float(shapely.distance(shapely.points(p), world.obstacle_region))
+    assert 0.0 < d <= 0.05
+    assert bool(world.obstacle_closer([flat], d + 0.01)[0])
+    assert bool(world.segments_closer([p], [p], d + 0.01)[0])
+    assert not bool(world.obstacle_closer([flat], d - 1e-6)[0])

@@ -77,16 +77,30 @@ def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> 
     return P[keep]
 
 
+def _chords_ok(world: World, a: np.ndarray, ends: np.ndarray, r: float, need) -> np.ndarray:
+    """:func:`_clearance_ok` of the chords from ``a`` to each of ``ends`` ``(K, 2)``, the
+    obstacles settled by :meth:`~hybridplan.world.model.World.segments_closer` (the same
+    answers, most chords without a distance query)."""
+    lines = shapely.linestrings(np.stack([np.broadcast_to(a, ends.shape), ends], 1))
+    xmin, ymin, xmax, ymax = world.bounds
+    inner = box(xmin + r - _TOL, ymin + r - _TOL, xmax - r + _TOL, ymax - r + _TOL)
+    ok = shapely.covers(inner, lines)
+    if world.obstacles and ok.any():
+        thr = np.broadcast_to(np.asarray(r if need is None else need, float) - _TOL, ok.shape)
+        idx = np.flatnonzero(ok)
+        a_ = np.broadcast_to(a, (len(idx), 2))
+        ok[idx] = ~world.segments_closer(a_, ends[idx], thr[idx], lines[idx])
+    return ok
+
+
 def _farthest_shortcut(world: World, P, c, i: int, last: int, r: float, extra: float) -> int:
     """The farthest point ``j`` in ``(i, last]`` whose chord from ``P[i]`` keeps the
     clearance (``i + 1`` always does)."""
     cand = np.arange(last, i, -1)
-    lines = shapely.linestrings(np.stack([np.broadcast_to(P[i], (len(cand), 2)), P[cand]], 1))
+    need = None
     if extra > 0:  # need >= r: one test against need covers both
         need = r + np.minimum(extra, 0.5 * np.maximum(np.minimum(c[i], c[cand]) - r, 0.0))
-        ok = _clearance_ok(world, lines, r, need)
-    else:
-        ok = _clearance_ok(world, lines, r)
+    ok = _chords_ok(world, P[i], P[cand], r, need)
     ok[-1] = True  # the next point of the input
     return int(cand[np.argmax(ok)])
 

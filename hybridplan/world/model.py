@@ -237,6 +237,64 @@ class World:
         obstacles), for nearest-obstacle queries in O(log n) instead of O(n)."""
         return shapely.STRtree(shapely.get_parts(self.obstacle_region))
 
+    @cached_property
+    def obstacle_discs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per part of :attr:`obstacle_tree` (same order): a point inside it ``(n, 2)``, the
+        centre of its vertices ``(n, 2)`` and the radius about that centre that holds all of
+        it ``(n,)`` [m]: distance bounds ``|x - inside| >= d(x, part) >= |x - centre| - radius``
+        for :meth:`segments_closer`."""
+        parts = self.obstacle_tree.geometries
+        inside = shapely.get_coordinates(shapely.point_on_surface(parts))
+        xy, owner = shapely.get_coordinates(parts, return_index=True)
+        n = len(parts)
+        centre = np.stack([np.bincount(owner, xy[:, k], n) for k in (0, 1)], 1)
+        centre /= np.bincount(owner, minlength=n)[:, None]
+        radius = np.zeros(n)
+        np.maximum.at(radius, owner, np.hypot(*(xy - centre[owner]).T))
+        return inside, centre, radius
+
+    @cached_property
+    def _typical_radius(self) -> float:
+        """Median enclosing radius [m] of the obstacle parts (+inf with fewer than
+        :data:`PREFILTER_PARTS`): whether :meth:`segments_closer`'s bounds are worth it."""
+        radius = self.obstacle_discs[2] if self.obstacles else np.zeros(0)
+        return float(np.median(radius)) if len(radius) >= PREFILTER_PARTS else math.inf
+
+    def segments_closer(self, a: np.ndarray, b: np.ndarray, distance, lines=None) -> np.ndarray:
+        """:meth:`obstacle_closer` of the segments from ``a`` to ``b`` (both ``(K, 2)`` [m]):
+        the same answers. A segment is settled by distance bounds to the obstacle parts near
+        its bounding box (:attr:`obstacle_discs`; closer for sure when it passes within
+        ``distance`` of a point inside a part, clear for sure when it keeps ``distance`` from
+        every part's enclosing disc, both with 1e-9 m to spare); only the others go to the
+        exact query, so a long chord across a crowded map costs a few vector operations
+        instead of a distance to every obstacle near its bounding box. ``lines``: the
+        segments as shapely lines, if the caller has them."""
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        d = np.broadcast_to(np.asarray(distance, float), (len(a),))
+        out = np.zeros(len(a), dtype=bool)
+        if not self.obstacles or len(a) == 0:
+            return out
+        if self._typical_radius > self.clearance:
+            # few or large obstacles: the bounds settle little, the exact query alone is faster
+            lines = shapely.linestrings(np.stack([a, b], 1)) if lines is None else lines
+            return self.obstacle_closer(lines, d)
+        inside, centre, radius = self.obstacle_discs
+        lo, hi = np.minimum(a, b) - d[:, None], np.maximum(a, b) + d[:, None]
+        seg, part = self.obstacle_tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+        near_in = _segment_point_distance(a[seg], b[seg], inside[part])
+        near_c = _segment_point_distance(a[seg], b[seg], centre[part]) - radius[part]
+        sure = np.zeros(len(a), dtype=bool)
+        sure[seg[near_in < d[seg] - 1e-9]] = True
+        open_ = np.zeros(len(a), dtype=bool)
+        open_[seg[near_c <= d[seg] + 1e-9]] = True
+        out[sure] = True
+        todo = np.flatnonzero(open_ & ~sure)
+        if len(todo):
+            sub = shapely.linestrings(np.stack([a[todo], b[todo]], 1)) if lines is None else None
+            out[todo] = self.obstacle_closer(sub if lines is None else lines[todo], d[todo])
+        return out
+
     def obstacle_distance(self, geoms) -> np.ndarray:
         """Distance [m] from each shapely geometry of ``geoms`` to the obstacles (0 where it
         meets one; +inf without obstacles).
@@ -262,6 +320,12 @@ class World:
         out = np.zeros(len(geoms), dtype=bool)
         if not self.obstacles or len(geoms) == 0:
             return out
+        # GEOS's within-distance test finds nothing near a zero-length line (its distance is
+        # the point's): test such lines as their point
+        flat = (shapely.get_type_id(geoms) == 1) & (shapely.length(geoms) == 0)
+        if flat.any():
+            geoms = geoms.copy()
+            geoms[flat] = shapely.get_point(geoms[flat], 0)
         # within (<=) the float just below ``distance`` is closer (<) than ``distance``
         below = np.nextafter(np.broadcast_to(np.asarray(distance, float), out.shape), -np.inf)
         hit = self.obstacle_tree.query(geoms, predicate="dwithin", distance=below)
@@ -481,6 +545,24 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
             raise ctx.fail(key, data[key], "lies inside an obstacle")
         check_pose_clearance(world, key, data[key], ctx.fail)
     return world
+
+
+#: :meth:`World.segments_closer` settles segments by distance bounds before the exact query
+#: in worlds of at least this many obstacle parts whose median enclosing radius is at most the
+#: clearance (small obstacles: the bounds are tight). Measured on the route shortcuts: a
+#: 1000-obstacle grid 110 -> 48 ms; a 300-gate slalom (5 m gates) 330 -> 370 ms with the
+#: bounds, hence the size rule; the bundled worlds (under 64 parts) 0.2 to 4 ms either way.
+PREFILTER_PARTS = 64
+
+
+def _segment_point_distance(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Distance [m] from each point ``p`` to the segment from ``a`` to ``b`` (rows ``(K, 2)``)."""
+    ab = b - a
+    den = np.einsum("ij,ij->i", ab, ab)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(den > 0, np.einsum("ij,ij->i", p - a, ab) / den, 0.0)
+    q = a + np.clip(t, 0.0, 1.0)[:, None] * ab
+    return np.hypot(*(p - q).T)
 
 
 def load_world(path: str | Path) -> World:
