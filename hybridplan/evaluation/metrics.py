@@ -273,6 +273,11 @@ def min_pose_clearance(
     return low if low >= 0.0 else float(np.min(clearance_fn(Q)))
 
 
+#: Curvature samples per block in :func:`smoothness_metrics` (the arrays of a 1000-gate path's
+#: 1.6 million samples no longer fit in cache: 100 -> 300 gates took 4.7 times as long).
+SMOOTHNESS_BLOCK = 20_000
+
+
 def smoothness_metrics(
     curve: BezierCurve | Polyline, samples: int = 200, threshold: float = 0.05
 ) -> dict[str, float | None]:
@@ -310,24 +315,37 @@ def smoothness_metrics(
     if samples < 2:
         raise HybridPlanError(f"samples must be at least 2 per segment, got {samples}")
     P = curve.control_points
+    M = len(P)
     t = np.linspace(0.0, 1.0, samples)[None, :, None]
-    a = (P[:, 1] - P[:, 0])[:, None, :]
-    b = (P[:, 2] - P[:, 1])[:, None, :]
-    d1 = 2.0 * ((1.0 - t) * a + t * b)  # (M, samples, 2)
-    d2 = 2.0 * (b - a)
-    speed = np.linalg.norm(d1, axis=2)
-    cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        kappa = cross / speed**3
-    kappa = np.where(np.isnan(kappa), np.inf, kappa) * curve.directions[:, None]
-    seq = kappa.ravel()
-    signs = np.sign(seq[np.abs(seq) > threshold])
-    changes = int(np.count_nonzero(signs[1:] != signs[:-1]))
+    ends = np.empty((M, 2))  # each segment's first and last curvature
+    trap = np.empty((M, samples - 1))  # the trapezoids of int kappa^2 ds
+    signs = []
+    # segment blocks of about SMOOTHNESS_BLOCK samples: the same operations on every sample
+    # as on the whole array at once (the same floats), with temporaries that stay in cache
+    step = max(1, SMOOTHNESS_BLOCK // samples)
+    for lo in range(0, M, step):
+        Q = P[lo : lo + step]
+        a = (Q[:, 1] - Q[:, 0])[:, None, :]
+        b = (Q[:, 2] - Q[:, 1])[:, None, :]
+        d1 = 2.0 * ((1.0 - t) * a + t * b)  # (m, samples, 2)
+        d2 = 2.0 * (b - a)
+        speed = np.linalg.norm(d1, axis=2)
+        cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kappa = cross / speed**3
+        kappa = np.where(np.isnan(kappa), np.inf, kappa) * curve.directions[lo : lo + step, None]
+        seq = kappa.ravel()
+        signs.append(np.sign(seq[np.abs(seq) > threshold]))
+        ends[lo : lo + step] = kappa[:, [0, -1]]
+        with np.errstate(invalid="ignore"):
+            f = kappa**2 * speed
+            trap[lo : lo + step] = 0.5 * (f[:, 1:] + f[:, :-1])
+    sg = np.concatenate(signs)
+    changes = int(np.count_nonzero(sg[1:] != sg[:-1]))
     length = curve.length
-    jumps = np.abs(kappa[1:, 0] - kappa[:-1, -1])
+    jumps = np.abs(ends[1:, 0] - ends[:-1, 1])
     with np.errstate(invalid="ignore"):
-        f = kappa**2 * speed
-        integral = float(np.sum(0.5 * (f[:, 1:] + f[:, :-1]))) / (samples - 1)
+        integral = float(np.sum(trap)) / (samples - 1)
     return {
         "kappa_sign_changes_per_10m": 10.0 * changes / length if length > 0 else 0.0,
         "max_kappa_jump": float(jumps.max()) if jumps.size else 0.0,
