@@ -277,3 +277,37 @@ def test_large_smooth_problem_stays_banded():
     assert okc, stc
     assert qp.objective(x) == pytest.approx(qp.objective(xc), rel=1e-7, abs=1e-7)
     assert max(qp.residuals(x)) <= 1e-9
+
+
+def test_smoothness_metrics_in_blocks_equal_the_whole_array():
+    """A path longer than one block (300 segments x 200 samples, blocks of 20 000): sign
+    changes and jumps across block boundaries, the integral, against the whole-array formulas
+    written here."""
+    from hybridplan.curves import BezierCurve
+    from hybridplan.evaluation.metrics import SMOOTHNESS_BLOCK, smoothness_metrics
+
+    rng = np.random.default_rng(7)
+    P = rng.normal(size=(300, 3, 2))
+    P[1:, 0] = P[:-1, 2]
+    dirs = rng.choice([-1, 1], size=300)
+    curve = BezierCurve(P, directions=dirs)
+    assert 300 * 200 > 2 * SMOOTHNESS_BLOCK
+    t = np.linspace(0.0, 1.0, 200)[None, :, None]
+    a, b = (P[:, 1] - P[:, 0])[:, None], (P[:, 2] - P[:, 1])[:, None]
+    d1 = 2.0 * ((1.0 - t) * a + t * b)
+    d2 = 2.0 * (b - a)
+    speed = np.sqrt(d1[..., 0] ** 2 + d1[..., 1] ** 2)
+    kappa = (d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]) / speed**3 * dirs[:, None]
+    seq = kappa.ravel()
+    s = np.sign(seq[np.abs(seq) > 0.05])
+    jumps = np.abs(kappa[1:, 0] - kappa[:-1, -1])
+    f = kappa**2 * speed
+    got = smoothness_metrics(curve)
+    assert got["kappa_sign_changes_per_10m"] == pytest.approx(
+        10.0 * np.count_nonzero(s[1:] != s[:-1]) / curve.length, rel=1e-12
+    )
+    assert got["max_kappa_jump"] == pytest.approx(jumps.max(), rel=1e-9)
+    assert got["mean_kappa_jump"] == pytest.approx(jumps.mean(), rel=1e-9)
+    assert got["integral_kappa2"] == pytest.approx(
+        np.sum(0.5 * (f[:, 1:] + f[:, :-1])) / 199, rel=1e-9
+    )
