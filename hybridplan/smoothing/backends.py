@@ -42,6 +42,10 @@ def proxsuite_solve(prob: QProblem, eps: float, x0: np.ndarray | None, dense: bo
     qp.settings.eps_abs = eps
     qp.settings.eps_rel = 0.0
     qp.settings.max_iter = 4_000
+    # inner iterations per outer one, as in the screened rounds (ProxSuite's default 1 500
+    # lets a problem it cannot decide run for seconds; the 91 full solves of the 195 snapshot
+    # cases take at most 20 inner iterations in all)
+    qp.settings.max_iter_in = MAX_ITER_IN
     qp.settings.verbose = False
     if x0 is not None:
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START
