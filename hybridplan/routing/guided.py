@@ -106,6 +106,9 @@ def _classes(ob):
             self._tree = world.obstacle_tree if world.obstacles else None
             r = world.clearance
             self._below = float(np.nextafter(r, -np.inf))
+            import shapely
+
+            self._line, self._point = shapely.linestrings, shapely.points
             x0, y0, x1, y1 = world.bounds
             self._box = (x0 + r, y0 + r, x1 - r, y1 - r)
 
@@ -117,9 +120,9 @@ def _classes(ob):
                 return False
             if self._tree is None:
                 return True
-            import shapely
-
-            seg = shapely.LineString([(ax, ay), (bx, by)])
+            # a zero-length segment is its point (GEOS's within-distance test finds nothing
+            # near a zero-length line)
+            seg = self._line([[ax, ay], [bx, by]]) if (ax, ay) != (bx, by) else self._point(ax, ay)
             return len(self._tree.query(seg, predicate="dwithin", distance=self._below)) == 0
 
         def checkMotion(self, a, b) -> bool:  # noqa: N802 (OMPL's name)
