@@ -254,3 +254,17 @@ def test_adaptive_rule_formulas_are_the_former_ones():
                 assert ad.distance(v, robot) == ad_distance(ad, v, robot)
                 got = ad.stop_lookahead(v, left, robot)
                 assert got == ad_stop_lookahead(ad, v, left, robot)
+
+
+def test_stop_distance_norms_without_vecdot(monkeypatch):
+    """NumPy before 2.0 has no ``vecdot`` (the package allows 1.24): the row-by-row dot
+    product gives the same chord norms."""
+    from hybridplan.tracking.scan import StopDistance
+
+    rng = np.random.default_rng(3)
+    ref = np.cumsum(rng.normal(size=(200, 2)), axis=0)
+    tangent = np.array([1.0, 0.0])
+    with_vecdot = StopDistance(ref, tangent).norms
+    monkeypatch.delattr(np, "vecdot", raising=False)
+    assert not hasattr(np, "vecdot")
+    assert StopDistance(ref, tangent).norms == with_vecdot

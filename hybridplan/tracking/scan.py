@@ -157,7 +157,11 @@ class StopDistance:
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(chords, axis=1))])
         self.arc = arc.tolist()
         self.rows = list(chords)
-        self.norms = np.sqrt(np.vecdot(chords, chords)).tolist()
+        if hasattr(np, "vecdot"):
+            sq = np.vecdot(chords, chords)
+        else:  # NumPy < 2.0 (the package allows 1.24): the same dot product, row by row
+            sq = np.array([np.dot(c, c) for c in chords])
+        self.norms = np.sqrt(sq).tolist()
         self.tangent = tangent
         self._u = np.empty(2)
 
