@@ -41,6 +41,7 @@ from ..world.model import World
 from .collision import FootprintChecker
 from .corridor_draws import UNIFORM_SHARE, YAW_SPREAD, Components, CorridorDraws
 from .ompl_route import (
+    NoRouteInTime,
     Route,
     _choose_yaw,
     _step_length,
@@ -208,7 +209,7 @@ def plan_guided_route(
             world, checker, draws, start, goal, space, float(time_limit), seed, simplify, level
         )
     if out is None:
-        raise RoutingError(
+        raise NoRouteInTime(
             f"OMPL PRM sampling the {len(corridor)} corridor cells found no route in "
             f"{float(time_limit):g} s (space {space})"
         )

@@ -30,15 +30,22 @@ __all__ = ["shortcut", "safe_region", "region_corridor"]
 _TOL = 1e-9
 
 
-def _clearance_ok(world: World, lines, r: float, need=None) -> np.ndarray:
+def _clearance_ok(world: World, lines, r: float, need=None, ends=None) -> np.ndarray:
     """Lines within the bounds shrunk by ``r`` [m] and at least ``need`` (default ``r``; a
-    scalar or one per line, >= ``r``) from the obstacles, both up to 1e-9 m."""
+    scalar or one per line, >= ``r``) from the obstacles, both up to 1e-9 m. With ``ends``
+    ``(a, b)``, the lines' end points ``(K, 2)`` each, the obstacles are settled by
+    :meth:`~hybridplan.world.model.World.segments_closer` (the same answers, most segments
+    without a distance query on a map of many small obstacles)."""
     xmin, ymin, xmax, ymax = world.bounds
     inner = box(xmin + r - _TOL, ymin + r - _TOL, xmax - r + _TOL, ymax - r + _TOL)
     ok = shapely.covers(inner, lines)
     if world.obstacles and ok.any():
         thr = np.broadcast_to(np.asarray(r if need is None else need, float) - _TOL, ok.shape)
-        ok[ok] = ~world.obstacle_closer(lines[ok], thr[ok])
+        if ends is None:
+            ok[ok] = ~world.obstacle_closer(lines[ok], thr[ok])
+        else:
+            a, b = ends
+            ok[ok] = ~world.segments_closer(a[ok], b[ok], thr[ok], lines[ok])
     return ok
 
 
@@ -77,22 +84,6 @@ def shortcut(world: World, points: np.ndarray, r: float, extra: float = 0.0) -> 
     return P[keep]
 
 
-def _chords_ok(world: World, a: np.ndarray, ends: np.ndarray, r: float, need) -> np.ndarray:
-    """:func:`_clearance_ok` of the chords from ``a`` to each of ``ends`` ``(K, 2)``, the
-    obstacles settled by :meth:`~hybridplan.world.model.World.segments_closer` (the same
-    answers, most chords without a distance query)."""
-    lines = shapely.linestrings(np.stack([np.broadcast_to(a, ends.shape), ends], 1))
-    xmin, ymin, xmax, ymax = world.bounds
-    inner = box(xmin + r - _TOL, ymin + r - _TOL, xmax - r + _TOL, ymax - r + _TOL)
-    ok = shapely.covers(inner, lines)
-    if world.obstacles and ok.any():
-        thr = np.broadcast_to(np.asarray(r if need is None else need, float) - _TOL, ok.shape)
-        idx = np.flatnonzero(ok)
-        a_ = np.broadcast_to(a, (len(idx), 2))
-        ok[idx] = ~world.segments_closer(a_, ends[idx], thr[idx], lines[idx])
-    return ok
-
-
 def _farthest_shortcut(world: World, P, c, i: int, last: int, r: float, extra: float) -> int:
     """The farthest point ``j`` in ``(i, last]`` whose chord from ``P[i]`` keeps the
     clearance (``i + 1`` always does)."""
@@ -100,7 +91,9 @@ def _farthest_shortcut(world: World, P, c, i: int, last: int, r: float, extra: f
     need = None
     if extra > 0:  # need >= r: one test against need covers both
         need = r + np.minimum(extra, 0.5 * np.maximum(np.minimum(c[i], c[cand]) - r, 0.0))
-    ok = _chords_ok(world, P[i], P[cand], r, need)
+    a = np.broadcast_to(P[i], (len(cand), 2))
+    lines = shapely.linestrings(np.stack([a, P[cand]], 1))
+    ok = _clearance_ok(world, lines, r, need, (a, P[cand]))
     ok[-1] = True  # the next point of the input
     return int(cand[np.argmax(ok)])
 

@@ -82,17 +82,10 @@ class ReferenceSearch:
 
     def nearest(self, idx: int, hi: int, px: float, py: float) -> int:
         """:func:`nearest` over ``[idx, hi)``, ``hi <= idx + width``."""
-        xs, ys = self.xs, self.ys
-        dx, dy = xs[idx] - px, ys[idx] - py
-        best, k_best = dx * dx + dy * dy, idx
-        if self.far[idx] > 2.0 * math.sqrt(best) * (1.0 + _REL) + _ABS:
+        dx, dy = self.xs[idx] - px, self.ys[idx] - py
+        if self.far[idx] > 2.0 * math.sqrt(dx * dx + dy * dy) * (1.0 + _REL) + _ABS:
             hi = min(hi, idx + self.head)
-        for k in range(idx + 1, hi):
-            dx, dy = xs[k] - px, ys[k] - py
-            d = dx * dx + dy * dy
-            if d < best:
-                best, k_best = d, k
-        return k_best
+        return nearest(self.xs, self.ys, idx, hi, px, py)
 
     def first_beyond(self, idx: int, px: float, py: float, dist) -> int:
         """:func:`first_beyond` from ``idx``."""

@@ -257,8 +257,9 @@ class World:
     def _typical_radius(self) -> float:
         """Median enclosing radius [m] of the obstacle parts (+inf with fewer than
         :data:`PREFILTER_PARTS`): whether :meth:`segments_closer`'s bounds are worth it."""
-        radius = self.obstacle_discs[2] if self.obstacles else np.zeros(0)
-        return float(np.median(radius)) if len(radius) >= PREFILTER_PARTS else math.inf
+        if not self.obstacles or len(self.obstacle_tree.geometries) < PREFILTER_PARTS:
+            return math.inf
+        return float(np.median(self.obstacle_discs[2]))
 
     def segments_closer(self, a: np.ndarray, b: np.ndarray, distance, lines=None) -> np.ndarray:
         """:meth:`obstacle_closer` of the segments from ``a`` to ``b`` (both ``(K, 2)`` [m]):
