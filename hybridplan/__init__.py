@@ -25,6 +25,7 @@ _LAZY = {
     "BezierCurve": "hybridplan.curves",
     "Polyline": "hybridplan.curves",
     "solve": "hybridplan.pipeline",
+    "Planner": "hybridplan.planner",
     "smooth": "hybridplan.pipeline",
     "Result": "hybridplan.result",
     "Options": "hybridplan.options",

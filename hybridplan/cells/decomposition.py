@@ -196,24 +196,44 @@ def eroded_free_space(world: World, r: float, sides: int = 12):
     arcs, which would cut into the margin); the bounds are shrunk exactly. The start and goal,
     validated at >= r, are always covered.
     """
-    xmin, ymin, xmax, ymax = world.bounds
     if r <= 0:
         return world.free_space
-    if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
-        return Polygon()
-    inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
-    grown = unary_union([Polygon(v) for v in inflate_convex_many(list(world.obstacles), r, sides)])
-    region = inner.difference(grown) if world.obstacles else inner
+    region = eroded_map_space(world, r, sides)
     patches = []
-    for pose in (world.start, world.goal):
-        p = pose.xy
-        if region.is_empty or region.distance(_pt(p)) > 1e-9:
-            patch = _tangent_patch(world, p, r)
-            if not patch.is_empty:
-                patches.append(patch)
+    for pose in _uncovered_poses(world, region):
+        patch = _tangent_patch(world, pose.xy, r)
+        if not patch.is_empty:
+            patches.append(patch)
     if patches:
         region = unary_union([region, *patches])
     return region
+
+
+def eroded_map_space(world: World, r: float, sides: int = 12):
+    """The conservative free space of :func:`eroded_free_space` without the patches about
+    the poses: it depends on the map and ``r`` only, and is computed once per map
+    (:meth:`~hybridplan.world.model.World.memo`)."""
+
+    def make():
+        xmin, ymin, xmax, ymax = world.bounds
+        if xmax - xmin <= 2 * r or ymax - ymin <= 2 * r:
+            return Polygon()
+        inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
+        if not world.obstacles:
+            return inner
+        grown = inflate_convex_many(list(world.obstacles), r, sides)
+        return inner.difference(unary_union([Polygon(v) for v in grown]))
+
+    return world.memo(("eroded", float(r), int(sides)), make)
+
+
+def _uncovered_poses(world: World, region) -> list:
+    """The start and goal poses that ``region`` does not cover (to within 1e-9 m)."""
+    return [
+        pose
+        for pose in (world.start, world.goal)
+        if region.is_empty or region.distance(_pt(pose.xy)) > 1e-9
+    ]
 
 
 def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
@@ -260,6 +280,15 @@ def decompose(world: World, kind: str = "merged", clearance: float = 0.0) -> Dec
     """
     if kind not in KINDS:
         raise DecompositionError(f"unknown decomposition kind {kind!r}; valid: {', '.join(KINDS)}")
+    if clearance <= 0 or not _uncovered_poses(world, eroded_map_space(world, clearance)):
+        # no patch about a pose: the cells depend on the map only, made once per map
+        key = ("decomposition", kind, float(clearance))
+        return world.memo(key, lambda: _decompose_region(world, kind, clearance))
+    return _decompose_region(world, kind, clearance)
+
+
+def _decompose_region(world: World, kind: str, clearance: float) -> Decomposition:
+    """:func:`decompose` without the per-map store."""
     region = eroded_free_space(world, clearance) if clearance > 0 else world.free_space
     if region.is_empty or region.area <= 0:
         raise DecompositionError(

@@ -33,7 +33,7 @@ from .stages import (
     user_route_warnings,
 )
 
-__all__ = ["solve", "smooth", "NumericError"]
+__all__ = ["solve", "smooth", "run_solve", "run_smooth", "NumericError"]
 
 
 def _smooth(ledger: Ledger, world, prep, route: RouteStage, retries: bool) -> Candidate:
@@ -124,7 +124,14 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
     OptionsError
         For an unknown or invalid option (before any work).
     """
-    opts = Options.build(options, **kw)
+    from ..planner import Planner
+
+    return Planner(world, options, **kw).plan()
+
+
+def run_solve(world: World, opts: Options) -> Result:
+    """:func:`solve` of one query with its options built (what
+    :meth:`hybridplan.Planner.plan` runs)."""
     ledger = Ledger(world, opts)
     ledger.add("import", preload(opts))
     res = _solve_disc(ledger, world, opts)
@@ -244,9 +251,16 @@ def smooth(path, world: World, options: Options | dict | None = None, **kw: Any)
     Result
         The same result object as :func:`solve` (``route`` holds the given waypoints).
     """
+    from ..planner import Planner
+
+    return Planner(world, options, **kw).smooth(path)
+
+
+def run_smooth(path, world: World, opts: Options) -> Result:
+    """:func:`smooth` of one route with its options built (what
+    :meth:`hybridplan.Planner.smooth` runs)."""
     from ..routing.ompl_route import path_to_array
 
-    opts = Options.build(options, **kw)
     ledger = Ledger(world, opts, user_route=True)
     ledger.add("import", preload(opts))
     pts = np.asarray(path_to_array(path), dtype=float)[:, :2]

@@ -95,5 +95,3 @@ def check_poses(world, data: dict, source: str) -> None:
                 f"is {d:.3f} m from a blocked pixel of the map, closer than "
                 f"safety_margin + robot size = {world.clearance:.3f} m",
             )
-    if "_region" in data:  # the union is known: spare the world model from rebuilding it
-        world.__dict__["obstacle_region"] = data["_region"]

@@ -7,7 +7,7 @@ names the file, the key and the offending value.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -210,6 +210,48 @@ class World:
     name: str = "world"
     source: str = "<dict>"
     grid: Any = None
+
+    def memo(self, key: tuple, make):
+        """A value that depends on the map and the robot but not on the poses, computed once
+        by ``make()`` and shared by every copy made with :meth:`with_poses`.
+
+        Parameters
+        ----------
+        key : tuple
+            What the value is (e.g. ``("decomposition", kind, clearance)``).
+        make : callable
+            ``make() -> value``, called on the first request only.
+
+        Returns
+        -------
+        object
+            The stored value.
+        """
+        store = self.__dict__.setdefault("_memo", {})
+        if key not in store:
+            store[key] = make()
+        return store[key]
+
+    def with_poses(self, start: Pose, goal: Pose) -> World:
+        """The same map and robot with other start and goal poses (not validated: see
+        :func:`validate_poses`). The copy shares this world's pose-independent values (the
+        obstacle union, its index, :meth:`memo`'s store), so nothing about the map is
+        computed again.
+
+        Parameters
+        ----------
+        start, goal : Pose
+
+        Returns
+        -------
+        World
+        """
+        out = replace(self, start=start, goal=goal)
+        self.__dict__.setdefault("_memo", {})
+        for k in ("_memo", *POSE_INDEPENDENT):
+            if k in self.__dict__:
+                out.__dict__[k] = self.__dict__[k]
+        return out
 
     @property
     def smoothness_weight(self) -> float:
@@ -431,13 +473,7 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
 
 def _poses(ctx: _Ctx, data: dict) -> dict[str, Pose]:
     """Start and goal: ``[x, y]`` or ``[x, y, yaw]`` (yaw in [-2 pi, 2 pi], wrapped)."""
-    poses = {}
-    for key in ("start", "goal"):
-        vals = _point_list(ctx, key, data[key], lengths=(2, 3))
-        yaw = None
-        if len(vals) == 3:
-            yaw = math.remainder(vals[2], 2 * math.pi)
-        poses[key] = Pose(vals[0], vals[1], yaw)
+    poses = {key: parse_pose(key, data[key], ctx.source) for key in ("start", "goal")}
     if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
         raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
     return poses
@@ -531,21 +567,83 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         source=source,
         grid=grid,
     )
-    if grid is not None:
+    if grid is not None and "_region" in data:  # the union is known: spare rebuilding it
+        world.__dict__["obstacle_region"] = data["_region"]
+    validate_poses(world, {"start": data["start"], "goal": data["goal"]}, source)
+    return world
+
+
+#: Cached properties of a :class:`World` that do not depend on the poses (shared by
+#: :meth:`World.with_poses`).
+POSE_INDEPENDENT = (
+    "obstacle_region",
+    "free_space",
+    "obstacle_tree",
+    "obstacle_discs",
+    "_typical_radius",
+)
+
+
+def parse_pose(key: str, value: Any, source: str = "<dict>") -> Pose:
+    """A pose from ``[x, y]`` or ``[x, y, yaw]`` [m, m, rad] (yaw in [-2 pi, 2 pi], wrapped
+    to [-pi, pi]), or a :class:`Pose` as it is.
+
+    Parameters
+    ----------
+    key : str
+        The pose's name in messages (``start`` or ``goal``).
+    value : Pose or sequence of float
+    source : str
+        Where the value came from (named in messages).
+
+    Raises
+    ------
+    WorldError
+        When it is not two or three finite numbers.
+    """
+    if isinstance(value, Pose):
+        return value
+    vals = _point_list(_Ctx(source), key, value, lengths=(2, 3))
+    yaw = math.remainder(vals[2], 2 * math.pi) if len(vals) == 3 else None
+    return Pose(vals[0], vals[1], yaw)
+
+
+def validate_poses(world: World, raw: dict[str, Any], source: str | None = None) -> None:
+    """Refuse a start or goal of ``world`` outside the bounds, inside an obstacle, on a
+    blocked pixel of its map, or closer than the required clearance.
+
+    Parameters
+    ----------
+    world : World
+    raw : dict
+        The values as given for ``start`` and ``goal`` (named in messages).
+    source : str, optional
+        Where they came from (default: the world's source).
+
+    Raises
+    ------
+    WorldError
+        Naming the source, the key, the value and the distance found.
+    """
+    source = world.source if source is None else source
+    ctx = _Ctx(source)
+    if math.hypot(world.goal.x - world.start.x, world.goal.y - world.start.y) < 1e-6:
+        raise ctx.fail("goal", raw["goal"], "coincides with the start: there is nothing to plan")
+    if world.grid is not None:
         from .mapworld import check_poses
 
-        check_poses(world, data, source)
+        check_poses(world, raw, source)
     from .poses import check_pose_clearance
 
+    bound_box = box(*world.bounds)
     for key in ("start", "goal"):
-        pose = poses[key]
+        pose = getattr(world, key)
         pt = Point(pose.x, pose.y)
         if not bound_box.covers(pt):
-            raise ctx.fail(key, data[key], f"lies outside the bounds {bounds}")
-        if pieces and world.obstacle_region.covers(pt):
-            raise ctx.fail(key, data[key], "lies inside an obstacle")
-        check_pose_clearance(world, key, data[key], ctx.fail)
-    return world
+            raise ctx.fail(key, raw[key], f"lies outside the bounds {list(world.bounds)}")
+        if world.obstacles and world.obstacle_region.covers(pt):
+            raise ctx.fail(key, raw[key], "lies inside an obstacle")
+        check_pose_clearance(world, key, raw[key], ctx.fail)
 
 
 #: :meth:`World.segments_closer` settles segments by distance bounds before the exact query

@@ -1,0 +1,94 @@
+"""The planner object: built once per map, asked many times, the same results as fresh solves."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+from factory import build, bundled, two_squares_gap
+from oracle import assert_safe
+
+import hybridplan as hp
+from hybridplan.errors import WorldError
+from hybridplan.result import TIMING_KEYS
+from hybridplan.world.model import world_from_dict
+
+WALL = ("qp_build_time", "qp_solve_time", "curvature_time", "nl_time")
+
+
+def _strip(d):
+    """result.json without wall-clock fields."""
+    if isinstance(d, dict):
+        return {k: _strip(v) for k, v in d.items() if k not in TIMING_KEYS + WALL}
+    if isinstance(d, list):
+        return [_strip(v) for v in d]
+    return d
+
+
+def _same(a: hp.Result, b: hp.Result) -> bool:
+    return json.dumps(_strip(a.to_dict()), sort_keys=True) == json.dumps(
+        _strip(b.to_dict()), sort_keys=True
+    )
+
+
+def test_queries_equal_fresh_solves():
+    """Several queries on one planner give the results of fresh solves of worlds loaded
+    with those poses (nothing kept between queries changes a result)."""
+    path = bundled("sparse")[0]
+    data = yaml.safe_load(path.read_text())
+    planner = hp.Planner(hp.load_world(path), track=False)
+    queries = [(None, None), ([1.0, 7.0, 0.0], None), (None, [11.0, 0.8]), ([5.0, 1.0], [9.0, 7.0])]
+    for start, goal in queries:
+        res = planner.plan(start, goal)
+        fresh_data = dict(data, start=start or data["start"], goal=goal or data["goal"])
+        fresh_world = world_from_dict(fresh_data, str(path))
+        fresh = hp.solve(fresh_world, track=False)
+        assert res.status == fresh.status == "ok"
+        assert _same(res, fresh)
+        assert_safe(fresh_data, res.curve)
+
+
+def test_cells_are_made_once_per_map():
+    """The second query reuses the first query's cells (the same object)."""
+    world = build(two_squares_gap())
+    planner = hp.Planner(world, route="graph", track=False)
+    a = planner.plan()
+    b = planner.plan(goal=(world.goal.x, world.goal.y - 0.5))
+    assert a.ok and b.ok
+    dec = hp.decompose(planner.query_world(), "merged", world.clearance)
+    assert dec is hp.decompose(
+        planner.query_world(goal=(world.goal.x, world.goal.y - 0.5)), "merged", world.clearance
+    )
+
+
+def test_query_options_override_defaults():
+    world = build(two_squares_gap())
+    planner = hp.Planner(world, method="pwl", track=False)
+    assert planner.plan().method == "pwl"
+    assert planner.plan(method="pwb").method == "pwb"
+    assert planner.options.method == "pwl"
+
+
+@pytest.mark.parametrize(
+    ("start", "words"),
+    [
+        ((-1.0, 1.0), "outside the bounds"),
+        ((1.0,), "start"),
+        (("a", 1.0), "start"),
+    ],
+)
+def test_bad_pose_is_named(start, words):
+    planner = hp.Planner(build(two_squares_gap()), track=False)
+    with pytest.raises(WorldError, match=words):
+        planner.plan(start)
+
+
+def test_pose_too_close_is_refused_with_distance():
+    world = build(two_squares_gap())
+    planner = hp.Planner(world, track=False)
+    # a point just beside the first obstacle's edge
+    xy = np.asarray(world.obstacles[0]).min(axis=0) - [0.05, -0.5]
+    with pytest.raises(WorldError, match=r"start.*m from an obstacle"):
+        planner.plan(tuple(xy))
