@@ -198,3 +198,30 @@ def test_non_finite_and_bad_inflate():
     for bad in (-0.1, float("nan"), float("inf")):
         with pytest.raises(RoutingError, match="inflate"):
             FootprintChecker(world, inflate=bad)
+
+
+def test_disc_validity_bounds_give_the_exact_answers():
+    """The per-square lower bounds of a disc robot's validity answer as the exact test does,
+    on random states and on states right at the margin of every obstacle."""
+    import numpy as np
+
+    import factory
+    from hybridplan.routing.collision import FootprintChecker
+
+    world = factory.build(factory.two_squares_gap(0.8))
+    fast = FootprintChecker(world, inflate=world.safety_margin)
+    exact = FootprintChecker(world, inflate=world.safety_margin)
+    exact._lower = None  # the exact test only
+    assert fast._lower is not None
+    rng = np.random.default_rng(3)
+    xmin, ymin, xmax, ymax = world.bounds
+    pts = rng.uniform([xmin, ymin], [xmax, ymax], size=(4000, 2))
+    # and states within a few millimetres of the margin around the obstacles' corners
+    corners = np.vstack(world.obstacles)
+    near = corners[rng.integers(len(corners), size=2000)]
+    ang = rng.uniform(0, 2 * np.pi, 2000)
+    rad = world.safety_margin + rng.uniform(-0.005, 0.005, 2000)
+    pts = np.vstack([pts, near + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)]])
+    answers = [fast.is_valid(x, y) for x, y in pts.tolist()]
+    assert answers == [exact.is_valid(x, y) for x, y in pts.tolist()]
+    assert len(fast._lower) > 0

@@ -17,7 +17,15 @@ from ..errors import DecompositionError, RoutingError
 from ..options import Options
 from ..result import Result
 from ..world.model import World
-from .attempts import Attempt, Candidate, fallback_routes, gear_candidate, smooth_route
+from .attempts import (
+    Attempt,
+    Candidate,
+    fallback_routes,
+    footprint_pass_body,
+    gear_candidate,
+    smooth_route,
+)
+from .decide import decide_route
 from .finish import bounded, finish, finite, no_path, record, run_check
 from .footprint import body_pass, footprint_body
 from .ledger import Ledger, NumericError, preload
@@ -59,46 +67,78 @@ def _alternative(ledger: Ledger, world, prep, first: Candidate, name: str) -> Ca
     return _smooth(ledger, world, prep, route, retries=True)
 
 
-def _fallbacks(ledger: Ledger, world, prep, first: Candidate, lead: dict) -> Result:
+def _attempt(ledger: Ledger, world, prep, first, name: str):
+    """Try fallback ``name`` (see :func:`_alternative`): ``(candidate, check)`` when it
+    gives a verified, curvature-bounded path, else ``(None, why)`` with the attempt
+    recorded."""
+    t = time.perf_counter()
+    try:
+        cand = _alternative(ledger, world, prep, first, name)
+    except (RoutingError, DecompositionError) as e:
+        ledger.add("route", time.perf_counter() - t)
+        ledger.attempts.append(Attempt("route", name, "no_route", str(e), 0.0))
+        return None, f"{name}: no route"
+    if cand.smoothing.curve is None:
+        record(ledger, cand, "infeasible", cand.smoothing.message)
+        return None, f"{name}: no admissible path either"
+    chk = run_check(ledger, world, prep, cand)
+    if chk.status == "ok" and bounded(world, cand):
+        record(ledger, cand, "ok", "", chk.seconds)
+        return cand, chk
+    outcome = "error" if chk.status != "ok" else "unbounded"
+    reason = chk.message if chk.status != "ok" else "no path within the curvature limit"
+    record(ledger, cand, outcome, reason, chk.seconds)
+    return None, f"{name}: no admissible path either"
+
+
+def _own_length(cand: Candidate) -> dict:
+    """The route length of a candidate's own route, as ``result.json`` keeps it."""
+    length = cand.route.length
+    return {"route_length": length} if length is not None else {}
+
+
+def _fallbacks(ledger: Ledger, world, prep, first: Candidate, lead: dict, skip=()) -> Result:
     """Other cell sequences for the curvature restriction, tried in the order of
-    :func:`fallback_routes`; the first verified, curvature-bounded path is returned, else
-    the first route's path (checked only now) with the alternatives recorded."""
+    :func:`fallback_routes` (but those in ``skip``, tried already); the first verified,
+    curvature-bounded path is returned, else the first route's path (checked only now) with
+    the alternatives recorded."""
     opts = ledger.options
     tried = []
     for name in fallback_routes(opts, world):
+        if name in skip:
+            continue
         if ledger.remaining() <= 0:
             tried.append(f"{name}: not tried (deadline)")
             ledger.attempts.append(Attempt("smooth", name, "timeout", "deadline ran out", 0.0))
             continue
-        t = time.perf_counter()
-        try:
-            cand = _alternative(ledger, world, prep, first, name)
-        except (RoutingError, DecompositionError) as e:
-            ledger.add("route", time.perf_counter() - t)
-            ledger.attempts.append(Attempt("route", name, "no_route", str(e), 0.0))
-            tried.append(f"{name}: no route")
-            continue
-        if cand.smoothing.curve is None:
-            record(ledger, cand, "infeasible", cand.smoothing.message)
-            tried.append(f"{name}: no admissible path either")
-            continue
-        chk = run_check(ledger, world, prep, cand)
-        if chk.status == "ok" and bounded(world, cand):
-            record(ledger, cand, "ok", "", chk.seconds)
+        cand, chk = _attempt(ledger, world, prep, first, name)
+        if cand is not None:
             why = (
                 f"{name}: the {opts.route} route's cells with the first segment counts admit "
                 "no path within the curvature limit"
             )
-            length = cand.route.length
-            own = {"route_length": length} if length is not None else {}
-            return finish(ledger, world, prep, cand, chk, own, {"route_fallback": why})
-        outcome = "error" if chk.status != "ok" else "unbounded"
-        reason = chk.message if chk.status != "ok" else "no path within the curvature limit"
-        record(ledger, cand, outcome, reason, chk.seconds)
-        tried.append(f"{name}: no admissible path either")
+            return finish(
+                ledger, world, prep, cand, chk, _own_length(cand), {"route_fallback": why}
+            )
+        tried.append(chk)
     chk = run_check(ledger, world, prep, first)
     record(ledger, first, "kept", "no alternative gives a path within the curvature limit")
     return finish(ledger, world, prep, first, chk, lead, {"curvature_alternatives": tried})
+
+
+def _gears_first(ledger: Ledger, world: World, prep: Prepared) -> Result | None:
+    """The gear route of a query whose pose is boxed in (:func:`decide_route`): its result
+    when it is verified and curvature-bounded, else None (the attempt recorded)."""
+    decision = decide_route(world, ledger.options)
+    ledger.add("decide", decision.seconds)
+    if not decision.gears or footprint_pass_body(world, ledger.options) is not None:
+        return None
+    ledger.attempts.append(Attempt("decide", "gears first", "gears", decision.reason, 0.0))
+    cand, chk = _attempt(ledger, world, prep, None, "gears")
+    if cand is None:
+        return None
+    own = _own_length(cand)
+    return finish(ledger, world, prep, cand, chk, own, {"route_decision": decision.reason})
 
 
 def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Result:
@@ -148,6 +188,10 @@ def _solve_disc(ledger: Ledger, world: World, opts: Options) -> Result:
     if isinstance(prep, Stop):
         return ledger.stopped(prep)
     ledger.add("decompose", prep.seconds)
+    decided = _gears_first(ledger, world, prep)
+    if decided is not None:
+        return decided
+    tried_gears = any(a.what == "gears first" for a in ledger.attempts)
     route = _route(ledger, world, prep)
     if not isinstance(route, RouteStage):
         return route
@@ -162,7 +206,7 @@ def _solve_disc(ledger: Ledger, world: World, opts: Options) -> Result:
     if opts.curvature_limit and opts.method == "pwb" and first.smoothing.unbounded:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose)
         record(ledger, first, "unbounded", "no path within the curvature limit")
-        return _fallbacks(ledger, world, prep, first, lead)
+        return _fallbacks(ledger, world, prep, first, lead, ("gears",) if tried_gears else ())
     late = ledger.timeout("verify")
     if late is not None:
         return late

@@ -8,7 +8,7 @@ far) instead of raising: infeasible and no-route are outcomes the caller acts on
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -195,11 +195,7 @@ def _ompl_route(world: World, prep: Prepared, options: Options, space: str):
     )
     lead_out, lead_in = lead_points(world, prep.dec)
     try:
-        leads = replace(
-            world,
-            start=Pose(*lead_out, world.start.yaw),
-            goal=Pose(*lead_in, world.goal.yaw),
-        )
+        leads = world.with_poses(Pose(*lead_out, world.start.yaw), Pose(*lead_in, world.goal.yaw))
         r = plan_route(leads, **kw)
         return r, np.vstack([world.start.xy, r.points, world.goal.xy])
     except NoRouteInTime:

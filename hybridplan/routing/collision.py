@@ -42,6 +42,14 @@ def _prism(polygon: np.ndarray, half_height: float):
     return fcl.Convex(vertices, n + 2, faces)
 
 
+#: Side [m] of the squares of a disc robot's validity bounds (:meth:`FootprintChecker.is_valid`).
+LOWER_CELL = 0.2
+#: What a square's bound must exceed the margin by [m]: more than FCL's distance error on
+#: polytopes (GJK, about 1e-9 m measured), so that a bound never admits a state that the exact
+#: test refuses.
+LOWER_SLACK = 1e-6
+
+
 class FootprintChecker:
     """Validity and signed clearance of the robot footprint at planar poses.
 
@@ -145,6 +153,16 @@ class FootprintChecker:
             ymax - reach - inflate,
         )
         self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
+        # A disc's validity depends on its centre only: per square of LOWER_CELL metres, a
+        # lower bound of the obstacle distance over the square (the centre's distance minus
+        # the half diagonal: distance is 1-Lipschitz) settles every centre in it that is far
+        # from obstacles; the others get the exact test. The answers are those of the exact
+        # test, only cheaper where many states fall in one square (motion checks).
+        self._lower: dict[tuple[int, int], float] | None = None
+        if self._footprint is None and self._objects:
+            self._lower = {}
+            self._inv_cell = 1.0 / LOWER_CELL
+            self._half_diagonal = math.sqrt(0.5) * LOWER_CELL
 
     # ------------------------------------------------------------------ internals
 
@@ -251,6 +269,8 @@ class FootprintChecker:
                 return False
         if not self._objects:
             return True
+        if self._lower is not None and self._surely_clear(x, y):
+            return True
         # the footprint is only moved when the proxy meets an obstacle's box: in open space a
         # query costs one broad-phase test (about 2 of the 5 us of a query, measured)
         self._place_proxy(x, y, yaw)
@@ -258,6 +278,18 @@ class FootprintChecker:
         data.done = False
         self._manager.collide(self._proxy, data, self._narrow_phase)
         return not data.done
+
+    def _surely_clear(self, x: float, y: float) -> bool:
+        """Whether the disc centred anywhere in the square of ``(x, y)`` keeps ``inflate``
+        from every obstacle (by the square's lower bound, computed on its first query)."""
+        key = (math.floor(x * self._inv_cell), math.floor(y * self._inv_cell))
+        lower = self._lower.get(key)
+        if lower is None:
+            cx = (key[0] + 0.5) * LOWER_CELL
+            cy = (key[1] + 0.5) * LOWER_CELL
+            lower = self._obstacle_distance(cx, cy, 0.0) - self._half_diagonal
+            self._lower[key] = lower
+        return lower >= self.inflate + LOWER_SLACK
 
     def _narrow_phase(self, o1, o2, data) -> bool:
         """Collide callback: exact distance to an obstacle whose AABB meets the proxy's."""
@@ -299,3 +331,11 @@ class FootprintChecker:
         if not np.all(np.isfinite(P)):
             raise RoutingError("poses contain NaN or infinite values")
         return np.array([self.distance(x, y, t) for x, y, t in P.tolist()], dtype=float)
+
+
+def shared_checker(world: World, inflate: float) -> FootprintChecker:
+    """The :class:`FootprintChecker` of ``world``'s map and robot at ``inflate`` [m], built once
+    per map (:meth:`~hybridplan.world.model.World.memo`: every query of a
+    :class:`~hybridplan.planner.Planner` reuses its FCL objects and validity bounds)."""
+    key = ("footprint-checker", float(inflate))
+    return world.memo(key, lambda: FootprintChecker(world, inflate=inflate))

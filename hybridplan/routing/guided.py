@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import RoutingError
 from ..world.model import World
-from .collision import FootprintChecker
+from .collision import FootprintChecker, shared_checker
 from .corridor_draws import UNIFORM_SHARE, YAW_SPREAD, Components, CorridorDraws
 from .ompl_route import (
     NoRouteInTime,
@@ -200,7 +200,7 @@ def plan_guided_route(
         )
     if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
         raise RoutingError(f"time_limit must be finite and > 0 [s] (got {time_limit!r})")
-    checker = FootprintChecker(world, inflate=world.safety_margin)
+    checker = shared_checker(world, world.safety_margin)
     start, goal, led = _ends(world, checker, leads)
     draws = CorridorDraws(corridor, world.bounds, np.random.default_rng(seed))
     level = ompl_log_level(verbose)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import HybridPlanError, RoutingError
 from ..world.model import World
-from .collision import FootprintChecker
+from .collision import FootprintChecker, shared_checker
 
 __all__ = ["Route", "NoRouteInTime", "plan_route", "path_to_array", "PLANNERS", "SPACES"]
 
@@ -417,7 +417,7 @@ def plan_route(
     if not 0 <= seed <= _MAX_SEED:
         raise RoutingError(f"seed must be an integer in [0, {_MAX_SEED}] (got {seed})")
 
-    checker = FootprintChecker(world, inflate=world.safety_margin)
+    checker = shared_checker(world, world.safety_margin)
     sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
     toward = math.atan2(gy - sy, gx - sx)
     start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))

@@ -1,0 +1,139 @@
+"""Which route a query needs, decided from the poses before any route is planned.
+
+A pose whose heading faces a wall cannot be left (or reached) by a forward path within the
+curvature limit: the plain attempts, which smooth a route in its cells with the poses' headings
+fixed, fail there one after another (measured on random-heading worlds: every query with such a
+pose ended on the gear route, after three failed attempts that took most of its time). The test
+here drives the constant-curvature arcs that a car can follow from the start (forward) and into
+the goal (arriving forward, so backwards from it), from full left to full right steering; when
+none of them runs free for ``BOXED_IN`` turning radii, the pose is *boxed in* and the query goes
+to the gear route first. Measured on 120 random-heading worlds (arcs tried up to 3 turning
+radii): each of the 33 queries with a pose whose best arc was blocked within 2.6 turning radii
+ended on the gear route; a plain path was found only where an arc ran free for the whole
+3 radii, and once (a crowded random world) at 2.5. Two radii keep a margin on both sides; the
+plain attempts still follow when the gear route fails.
+
+The arcs are sampled (points at most ``ARC_STEP`` turning radii apart) and each sample's
+clearance is exact, so "blocked" is never a guess; an arc that slips between samples past an
+obstacle only makes the test say "free", which leaves the plain attempts first, as before.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..options import Options
+from ..world.model import Pose, World
+
+__all__ = ["RouteDecision", "decide_route", "free_arc_length", "ARCS", "ARC_STEP", "BOXED_IN"]
+
+#: Number of constant-curvature arcs tried per pose, from full left to full right steering.
+ARCS = 9
+#: Largest distance between samples along an arc, in turning radii.
+ARC_STEP = 0.04
+#: Free arc length, in turning radii, below which a pose is boxed in.
+BOXED_IN = 2.0
+
+
+@dataclass(frozen=True)
+class RouteDecision:
+    """What a query needs, decided before routing.
+
+    Attributes
+    ----------
+    gears : bool
+        Plan the gear route first (a pose is boxed in).
+    reason : str
+        Why, naming the pose and the longest free arc (empty when nothing was decided).
+    free_arcs : dict
+        Longest free arc [m] from the start and into the goal (poses with a yaw).
+    seconds : float
+        Wall time of the decision [s].
+    """
+
+    gears: bool
+    reason: str
+    free_arcs: dict
+    seconds: float
+
+
+def free_arc_length(world: World, pose: Pose, sign: float, length: float) -> float:
+    """The longest constant-curvature arc [m], up to ``length``, that the robot's reference
+    point can follow from ``pose`` keeping ``world.clearance`` from obstacles and bounds.
+
+    Parameters
+    ----------
+    world : World
+    pose : Pose
+        With a yaw [rad].
+    sign : {1.0, -1.0}
+        Forward (leaving the start) or backward (the way into the goal, driven in reverse).
+    length : float
+        The longest arc tried [m].
+
+    Returns
+    -------
+    float
+        The free length [m] of the best arc: up to the first sample that comes closer than
+        the clearance, or ``length``.
+    """
+    k = world.robot.kappa_max
+    rho = 1.0 / k
+    n = max(2, int(math.ceil(length / (ARC_STEP * rho))))
+    s = np.linspace(0.0, length, n + 1)
+    c = np.linspace(-k, k, ARCS)[:, None]
+    yaw = pose.yaw
+    th = yaw + c * s
+    straight = np.abs(c) < 1e-12
+    safe_c = np.where(straight, 1.0, c)
+    dx = np.where(straight, s * math.cos(yaw), (np.sin(th) - math.sin(yaw)) / safe_c)
+    dy = np.where(straight, s * math.sin(yaw), (math.cos(yaw) - np.cos(th)) / safe_c)
+    xy = np.stack([pose.x + sign * dx, pose.y + sign * dy], axis=-1).reshape(-1, 2)
+    d = world.distance_to_obstacles(xy).reshape(ARCS, -1)
+    blocked = d < world.clearance - 1e-9
+    first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), n + 1)
+    free = np.where(first > n, length, s[np.minimum(first, n)])
+    return float(free.max())
+
+
+def decide_route(world: World, options: Options) -> RouteDecision:
+    """Whether the query goes to the gear route first (see the module's description).
+
+    Only PWB with the curvature limit has a gear route; other options decide nothing.
+
+    Parameters
+    ----------
+    world : World
+    options : Options
+
+    Returns
+    -------
+    RouteDecision
+    """
+    t = time.perf_counter()
+    if not (options.curvature_limit and options.method == "pwb"):
+        return RouteDecision(False, "", {}, time.perf_counter() - t)
+    need = BOXED_IN / world.robot.kappa_max
+    free, boxed = {}, []
+    for key, pose, sign in (("start", world.start, 1.0), ("goal", world.goal, -1.0)):
+        if pose.yaw is None:
+            continue
+        free[key] = free_arc_length(world, pose, sign, need)
+        if free[key] < need:
+            boxed.append(key)
+    reason = ""
+    if boxed:
+        which = " and the ".join(
+            f"{k} ({'leaving' if k == 'start' else 'arriving'} forward: the longest free "
+            f"arc is {free[k]:.2f} m)"
+            for k in boxed
+        )
+        reason = (
+            f"the {which} is boxed in: no arc within the curvature limit runs free for "
+            f"{BOXED_IN:g} turning radii ({need:.2f} m), so the gear route is planned first"
+        )
+    return RouteDecision(bool(boxed), reason, free, time.perf_counter() - t)
