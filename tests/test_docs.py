@@ -3,7 +3,7 @@
 * every ``python`` block of each ``docs/*.md`` page runs, in order, in one namespace per page
   (working directory: the repository root);
 * every ``sh`` block of the pages and the README is a list of ``hybridplan`` commands, each run
-  in a scratch folder that sees the bundled ``worlds/`` and ``scripts/``, and each must exit 0;
+  in a scratch folder that sees the bundled ``worlds/``, ``scripts/`` and ``docs/``, and each must exit 0;
 * ``yaml`` blocks parse; ``console`` and ``text`` blocks are output samples and are not run;
   every fenced block names its kind (the README's two command lines excepted);
 * relative links between the pages and the README point at files and headings that exist.
@@ -93,7 +93,7 @@ def _hybridplan() -> str:
     "source,line", SH_CASES, ids=[f"{p.name}:{line[:60]}" for p, line in SH_CASES]
 )
 def test_sh_blocks_run(source, line, tmp_path):
-    for name in ("worlds", "scripts"):
+    for name in ("worlds", "scripts", "docs"):
         (tmp_path / name).symlink_to(ROOT / name)
     words = shlex.split(line, comments=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MPLBACKEND="Agg")
