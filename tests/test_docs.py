@@ -2,8 +2,9 @@
 
 * every ``python`` block of each ``docs/*.md`` page runs, in order, in one namespace per page
   (working directory: the repository root);
-* every ``sh`` block of the pages and the README is a list of ``hybridplan`` commands, each run
-  in a scratch folder that sees the bundled ``worlds/``, ``scripts/`` and ``docs/``, and each must exit 0;
+* every ``sh`` block of the pages and the README is a list of ``hybridplan`` commands, each
+  run in a scratch folder that sees the bundled ``worlds/``, ``scripts/`` and ``docs/``, and
+  each must exit 0;
 * ``yaml`` blocks parse; ``console`` and ``text`` blocks are output samples and are not run;
   every fenced block names its kind (the README's two command lines excepted);
 * relative links between the pages and the README point at files and headings that exist.
@@ -98,7 +99,11 @@ def test_sh_blocks_run(source, line, tmp_path):
     words = shlex.split(line, comments=True)
     env = dict(os.environ, OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     run = subprocess.run(
-        [_hybridplan(), *words[1:]], cwd=tmp_path, env=env, capture_output=True, text=True,
+        [_hybridplan(), *words[1:]],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
         timeout=120,
     )
     assert run.returncode == 0, f"{source.name}: {line}\n{run.stdout}\n{run.stderr}"
