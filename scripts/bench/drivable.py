@@ -301,6 +301,16 @@ def _med(xs) -> float:
     return float(np.median(xs)) if xs else nan
 
 
+def _pct(xs, q: float) -> float:
+    xs = [x for x in xs if x is not None and np.isfinite(x)]
+    return float(np.percentile(xs, q)) if xs else nan
+
+
+def planning_time(row: dict) -> float:
+    """A solve's time [s] without the evaluation drive (its tracking and drive metrics)."""
+    return row["time"] - row.get("t_tracking", 0.0) - row.get("t_metrics", 0.0)
+
+
 def summary(rows: list[dict]) -> list[str]:
     """The markdown lines of the summary: table, targets, causes of every non-ok result."""
     n = len(rows)
@@ -312,6 +322,7 @@ def summary(rows: list[dict]) -> list[str]:
     drove = [r for r in ok if "drive_clear" in r]
     hp_t, om_t = _med([r["time"] for r in rows]), _med([r["ompl_time"] for r in base])
     hp_c, om_c = _med([r["cusps"] for r in ok]), _med([r["ompl_cusps"] for r in base])
+    plan = [planning_time(r) for r in rows]
     L = [
         "| | hybridplan `solve` (defaults) | OMPL RRTConnect Reeds-Shepp + simplify |",
         "|---|---|---|",
@@ -338,6 +349,8 @@ def summary(rows: list[dict]) -> list[str]:
         f"| median time [ms] | {1e3 * hp_t:.0f} (solve, tracking included) | "
         f"{1e3 * om_t:.0f} (plan {1e3 * _med([r['ompl_plan'] for r in base]):.0f} + simplify "
         f"{1e3 * _med([r['ompl_simplify'] for r in base]):.0f}) |",
+        f"| planning [ms] (all but the evaluation drive): median, p95 | {1e3 * _med(plan):.0f}, "
+        f"{1e3 * _pct(plan, 95):.0f} ({_med(plan) / om_t:.1f} x OMPL's median) | |",
         "| median stages [ms]: decompose / route / smooth / timing + tracking | "
         + " / ".join(
             f"{1e3 * _med([r.get(f't_{k}') for r in rows]):.0f}"
