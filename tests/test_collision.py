@@ -203,9 +203,9 @@ def test_non_finite_and_bad_inflate():
 def test_disc_validity_bounds_give_the_exact_answers():
     """The per-square lower bounds of a disc robot's validity answer as the exact test does,
     on random states and on states right at the margin of every obstacle."""
+    import factory
     import numpy as np
 
-    import factory
     from hybridplan.routing.collision import FootprintChecker
 
     world = factory.build(factory.two_squares_gap(0.8))
