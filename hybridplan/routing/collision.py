@@ -287,9 +287,22 @@ class FootprintChecker:
         if lower is None:
             cx = (key[0] + 0.5) * LOWER_CELL
             cy = (key[1] + 0.5) * LOWER_CELL
-            lower = self._obstacle_distance(cx, cy, 0.0) - self._half_diagonal
+            lower = self._centre_distance(cx, cy) - self._half_diagonal
             self._lower[key] = lower
         return lower >= self.inflate + LOWER_SLACK
+
+    def _centre_distance(self, x: float, y: float) -> float:
+        """Unsigned distance [m] of the disc centred at ``(x, y)`` to the nearest obstacle
+        (-inf when it meets one, or when FCL cannot tell: then the exact test decides)."""
+        fcl = self._fcl
+        self._place(x, y, 0.0)
+        data = fcl.DistanceData(self._plain_request, fcl.DistanceResult())
+        try:
+            self._manager.distance(self._robot, data, fcl.defaultDistanceCallback)
+        except Exception:  # GJK gives up on a degenerate contact: no bound for this square
+            return -math.inf
+        d = float(data.result.min_distance)
+        return d - self._pad if d > 0 else -math.inf
 
     def _narrow_phase(self, o1, o2, data) -> bool:
         """Collide callback: exact distance to an obstacle whose AABB meets the proxy's."""
