@@ -222,12 +222,30 @@ def set_validity(ss, ob, world: World, checker: FootprintChecker, space: str):
     """Give the ``SimpleSetup`` ``ss`` the footprint checker as its state validity checker,
     with the motion resolution of :func:`_step_length`; returns the checker object (its
     ``calls`` count the queries)."""
-    si = ss.getSpaceInformation()
+    return set_si_validity(ss.getSpaceInformation(), ob, world, checker, space)
+
+
+def set_si_validity(si, ob, world: World, checker: FootprintChecker, space: str):
+    """:func:`set_validity` on the ``SpaceInformation`` ``si`` itself (its state space already
+    bounded); returns the checker object."""
     validity = _checker_class(ob)(si, checker)
-    ss.setStateValidityChecker(validity)
-    extent = ss.getStateSpace().getMaximumExtent()
+    si.setStateValidityChecker(validity)
+    extent = si.getStateSpace().getMaximumExtent()
     si.setStateValidityCheckingResolution(min(0.01, _step_length(world, space) / extent))
     return validity
+
+
+def sampled_states(path, world: World, space: str) -> np.ndarray:
+    """The ``(N, 3)`` states of the OMPL ``path`` in ``space``: its waypoints in SE(2) (straight
+    motions), else its Reeds-Shepp or Dubins curves sampled at the motion-check step of
+    :func:`_step_length` so that the polyline follows them (``path`` is interpolated in place)."""
+    if space == "se2":
+        return path_to_array(path)
+    length = float(path.length())
+    step = _step_length(world, space)
+    count = int(min(_MAX_ROUTE_STATES, max(path.getStateCount(), math.ceil(length / step) + 1)))
+    path.interpolate(count)
+    return path_to_array(path)
 
 
 def check_states(checker: FootprintChecker, states: np.ndarray, what: str, space: str) -> None:
@@ -330,16 +348,11 @@ def _solve(
         ss.simplifySolution()
         simplify_time = time.perf_counter() - t0
     path = ss.getSolutionPath()
-    if space == "se2":
-        states = path_to_array(path)
+    # Curves between the states (Reeds-Shepp, Dubins): sampled so that the polyline follows them.
+    length = None if space == "se2" else float(path.length())
+    states = sampled_states(path, world, space)
+    if length is None:
         length = float(np.sum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)))
-    else:
-        # Curves between the states: sample them so that the polyline follows the motion.
-        length = float(path.length())
-        step = _step_length(world, space)
-        count = int(min(_MAX_ROUTE_STATES, max(path.getStateCount(), math.ceil(length / step) + 1)))
-        path.interpolate(count)
-        states = path_to_array(path)
     return states, length, plan_time, simplify_time, validity.calls
 
 
