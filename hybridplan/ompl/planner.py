@@ -90,12 +90,13 @@ class HybridPlanner(ob.Planner):
     Notes
     -----
     Set its parameters as those of OMPL's planners: ``setInner``, ``setLambda``,
-    ``setMethod``, ``setTrack``, ``setSpacing``, ``setDeadline``, ``setOption`` (any field of
-    :class:`~hybridplan.options.Options`) and their getters. The inner planner receives the
-    termination condition; the smoothing that follows is bounded by the ``deadline`` option
-    [s]. After ``solve``, :attr:`result` is the full :class:`~hybridplan.result.Result`
-    (None when no route was found), :attr:`route` the inner planner's route and
-    :attr:`timings` the seconds of each part.
+    ``setMethod``, ``setTrack``, ``setSimplify``, ``setSpacing``, ``setDeadline``,
+    ``setOption`` (any field of :class:`~hybridplan.options.Options`) and their getters
+    (``params()`` is not bound in OMPL's Python bindings). The inner planner and OMPL's
+    simplifier receive the termination condition; the smoothing that follows is bounded by
+    the ``deadline`` option [s]. After ``solve``, :attr:`result` is the full
+    :class:`~hybridplan.result.Result` (None when no route was found), :attr:`route` the
+    inner planner's route and :attr:`timings` the seconds of each part.
     """
 
     def __init__(
@@ -111,6 +112,7 @@ class HybridPlanner(ob.Planner):
         inner_planner(si, inner) if isinstance(inner, str) else None  # an unknown name fails now
         self._overrides: dict[str, Any] = {}
         self._spacing = 0.05
+        self._simplify = True
         self._clear_state()
 
     def _clear_state(self) -> None:
@@ -183,6 +185,14 @@ class HybridPlanner(ob.Planner):
     def getSpacing(self) -> float:  # noqa: N802
         return self._spacing
 
+    def setSimplify(self, simplify: bool) -> None:  # noqa: N802
+        """Whether OMPL's path simplifier shortens the inner route (within the termination
+        condition) before it is smoothed."""
+        self._simplify = bool(simplify)
+
+    def getSimplify(self) -> bool:  # noqa: N802
+        return self._simplify
+
     # ------------------------------------------------------------------ OMPL's interface
 
     def clear(self) -> None:
@@ -215,12 +225,14 @@ class HybridPlanner(ob.Planner):
         inner_pdef.setStartAndGoalStates(start, goal.getState(), goal.getThreshold())
         if pdef.hasOptimizationObjective():
             inner_pdef.setOptimizationObjective(pdef.getOptimizationObjective())
-        if self._inner is None:
+        fresh = self._inner is None
+        if fresh:
             self._inner = inner_planner(si, self._inner_spec)
         else:
             self._inner.clear()
         self._inner.setProblemDefinition(inner_pdef)
-        self._inner.setup()
+        if fresh:  # OMPL warns when a planner is set up twice
+            self._inner.setup()
         self._inner_pdef = inner_pdef  # the inner planner refers to it
         t0 = time.perf_counter()
         status = self._inner.solve(ptc)
@@ -232,6 +244,10 @@ class HybridPlanner(ob.Planner):
             pdef.addSolutionPath(route, True, inner_pdef.getSolutionDifference(), self.getName())
             return ob.PlannerStatus(True, True)
         self.route = og.PathGeometric(route)
+        if self._simplify:
+            t0 = time.perf_counter()
+            og.PathSimplifier(si).simplify(self.route, ptc)
+            self.timings["simplify"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = smooth_path(self._env, self.route, options=self.options())
         self.timings["smooth"] = time.perf_counter() - t0
