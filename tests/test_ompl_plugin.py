@@ -219,23 +219,12 @@ def test_docs_page_runs(monkeypatch, capsys):
 
 
 def test_benchmark_log_is_read_by_ompl_statistics(tmp_path):
-    log = tmp_path / "bench.log"
     p = subprocess.run(
         [
             sys.executable,
             str(ROOT / "scripts" / "bench" / "ompl_log.py"),
-            "--worlds",
-            "sparse",
-            "--random",
-            "0",
-            "--runs",
-            "1",
-            "--time",
-            "0.1",
-            "--planners",
-            "hybrid,rrtconnect",
-            "--log",
-            str(log),
+            *("--out", tmp_path, "--ompl-worlds", "sparse", "--ompl-random", "0"),
+            *("--ompl-runs", "1", "--ompl-time", "0.1", "--ompl-planners", "hybrid,rrtconnect"),
         ],
         capture_output=True,
         text=True,
@@ -244,6 +233,7 @@ def test_benchmark_log_is_read_by_ompl_statistics(tmp_path):
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "peak curvature" in p.stdout
+    log = tmp_path / "sparse.log"
     db = tmp_path / "bench.db"
     stats = subprocess.run(
         [sys.executable, "-m", "ompl.ompl_benchmark_statistics", str(log), "-d", str(db)],
