@@ -31,6 +31,8 @@ _LAZY = {
     "Options": "hybridplan.options",
     "OptionsError": "hybridplan.options",
     "plan_route": "hybridplan.routing.ompl_route",
+    "HybridPlanner": "hybridplan.ompl",
+    "smooth_solution": "hybridplan.ompl",
     "route_to_cells": "hybridplan.routing.cells",
     "FootprintChecker": "hybridplan.routing.collision",
     "time_parameterize": "hybridplan.timing",
