@@ -57,3 +57,56 @@ def test_no_decision_without_the_curvature_limit():
     assert not decide_route(world, Options(curvature_limit=False)).gears
     assert not decide_route(world, Options(method="pwl")).gears
     assert math.isfinite(decide_route(world, Options()).seconds)
+
+
+def test_ompl_detour_is_replaced_by_the_graph_route():
+    """An OMPL route far longer than the graph route over the cells is a detour: the graph
+    route's cells are kept, the comparison recorded in attempts and a warning given."""
+    import numpy as np
+
+    from hybridplan.pipeline.ledger import Ledger
+    from hybridplan.pipeline.solve import DETOUR, _held_against_graph
+    from hybridplan.pipeline.stages import RouteStage, graph_cells, prepare
+
+    world = factory.build(factory.one_square())
+    opts = Options(track=False)
+    prep = prepare(world, opts)
+    graph = graph_cells(world, prep)
+    ref = float(np.linalg.norm(np.diff(graph.points, axis=0), axis=1).sum())
+    # the same cells, but a route that wanders: 1.5 times as long
+    wander = np.vstack([graph.points[:1], graph.points[:1] + [0.0, 0.25 * ref], graph.points[1:]])
+    long_route = RouteStage("ompl", wander, graph.cells, 0.0, None)
+    own = float(np.linalg.norm(np.diff(wander, axis=0), axis=1).sum())
+    assert own > DETOUR * ref
+    ledger = Ledger(world, opts)
+    kept = _held_against_graph(ledger, world, prep, long_route)
+    assert kept.source == "graph"
+    assert ledger.attempts[-1].outcome == "kept graph" and ledger.warnings
+    short = RouteStage("ompl", graph.points, graph.cells, 0.0, None)
+    ledger = Ledger(world, opts)
+    assert _held_against_graph(ledger, world, prep, short) is short
+    assert ledger.attempts[-1].outcome == "kept ompl"
+
+
+def test_a_late_verdict_is_a_timeout():
+    """A result that is not ok, reached after the deadline ran out, says timeout (the stage
+    named), never infeasible; a decomposition verdict stays; an ok stays ok."""
+    from hybridplan.pipeline.ledger import Ledger
+    from hybridplan.pipeline.solve import _late_verdict
+    from hybridplan.result import Result
+
+    world = _facing_wall(0.1)
+    ledger = Ledger(world, Options(deadline=1.0))
+    ledger.t0 -= 2.0  # the deadline ran out a second ago
+    smooth = {"stage": "smooth", "what": "x", "outcome": "unbounded", "reason": "", "seconds": 0}
+    late = _late_verdict(ledger, Result("infeasible", "curvature: ...", "pwb", attempts=[smooth]))
+    assert late.status == "timeout" and "smooth stage" in late.message
+    assert late.metrics["timeout_stage"] == "smooth"
+    cut = {"stage": "decompose", "what": "decompose", "outcome": "infeasible", "reason": ""}
+    exact = _late_verdict(ledger, Result("infeasible", "gap", "pwb", attempts=[cut]))
+    assert exact.status == "infeasible"
+    assert _late_verdict(ledger, Result("ok", "", "pwb")).status == "ok"
+    fresh = Ledger(world, Options(deadline=30.0))
+    assert _late_verdict(fresh, Result("infeasible", "x", "pwb", attempts=[smooth])).status == (
+        "infeasible"
+    )

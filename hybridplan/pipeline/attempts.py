@@ -204,16 +204,23 @@ def body_prepared(world: World, options: Options, body) -> Prepared | None:
 
 
 def smooth_route(
-    world: World, prep: Prepared, route: RouteStage, options: Options, retries: bool
+    world: World,
+    prep: Prepared,
+    route: RouteStage,
+    options: Options,
+    retries: bool,
+    until: float | None = None,
 ) -> Candidate:
     """Smooth in ``route``'s cells (``retries``: try every segment count for the curvature
-    bound, not only the first that gives a plain path)."""
+    bound, not only the first that gives a plain path; ``until``: the solve's deadline as a
+    ``time.perf_counter()`` value)."""
     settings = SmoothSettings(
         method=options.method,
         lam=options.resolved_lambda(world),
         curvature_limit=options.curvature_limit,
         paper=options.polytopes == "paper",
         curvature_retries=retries,
+        until=until,
     )
     t = time.perf_counter()
     sm = smooth_in_cells(world, prep.dec, route.cells, settings)

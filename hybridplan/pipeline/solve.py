@@ -46,7 +46,7 @@ __all__ = ["solve", "smooth", "run_solve", "run_smooth", "NumericError"]
 
 def _smooth(ledger: Ledger, world, prep, route: RouteStage, retries: bool) -> Candidate:
     """Smooth in ``route``'s cells, the time added to ``smooth``."""
-    cand = smooth_route(world, prep, route, ledger.options, retries)
+    cand = smooth_route(world, prep, route, ledger.options, retries, ledger.until)
     ledger.add("smooth", cand.seconds)
     finite("smooth", cand.smoothing.curve)
     return cand
@@ -176,9 +176,30 @@ def run_solve(world: World, opts: Options) -> Result:
     ledger.add("import", preload(opts))
     res = _solve_disc(ledger, world, opts)
     body = footprint_body(world, opts, res)
-    if body is None or ledger.remaining() <= 0:
+    if body is not None and ledger.remaining() > 0:
+        res = body_pass(ledger, world, body, res)
+    return _late_verdict(ledger, res)
+
+
+def _late_verdict(ledger: Ledger, res: Result) -> Result:
+    """A ``timeout`` for a result that is not ok and was reached after the deadline ran out:
+    attempts were cut short or not tried, so ``infeasible`` or ``no_route`` would claim
+    more than was shown. The verdicts of the decomposition (the eroded free space does not
+    connect the poses) are exact and stay."""
+    if res.status not in ("infeasible", "no_route") or ledger.remaining() > 0:
         return res
-    return body_pass(ledger, world, body, res)
+    if any(a["stage"] == "decompose" and a["outcome"] == res.status for a in res.attempts):
+        return res
+    spent = time.perf_counter() - ledger.t0
+    stage = res.attempts[-1]["stage"] if res.attempts else "route"
+    res.status = "timeout"
+    res.message = (
+        f"the deadline of {ledger.options.deadline:g} s ran out in the {stage} stage before a "
+        f"drivable path was found ({spent:.2f} s spent; the best so far: {res.message}); raise "
+        "it with --deadline / Options(deadline=...)"
+    )
+    res.metrics["timeout_stage"] = stage
+    return res
 
 
 def _solve_disc(ledger: Ledger, world: World, opts: Options) -> Result:
@@ -206,7 +227,10 @@ def _solve_disc(ledger: Ledger, world: World, opts: Options) -> Result:
     if opts.curvature_limit and opts.method == "pwb" and first.smoothing.unbounded:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose)
         record(ledger, first, "unbounded", "no path within the curvature limit")
-        return _fallbacks(ledger, world, prep, first, lead, ("gears",) if tried_gears else ())
+        skip = ("gears",) if tried_gears else ()
+        if route.source == "graph":  # its cells were smoothed with every segment count
+            skip += ("graph", "more segments")
+        return _fallbacks(ledger, world, prep, first, lead, skip)
     late = ledger.timeout("verify")
     if late is not None:
         return late
@@ -256,7 +280,45 @@ def _route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | Result:
         return ledger.stopped(route)
     ledger.add("route", route.seconds)
     ledger.attempts.append(Attempt("route", route.source, "ok", "", route.seconds))
+    if route.source == "ompl":
+        return _held_against_graph(ledger, world, prep, route)
     return route
+
+
+#: An OMPL route longer than this times the graph route over the cells is a detour (another
+#: homotopy than the near-shortest one): the graph route's cells are smoothed instead. In one
+#: homotopy the OMPL route, shortcut to convergence, is about as long as the graph route
+#: (whose portal points lie on the cells' edges) or shorter.
+DETOUR = 1.05
+
+
+def _held_against_graph(ledger: Ledger, world: World, prep: Prepared, route: RouteStage):
+    """The OMPL route, or the graph route when OMPL's is a detour (:data:`DETOUR`), the
+    comparison recorded in ``attempts`` and a replacement in ``warnings``."""
+    t = time.perf_counter()
+    try:
+        graph = graph_cells(world, prep)
+    except RoutingError:  # the cells connect start and goal (prepare): not expected
+        ledger.add("route", time.perf_counter() - t)
+        return route
+    ledger.add("route", graph.seconds)
+    own, ref = _polyline_length(route.points), _polyline_length(graph.points)
+    if own <= DETOUR * ref:
+        why = f"{own:.2f} m against the graph route's {ref:.2f} m"
+        ledger.attempts.append(Attempt("route", "graph reference", "kept ompl", why, graph.seconds))
+        return route
+    why = (
+        f"the OMPL route ({own:.2f} m) is {own / ref:.2f} times as long as the graph route over "
+        f"the cells ({ref:.2f} m): a detour, so the graph route's cells are smoothed instead"
+    )
+    ledger.attempts.append(Attempt("route", "graph reference", "kept graph", why, graph.seconds))
+    ledger.warnings.append(f"graph: {why}")
+    return graph
+
+
+def _polyline_length(points: np.ndarray) -> float:
+    """Length [m] of an ``(N, 2)`` polyline."""
+    return float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
 
 
 def _share(ledger: Ledger, first: bool) -> Options:

@@ -22,6 +22,7 @@ when every slack is zero *and* its exact peak curvature (closed form) is within 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +83,7 @@ def limit_curvature(
     iterations: int = 12,
     heading_min: float = 0.0,
     smoothness: float = 0.0,
+    until: float | None = None,
     **solve_kw,
 ) -> CurvatureOutcome:
     """Convex-concave sequence of QPs bounding every segment's curvature by ``kappa_max``
@@ -93,7 +95,8 @@ def limit_curvature(
     lowest objective, or ``curve=None`` when none was found within ``iterations``.
     ``smoothness`` is the weight of the smoothness term of the objective (see
     :func:`~hybridplan.smoothing.pwb.build_pwb`; 0: the paper's objective), the same as the
-    plain QP's so that the bounded path is smooth too.
+    plain QP's so that the bounded path is smooth too. ``until`` (a ``time.perf_counter()``
+    deadline) stops the iterations after the one running then.
     """
     P = np.asarray(P_init, dtype=float)
     D = None
@@ -104,6 +107,8 @@ def limit_curvature(
     history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     for it in range(1, iterations + 1):  # noqa: B007
+        if it > 1 and until is not None and time.perf_counter() > until:
+            break
         D, ell0 = chord_terms(P, kappa_max, D)
         prob = build_pwb(
             corridor,

@@ -54,6 +54,9 @@ class SmoothSettings:
     curvature_retries : bool
         When the curvature restriction fails with the first segment counts, try the later
         ones too.
+    until : float or None
+        A ``time.perf_counter()`` deadline: the curvature restriction stops its iterations
+        and segment counts there (its best admissible path so far, if any, is kept).
     """
 
     method: str
@@ -61,6 +64,7 @@ class SmoothSettings:
     curvature_limit: bool
     paper: bool = False
     curvature_retries: bool = True
+    until: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,6 +235,8 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
         later = later[:1]
     out = None
     for pc in later:
+        if out is not None and settings.until is not None and time.perf_counter() > settings.until:
+            break  # the deadline: no later counts
         plain = prob  # the plain QP with these counts; its optimum is the start point
         if out is not None:
             plain = setup.build(pc, hmin)
@@ -243,6 +249,7 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
         out = limit_curvature(
             setup.used, w.start.xy, w.goal.xy, setup.lam, pc, (w.start.yaw, w.goal.yaw),
             kmax, P_start, heading_min=hmin, smoothness=w.smoothness_weight,
+            until=settings.until,
         )  # fmt: skip
         if out.curve is not None:
             info["segments_per_cell"] = np.asarray(pc).tolist()
