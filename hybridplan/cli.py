@@ -1,13 +1,14 @@
 """Command-line interface: ``hybridplan validate | decompose | solve | sweep``.
 
-A thin layer over the library. Exit statuses:
+A thin layer over the library. Exit statuses (:data:`EXIT_CODES`):
 
-* 0: success (a verified path was found);
-* 1: internal error (a bug: please report it);
-* 2: invalid input (world file, suite file or option);
+* 0: success (a verified path was found; ``validate``: the world is valid);
+* 1: internal error (a bug: please report it), or a stage failed (status ``error``);
+* 2: invalid input (world file, suite file or option), or an output that cannot be written;
 * 3: infeasible: no path keeps the margin (the message names where);
-* 4: no route: the route planner found none in its time limit, or the solve's deadline ran
-  out (status ``timeout``).
+* 4: no route: the route planner found none in its time limit (status ``no_route``);
+* 5: timeout: the solve's deadline (``--deadline``) ran out (status ``timeout``);
+* 130: interrupted (Ctrl-C).
 """
 
 from __future__ import annotations
@@ -19,6 +20,26 @@ import sys
 from pathlib import Path
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE, EXIT_NO_ROUTE = 0, 1, 2, 3, 4
+EXIT_TIMEOUT, EXIT_INTERRUPTED = 5, 130
+
+#: Exit status -> what it means (the ``--help`` epilog and ``docs/results.md``).
+EXIT_CODES = {
+    EXIT_OK: "ok: a verified path was found (validate, decompose: the input is valid)",
+    EXIT_INTERNAL: "internal error (a bug), or a stage failed (status error)",
+    EXIT_INPUT: "invalid input (world, suite or option), or an output cannot be written",
+    EXIT_INFEASIBLE: "infeasible: no path keeps the safety margin (stderr names where)",
+    EXIT_NO_ROUTE: "no route: the route planner found none (status no_route)",
+    EXIT_TIMEOUT: "timeout: the solve's --deadline ran out (status timeout)",
+    EXIT_INTERRUPTED: "interrupted (Ctrl-C)",
+}
+#: Exit status of each ``solve`` status.
+STATUS_EXIT = {
+    "ok": EXIT_OK,
+    "infeasible": EXIT_INFEASIBLE,
+    "no_route": EXIT_NO_ROUTE,
+    "timeout": EXIT_TIMEOUT,
+    "error": EXIT_INTERNAL,
+}
 
 __all__ = ["main", "build_parser"]
 
@@ -32,8 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="hybridplan",
         description="Smooth, provably safe piece-wise Bezier paths for mobile robots.",
-        epilog="Exit status: 0 ok, 1 internal error, 2 invalid input, 3 infeasible, "
-        "4 no route or deadline out.",
+        epilog="exit status:\n"
+        + "\n".join(f"  {code:<4} {what}" for code, what in EXIT_CODES.items())
+        + "\n\nsolve writes DIR/result.json and, with a trajectory, DIR/result.npz (the samples"
+        "\nof the trajectory and of the drive): see docs/results.md.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("--version", action="version", version="hybridplan 0.1.0")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
@@ -164,7 +188,8 @@ def _output_args(p) -> None:
         "--out",
         metavar="DIR",
         default="out",
-        help="output folder for result.json and plot.png (default: ./out)",
+        help="output folder for result.json, result.npz (the samples of the trajectory and "
+        "the drive) and plot.png (default: ./out)",
     )
     p.add_argument(
         "--plot", metavar="FILE.png", help="where to save the plot (default: DIR/plot.png)"
@@ -208,14 +233,6 @@ def _sweep_parser(sub) -> None:
 
 def _err(msg: str) -> None:
     print(f"hybridplan: error: {msg}", file=sys.stderr)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename (never half-written)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _cmd_validate(args) -> int:
@@ -318,10 +335,20 @@ def _print_attempts(res) -> None:
         print(f"  attempt [{a['stage']}] {a['what']}: {a['outcome']}{why} ({ms:.1f} ms)")
 
 
-def _write_outputs(args, w, res, text: str):
-    """result.json, then the plots; returns what was written (for the summary line)."""
+def _write_outputs(args, w, res, content: dict):
+    """result.json and its companion file, then the plots; returns what was written besides
+    result.json (for the summary line)."""
+    from .resultfile import write_result
+
     out = Path(args.out)
-    write_atomic(out / "result.json", text)
+    _, companion = write_result(res, out / "result.json", content)
+    plots = _write_plots(args, w, res)
+    return " and ".join(str(p) for p in (companion, plots) if p) or None
+
+
+def _write_plots(args, w, res) -> str | None:
+    """The plot and the profiles (unless --no-plot); returns what was written."""
+    out = Path(args.out)
     if args.no_plot:
         return None
     from .plotting.world import plot_result
@@ -349,9 +376,9 @@ def _cmd_solve(args) -> int:
     from .pipeline import solve
 
     res = solve(w, opts)
-    text = json.dumps(res.to_dict(), indent=1)
+    content = res.to_dict()
     try:
-        plot_path = _write_outputs(args, w, res, text)
+        plot_path = _write_outputs(args, w, res, content)
     except OSError as e:
         _err(f"cannot write to {args.out}: {e.strerror or e}")
         return EXIT_INPUT
@@ -359,7 +386,9 @@ def _cmd_solve(args) -> int:
         return EXIT_INPUT
     out = Path(args.out)
     if args.json:
-        print(text)
+        from .resultfile import dumps
+
+        print(dumps(content), end="")
     else:
         print(res.summary())
         if args.verbose:
@@ -367,8 +396,7 @@ def _cmd_solve(args) -> int:
         print(f"wrote {out / 'result.json'}" + (f" and {plot_path}" if plot_path else ""))
     if res.status != "ok":  # the reason on stderr too, where scripts and logs look for it
         _err(f"{res.status}: {res.message}")
-    codes = {"ok": EXIT_OK, "infeasible": EXIT_INFEASIBLE, "no_route": EXIT_NO_ROUTE}
-    return codes.get(res.status, EXIT_NO_ROUTE if res.status == "timeout" else EXIT_INTERNAL)
+    return STATUS_EXIT.get(res.status, EXIT_INTERNAL)
 
 
 def _bad_exports(files: list[str]) -> str:
@@ -462,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INPUT if "suite" in type(e).__name__.lower() else EXIT_INTERNAL
     except KeyboardInterrupt:
         _err("interrupted")
-        return 130
+        return EXIT_INTERRUPTED
     except Exception as e:  # a bug: one line, no traceback unless asked for
         if os.environ.get("HYBRIDPLAN_DEBUG"):
             raise

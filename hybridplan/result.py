@@ -1,44 +1,129 @@
-"""The result of a plan: status, curve, cells, route, metrics, timings; serialises to JSON."""
+"""The result of a plan: status, curve, cells, route, metrics, timings; serialises to JSON.
+
+:meth:`Result.to_dict` is the content of ``result.json`` (format :data:`FORMAT_VERSION`,
+``docs/results.md``): everything but the dense samples of the trajectory and of the drive,
+which it summarises; :mod:`hybridplan.resultfile` writes those samples to a companion file
+and reads both back. :meth:`Result.from_dict` rebuilds a result from the dictionary.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .curves import BezierCurve, Polyline
+from .errors import HybridPlanError
 
-__all__ = ["Result", "STATUSES"]
+__all__ = ["Result", "ResultError", "STATUSES", "FORMAT_VERSION"]
 
 #: ``ok``: a verified path; ``infeasible``: no path keeps the margin (message names where);
 #: ``no_route``: the route planner found none; ``error``: a stage failed (see message);
 #: ``timeout``: the solve's deadline ran out (the message names the stage).
 STATUSES = ("ok", "infeasible", "no_route", "error", "timeout")
 
-#: Keys that hold wall-clock times (``metrics.timings``, each attempt's ``seconds``):
+#: Keys that hold wall-clock times (``metrics.timings``, each attempt's ``seconds``, the
+#: ``seconds`` of the trajectory and drive summaries):
 TIMING_KEYS = ("timings", "seconds")
+
+#: Version of the layout of ``result.json``: 2 keeps summaries of the trajectory and of the
+#: drive (their samples are in the companion file); the files written before carried no
+#: ``format_version`` and held the samples as lists.
+FORMAT_VERSION = 2
+
+#: The keys of ``result.json`` that :meth:`Result.from_dict` requires.
+REQUIRED_KEYS = ("format_version", "status", "message", "method")
+
+
+class ResultError(HybridPlanError, ValueError):
+    """A result file or dictionary cannot be read (the message names the file, key and value)."""
+
+
+def _number(v: float) -> float | str | None:
+    if v != v:
+        return None
+    if v in (math.inf, -math.inf):
+        return "inf" if v > 0 else "-inf"
+    # 12 significant digits: far below any physical meaning, and it hides the last-ulp
+    # noise of the QP solver so that result.json is byte-identical between runs.
+    return float(f"{v:.12g}")
 
 
 def _jsonable(x: Any) -> Any:
+    t = type(x)
+    if t is float:
+        return _number(x)
+    if t is dict:
+        return {k: _jsonable(v) for k, v in x.items()}
+    if t is list or t is tuple:
+        return [_jsonable(v) for v in x]
+    if t is str or t is int or t is bool or x is None:
+        return x
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind == "f":
+            flat = [_number(v) for v in x.ravel().tolist()]
+            return np.array(flat, dtype=object).reshape(x.shape).tolist() if x.ndim > 1 else flat
+        return _jsonable(x.tolist())
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
     if isinstance(x, (np.floating, float)):
-        v = float(x)
-        if not np.isfinite(v):
-            return None if np.isnan(v) else ("inf" if v > 0 else "-inf")
-        # 12 significant digits: far below any physical meaning, and it hides the last-ulp
-        # noise of the QP solver so that result.json is byte-identical between runs.
-        return float(f"{v:.12g}")
-    if isinstance(x, (np.integer,)):
-        return int(x)
+        return _number(float(x))
     if isinstance(x, np.bool_):
         return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
     return x
+
+
+def _unjson(x: Any) -> Any:
+    """``"inf"`` / ``"-inf"`` (how :func:`_jsonable` writes infinities) back to floats."""
+    if isinstance(x, dict):
+        return {k: _unjson(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_unjson(v) for v in x]
+    if x == "inf" or x == "-inf":
+        return float(x)
+    return x
+
+
+def curve_from_dict(d: dict | None) -> BezierCurve | Polyline | None:
+    """The curve of ``result.json``'s ``curve`` value (``BezierCurve.to_dict`` /
+    ``Polyline.to_dict``); None for None.
+
+    Parameters
+    ----------
+    d : dict or None
+        ``{"type": "pwb", "control_points": (M, 3, 2) [m], "directions": (M,)}`` or
+        ``{"type": "pwl", "points": (N, 2) [m], "directions": (N - 1,)}``.
+
+    Returns
+    -------
+    BezierCurve or Polyline or None
+
+    Raises
+    ------
+    ResultError
+        For an unknown type or arrays of the wrong shape (the message names them).
+    """
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise ResultError(f"curve: expected an object or null, got {type(d).__name__}")
+    kind = d.get("type")
+    key = {"pwb": "control_points", "pwl": "points"}.get(kind)
+    if key is None:
+        raise ResultError(f"curve.type: {kind!r} is not a curve type; valid: 'pwb', 'pwl'")
+    if key not in d:
+        raise ResultError(f"curve: a {kind!r} curve needs the key {key!r}")
+    cls = BezierCurve if kind == "pwb" else Polyline
+    try:
+        return cls(np.asarray(d[key], dtype=float), d.get("directions"))
+    except (ValueError, TypeError) as e:
+        raise ResultError(f"curve.{key}: {e}") from e
 
 
 @dataclass(eq=False)
@@ -64,7 +149,10 @@ class Result:
     metrics : dict
         ``path_length``, ``max_curvature``, ``min_clearance``, ``n_variables``,
         ``n_constraints``, ``timings`` and, with tracking, the tracking metrics.
-    trajectory, tracking : objects with ``to_dict()``, or None
+    trajectory : hybridplan.timing.Trajectory or None
+        The timed path (None without tracking, or read without its companion file).
+    tracking : hybridplan.tracking.pure_pursuit.Tracking or None
+        The simulated drive (same).
     options : dict
         The options that produced the result (:meth:`hybridplan.Options.to_dict`).
     world : str
@@ -75,6 +163,10 @@ class Result:
     warnings : list of str
         What the pipeline repaired or replaced (e.g. a user's route that crosses an obstacle,
         an OMPL route replaced by the graph route), each naming where.
+    summaries : dict
+        The ``trajectory`` / ``tracking`` summaries of a ``result.json`` read without the
+        samples (:meth:`from_dict`; :func:`hybridplan.read_result` without the companion
+        file): :meth:`to_dict` writes them where the object is None. Empty otherwise.
     """
 
     status: str
@@ -91,6 +183,7 @@ class Result:
     world: str = ""
     attempts: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    summaries: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -106,26 +199,104 @@ class Result:
         return to_ompl(self, space_information, spacing=spacing)
 
     def to_dict(self) -> dict:
-        """The content of ``result.json`` (schema in the README)."""
+        """The content of ``result.json`` (``docs/results.md``), JSON-ready: floats rounded to
+        12 significant digits, infinities as ``"inf"`` / ``"-inf"``, NaN as null. The
+        trajectory and the drive appear as their summaries (``Trajectory.to_dict``,
+        ``Tracking.to_dict``); their samples go to the companion file
+        (:func:`hybridplan.resultfile.write_result`)."""
+        from . import __version__
+
         d: dict[str, Any] = {
+            "format_version": FORMAT_VERSION,
+            "version": __version__,
             "status": self.status,
             "message": self.message,
             "method": self.method,
             "world": self.world,
             "options": self.options,
             "curve": self.curve.to_dict() if self.curve is not None else None,
-            "cells": [c.tolist() for c in self.cell_polygons],
+            "cells": list(self.cell_polygons),
             "cell_indices": list(self.cells),
-            "route": self.route.tolist() if self.route is not None else [],
+            "route": self.route if self.route is not None else [],
             "metrics": self.metrics,
             "attempts": self.attempts,
             "warnings": self.warnings,
         }
-        if self.trajectory is not None:
-            d["trajectory"] = self.trajectory.to_dict()
-        if self.tracking is not None:
-            d["tracking"] = self.tracking.to_dict()
+        for key in ("trajectory", "tracking"):
+            obj = getattr(self, key)
+            if obj is not None:
+                d[key] = obj.to_dict()
+            elif key in self.summaries:
+                d[key] = self.summaries[key]
         return _jsonable(d)
+
+    @classmethod
+    def from_dict(cls, d: dict, trajectory: Any = None, tracking: Any = None) -> Result:
+        """The result of a ``result.json`` content (:meth:`to_dict`), with its curve as a
+        :class:`~hybridplan.curves.BezierCurve` / :class:`~hybridplan.curves.Polyline`.
+
+        ``to_dict()`` of the returned result equals ``d``. Without ``trajectory`` /
+        ``tracking`` (the objects rebuilt from the companion file, as
+        :func:`hybridplan.read_result` does) their summaries are kept in
+        :attr:`summaries`.
+
+        Parameters
+        ----------
+        d : dict
+            The parsed ``result.json``, of format :data:`FORMAT_VERSION`.
+        trajectory, tracking : optional
+            The timed path and the drive to attach.
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        ResultError
+            When a required key is missing, the format version is not
+            :data:`FORMAT_VERSION` or a value has the wrong form (the message names it).
+        """
+        if not isinstance(d, dict):
+            raise ResultError(f"a result is a JSON object, got {type(d).__name__}")
+        missing = [k for k in REQUIRED_KEYS if k not in d]
+        if missing == ["format_version"] or d.get("format_version", FORMAT_VERSION) != (
+            FORMAT_VERSION
+        ):
+            got = d.get("format_version", "none (a file written before format 2)")
+            raise ResultError(
+                f"format_version: {got!r} is not readable; valid: {FORMAT_VERSION} (solve again "
+                "to write the current format)"
+            )
+        if missing:
+            raise ResultError(f"missing key(s) {', '.join(map(repr, missing))}")
+        if d["status"] not in STATUSES:
+            raise ResultError(f"status: {d['status']!r} is not one of {', '.join(STATUSES)}")
+        try:
+            cells = [np.asarray(c, dtype=float).reshape(-1, 2) for c in d.get("cells", [])]
+            route = np.asarray(d["route"], dtype=float).reshape(-1, 2) if d.get("route") else None
+        except (ValueError, TypeError) as e:
+            raise ResultError(f"cells / route: not lists of [x, y] points: {e}") from e
+        objects = {"trajectory": trajectory, "tracking": tracking}
+        return cls(
+            status=d["status"],
+            message=d["message"],
+            method=d["method"],
+            curve=curve_from_dict(d.get("curve")),
+            cells=[int(c) for c in d.get("cell_indices", [])],
+            cell_polygons=cells,
+            route=route,
+            metrics=_unjson(d.get("metrics", {})),
+            trajectory=trajectory,
+            tracking=tracking,
+            options=dict(d.get("options", {})),
+            world=d.get("world", ""),
+            attempts=list(d.get("attempts", [])),
+            warnings=list(d.get("warnings", [])),
+            summaries={
+                k: _unjson(d[k]) for k in ("trajectory", "tracking") if k in d and not objects[k]
+            },
+        )
 
     def summary(self) -> str:
         """A few lines for the CLI."""

@@ -11,9 +11,12 @@ Usage::
     python scripts/compare_results.py snapshot DIR      # one JSON file per case
     python scripts/compare_results.py compare DIR_A DIR_B
 
+Each case is written as ``NAME.json`` (its result.json) and, with a trajectory, ``NAME.npz``
+(the samples of the trajectory and of the drive, :func:`hybridplan.write_result`).
 ``compare`` removes the wall-clock fields (``metrics.timings``, ``qp_build_time``,
-``qp_solve_time``, ``curvature_time``, ``nl_time``, the timings inside ``attempts``) and the
-``attempts`` key itself, then compares the rest of each file byte for byte. Exit status 0 when
+``qp_solve_time``, ``curvature_time``, ``nl_time``, the ``seconds`` of the attempts and of the
+summaries) and the ``attempts`` key itself, then compares the rest of each file byte for byte,
+and the arrays of the ``.npz`` files value for value. Exit status 0 when
 every case is identical, 1 otherwise (the differing cases and their first differing key are
 printed).
 """
@@ -26,7 +29,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-WALL_CLOCK = ("timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time")
+WALL_CLOCK = ("timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time", "seconds")
 #: keys added to result.json after the snapshot format was fixed (not compared)
 NEW_KEYS = ("attempts",)
 
@@ -77,12 +80,14 @@ def _smooth_user(world, path):
 
 
 def snapshot(out: Path) -> int:
-    """Solve every case and write its result.json as ``out/NAME.json``."""
+    """Solve every case and write its result.json as ``out/NAME.json`` (and its samples as
+    ``out/NAME.npz``)."""
+    from hybridplan import write_result
+
     out.mkdir(parents=True, exist_ok=True)
     n = 0
     for name, fn, w, kw in cases():
-        res = fn(w, **kw)
-        (out / f"{name}.json").write_text(json.dumps(res.to_dict(), indent=1))
+        write_result(fn(w, **kw), out / f"{name}.json")
         n += 1
     print(f"wrote {n} results to {out}")
     return 0
@@ -114,6 +119,24 @@ def _first_difference(a, b, path="") -> str:
     return f"{path}: {a!r} vs {b!r}"
 
 
+def _arrays_difference(a: Path, b: Path) -> str:
+    """The first difference between the companion files of two results ('' if none)."""
+    import numpy as np
+
+    a, b = a.with_suffix(".npz"), b.with_suffix(".npz")
+    if a.exists() != b.exists():
+        return f"{(a if a.exists() else b).name} only in {'A' if a.exists() else 'B'}"
+    if not a.exists():
+        return ""
+    with np.load(a) as za, np.load(b) as zb:
+        if set(za.files) != set(zb.files):
+            return f"npz arrays {sorted(set(za.files) ^ set(zb.files))} only on one side"
+        for k in sorted(za.files):
+            if za[k].shape != zb[k].shape or not np.array_equal(za[k], zb[k]):
+                return f"npz array {k} differs"
+    return ""
+
+
 def compare(a_dir: Path, b_dir: Path) -> int:
     """Compare two snapshots; returns the exit status."""
     names = sorted(p.name for p in a_dir.glob("*.json"))
@@ -126,6 +149,8 @@ def compare(a_dir: Path, b_dir: Path) -> int:
         b = _strip(json.loads((b_dir / name).read_text()))
         if json.dumps(a, indent=1) != json.dumps(b, indent=1):
             bad.append(f"{name}: {_first_difference(a, b)}")
+        elif why := _arrays_difference(a_dir / name, b_dir / name):
+            bad.append(f"{name}: {why}")
     for line in bad:
         print("DIFFERENT", line)
     for name in missing:

@@ -6,7 +6,6 @@ Run: ``python scripts/smooth_ompl_plan.py worlds/sparse.yaml [--out out_smooth]`
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
@@ -84,10 +83,8 @@ def main() -> None:
     world = hp.load_world(args.world)
     res = plan_with_ompl(world)
     print(res.summary())
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "result.json").write_text(json.dumps(res.to_dict()))
-    print(f"wrote {out / 'result.json'}")
+    written, companion = hp.write_result(res, Path(args.out) / "result.json")
+    print(f"wrote {written}" + (f" and {companion}" if companion else ""))
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ import hybridplan as hp
 from hybridplan.cli import main
 from hybridplan.errors import HybridPlanError
 from hybridplan.interop.exports import _directions, read_export, write_export
+from hybridplan.resultfile import read_arrays
 
 
 @pytest.fixture(scope="module")
@@ -86,10 +87,10 @@ def test_cli_writes_several_exports(tmp_path):
     for f in files:
         args += ["--export", str(f)]
     assert main(args) == 0
-    res = json.loads((out / "result.json").read_text())
+    x = read_arrays(out / "result.npz")["trajectory_x"]
     for f in files:
         back = read_export(f)
-        np.testing.assert_allclose(back["x"], res["trajectory"]["x"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(back["x"], x, rtol=0, atol=1e-9)
 
 
 def test_cli_unknown_export_format_writes_nothing(tmp_path, capsys):

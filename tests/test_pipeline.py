@@ -13,6 +13,7 @@ from factory import BUNDLED, ROOT
 from oracle import assert_safe
 
 from hybridplan import load_world, smooth, solve
+from hybridplan.resultfile import read_arrays
 
 
 def _drop_timings(d):
@@ -125,9 +126,15 @@ def test_cli_solve_writes_result_json(tmp_path):
         assert k in d["metrics"], k
     for k in ("decompose", "route", "smooth", "total"):
         assert k in d["metrics"]["timings"]
-    assert set(d["trajectory"]) >= {"t", "x", "y", "yaw", "v", "kappa"}
-    assert set(d["tracking"]) >= {"t", "x", "y", "yaw", "v", "steer"}
-    assert max(d["trajectory"]["v"]) <= 1.0 * (1 + 1e-4)  # TOPPRA solver tolerance
+    # result.json summarises the trajectory and the drive; their samples are in result.npz
+    assert set(d["trajectory"]) >= {"duration", "samples", "peak_speed", "peak_accel"}
+    assert set(d["tracking"]) >= {"execution_time", "samples", "reached_goal", "peak_steering"}
+    assert d["trajectory"]["peak_speed"] <= 1.0 * (1 + 1e-4)  # TOPPRA solver tolerance
+    arrays = read_arrays(tmp_path / "result.npz")
+    assert {f"trajectory_{k}" for k in ("t", "x", "y", "yaw", "v", "kappa")} <= set(arrays)
+    assert {f"tracking_{k}" for k in ("t", "x", "y", "yaw", "v", "steer")} <= set(arrays)
+    assert len(arrays["trajectory_v"]) == d["trajectory"]["samples"]
+    assert max(arrays["trajectory_v"]) <= 1.0 * (1 + 1e-4)
 
 
 @pytest.mark.parametrize("name", ["sparse", "narrow_passage", "office"])

@@ -128,7 +128,10 @@ _DETERMINISM = textwrap.dedent("""
         return d
 
     res = solve(load_world(sys.argv[1]), route="ompl", seed=int(sys.argv[2]))
-    sys.stdout.write(json.dumps(strip(res.to_dict()), sort_keys=True))
+    d = res.to_dict()
+    for part in ("trajectory", "tracking"):  # the samples of the companion file too
+        d[part + "_samples"] = {k: v.tolist() for k, v in getattr(res, part).arrays().items()}
+    sys.stdout.write(json.dumps(strip(d), sort_keys=True))
 """)
 
 

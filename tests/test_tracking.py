@@ -96,8 +96,10 @@ def test_straight_line_zero_deviation_and_duration():
     assert np.max(np.abs(tk.y)) < 1e-12 and np.max(np.abs(tk.steer)) < 1e-12
     assert tk.execution_time == pytest.approx(10.0, abs=0.1 + 1e-9)  # length / v, within dt
     assert tk.v[-1] == 0.0 and np.all(tk.v[:-1] == 1.0)
-    d = tk.to_dict()
-    assert set(d) == {"t", "x", "y", "yaw", "v", "steer"} and len(d["t"]) == len(tk.t)
+    d = tk.to_dict()  # the summary of result.json; the samples are tk.arrays()
+    assert d["samples"] == len(tk.t) and d["execution_time"] == tk.execution_time
+    assert d["reached_goal"] is True and d["peak_speed"] == 1.0 and d["peak_steering"] < 1e-12
+    assert set(tk.arrays()) == {"t", "x", "y", "yaw", "v", "steer", "reference"}
 
 
 def test_straight_line_off_axis_start_heading():

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import HybridPlanError
+from ..files import write_atomic
 
 __all__ = ["EXPORT_FORMATS", "trajectory_table", "write_export", "read_export"]
 
@@ -44,9 +44,15 @@ def trajectory_table(result) -> dict[str, np.ndarray]:
     Raises
     ------
     HybridPlanError
-        When the result has no trajectory (not ``ok``, or solved without tracking).
+        When the result has no trajectory (not ``ok``, solved without tracking, or read
+        without its companion file).
     """
     tr = getattr(result, "trajectory", None)
+    if tr is None and "trajectory" in getattr(result, "summaries", {}):
+        raise HybridPlanError(
+            "the result holds only the summary of its trajectory: it was read without its "
+            "companion file (.npz next to result.json; hybridplan.read_result reads both)"
+        )
     if tr is None:
         raise HybridPlanError(
             "the result has no trajectory to export (status "
@@ -82,13 +88,6 @@ def path_message(cols: dict[str, np.ndarray], frame_id: str = "map") -> dict:
     return {"header": {"frame_id": frame_id, "stamp": {"sec": 0, "nanosec": 0}}, "poses": poses}
 
 
-def _atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_export(result, path: str | Path, frame_id: str = "map") -> Path:
     """Write ``result``'s trajectory to ``path``; the format follows the suffix
     (:data:`EXPORT_FORMATS`). Returns the path.
@@ -112,14 +111,14 @@ def write_export(result, path: str | Path, frame_id: str = "map") -> Path:
         lines = [",".join(COLUMNS)]
         for row in zip(*(cols[k] for k in COLUMNS[:-1]), cols["direction"], strict=True):
             lines.append(",".join(f"{v:.17g}" for v in row[:-1]) + f",{int(row[-1])}")
-        _atomic(p, "\n".join(lines) + "\n")
+        write_atomic(p, "\n".join(lines) + "\n")
     elif suffix == ".json":
-        _atomic(p, json.dumps(path_message(cols, frame_id), indent=1) + "\n")
+        write_atomic(p, json.dumps(path_message(cols, frame_id), indent=1) + "\n")
     else:
         import yaml
 
         text = yaml.safe_dump(path_message(cols, frame_id), sort_keys=False, width=100)
-        _atomic(p, text)
+        write_atomic(p, text)
     return p
 
 

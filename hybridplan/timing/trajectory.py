@@ -25,6 +25,7 @@ import numpy as np
 
 from ..curves import BezierCurve, Polyline, split_gears
 from ..errors import TimingError
+from ..samples import peak_abs, peak_rate
 from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
@@ -94,9 +95,42 @@ class Trajectory:
         """Signed speed [m/s] at time(s) ``t`` [s] (linear interpolation; 0 outside)."""
         return np.interp(t, self.t, self.v, left=0.0, right=0.0)
 
-    def to_dict(self) -> dict[str, list[float]]:
-        """``{"t", "x", "y", "yaw", "v", "kappa"}`` as lists (JSON-ready)."""
-        return {k: getattr(self, k).tolist() for k in ("t", "x", "y", "yaw", "v", "kappa")}
+    def to_dict(self) -> dict:
+        """The summary that ``result.json`` keeps (the samples go to its companion file,
+        :data:`ARRAYS`; ``docs/results.md``).
+
+        Returns
+        -------
+        dict
+            ``duration`` [s], ``samples`` (count), ``sample_period`` [s], ``peak_speed``
+            [m/s] (largest ``|v|``), ``peak_accel`` [m/s^2] (largest ``|dv/dt|`` between
+            samples), ``peak_curvature`` [1/m] (largest finite ``|kappa|``),
+            ``limit_ratios``, ``curvature_violations`` (``[s, kappa]`` pairs),
+            ``n_gridpoints``, ``cusp_times`` [s] and ``seconds``, the wall time of the timing
+            :attr:`solve_time` [s].
+        """
+        return {
+            "duration": self.duration,
+            "samples": len(self.t),
+            "sample_period": float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0,
+            "peak_speed": peak_abs(self.v),
+            "peak_accel": peak_rate(self.v, self.t),
+            "peak_curvature": peak_abs(self.kappa),
+            "limit_ratios": dict(self.limit_ratios),
+            "curvature_violations": [[s, k] for s, k in self.curvature_violations],
+            "n_gridpoints": self.n_gridpoints,
+            "cusp_times": list(self.cusp_times),
+            "seconds": self.solve_time,
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The samples :data:`ARRAYS` by name (what the companion file of ``result.json``
+        holds); times [s], positions [m], angles [rad], speeds [m/s], curvatures [1/m]."""
+        return {k: getattr(self, k) for k in ARRAYS}
+
+
+#: The sampled arrays of a :class:`Trajectory`, in the order of its fields.
+ARRAYS = ("t", "x", "y", "yaw", "v", "kappa", "s")
 
 
 #: Gridpoints of a long path's TOPPRA grid before refinement (see :func:`grid_intervals`).

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..curves import BezierCurve, GearPiece, Polyline, body_yaw, split_gears
 from ..errors import TrackingError
+from ..samples import peak_abs, peak_rate
 from ..world.model import Robot
 from .drive import CREEP_FRACTION, DriveSetup, DriveState, GearReference, drive_gear, stop_at_cusp
 from .lookahead import TIGHT, AdaptiveLookahead
@@ -106,9 +107,41 @@ class Tracking:
         """``(N, 3)`` array of ``x, y, yaw``."""
         return np.column_stack([self.x, self.y, self.yaw])
 
-    def to_dict(self) -> dict[str, list[float]]:
-        """``{"t", "x", "y", "yaw", "v", "steer"}`` as lists (JSON-ready)."""
-        return {k: getattr(self, k).tolist() for k in ("t", "x", "y", "yaw", "v", "steer")}
+    def to_dict(self) -> dict:
+        """The summary that ``result.json`` keeps (the samples go to its companion file,
+        :data:`ARRAYS`; ``docs/results.md``).
+
+        Returns
+        -------
+        dict
+            ``execution_time`` [s], ``samples`` (count), ``reached_goal``, ``timed_out``,
+            ``peak_speed`` [m/s] (largest ``|v|``), ``peak_steering`` [rad] (largest
+            ``|steer|``), ``peak_steering_rate`` [rad/s] (largest ``|d steer / dt|`` between
+            samples), ``stop_times`` [s], ``reference_samples`` (count) and ``seconds``, the
+            wall time of the simulation :attr:`wall_time` [s].
+        """
+        return {
+            "execution_time": self.execution_time,
+            "samples": len(self.t),
+            "reached_goal": bool(self.reached_goal),
+            "timed_out": bool(self.timed_out),
+            "peak_speed": peak_abs(self.v),
+            "peak_steering": peak_abs(self.steer),
+            "peak_steering_rate": peak_rate(self.steer, self.t),
+            "stop_times": list(self.stop_times),
+            "reference_samples": len(self.reference),
+            "seconds": self.wall_time,
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The samples :data:`ARRAYS` by name (what the companion file of ``result.json``
+        holds): times [s], poses [m, m, rad], speed [m/s], steering [rad] and the reference
+        ``(K, 2)`` [m]."""
+        return {k: getattr(self, k) for k in ARRAYS}
+
+
+#: The sampled arrays of a :class:`Tracking`, in the order of its fields.
+ARRAYS = ("t", "x", "y", "yaw", "v", "steer", "reference")
 
 
 def _arc_table(curve: BezierCurve | Polyline) -> tuple[np.ndarray, np.ndarray]:
