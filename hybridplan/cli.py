@@ -376,7 +376,7 @@ def _cmd_solve(args) -> int:
     from .pipeline import solve
 
     res = solve(w, opts)
-    content = res.to_dict()
+    content = res.content()
     try:
         plot_path = _write_outputs(args, w, res, content)
     except OSError as e:

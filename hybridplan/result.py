@@ -204,6 +204,11 @@ class Result:
         trajectory and the drive appear as their summaries (``Trajectory.to_dict``,
         ``Tracking.to_dict``); their samples go to the companion file
         (:func:`hybridplan.resultfile.write_result`)."""
+        return _jsonable(self.content())
+
+    def content(self) -> dict:
+        """:meth:`to_dict` before the rounding: the arrays as arrays (what
+        :func:`hybridplan.resultfile.dumps` writes fastest; the same JSON text)."""
         from . import __version__
 
         d: dict[str, Any] = {
@@ -228,7 +233,7 @@ class Result:
                 d[key] = obj.to_dict()
             elif key in self.summaries:
                 d[key] = self.summaries[key]
-        return _jsonable(d)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict, trajectory: Any = None, tracking: Any = None) -> Result:

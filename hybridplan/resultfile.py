@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .files import write_atomic
-from .result import FORMAT_VERSION, TIMING_KEYS, Result, ResultError, _unjson
+from .result import FORMAT_VERSION, TIMING_KEYS, Result, ResultError, _jsonable, _unjson
 
 __all__ = ["write_result", "read_result", "read_arrays", "companion_path", "dumps", "ResultError"]
 
@@ -51,6 +51,47 @@ def companion_path(path: str | Path) -> Path:
     return Path(path).with_suffix(".npz")
 
 
+#: How :func:`hybridplan.result._jsonable` writes the floats that JSON has no number for.
+_SPECIAL = {"inf": '"inf"', "-inf": '"-inf"', "nan": "null"}
+_G12 = "{:.12g}".format
+
+
+def _floats(values: list[float]) -> list[str]:
+    """JSON texts of ``values`` rounded to 12 significant digits, as
+    :func:`hybridplan.result._jsonable` rounds them (``2.0`` stays a float: ``2.0``)."""
+    return [t if "." in t or "e" in t else _SPECIAL.get(t, t + ".0") for t in map(_G12, values)]
+
+
+def _nest(texts: list[str], shape: tuple[int, ...]) -> str:
+    if len(shape) == 1:
+        return "[" + ",".join(texts) + "]"
+    if not shape[0]:
+        return "[]"
+    step = len(texts) // shape[0]
+    rows = (_nest(texts[i : i + step], shape[1:]) for i in range(0, len(texts), step))
+    return "[" + ",".join(rows) + "]"
+
+
+def _compact(x: Any) -> str:
+    """``x`` on one line: number arrays and lists without spaces."""
+    if isinstance(x, (list, tuple)) and x and not isinstance(x[0], (dict, str)):
+        try:
+            a = np.asarray(x)
+        except ValueError:  # ragged (cell polygons of different sizes)
+            a = None
+        if a is not None and a.dtype.kind in "fiub":
+            x = a
+    if isinstance(x, np.ndarray):
+        if x.dtype.kind == "f":
+            return _nest(_floats(x.ravel().tolist()), x.shape) if x.size else _compact(x.tolist())
+        return json.dumps(x.tolist(), separators=(",", ":"))
+    if isinstance(x, (list, tuple)):
+        return "[" + ",".join(map(_compact, x)) + "]"
+    if isinstance(x, (float, np.floating)):
+        return _floats([float(x)])[0]
+    return json.dumps(_jsonable(x), separators=(",", ":"), allow_nan=False)
+
+
 def _dump(x: Any, level: int) -> str:
     """Objects one key a line, indented by one space a level; lists of objects one item a
     line; every other list on one line without spaces."""
@@ -59,23 +100,25 @@ def _dump(x: Any, level: int) -> str:
         items = (f"{pad}{json.dumps(str(k))}: {_dump(v, level + 1)}" for k, v in x.items())
         return "{\n" + ",\n".join(items) + "\n" + " " * level + "}"
     if isinstance(x, list) and x and all(isinstance(v, dict) for v in x):
-        items = (pad + json.dumps(v, separators=(", ", ": "), allow_nan=False) for v in x)
-        return "[\n" + ",\n".join(items) + "\n" + " " * level + "]"
-    return json.dumps(x, separators=(",", ":"), allow_nan=False)
+        one = (json.dumps(_jsonable(v), separators=(", ", ": "), allow_nan=False) for v in x)
+        return "[\n" + ",\n".join(pad + v for v in one) + "\n" + " " * level + "]"
+    return _compact(x)
 
 
 def dumps(d: dict) -> str:
-    """The text of ``result.json`` for its content ``d`` (:meth:`hybridplan.Result.to_dict`):
-    keys one a line, number lists on one line each; ends with a newline.
+    """The text of ``result.json`` for its content ``d`` (:meth:`hybridplan.Result.to_dict`,
+    or :meth:`~hybridplan.Result.content`, the same text faster): keys one a line, number
+    lists on one line each, floats with 12 significant digits; ends with a newline.
 
     Parameters
     ----------
     d : dict
-        JSON-ready content (no NaN or infinite floats).
+        The content.
 
     Returns
     -------
     str
+        ``json.loads`` of it equals ``_jsonable(d)`` (``Result.to_dict()``).
     """
     return _dump(d, 0) + "\n"
 
@@ -112,7 +155,7 @@ def write_result(
     path : str or pathlib.Path
         Where ``result.json`` goes; its folder is created if needed.
     content : dict, optional
-        ``result.to_dict()`` when the caller has it already.
+        ``result.content()`` (or ``result.to_dict()``) when the caller has it already.
 
     Returns
     -------
@@ -126,7 +169,8 @@ def write_result(
         When a file cannot be written.
     """
     path = Path(path)
-    d = result.to_dict() if content is None else content
+    raw = result.content() if content is None else content
+    d = {k: _jsonable(raw[k]) for k in PARTS if k in raw}  # the summaries, as in the file
     companion = companion_path(path)
     arrays: dict[str, np.ndarray] = {}
     for part in PARTS:
@@ -141,7 +185,7 @@ def write_result(
         write_atomic(companion, _npz_bytes(arrays))
     elif companion.exists():
         companion.unlink()
-    write_atomic(path, dumps(d))
+    write_atomic(path, dumps(raw))
     return path, (companion if arrays else None)
 
 

@@ -157,6 +157,24 @@ def test_infinities_come_back_as_floats():
     assert back.to_dict() == d
 
 
+def test_the_text_of_any_content_parses_to_its_rounded_values():
+    from hybridplan.result import _jsonable
+
+    content = {
+        "floats": np.array([[2.0, -0.0, np.inf], [np.nan, -np.inf, 1e-300]]),
+        "ragged": [np.zeros((3, 2)), np.ones((4, 2)) / 3.0],
+        "ints": np.arange(3),
+        "bools": [True, False],
+        "mixed": [1, 2.5, None, "inf"],
+        "empty": [[], np.zeros((0, 2)), {}],
+        "scalars": {"a": np.float64(1 / 3), "b": np.int64(7), "c": np.bool_(True), "d": 1e22},
+        "rows": [{"x": 0.1 + 0.2, "y": [np.float32(0.5)]}],
+    }
+    text = dumps(content)
+    assert json.loads(text) == _jsonable(content)
+    assert '"floats": [[2.0,-0.0,"inf"],[null,"-inf",1e-300]]' in text
+
+
 def test_the_text_is_json_and_keys_one_a_line(written):
     res, path, _ = written
     text = path.read_text()
