@@ -401,6 +401,8 @@ def _cmd_solve(args) -> int:
 
 def _bad_exports(files: list[str]) -> str:
     """A message for the first ``--export`` file of an unknown format ('' if all are fine)."""
+    if not files:
+        return ""
     from .interop.exports import EXPORT_FORMATS
 
     for f in files:

@@ -90,6 +90,17 @@ def test_bench_scaling_pipeline_section(tmp_path):
     assert len(ratios) == 1 and float(ratios[0]["size x"]) == 2.0
 
 
+def test_bench_results_section(tmp_path):
+    out = tmp_path / "r"
+    p = _bench("--only", "results", "--result-gates", "3", "--result-repeats", "1", "--out", out)
+    assert "failed" not in p.stdout, p.stdout
+    (row,) = _rows(out / "results.csv")
+    assert row["status"] == "ok" and row["same"] == "yes"
+    # the samples moved out: result.json is smaller than with them inside
+    assert float(row["json [kB]"]) < float(row["dense json [kB]"])
+    assert float(row["npz [kB]"]) > 0
+
+
 def test_bench_startup_section(tmp_path):
     out = tmp_path / "e"
     _bench("--only", "startup", "--startup-repeats", "1", "--out", out)
@@ -100,6 +111,7 @@ def test_bench_startup_section(tmp_path):
         "python -c 'import hybridplan'",
         "hybridplan --help",
         "hybridplan validate worlds/sparse.yaml",
+        "hybridplan solve worlds/sparse.yaml --no-plot --json",
     }
     assert all(r["rc"] == "0" and float(r["median_ms"]) > 0 for r in timed.values())
     imports = [r["command"].split()[1] for r in rows if not r["rc"]]

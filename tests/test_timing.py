@@ -285,9 +285,13 @@ def test_to_dict_of_a_20m_path():
     assert 18.0 < c.length < 23.0 and c.n_segments == 31
     tr = time_parameterize(c, FULL, n_per_segment=20)
     assert tr.n_gridpoints == 31 * 20 + 1
-    d = tr.to_dict()
-    assert set(d) == {"t", "x", "y", "yaw", "v", "kappa"}
-    assert all(isinstance(v, list) and len(v) == len(tr.t) for v in d.values())
+    d = tr.to_dict()  # the summary of result.json; the samples are tr.arrays()
+    assert d["samples"] == len(tr.t) and d["n_gridpoints"] == tr.n_gridpoints
+    assert d["duration"] == tr.duration and d["peak_speed"] == np.abs(tr.v).max()
+    assert d["peak_accel"] <= FULL.max_accel * (1 + 1e-2)  # chords of the sampled speed
+    arrays = tr.arrays()
+    assert set(arrays) == {"t", "x", "y", "yaw", "v", "kappa", "s"}
+    assert all(len(v) == len(tr.t) for v in arrays.values())
 
 
 def test_the_default_robot_accelerates_gently_and_null_means_none():

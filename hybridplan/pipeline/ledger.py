@@ -101,8 +101,9 @@ def preload(options: Options) -> float:
     """Import the modules that ``options`` will use, so that the stage timings measure work
     and not imports; returns the wall time [s] (``timings.import`` of a first solve).
 
-    The route planner (OMPL), the footprint checker (FCL) and TOPPRA load only when the
-    options need them; a module already loaded costs nothing.
+    The route planner (OMPL), the footprint checker (FCL), TOPPRA (without matplotlib and
+    scipy.interpolate, :func:`hybridplan.timing.loader.import_toppra`) and scipy.spatial load
+    only when the options need them; a module already loaded costs nothing.
     """
     import importlib
 
@@ -123,7 +124,8 @@ def preload(options: Options) -> float:
         names += ["hybridplan.routing.ompl_route", "ompl.base", "ompl.geometric", "fcl"]
     if options.track:
         names += ["hybridplan.timing", "hybridplan.tracking.pure_pursuit", "fcl"]
-        names += ["hybridplan.evaluation.metrics", "hybridplan.timing.loader"]
+        # scipy.spatial: the k-d trees of the tracking metrics (toppra no longer brings it)
+        names += ["hybridplan.evaluation.metrics", "hybridplan.timing.loader", "scipy.spatial"]
     for name in names:
         importlib.import_module(name)
     if options.track:

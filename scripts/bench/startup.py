@@ -1,11 +1,13 @@
-"""Start-up: wall time of ``hybridplan --help`` and ``hybridplan validate worlds/sparse.yaml``
-in a subprocess (median of ``--startup-repeats``), and what ``validate`` imports, by
-cumulative time (``python -X importtime``)."""
+"""Start-up: wall time of ``hybridplan --help``, ``hybridplan validate worlds/sparse.yaml`` and
+a cold ``hybridplan solve worlds/sparse.yaml --no-plot --json`` in a subprocess (median of
+``--startup-repeats``), and what ``validate`` imports, by cumulative time
+(``python -X importtime``)."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -32,6 +34,15 @@ def _commands() -> dict[str, list[str]]:
             *cli,
             "validate",
             str(ROOT / "worlds/sparse.yaml"),
+        ],
+        "hybridplan solve worlds/sparse.yaml --no-plot --json": [
+            *cli,
+            "solve",
+            str(ROOT / "worlds/sparse.yaml"),
+            "--no-plot",
+            "--json",
+            "--out",
+            str(Path(tempfile.gettempdir()) / "hybridplan-startup"),
         ],
     }
 
