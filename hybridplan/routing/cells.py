@@ -45,6 +45,14 @@ def _nearest_cell(dec: Decomposition, p: np.ndarray) -> int:
 
 
 def _stack(dec: Decomposition) -> tuple:
+    """:func:`_cell_stack` of ``dec``, made once per decomposition."""
+    cached = dec.__dict__.get("_route_stack")
+    if cached is None:
+        cached = dec.__dict__["_route_stack"] = _cell_stack(dec)
+    return cached
+
+
+def _cell_stack(dec: Decomposition) -> tuple:
     """All cells' half-planes stacked: ``H (R, 2)``, ``b (R,)``, first row of each cell,
     rows per cell, each cell's bounding box ``lo``, ``hi`` ``(n_cells, 2)`` and an STRtree
     of those boxes (their diagonals: a segment's envelope is its box)."""
@@ -73,24 +81,52 @@ def _segment_intervals(
 
     Returns arrays ``(cells, t_in, t_out)``; empty cells have ``t_in > t_out``; every other
     cell is empty. The candidates come from an STRtree of the boxes (envelopes, closed), and
-    the same closed box test as before picks the cells among them, so a segment costs what its
-    neighbourhood holds, not the map.
+    a closed box test picks the cells among them, so a segment costs what its neighbourhood
+    holds, not the map.
     """
-    import shapely
-
-    H, b, starts, counts, lo, hi, boxes = stack
-    a, c = np.minimum(p0, p1) - _BOX_PAD, np.maximum(p0, p1) + _BOX_PAD
-    cand = np.sort(boxes.query(shapely.linestrings([a, c])))
-    near = cand[np.all((lo[cand] <= c) & (hi[cand] >= a), axis=1)]
+    P = np.array([p0, p1], dtype=float)
+    seg, near = _candidates(stack, P)
     if len(near) == 0:
         return near, np.ones(0), np.zeros(0)
-    cnt = counts[near]
+    return (near, *_clip(stack, P, seg, near))
+
+
+def _candidates(stack: tuple, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cells whose bounding box meets each segment's of the polyline ``P``: arrays
+    ``(segment, cell)`` sorted by segment, then cell (one STRtree query for all the
+    segments' boxes; the same closed box test as :func:`_segment_intervals`)."""
+    import shapely
+
+    _, _, _, _, lo, hi, boxes = stack
+    p0, p1 = P[:-1], P[1:]
+    a, c = np.minimum(p0, p1) - _BOX_PAD, np.maximum(p0, p1) + _BOX_PAD
+    seg, cell = boxes.query(shapely.linestrings(np.stack([a, c], axis=1)))
+    order = np.lexsort((cell, seg))
+    seg, cell = seg[order], cell[order]
+    keep = np.all((lo[cell] <= c[seg]) & (hi[cell] >= a[seg]), axis=1)
+    return seg[keep], cell[keep]
+
+
+def _clip(stack: tuple, P: np.ndarray, seg: np.ndarray, cell: np.ndarray):
+    """Per pair ``(seg[i], cell[i])`` (sorted by segment, then cell), the parameter interval
+    ``[t_in, t_out]`` of ``P[k] + t (P[k + 1] - P[k])`` inside the cell (empty when
+    ``t_in > t_out``). The rows' products with each segment's points are taken segment by
+    segment (the same matrix products as one segment at a time, so the same floats); the
+    rest is vectorised over every pair."""
+    H, b, starts, counts = stack[:4]
+    cnt = counts[cell]
     sub = np.cumsum(np.concatenate([[0], cnt[:-1]]))
-    rows = np.repeat(starts[near] - sub, cnt) + np.arange(int(cnt.sum()))
+    rows = np.repeat(starts[cell] - sub, cnt) + np.arange(int(cnt.sum()))
+    row_seg = np.repeat(seg, cnt)
     Hs = H[rows]
-    d = p1 - p0
-    num = b[rows] - Hs @ p0  # row k: t * (H_k . d) <= num_k
-    den = Hs @ d
+    num = b[rows]
+    den = np.empty(len(rows))
+    ends = np.searchsorted(row_seg, np.arange(len(P)))
+    for k in np.unique(seg).tolist():
+        part = slice(ends[k], ends[k + 1])
+        Hk = Hs[part]
+        num[part] -= Hk @ P[k]  # row r: t * (H_r . d) <= num_r
+        den[part] = Hk @ (P[k + 1] - P[k])
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
     lower = np.where(den < 0, ratio, -np.inf)
@@ -99,7 +135,7 @@ def _segment_intervals(
     upper = np.where((den == 0) & (num < 0), -np.inf, upper)
     t_in = np.maximum(np.maximum.reduceat(lower, sub), 0.0)
     t_out = np.minimum(np.minimum.reduceat(upper, sub), 1.0)
-    return near, t_in, t_out
+    return t_in, t_out
 
 
 def _crossings(
@@ -114,12 +150,16 @@ def _crossings(
     events: list[tuple[int, float, int, np.ndarray | None]] = []  # (segment, t, cell, exit)
     budget = _MAX_GAP_SAMPLES
     stack = _stack(dec)
+    seg_of, cell_of = _candidates(stack, P)
+    t_in_all, t_out_all = _clip(stack, P, seg_of, cell_of) if len(seg_of) else ((), ())
+    bounds = np.searchsorted(seg_of, np.arange(len(P)))
     for k in range(len(P) - 1):
         p0, p1 = P[k], P[k + 1]
         seg_len = float(np.linalg.norm(p1 - p0))
         if seg_len == 0.0:
             continue
-        near, t_in, t_out = _segment_intervals(stack, p0, p1)
+        part = slice(bounds[k], bounds[k + 1])
+        near, t_in, t_out = cell_of[part], t_in_all[part], t_out_all[part]
         eps = 1e-12 / seg_len
         hit = np.flatnonzero(t_out - t_in > eps)
         hit = hit[np.lexsort((t_out[hit], t_in[hit]))]
