@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import RoutingError
 from ..world.model import Pose, World
-from .collision import FootprintChecker
+from .collision import FootprintChecker, shared_checker
 from .ompl_route import (
     _choose_yaw,
     ompl_call,
@@ -141,6 +141,14 @@ def _disc_world(world: World, buffer: float) -> World:
     """``world`` with the robot replaced by the disc of its circumradius, margin + buffer."""
     robot = dataclasses.replace(world.robot, footprint=None, radius=world.robot.circumradius)
     return dataclasses.replace(world, robot=robot, safety_margin=world.safety_margin + buffer)
+
+
+def _disc_checker(world: World, inflate: float) -> FootprintChecker:
+    """The checker of ``world``'s robot as the disc of its circumradius at ``inflate`` [m]
+    (what ``FootprintChecker(_disc_world(world, buffer), inflate)`` checks), built once per
+    map."""
+    key = ("disc-checker", float(inflate))
+    return world.memo(key, lambda: FootprintChecker(_disc_world(world, 0.0), inflate=inflate))
 
 
 class _Sampler:
@@ -295,11 +303,11 @@ def _body_end_poses(world: World, buf: float, tried: list):
     less room than ``margin + buf``, the buffer is relaxed near the start and the goal only."""
     sx, sy, gx, gy = world.start.x, world.start.y, world.goal.x, world.goal.y
     toward = math.atan2(gy - sy, gx - sx)
-    plain = FootprintChecker(world, inflate=world.safety_margin)
+    plain = shared_checker(world, world.safety_margin)
     start = (sx, sy, _choose_yaw(plain, sx, sy, world.start.yaw, toward, "start"))
     goal = (gx, gy, _choose_yaw(plain, gx, gy, world.goal.yaw, toward, "goal"))
     dw = _body_world(world, buf)
-    strict = FootprintChecker(dw, inflate=dw.safety_margin)
+    strict = shared_checker(world, dw.safety_margin)  # the same robot: only the margin grows
     if buf <= 0 or (strict.is_valid(*start) and strict.is_valid(*goal)):
         return buf, dw, strict, start, goal
     radius = world.robot.circumradius + 1.0 / world.robot.kappa_max
@@ -316,7 +324,7 @@ def _end_poses(world: World, buf: float, tried: list, body: bool = False):
     toward = math.atan2(gy - sy, gx - sx)
     while True:
         dw = _disc_world(world, buf)
-        checker = FootprintChecker(dw, inflate=dw.safety_margin)
+        checker = _disc_checker(world, dw.safety_margin)
         try:
             start = (sx, sy, _choose_yaw(checker, sx, sy, world.start.yaw, toward, "start"))
             goal = (gx, gy, _choose_yaw(checker, gx, gy, world.goal.yaw, toward, "goal"))
