@@ -29,10 +29,11 @@ __all__ = [
     "POLYTOPES",
     "LOOKAHEADS",
     "MAX_SEED",
+    "NL_SOLVERS",
 ]
 
 #: ``pwb``: the paper's piece-wise Bezier QP; ``pwl``: the piece-wise linear QP baseline;
-#: ``pwb-nl`` / ``pwl-nl``: their nonlinear (SLSQP) baselines.
+#: ``pwb-nl`` / ``pwl-nl``: their nonlinear baselines.
 METHODS = ("pwb", "pwl", "pwb-nl", "pwl-nl")
 #: ``ompl``: an OMPL sampling planner; ``graph``: graph search over the cells.
 ROUTES = ("ompl", "graph")
@@ -49,6 +50,9 @@ POLYTOPES = ("eroded", "paper")
 #: speed, default), ``tight`` (the same rule with shorter look-aheads and lower speeds, for
 #: paths close to obstacles) or ``paper`` (the paper's 15 reference samples).
 LOOKAHEADS = ("adaptive", "tight", "paper")
+#: Solvers of the nonlinear baselines: ``ipopt`` (through CasADi, the optional extra ``nl``;
+#: SLSQP when CasADi is missing, and the result's ``nl_note`` says so) or scipy's ``slsqp``.
+NL_SOLVERS = ("ipopt", "slsqp")
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
 
@@ -60,6 +64,7 @@ _CHOICES = {
     "kind": KINDS,
     "polytopes": POLYTOPES,
     "lookahead": LOOKAHEADS,
+    "nl_solver": NL_SOLVERS,
 }
 
 
@@ -133,6 +138,10 @@ class Options:
         Total time budget of one solve [s], in (0, 3600] (default 30). Checked between the
         stages and between the attempts; OMPL's time limit is cut to what remains. When it
         runs out the result's status is ``timeout`` and its message names the stage.
+    nl_solver : {"ipopt", "slsqp"}
+        Solver of the nonlinear baselines ``pwb-nl`` / ``pwl-nl``: IPOPT through CasADi with
+        exact derivatives (default; SLSQP, with a note in the result, when CasADi is not
+        installed) or scipy's SLSQP.
     """
 
     method: str = "pwb"
@@ -150,6 +159,7 @@ class Options:
     polytopes: str = "eroded"
     lookahead: str = "adaptive"
     deadline: float = 30.0
+    nl_solver: str = "ipopt"
 
     def __post_init__(self) -> None:
         for name, valid in _CHOICES.items():
@@ -240,6 +250,7 @@ class Options:
             "lookahead_distance": self.lookahead_distance,
             "polytopes": self.polytopes,
             "deadline": self.deadline,
+            "nl_solver": self.nl_solver,
         }
         if user_route:  # the route options did not apply
             for k in ("planner", "space", "time_limit", "seed"):

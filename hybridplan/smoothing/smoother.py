@@ -54,6 +54,8 @@ class SmoothSettings:
     curvature_retries : bool
         When the curvature restriction fails with the first segment counts, try the later
         ones too.
+    nl_solver : {"ipopt", "slsqp"}
+        Solver of the nonlinear baselines (:mod:`.nonlinear`).
     """
 
     method: str
@@ -61,6 +63,7 @@ class SmoothSettings:
     curvature_limit: bool
     paper: bool = False
     curvature_retries: bool = True
+    nl_solver: str = "ipopt"
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,13 +115,13 @@ def smooth_in_cells(
     corridor = make_corridor(dec, cells, margin)
     info: dict = {}
     if settings.method in ("pwl", "pwl-nl"):
-        curve, msg = _smooth_pwl(world, corridor, settings.method, margin, info)
+        curve, msg = _smooth_pwl(world, corridor, settings, margin, info)
     else:
         curve, msg = _smooth_pwb(world, dec, corridor, settings, info)
     return Smoothing(curve, msg, info)
 
 
-def _smooth_pwl(world: World, corridor, method: str, margin: float, info: dict):
+def _smooth_pwl(world: World, corridor, settings: SmoothSettings, margin: float, info: dict):
     from .pwl import solve_pwl
 
     start, goal = world.start.xy, world.goal.xy
@@ -129,10 +132,10 @@ def _smooth_pwl(world: World, corridor, method: str, margin: float, info: dict):
         qp_build_time=qp.build_time,
         qp_solve_time=sol.solve_time,
     )
-    if method == "pwl-nl" and curve is not None:
+    if settings.method == "pwl-nl" and curve is not None:
         from .nonlinear import solve_pwl_nl
 
-        curve, nl = solve_pwl_nl(corridor, start, goal, curve)
+        curve, nl = solve_pwl_nl(corridor, start, goal, curve, solver=settings.nl_solver)
         info.update(nl)
     if curve is None:
         return None, f"the PWL QP is {sol.status} in the chosen cells"
@@ -210,7 +213,9 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     if settings.method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's
         from .nonlinear import solve_pwb_nl
 
-        curve, nl = solve_pwb_nl(prob, curve, lam=10.0 / 11.0, kappa_ref=kmax)
+        curve, nl = solve_pwb_nl(
+            prob, curve, lam=10.0 / 11.0, kappa_ref=kmax, solver=settings.nl_solver
+        )
         info.update(nl)
     return curve, "ok"
 

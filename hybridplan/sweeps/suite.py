@@ -11,7 +11,8 @@ A suite file (paths relative to the suite file)::
     methods: [pwb, pwl]                    # pwb, pwl, pwb-nl, pwl-nl
     grid:                                  # each key a value or a list (the Cartesian product)
       route: graph                         # route, planner, space, time_limit, seed, kind,
-      margin: [0.1, 0.2]                   # lambda, margin, curvature_limit, track
+      margin: [0.1, 0.2]                   # lambda, margin, curvature_limit, track,
+      nl_solver: [ipopt, slsqp]            # nl_solver (of pwb-nl / pwl-nl)
       track: true
 
 ``grid`` may also be a list of such mappings (their expansions are joined). ``margin``
@@ -65,6 +66,7 @@ PARAMS = (
     "margin",
     "curvature_limit",
     "track",
+    "nl_solver",
 )
 
 
@@ -74,6 +76,15 @@ def _defaults() -> dict[str, Any]:
 
     o = Options()
     return {k: None if k == "margin" else getattr(o, "lam" if k == "lambda" else k) for k in PARAMS}
+
+
+def _hashed(method: str, params: dict[str, Any]) -> dict[str, Any]:
+    """The parameters that identify a case of ``method``: ``nl_solver`` only for the
+    nonlinear methods, and only when it is not the default (the ids of suites written
+    before the option stay the same)."""
+    if method.endswith("-nl") and params.get("nl_solver") != _defaults()["nl_solver"]:
+        return params
+    return {k: v for k, v in params.items() if k != "nl_solver"}
 
 
 class SuiteError(HybridPlanError, ValueError):
@@ -357,7 +368,7 @@ def load_suite(path: str | Path) -> list[Case]:
         raise SuiteError(f"{src}: the suite expands to {n} cases, more than {MAX_CASES}")
     cases: dict[str, Case] = {}
     for w, m, q in itertools.product(worlds, dict.fromkeys(methods), params):
-        cid = _digest({"world": w["key"], "method": m, "params": q})[:16]
+        cid = _digest({"world": w["key"], "method": m, "params": _hashed(m, q)})[:16]
         cases.setdefault(
             cid,
             Case(
