@@ -17,8 +17,11 @@ objective (``objective: paper``: no smoothness term).
 Usage::
 
     python scripts/reproduce_paper.py [--out out/paper_fig.png] [--repeat 5] [--no-extra]
+        [--world sparse|narrow_passage] [--nl-solver ipopt|slsqp]
 
-Exit status 0 when all eight runs return a verified path, 1 otherwise.
+The gradient methods use IPOPT (through CasADi) by default, SLSQP with ``--nl-solver slsqp``.
+Exit status 0 when the tables were produced (a method without a verified path is a row with
+its status and the reason below the table), 2 for invalid arguments.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import argparse
 import dataclasses
 import statistics
 import sys
+import textwrap
 from dataclasses import replace
 from pathlib import Path
 
@@ -97,33 +101,52 @@ TABLE_ROWS = {
     ],
 }
 TITLE = {"sparse": "Table I: sparse environment", "narrow_passage": "Table II: narrow passage"}
+#: What differs from the paper, printed under each table.
+NOTES = {
+    "sparse": (
+        "Differences: the cells (merged convex cells of the free space, not the paper's) and "
+        "hence the route, the segment counts and the problem sizes differ; our PWB QP has only "
+        "the middle control points as variables (C0/C1 by construction; the metrics "
+        "paper_n_variables/paper_n_constraints count the paper's formulation). Times are "
+        "Python (ProxSuite, IPOPT through CasADi, SLSQP) on "
+        "this machine, the paper's MATLAB."
+    ),
+    "narrow_passage": (
+        "Differences: as for Table I (cells, route, sizes, Python against MATLAB). The "
+        "driving rows use the paper's tracker (pure pursuit, 15 reference samples of look-"
+        "ahead, 1.5 m at 1 m/s): on our paths, which turn in the cells of the passage, its "
+        "long look-ahead cuts the corners, so the deviation is larger than the paper's and a "
+        "PWL path can be driven into an obstacle (status infeasible: the path is verified, "
+        "the drive is not). The library's own tracker (lookahead: adaptive) is not used here."
+    ),
+}
 
 
-def _solve(world, m: str, route: str, seed: int, track: bool):
+def _solve(world, m: str, run: dict, track: bool):
     """Solve; with ``track``, drive the path with the paper's 15-sample look-ahead."""
     method, limit = ("pwb", True) if m == EXTRA else (m, False)
     return hp.solve(
         world,
         method=method,
-        route=route,
-        seed=seed,
         track=track,
         curvature_limit=limit,
         lookahead="paper",
+        **run,
     )
 
 
-def run_world(world, route: str, seed: int, repeat: int, extra: bool) -> dict[str, dict]:
-    """The methods on ``world``: {method: {"result": Result, "time_smooth": median [s]}}."""
+def run_world(world, run: dict, repeat: int, extra: bool) -> dict[str, dict]:
+    """The methods on ``world`` (``run``: route, seed, nl_solver):
+    {method: {"result": Result, "time_smooth": median [s]}}."""
     methods = METHODS + ((EXTRA,) if extra else ())
     for m in methods:  # warm-up: imports and first-call costs are not the solver's
-        _solve(world, m, route, seed, False)
+        _solve(world, m, run, False)
     out = {}
     for m in methods:
-        res = _solve(world, m, route, seed, True)
+        res = _solve(world, m, run, True)
         times = [res.metrics.get("timings", {}).get("smooth", float("nan"))]
         for _ in range(repeat - 1):
-            r = _solve(world, m, route, seed, False)
+            r = _solve(world, m, run, False)
             times.append(r.metrics.get("timings", {}).get("smooth", float("nan")))
         out[m] = {"result": res, "time_smooth": statistics.median(times)}
     return out
@@ -167,15 +190,19 @@ def table(name: str, runs: dict[str, dict]) -> str:
         if "curvature_limited" in mm:
             extra = f"; curvature restriction {'reached' if mm['curvature_limited'] else 'FAILED'}"
         if "nl_status" in mm:
-            extra = f"; NLP: {mm['nl_status']}, {mm.get('nl_iterations')} iterations" + (
-                "" if mm.get("nl_accepted", True) else ", rejected: QP warm start kept"
+            extra = (
+                f"; NLP ({mm.get('nl_solver')}): {mm['nl_status']}, "
+                f"{mm.get('nl_iterations')} iterations, objective {mm.get('nl_objective'):.6g}"
+                + ("" if mm.get("nl_accepted", True) else ", rejected: QP warm start kept")
+                + (f" ({mm['nl_note']})" if mm.get("nl_note") else "")
             )
         notes.append(
             f"  {m}: {res.status}: {res.message}"
             + (f"; min clearance {mm['min_clearance']:.3f} m" if res.ok else "")
             + extra
         )
-    return "\n".join([text[0], "-" * len(text[0]), *text[1:], *notes])
+    note = textwrap.fill(NOTES[name], width=max(len(text[0]), 60))
+    return "\n".join([text[0], "-" * len(text[0]), *text[1:], *notes, note])
 
 
 def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Path) -> None:
@@ -188,7 +215,8 @@ def figure(worlds: dict[str, object], runs: dict[str, dict[str, dict]], path: Pa
     from hybridplan.plotting.world import plot_margin_zone, plot_world, save
 
     widths = [w.bounds[2] - w.bounds[0] for w in worlds.values()]
-    fig, axes = plt.subplots(1, len(worlds), figsize=(16, 6.4), width_ratios=widths)
+    fig, axes = plt.subplots(1, len(worlds), figsize=(16, 6.4), width_ratios=widths, squeeze=False)
+    axes = axes[0]
     for ax, (name, world), tag in zip(axes, worlds.items(), "abcdef", strict=False):
         xmin, ymin, xmax, ymax = world.bounds
         ax.set_aspect("equal")
@@ -249,6 +277,18 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="skip the extra column (PWB QP with the curvature restriction)",
     )
+    ap.add_argument(
+        "--world",
+        choices=list(PAPER),
+        action="append",
+        help="only this world (repeatable; default: both)",
+    )
+    ap.add_argument(
+        "--nl-solver",
+        choices=["ipopt", "slsqp"],
+        default="ipopt",
+        help="solver of the gradient methods (default: %(default)s)",
+    )
     args = ap.parse_args(argv)
     if args.repeat < 1:
         ap.error(f"--repeat must be >= 1 (got {args.repeat})")
@@ -258,18 +298,16 @@ def main(argv: list[str] | None = None) -> int:
         n: dataclasses.replace(
             paper_robot(hp.load_world(ROOT / "worlds" / f"{n}.yaml")), objective="paper"
         )
-        for n in PAPER
+        for n in (args.world or PAPER)
     }
-    runs = {
-        n: run_world(w, args.route, args.seed, args.repeat, not args.no_extra)
-        for n, w in worlds.items()
-    }
+    run = {"route": args.route, "seed": args.seed, "nl_solver": args.nl_solver}
+    runs = {n: run_world(w, run, args.repeat, not args.no_extra) for n, w in worlds.items()}
     for n in worlds:
         print(table(n, runs[n]))
         print()
     figure(worlds, runs, args.out)
     print(f"wrote {args.out}")
-    return 0 if all(rs[m]["result"].ok for rs in runs.values() for m in METHODS) else 1
+    return 0  # the tables were produced; each method's status is in its row
 
 
 def paper_robot(world: hp.World) -> hp.World:

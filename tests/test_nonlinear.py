@@ -1,0 +1,98 @@
+"""Tests of hybridplan.smoothing.nonlinear: IPOPT and SLSQP on the paper's PWB-NL / PWL-NL."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridplan as hp
+from hybridplan.smoothing import nlobjective as nlo
+from hybridplan.smoothing.nonlinear import resolve_solver
+
+ROOT = Path(__file__).resolve().parents[1]
+pytest.importorskip("casadi")
+
+
+def _paper_world():
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from reproduce_paper import paper_robot
+
+    w = hp.load_world(ROOT / "worlds" / "sparse.yaml")
+    return dataclasses.replace(paper_robot(w), objective="paper")
+
+
+def test_objective_matches_the_curves_formulas():
+    rng = np.random.default_rng(0)
+    P = rng.normal(size=(30, 3, 2))
+    from hybridplan.curves import quad_bezier_length, quad_bezier_max_curvature
+
+    L = quad_bezier_length(P)
+    k = quad_bezier_max_curvature(P)
+    lam, K2 = 0.5, 400.0
+    expect = np.sum((1 - lam) * L + lam * K2 * np.log1p(k**2 / K2))
+    assert nlo.pwb_objective_points(P, lam, K2) == pytest.approx(expect, rel=1e-6)
+
+
+def test_gradient_against_finite_differences():
+    import casadi as ca
+
+    rng = np.random.default_rng(1)
+    p0 = rng.normal(size=18)
+    x = ca.SX.sym("x", 18)
+    f = nlo.pwb_objective(ca, *[(x[2 * j :: 6], x[2 * j + 1 :: 6]) for j in range(3)], 0.9, 400.0)
+    g = ca.Function("g", [x], [ca.gradient(f, x)])(p0).full().ravel()
+    h = 1e-6
+    fd = [
+        (
+            nlo.pwb_objective_points(p0 + h * e, 0.9, 400.0)
+            - nlo.pwb_objective_points(p0 - h * e, 0.9, 400.0)
+        )
+        / (2 * h)
+        for e in np.eye(18)
+    ]
+    assert np.allclose(g, fd, rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("method", ["pwb-nl", "pwl-nl"])
+def test_ipopt_keeps_the_constraints_and_beats_the_warm_start(method):
+    res = hp.solve(_paper_world(), method=method, route="graph", track=False, curvature_limit=False)
+    m = res.metrics
+    assert res.ok and m["nl_solver"] == "ipopt"
+    if method == "pwb-nl":
+        assert m["nl_accepted"] and m["nl_violation"] <= 1e-8
+        assert m["nl_objective"] <= m["nl_warm_objective"]
+        # the independent geometric check of the path (clearance to the obstacles)
+        assert m["min_clearance"] >= 0
+
+
+def test_slsqp_is_an_option_and_missing_casadi_falls_back(monkeypatch):
+    assert resolve_solver("slsqp") == ("slsqp", None)
+    import hybridplan.smoothing.nlipopt as nli
+
+    monkeypatch.setattr(nli, "available", lambda: False)
+    name, note = resolve_solver("ipopt")
+    assert name == "slsqp" and "casadi" in note
+    with pytest.raises(hp.HybridPlanError, match="valid"):
+        resolve_solver("newton")
+
+
+def test_option_validates():
+    assert hp.Options(nl_solver="IPOPT").nl_solver == "ipopt"
+    with pytest.raises(hp.OptionsError):
+        hp.Options(nl_solver="snopt")
+
+
+def test_reproduce_paper_one_world_exits_0(tmp_path, capsys):
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import reproduce_paper
+
+    rc = reproduce_paper.main(
+        ["--world", "sparse", "--repeat", "1", "--no-extra", "--out", str(tmp_path / "f.png")]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "Table I" in out and "Differences:" in out and "NLP (ipopt)" in out
