@@ -221,6 +221,7 @@ def smooth_route(
         paper=options.polytopes == "paper",
         curvature_retries=retries,
         until=until,
+        nl_solver=options.nl_solver,
     )
     t = time.perf_counter()
     sm = smooth_in_cells(world, prep.dec, route.cells, settings)
