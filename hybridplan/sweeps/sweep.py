@@ -21,6 +21,7 @@ a row too; the sweep goes on.
 
 from __future__ import annotations
 
+import collections
 import csv
 import functools
 import hashlib
@@ -118,15 +119,14 @@ def run_case(case: Case) -> dict[str, Any]:
         ``wall_time`` [s] and ``code_hash``; plain JSON values.
     """
     from ..options import Options
-    from ..pipeline import solve
 
     t0 = time.perf_counter()
     row = _row(case)
     try:
-        world = build_world(case)
-        row["margin"] = world.safety_margin
+        planner = planner_for(case)
+        row["margin"] = planner.world.safety_margin
         q = {k: v for k, v in case.params.items() if k != "margin"}
-        res = solve(world, Options.from_mapping(q, method=case.method))
+        res = planner.plan(options=Options.from_mapping(q, method=case.method))
         row.update(
             status=res.status,
             message=res.message,
@@ -138,6 +138,52 @@ def run_case(case: Case) -> dict[str, Any]:
         row.update(status="error", message=f"{type(e).__name__}: {e}"[:2000])
     row["wall_time"] = time.perf_counter() - t0
     return row
+
+
+#: Planners kept per worker process, by world (:func:`planner_for`).
+_PLANNERS: collections.OrderedDict = collections.OrderedDict()
+#: How many worlds' planners a worker keeps.
+KEPT_PLANNERS = 4
+
+
+def planner_for(case: Case):
+    """The :class:`~hybridplan.planner.Planner` of ``case``'s world, built once per worker
+    process for every case of that world (its methods and parameters share the cells; the
+    results are those of a fresh solve).
+
+    Parameters
+    ----------
+    case : Case
+
+    Returns
+    -------
+    Planner
+    """
+    from ..planner import Planner
+
+    key = _digest_world(case)
+    planner = _PLANNERS.get(key)
+    if planner is None:
+        planner = _PLANNERS[key] = Planner(build_world(case))
+        while len(_PLANNERS) > KEPT_PLANNERS:
+            _PLANNERS.popitem(last=False)
+    else:
+        _PLANNERS.move_to_end(key)
+    return planner
+
+
+def _digest_world(case: Case) -> str:
+    """What :func:`build_world` builds ``case``'s world from, as a digest."""
+    what = (
+        case.world_source,
+        case.world_data,
+        case.generator,
+        case.generator_args,
+        case.world_seed,
+        case.params.get("margin"),
+    )
+    text = json.dumps(what, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 @functools.lru_cache(maxsize=1)
