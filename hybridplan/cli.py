@@ -150,6 +150,14 @@ def _solve_parser(sub) -> None:
         "--no-track", action="store_true", help="skip time-parameterisation and tracking"
     )
     p.add_argument(
+        "--degree",
+        type=int,
+        default=2,
+        metavar="2|3",
+        help="degree of the PWB segments: 2, the paper's quadratic (default); 3, cubic "
+        "segments joined C2 (curvature continuous)",
+    )
+    p.add_argument(
         "--deadline",
         type=float,
         default=30.0,
@@ -275,6 +283,7 @@ def _solve_options(args):
         lookahead=args.lookahead,
         polytopes=args.polytopes,
         deadline=args.deadline,
+        degree=args.degree,
     )
 
 

@@ -1,4 +1,5 @@
-"""Planar paths: piece-wise quadratic Bezier curves (PWB) and polylines (PWL).
+"""Planar paths: piece-wise Bezier curves (PWB, quadratic by default, any degree n >= 2) and
+polylines (PWL).
 
 A :class:`BezierCurve` with ``M`` segments is parametrised by ``s`` in ``[0, M]``: segment
 ``i = floor(s)`` at local parameter ``t = s - i``. A :class:`Polyline` with ``N`` points is
@@ -21,6 +22,10 @@ __all__ = [
     "split_gears",
     "quad_bezier_max_curvature",
     "quad_bezier_length",
+    "bezier_points",
+    "bezier_derivative_points",
+    "bezier_length",
+    "bezier_curvature_bound",
 ]
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(16)
@@ -77,6 +82,125 @@ def quad_bezier_length(P: np.ndarray) -> np.ndarray:
     return total
 
 
+def _bernstein(n: int, t: np.ndarray) -> np.ndarray:
+    """Bernstein basis ``(..., n + 1)`` of degree ``n`` at ``t``."""
+    t = np.asarray(t, dtype=float)[..., None]
+    k = np.arange(n + 1)
+    binom = np.array([math.comb(n, j) for j in k], dtype=float)
+    return binom * t**k * (1.0 - t) ** (n - k)
+
+
+def bezier_derivative_points(P: np.ndarray, order: int) -> np.ndarray:
+    """Control points ``(M, n + 1 - order, 2)`` of the ``order``-th derivative of each
+    degree-n segment ``P`` ``(M, n + 1, 2)`` (its hodograph for ``order`` 1):
+    ``n! / (n - order)!`` times the ``order``-th forward differences of the control points."""
+    P = np.asarray(P, dtype=float)
+    n = P.shape[1] - 1
+    if order > n:
+        return np.zeros((len(P), 1, 2))
+    return math.perm(n, order) * np.diff(P, n=order, axis=1)
+
+
+def bezier_points(P: np.ndarray, t: np.ndarray, order: int = 0) -> np.ndarray:
+    """Derivative ``order`` of the degree-n segments ``P`` ``(..., n + 1, 2)`` at local
+    parameters ``t`` (same leading shape), by the Bernstein basis of the derivative."""
+    P = np.asarray(P, dtype=float)
+    Q = bezier_derivative_points(P.reshape(-1, *P.shape[-2:]), order).reshape(*P.shape[:-2], -1, 2)
+    B = _bernstein(Q.shape[-2] - 1, t)
+    return np.einsum("...k,...kd->...d", B, Q)
+
+
+def bezier_length(P: np.ndarray, pieces: int = 8) -> np.ndarray:
+    """Arc length [m] of each degree-n segment ``(M, n + 1, 2)``: Gauss-Legendre (16 points)
+    on ``pieces`` equal parts of ``[0, 1]``."""
+    P = np.asarray(P, dtype=float)
+    x = 0.5 * (_GL_X + 1.0)
+    t = ((np.arange(pieces)[:, None] + x[None, :]) / pieces).reshape(-1)
+    w = np.tile(_GL_W, pieces) / (2.0 * pieces)
+    speed = np.linalg.norm(bezier_points(P[:, None], t[None, :], 1), axis=-1)
+    return speed @ w
+
+
+def _bernstein_on_pieces(coef: np.ndarray, pieces: int) -> np.ndarray:
+    """Bernstein coefficients ``(M, pieces, d + 1)`` of the polynomials ``coef`` ``(M, d + 1)``
+    (power basis, lowest degree first) on ``pieces`` equal parts of ``[0, 1]``, each part
+    mapped to ``[0, 1]``: the values at ``d + 1`` nodes, mapped by the inverse collocation
+    matrix."""
+    d = coef.shape[1] - 1
+    u = np.linspace(0.0, 1.0, d + 1)
+    t = (np.arange(pieces)[:, None] + u[None, :]) / pieces  # (pieces, d + 1)
+    vals = np.einsum("mi,pji->mpj", coef, t[..., None] ** np.arange(d + 1))
+    Binv = np.linalg.inv(_bernstein(d, u))
+    return np.einsum("kj,mpj->mpk", Binv, vals)
+
+
+def _power(Q: np.ndarray) -> np.ndarray:
+    """Power-basis coefficients ``(M, k + 1, 2)`` of the Bezier polynomials ``Q``
+    ``(M, k + 1, 2)`` (degree k)."""
+    k = Q.shape[1] - 1
+    A = np.zeros((k + 1, k + 1))  # A[i, j]: coefficient of t^i in the j-th Bernstein polynomial
+    for j in range(k + 1):
+        for i in range(j, k + 1):
+            A[i, j] = math.comb(k, j) * math.comb(k - j, i - j) * (-1) ** (i - j)
+    return np.einsum("ij,mjd->mid", A, Q)
+
+
+def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise products of power-basis polynomials ``(M, p)`` and ``(M, q)``."""
+    out = np.zeros((len(a), a.shape[1] + b.shape[1] - 1))
+    for i in range(a.shape[1]):
+        out[:, i : i + b.shape[1]] += a[:, i : i + 1] * b
+    return out
+
+
+def bezier_curvature_bound(P: np.ndarray, pieces: int = 64) -> np.ndarray:
+    """A rigorous upper bound [1/m] of the peak curvature of each degree-n segment ``P``
+    ``(M, n + 1, 2)`` (``inf`` where the speed may vanish).
+
+    The curvature is ``c(t) / w(t)^(3/2)`` with the polynomials ``c = B' x B''`` and
+    ``w = |B'|^2``. On each of ``pieces`` equal parts of ``[0, 1]`` both are written in the
+    Bernstein basis of that part: ``|c|`` is at most its largest coefficient's magnitude and
+    ``w`` at least its smallest coefficient (convex hull property), so the ratio bounds the
+    curvature there; the bound tends to the peak as the parts shrink (by ``pieces^-2``)."""
+    P = np.asarray(P, dtype=float)
+    d1 = _power(bezier_derivative_points(P, 1))
+    d2 = _power(bezier_derivative_points(P, 2))
+    c = _polymul(d1[..., 0], d2[..., 1]) - _polymul(d1[..., 1], d2[..., 0])
+    w = _polymul(d1[..., 0], d1[..., 0]) + _polymul(d1[..., 1], d1[..., 1])
+    cb = np.abs(_bernstein_on_pieces(c, pieces)).max(axis=2)
+    wb = _bernstein_on_pieces(w, pieces).min(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(wb > 0.0, cb / np.maximum(wb, 1e-300) ** 1.5, np.inf)
+    k = np.where(cb <= 1e-300, 0.0, k)  # a straight part (or a stop on it) does not turn
+    return k.max(axis=1)
+
+
+def _sampled_peak(P: np.ndarray, samples: int = 257) -> np.ndarray:
+    """Peak curvature [1/m] of each degree-n segment from ``samples`` samples refined by a
+    golden-section search around the largest (a lower bound, accurate to ~1e-10 relative)."""
+    t = np.linspace(0.0, 1.0, samples)
+
+    def kap(tt):
+        d1 = bezier_points(P[:, None], tt, 1)
+        d2 = bezier_points(P[:, None], tt, 2)
+        n = np.linalg.norm(d1, axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.abs(_cross(d1, d2)) / n**3
+        return np.where(np.isnan(k), np.inf, k)
+
+    K = kap(np.broadcast_to(t, (len(P), samples)))
+    j = np.argmax(K, axis=1)
+    lo = t[np.maximum(j - 1, 0)]
+    hi = t[np.minimum(j + 1, samples - 1)]
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(40):
+        a = hi - g * (hi - lo)
+        b = lo + g * (hi - lo)
+        ka, kb = kap(a[:, None])[:, 0], kap(b[:, None])[:, 0]
+        lo, hi = np.where(ka < kb, a, lo), np.where(ka < kb, hi, b)
+    return np.maximum(K.max(axis=1), kap((0.5 * (lo + hi))[:, None])[:, 0])
+
+
 def _directions(d, n: int) -> np.ndarray:
     """``d`` as an ``(n,)`` array of +1 / -1 (all +1 when ``d`` is None)."""
     if d is None:
@@ -98,12 +222,12 @@ def gear_runs(directions: np.ndarray) -> list[tuple[int, int, int]]:
 
 @dataclass(frozen=True, eq=False)
 class BezierCurve:
-    """A piece-wise quadratic Bezier curve.
+    """A piece-wise Bezier curve of degree n (quadratic, the paper's, by default).
 
     Attributes
     ----------
     control_points : numpy.ndarray
-        ``(M, 3, 2)``: ``P0, P1, P2`` of each segment [m].
+        ``(M, n + 1, 2)``: ``P0, ..., Pn`` of each segment [m] (``(M, 3, 2)``: quadratic).
     directions : numpy.ndarray
         ``(M,)``: +1 where the segment is driven forward, -1 in reverse (default all +1). At
         a cusp (a change of direction) the two segments share the joint and their tangent
@@ -115,8 +239,10 @@ class BezierCurve:
 
     def __post_init__(self) -> None:
         P = np.asarray(self.control_points, dtype=float)
-        if P.ndim != 3 or P.shape[1:] != (3, 2) or len(P) == 0:
-            raise ValueError(f"control_points must have shape (M, 3, 2), got {P.shape}")
+        if P.ndim != 3 or P.shape[2] != 2 or P.shape[1] < 3 or len(P) == 0:
+            raise ValueError(
+                f"control_points must have shape (M, n + 1, 2) with degree n >= 2, got {P.shape}"
+            )
         object.__setattr__(self, "control_points", P)
         object.__setattr__(self, "directions", _directions(self.directions, len(P)))
 
@@ -124,6 +250,11 @@ class BezierCurve:
     def n_cusps(self) -> int:
         """Number of changes of direction (cusps)."""
         return int(np.count_nonzero(np.diff(self.directions)))
+
+    @property
+    def degree(self) -> int:
+        """Degree n of the segments (2: quadratic)."""
+        return self.control_points.shape[1] - 1
 
     @property
     def n_segments(self) -> int:
@@ -141,9 +272,12 @@ class BezierCurve:
         return i, s - i
 
     def __call__(self, s, order: int = 0) -> np.ndarray:
-        """Position (order 0) or derivative d^k B / ds^k (order 1, 2) at parameter(s) ``s``."""
+        """Position (order 0) or derivative d^k B / ds^k (order 1, 2, ...) at parameter(s)
+        ``s``."""
         i, t = self._split(s)
         P = self.control_points[i]
+        if self.degree != 2:
+            return bezier_points(P, t, order)
         t = t[..., None]
         if order == 0:
             return (
@@ -176,6 +310,8 @@ class BezierCurve:
     @property
     def segment_lengths(self) -> np.ndarray:
         """Arc length [m] of each segment."""
+        if self.degree != 2:
+            return bezier_length(self.control_points)
         return quad_bezier_length(self.control_points)
 
     @property
@@ -185,22 +321,65 @@ class BezierCurve:
 
     @property
     def max_curvature(self) -> float:
-        """Exact peak curvature [1/m] over the curve."""
-        return float(np.max(quad_bezier_max_curvature(self.control_points)))
+        """Peak curvature [1/m] over the curve: exact for quadratic segments; for higher
+        degrees sampled and refined (see :attr:`curvature_bound` for a rigorous bound)."""
+        return float(np.max(self.segment_max_curvature))
+
+    @property
+    def segment_max_curvature(self) -> np.ndarray:
+        """Peak curvature [1/m] of each segment (as :attr:`max_curvature`)."""
+        if self.degree != 2:
+            return _sampled_peak(self.control_points)
+        return quad_bezier_max_curvature(self.control_points)
+
+    @property
+    def curvature_bound(self) -> float:
+        """A rigorous upper bound [1/m] of the peak curvature (:func:`bezier_curvature_bound`;
+        the exact peak for quadratic segments)."""
+        if self.degree == 2:
+            return self.max_curvature
+        return float(np.max(bezier_curvature_bound(self.control_points)))
+
+    def curvature_jumps(self) -> np.ndarray:
+        """``|kappa_{i+1}(0) - kappa_i(1)|`` [1/m] at each joint (``(M - 1,)``; signs by the
+        gear, as the robot steers)."""
+        P = self.control_points
+        if len(P) < 2:
+            return np.zeros(0)
+        ends = []
+        for t in (0.0, 1.0):
+            d1 = bezier_points(P, np.full(len(P), t), 1)
+            d2 = bezier_points(P, np.full(len(P), t), 2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ends.append(_cross(d1, d2) / np.linalg.norm(d1, axis=1) ** 3 * self.directions)
+        return np.abs(ends[0][1:] - ends[1][:-1])
+
+    def c2_residual(self) -> float:
+        """Largest jump [m] of the second derivative ``d^2 B / ds^2`` across the joints where
+        the gear stays (0 for one segment)."""
+        P = self.control_points
+        keep = self.directions[:-1] == self.directions[1:]
+        if len(P) < 2 or not keep.any():
+            return 0.0
+        n = self.degree
+        d_out = n * (n - 1) * (P[1:, 2] - 2 * P[1:, 1] + P[1:, 0])
+        d_in = n * (n - 1) * (P[:-1, -1] - 2 * P[:-1, -2] + P[:-1, -3])
+        return float(np.linalg.norm((d_out - d_in)[keep], axis=1).max())
 
     def continuity_residuals(self) -> tuple[float, float]:
         """Largest C0 and C1 joint residuals [m].
 
-        C0: ``|P2^i - P0^{i+1}|``. C1, where the gear stays: the leg mismatch
-        ``|(P2^i - P1^i) - (P1^{i+1} - P0^{i+1})|``; at a cusp (the direction changes) the
-        legs must be anti-parallel instead: the outgoing leg's distance from the incoming
-        tangent line (its whole length when it points the same way).
+        C0: ``|Pn^i - P0^{i+1}|``. C1, where the gear stays: the leg mismatch
+        ``|(Pn^i - P(n-1)^i) - (P1^{i+1} - P0^{i+1})|`` (quadratic: ``n = 2``); at a cusp
+        (the direction changes) the legs must be anti-parallel instead: the outgoing leg's
+        distance from the incoming tangent line (its whole length when it points the same
+        way).
         """
         P = self.control_points
         if len(P) < 2:
             return 0.0, 0.0
-        c0 = np.linalg.norm(P[:-1, 2] - P[1:, 0], axis=1).max()
-        a_in = P[:-1, 2] - P[:-1, 1]
+        c0 = np.linalg.norm(P[:-1, -1] - P[1:, 0], axis=1).max()
+        a_in = P[:-1, -1] - P[:-1, -2]
         b_out = P[1:, 1] - P[1:, 0]
         res = np.linalg.norm(a_in - b_out, axis=1)
         cusp = self.directions[:-1] != self.directions[1:]
@@ -213,12 +392,16 @@ class BezierCurve:
         return float(c0), float(res.max())
 
     def to_dict(self) -> dict:
-        """``{"type": "pwb", "control_points": [...], "directions": [+1 | -1, ...]}``."""
-        return {
+        """``{"type": "pwb", "control_points": [...], "directions": [+1 | -1, ...]}``, with
+        ``"degree": n`` for segments of degree other than 2 (absent: quadratic)."""
+        d = {
             "type": "pwb",
             "control_points": self.control_points.tolist(),
             "directions": self.directions.tolist(),
         }
+        if self.degree != 2:
+            d["degree"] = self.degree
+        return d
 
 
 @dataclass(frozen=True, eq=False)

@@ -29,6 +29,7 @@ __all__ = [
     "POLYTOPES",
     "LOOKAHEADS",
     "MAX_SEED",
+    "DEGREES",
 ]
 
 #: ``pwb``: the paper's piece-wise Bezier QP; ``pwl``: the piece-wise linear QP baseline;
@@ -49,6 +50,9 @@ POLYTOPES = ("eroded", "paper")
 #: speed, default), ``tight`` (the same rule with shorter look-aheads and lower speeds, for
 #: paths close to obstacles) or ``paper`` (the paper's 15 reference samples).
 LOOKAHEADS = ("adaptive", "tight", "paper")
+#: Degrees of the PWB segments: 2, the paper's quadratic segments joined C1 (default); 3,
+#: cubic segments joined C2 (curvature continuous; quadratic as the fallback).
+DEGREES = (2, 3)
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
 
@@ -133,6 +137,11 @@ class Options:
         Total time budget of one solve [s], in (0, 3600] (default 30). Checked between the
         stages and between the attempts; OMPL's time limit is cut to what remains. When it
         runs out the result's status is ``timeout`` and its message names the stage.
+    degree : {2, 3}
+        Degree of the PWB segments (``method="pwb"`` only): 2, the paper's quadratic segments
+        joined C1 (default); 3, cubic segments joined C2, whose curvature never jumps; when no
+        (curvature-bounded) cubic path is found in a route's cells, the quadratic one is
+        returned and ``metrics.degree_fallback`` says why.
     """
 
     method: str = "pwb"
@@ -150,6 +159,7 @@ class Options:
     polytopes: str = "eroded"
     lookahead: str = "adaptive"
     deadline: float = 30.0
+    degree: int = 2
 
     def __post_init__(self) -> None:
         for name, valid in _CHOICES.items():
@@ -163,6 +173,11 @@ class Options:
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
             raise OptionsError(f"seed must be an integer in [0, {MAX_SEED}] (got {seed!r})")
+        d = self.degree
+        if isinstance(d, bool) or not isinstance(d, int) or d not in DEGREES:
+            raise OptionsError(f"degree must be one of {', '.join(map(str, DEGREES))} (got {d!r})")
+        if d != 2 and self.method != "pwb":
+            raise OptionsError(f"degree {d} needs method pwb (got method {self.method!r})")
         self._number("time_limit")
         self._number("deadline")
         if self.lam is not None:
@@ -241,6 +256,8 @@ class Options:
             "polytopes": self.polytopes,
             "deadline": self.deadline,
         }
+        if self.degree != 2:  # absent: the quadratic segments
+            d["degree"] = self.degree
         if user_route:  # the route options did not apply
             for k in ("planner", "space", "time_limit", "seed"):
                 del d[k]

@@ -214,6 +214,7 @@ def smooth_route(
         curvature_limit=options.curvature_limit,
         paper=options.polytopes == "paper",
         curvature_retries=retries,
+        degree=options.degree,
     )
     t = time.perf_counter()
     sm = smooth_in_cells(world, prep.dec, route.cells, settings)

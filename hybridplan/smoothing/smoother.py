@@ -54,6 +54,11 @@ class SmoothSettings:
     curvature_retries : bool
         When the curvature restriction fails with the first segment counts, try the later
         ones too.
+    degree : {2, 3}
+        Degree of the PWB segments: 2, the paper's quadratic segments joined C1; 3, cubic
+        segments joined C2 (curvature continuous, :mod:`.cubic`), with the quadratic path as
+        the fallback when no (curvature-bounded) cubic path is found (``degree_fallback``
+        in ``info``).
     """
 
     method: str
@@ -61,6 +66,7 @@ class SmoothSettings:
     curvature_limit: bool
     paper: bool = False
     curvature_retries: bool = True
+    degree: int = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,6 +182,13 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
         info["regions"] = [region_vertices(h, b) for h, b in zip(used.H, used.b_in, strict=True)]
         info["n_regions"] = len(used)
     setup = _PWBSetup(world, used, tries, settings.lam)
+    if settings.degree != 2 and settings.method == "pwb":
+        cubic, why = _smooth_cubic(setup, settings, info)
+        if cubic is not None:
+            info["corridor"] = kind
+            return cubic, "ok"
+        info["degree"] = 2
+        info["degree_fallback"] = why
     curve = None
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
@@ -259,6 +272,86 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
     if out.where is not None:
         info["curvature_blocked_at"] = list(out.where)
     return curve, prob
+
+
+def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict):
+    """The degree-``settings.degree`` (C2 for cubics) path in the corridor of ``setup``, or
+    ``(None, why)`` when the plain QP has no solution or no curvature-bounded path is found
+    (the caller then smooths with quadratic segments). Fills ``info`` on success only."""
+    from .cubic import build_cubic, curvature_bound_ok, solve_cubic
+    from .cubic_curvature import limit_curvature_cubic
+
+    w = setup.world
+    kmax = w.robot.kappa_max
+    if setup.used.cones is not None:
+        return None, "degree 3 takes no heading cones (a footprint's corridor)"
+    n = int(settings.degree)
+    ends, yaws = (w.start.xy, w.goal.xy), (w.start.yaw, w.goal.yaw)
+    t0 = time.perf_counter()
+    curve = prob = sol = None
+    k_first = 0
+    for k_first, per_cell in enumerate(setup.tries):  # noqa: B007
+        for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
+            prob = build_cubic(
+                setup.used, *ends, setup.lam, per_cell, *yaws,
+                heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+            )  # fmt: skip
+            sol, curve = solve_cubic(prob)
+            if curve is not None or (w.start.yaw is None and w.goal.yaw is None):
+                break
+        if curve is not None:
+            break
+    if curve is None:
+        return None, f"the degree-{n} QP is {sol.status} in the corridor"
+    plain_time = time.perf_counter() - t0
+    found = {
+        **prob.qp.sizes(),
+        "degree": n,
+        "qp_solver": sol.solver,
+        "segments_per_cell": np.asarray(per_cell).tolist(),
+        "qp_build_time": prob.qp.build_time,
+        "qp_solve_time": sol.solve_time,
+        "heading_min": hmin,
+        "plain_max_curvature": curve.max_curvature,
+        "plain_time": plain_time,
+    }
+    if settings.curvature_limit and not curvature_bound_ok(curve, kmax):
+        t1 = time.perf_counter()
+        later = setup.tries[k_first:] if settings.curvature_retries else setup.tries[k_first:][:1]
+        out = None
+        for j, pc in enumerate(later):
+            P_start = curve.control_points
+            if j > 0:
+                p2 = build_cubic(
+                    setup.used, *ends, setup.lam, pc, *yaws,
+                    heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+                )  # fmt: skip
+                _, c2 = solve_cubic(p2)
+                if c2 is None:
+                    continue
+                P_start = c2.control_points
+            out = limit_curvature_cubic(
+                setup.used, ends, setup.lam, pc, yaws, kmax, P_start,
+                heading_min=hmin, smoothness=w.smoothness_weight,
+            )  # fmt: skip
+            if out.curve is not None:
+                found["segments_per_cell"] = np.asarray(pc).tolist()
+                break
+        if out is None or out.curve is None:
+            where = (
+                ""
+                if out is None or out.where is None
+                else (f" (slack left near ({out.where[0]:.2f}, {out.where[1]:.2f}) m)")
+            )
+            return None, f"no degree-{n} path within the curvature limit{where}"
+        found.update(
+            curvature_iterations=out.iterations,
+            curvature_time=time.perf_counter() - t1,
+            curvature_limited=True,
+        )
+        curve = out.curve
+    info.update(found)
+    return curve, "ok"
 
 
 def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
