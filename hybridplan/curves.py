@@ -175,29 +175,31 @@ def bezier_curvature_bound(P: np.ndarray, pieces: int = 64) -> np.ndarray:
     return k.max(axis=1)
 
 
-def _sampled_peak(P: np.ndarray, samples: int = 257) -> np.ndarray:
+def _sampled_peak(P: np.ndarray, samples: int = 129) -> np.ndarray:
     """Peak curvature [1/m] of each degree-n segment from ``samples`` samples refined by a
-    golden-section search around the largest (a lower bound, accurate to ~1e-10 relative)."""
-    t = np.linspace(0.0, 1.0, samples)
+    golden-section search around the largest (a lower bound, accurate to ~1e-9 relative)."""
+    Q1 = bezier_derivative_points(P, 1)
+    Q2 = bezier_derivative_points(P, 2)
+    n1, n2 = Q1.shape[1] - 1, Q2.shape[1] - 1
 
-    def kap(tt):
-        d1 = bezier_points(P[:, None], tt, 1)
-        d2 = bezier_points(P[:, None], tt, 2)
-        n = np.linalg.norm(d1, axis=-1)
+    def kap(tt):  # tt (M, k)
+        d1 = np.einsum("mkj,mjd->mkd", _bernstein(n1, tt), Q1)
+        d2 = np.einsum("mkj,mjd->mkd", _bernstein(n2, tt), Q2)
         with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.abs(_cross(d1, d2)) / n**3
+            k = np.abs(_cross(d1, d2)) / np.linalg.norm(d1, axis=-1) ** 3
         return np.where(np.isnan(k), np.inf, k)
 
+    t = np.linspace(0.0, 1.0, samples)
     K = kap(np.broadcast_to(t, (len(P), samples)))
     j = np.argmax(K, axis=1)
     lo = t[np.maximum(j - 1, 0)]
     hi = t[np.minimum(j + 1, samples - 1)]
     g = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(40):
-        a = hi - g * (hi - lo)
-        b = lo + g * (hi - lo)
-        ka, kb = kap(a[:, None])[:, 0], kap(b[:, None])[:, 0]
-        lo, hi = np.where(ka < kb, a, lo), np.where(ka < kb, hi, b)
+    for _ in range(32):
+        ab = np.column_stack([hi - g * (hi - lo), lo + g * (hi - lo)])
+        kk = kap(ab)
+        left = kk[:, 0] < kk[:, 1]
+        lo, hi = np.where(left, ab[:, 0], lo), np.where(left, hi, ab[:, 1])
     return np.maximum(K.max(axis=1), kap((0.5 * (lo + hi))[:, None])[:, 0])
 
 
@@ -334,11 +336,11 @@ class BezierCurve:
 
     @property
     def curvature_bound(self) -> float:
-        """A rigorous upper bound [1/m] of the peak curvature (:func:`bezier_curvature_bound`;
-        the exact peak for quadratic segments)."""
+        """A rigorous upper bound [1/m] of the peak curvature (:func:`bezier_curvature_bound`
+        on 256 parts of each segment; the exact peak for quadratic segments)."""
         if self.degree == 2:
             return self.max_curvature
-        return float(np.max(bezier_curvature_bound(self.control_points)))
+        return float(np.max(bezier_curvature_bound(self.control_points, 256)))
 
     def curvature_jumps(self) -> np.ndarray:
         """``|kappa_{i+1}(0) - kappa_i(1)|`` [1/m] at each joint (``(M - 1,)``; signs by the

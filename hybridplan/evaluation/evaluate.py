@@ -99,6 +99,9 @@ def check(
         n_cusps=curve.n_cusps,
         **smoothness_metrics(curve),
     )
+    if "c2" in chk:  # a curvature-continuous curve (degree 3): its joints and its bound
+        metrics.update(degree=curve.degree, c2_residual=chk["c2"])
+        metrics["curvature_bound"] = chk["curvature_bound"]
     if "min_footprint_clearance_planned" in chk:  # only with a footprint (round: as before)
         metrics["min_footprint_clearance_planned"] = chk["min_footprint_clearance_planned"]
     status, message = "ok", "verified path"
@@ -127,6 +130,12 @@ def check(
                 if paper
                 else ""
             )
+        )
+    elif chk.get("c2", 0.0) > 1e-6 * (1.0 + curve.length):
+        status = "error"
+        message = (
+            f"independent check failed: a C2 joint jumps by {chk['c2']:.3g} m (a bug: please "
+            "report)"
         )
     elif method.startswith("pwb"):
         bad = [k for k in ("start", "goal") if (chk[f"{k}_heading_error"] or 0.0) > 1e-4]

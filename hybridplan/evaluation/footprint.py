@@ -13,6 +13,7 @@ import numpy as np
 import shapely
 from shapely.geometry import box
 
+from ..curves import bezier_points
 from ..world.model import World
 
 __all__ = ["curve_poses", "footprint_polygons", "footprint_clearances", "body_clearance"]
@@ -26,9 +27,13 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _bezier_at(seg: np.ndarray, t: np.ndarray, direction: int) -> np.ndarray:
     """Poses ``(len(t), 3)`` of one segment at parameters ``t``, heading tangent x gear."""
     t = t[:, None]
-    a, b = seg[1] - seg[0], seg[2] - seg[1]
-    xy = (1 - t) ** 2 * seg[0] + 2 * (1 - t) * t * seg[1] + t**2 * seg[2]
-    tan = 2 * ((1 - t) * a + t * b)
+    a, b = seg[1] - seg[0], seg[-1] - seg[-2]
+    if len(seg) == 3:
+        xy = (1 - t) ** 2 * seg[0] + 2 * (1 - t) * t * seg[1] + t**2 * seg[2]
+        tan = 2 * ((1 - t) * a + t * b)
+    else:  # degree n: the Bernstein form (its end tangents' limits are the end legs too)
+        ts = np.broadcast_to(t[:, 0], (1, len(t)))
+        xy, tan = bezier_points(seg[None], ts, 0)[0], bezier_points(seg[None], ts, 1)[0]
     # where a leg has zero length the tangent vanishes at that end; its limit direction is the
     # other leg's (B'(t) = 2 t b near t = 0 when a = 0, 2 (1 - t) a near t = 1 when b = 0)
     small = np.linalg.norm(tan, axis=1) <= 1e-9 * (1.0 + np.abs(seg).max())

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..curves import BezierCurve, Polyline
+from ..curves import BezierCurve, Polyline, bezier_points
 from ..errors import HybridPlanError
 from ..tracking.pure_pursuit import body_heading
 from ..world.model import Robot
@@ -90,7 +90,7 @@ def _bezier_candidates(P: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.nda
 
     cen = P.mean(axis=1)
     rad = np.max(np.linalg.norm(P - cen[:, None, :], axis=2), axis=1)
-    on = np.vstack([P[:, 0], P[-1:, 2]])  # points of the curve
+    on = np.vstack([P[:, 0], P[-1:, -1]])  # points of the curve
     _, k = cKDTree(on).query(X)
     ub = np.sqrt(np.sum((X - on[k]) ** 2, axis=-1))
     bound = ub * (1 + 1e-12) + 1e-12
@@ -104,7 +104,38 @@ def _bezier_candidates(P: np.ndarray, X: np.ndarray) -> tuple[np.ndarray, np.nda
     return ni[keep], mi[keep]
 
 
+def _bezier_distance_n(P: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Distances of ``X`` to degree-n segments ``P``: the nearest of 65 samples of each
+    candidate segment, refined by a golden-section search on its two neighbouring intervals
+    (accurate to ~1e-10 m when the nearest point is unique in that bracket)."""
+    NI, MI = _bezier_candidates(P, X)
+    out = np.full(len(X), np.inf)
+    tg = np.linspace(0.0, 1.0, 65)
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    step = max(1, _CHUNK // len(tg))
+    for k in range(0, len(NI), step):
+        ni, mi = NI[k : k + step], MI[k : k + step]
+        Q, x = P[mi], X[ni]
+
+        def dist(t, Q=Q, x=x):
+            return np.linalg.norm(bezier_points(Q[:, None], t, 0) - x[:, None], axis=-1)
+
+        d = dist(np.broadcast_to(tg, (len(mi), len(tg))))
+        j = np.argmin(d, axis=1)
+        lo, hi = tg[np.maximum(j - 1, 0)], tg[np.minimum(j + 1, len(tg) - 1)]
+        for _ in range(48):
+            ab = np.column_stack([hi - g * (hi - lo), lo + g * (hi - lo)])
+            dd = dist(ab)
+            left = dd[:, 0] < dd[:, 1]
+            lo, hi = np.where(left, lo, ab[:, 0]), np.where(left, ab[:, 1], hi)
+        best = np.minimum(d.min(axis=1), dist((0.5 * (lo + hi))[:, None])[:, 0])
+        np.minimum.at(out, ni, best)
+    return out
+
+
 def _bezier_distance(P: np.ndarray, X: np.ndarray) -> np.ndarray:
+    if P.shape[1] != 3:
+        return _bezier_distance_n(P, X)
     # B(t) = P0 + 2 t a + t^2 d, and g(t) = (B(t) - x).B'(t) / 2 = c3 t^3 + c2 t^2 + c1 t + c0
     a = P[:, 1] - P[:, 0]
     d = P[:, 2] - 2.0 * P[:, 1] + P[:, 0]
@@ -325,10 +356,14 @@ def smoothness_metrics(
     step = max(1, SMOOTHNESS_BLOCK // samples)
     for lo in range(0, M, step):
         Q = P[lo : lo + step]
-        a = (Q[:, 1] - Q[:, 0])[:, None, :]
-        b = (Q[:, 2] - Q[:, 1])[:, None, :]
-        d1 = 2.0 * ((1.0 - t) * a + t * b)  # (m, samples, 2)
-        d2 = 2.0 * (b - a)
+        if curve.degree == 2:
+            a = (Q[:, 1] - Q[:, 0])[:, None, :]
+            b = (Q[:, 2] - Q[:, 1])[:, None, :]
+            d1 = 2.0 * ((1.0 - t) * a + t * b)  # (m, samples, 2)
+            d2 = 2.0 * (b - a)
+        else:
+            tt = np.broadcast_to(t[..., 0], (len(Q), samples))
+            d1, d2 = bezier_points(Q[:, None], tt, 1), bezier_points(Q[:, None], tt, 2)
         speed = np.linalg.norm(d1, axis=2)
         cross = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -2,7 +2,9 @@
 
 Clearance is measured by sampling the curve densely and taking exact point-to-polygon
 distances (in a map world, exact distances to the blocked pixel squares of the grid itself);
-C0/C1 residuals and end points are checked from the control points.
+C0/C1 residuals and end points are checked from the control points; for segments of degree
+3 or more also the C2 residual and a rigorous bound of the peak curvature (Bernstein bounds of
+the hodographs' polynomials, :func:`hybridplan.curves.bezier_curvature_bound`).
 """
 
 from __future__ import annotations
@@ -170,7 +172,9 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         ``start_heading_error``/``goal_heading_error`` [rad] (None without a yaw). With a
         footprint also ``min_footprint_clearance_planned`` [m] (the body at poses sampled
         along the curve, heading the tangent times the gear, shapely), ``footprint_ok``
-        (>= ``safety_margin`` minus 1e-6) and ``footprint_worst_pose`` (x, y, yaw).
+        (>= ``safety_margin`` minus 1e-6) and ``footprint_worst_pose`` (x, y, yaw). For a
+        Bezier curve of degree n > 2 also ``c2`` (the largest jump of ``d^2 B / ds^2`` at a
+        joint) and ``curvature_bound`` [1/m] (a rigorous upper bound of the peak curvature).
     """
     pts = curve.sample(sample_density(curve, spacing))
     if getattr(world, "grid", None) is not None:
@@ -188,6 +192,9 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         out["footprint_worst_pose"] = tuple(float(v) for v in pose)
     if hasattr(curve, "continuity_residuals"):
         out["c0"], out["c1"] = curve.continuity_residuals()
+        if curve.degree != 2:  # curvature continuous: C2 joints, and the peak's bound
+            out["c2"] = curve.c2_residual()
+            out["curvature_bound"] = curve.curvature_bound
     else:
         out["c0"], out["c1"] = 0.0, None
     out["start_error"] = float(np.linalg.norm(pts[0] - world.start.xy))

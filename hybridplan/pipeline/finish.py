@@ -75,7 +75,9 @@ def drivable_reason(world: World, opts: Options, curve, chk: Checked) -> str:
     if not (opts.curvature_limit and opts.method.startswith("pwb")):
         return ""
     kmax = world.robot.kappa_max
-    if curve.max_curvature <= kmax * (1.0 + 1e-6):
+    # quadratic segments: the exact peak; higher degrees: a rigorous bound of it
+    peak = curve.max_curvature if curve.degree == 2 else curve.curvature_bound
+    if peak <= kmax * (1.0 + 1e-6):
         return ""
     k = np.asarray(_segment_peaks(curve))
     i = int(np.argmax(k))
@@ -88,10 +90,8 @@ def drivable_reason(world: World, opts: Options, curve, chk: Checked) -> str:
 
 
 def _segment_peaks(curve):
-    """Exact peak curvature [1/m] of every segment of ``curve``."""
-    from ..curves import quad_bezier_max_curvature
-
-    return quad_bezier_max_curvature(curve.control_points)
+    """Peak curvature [1/m] of every segment of ``curve`` (exact for quadratic segments)."""
+    return curve.segment_max_curvature
 
 
 def driven_badly(world: World, driven: Driven) -> str:

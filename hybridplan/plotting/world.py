@@ -231,8 +231,8 @@ def plot_result(world, result, path: Path) -> None:
     if curve is not None:
         if hasattr(curve, "control_points"):
             P = curve.control_points
-            poly = np.vstack([P[:, 0], P[-1:, 2]]) if len(P) else P
-            cp = np.concatenate([P[:, :2].reshape(-1, 2), P[-1:, 2]])
+            poly = np.vstack([P[:, 0], P[-1:, -1]]) if len(P) else P
+            cp = np.concatenate([P[:, :-1].reshape(-1, 2), P[-1:, -1]])
             ax.plot(cp[:, 0], cp[:, 1], ":", color="tab:orange", lw=0.8, label="control polygon")
             ax.plot(poly[:, 0], poly[:, 1], ".", color="tab:orange", ms=4)
         plot_gears(ax, curve, result.method)

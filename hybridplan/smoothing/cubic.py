@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..curves import BezierCurve, bezier_curvature_bound
+from ..curves import BezierCurve
 from .assembly import guess_middle_points, unit
 from .corridor import Corridor
 from .pwb import segment_cells
@@ -358,11 +358,6 @@ def solve_cubic(prob: CubicProblem, **kw) -> tuple[QSolution, BezierCurve | None
 
 
 def curvature_bound_ok(curve: BezierCurve, kappa: float, tol: float = 1e-9) -> bool:
-    """The rigorous peak-curvature bound of ``curve`` within ``kappa`` [1/m] (64 parts per
-    segment, then 512 where the coarse bound exceeds it)."""
-    P = curve.control_points
-    kb = bezier_curvature_bound(P, 64)
-    bad = kb > kappa * (1 + tol)
-    if bad.any():
-        kb[bad] = bezier_curvature_bound(P[bad], 512)
-    return bool(np.all(kb <= kappa * (1 + tol)))
+    """The rigorous peak-curvature bound of ``curve`` (:attr:`BezierCurve.curvature_bound`,
+    the one the pipeline's check uses) within ``kappa`` [1/m]."""
+    return bool(curve.curvature_bound <= kappa * (1 + tol))

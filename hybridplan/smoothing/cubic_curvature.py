@@ -13,10 +13,11 @@ Hence ``|M_j| <= n / (n - 1) kappa_max l^2`` for every ``j`` is sufficient (for 
 is the quadratic restriction's ``|b - a| <= 2 kappa l^2``). With ``d`` fixed (the unit chord
 ``Pn - P0`` of the previous iterate) and ``l^2`` replaced by its tangent ``2 l0 l - l0^2``,
 each iteration is a second-order-cone program (Clarabel) with the plain problem's region rows,
-its C2 joints built in, and penalised slacks. An iterate is accepted only when every slack is
-zero *and* a rigorous bound of its peak curvature (Bernstein bounds of ``B' x B''`` and
-``|B'|^2`` on sub-intervals, :func:`~hybridplan.curves.bezier_curvature_bound`) is within the
-limit.
+its C2 joints built in, and penalised slacks. An iterate is accepted when a rigorous bound of
+its peak curvature (Bernstein bounds of ``B' x B''`` and ``|B'|^2`` on sub-intervals,
+:func:`~hybridplan.curves.bezier_curvature_bound`) is within the limit: zero slack implies it,
+and the bound also accepts the many iterates whose slack only the conservative condition
+keeps positive (measured on the bundled worlds: narrow_passage's path is bounded only so).
 """
 
 from __future__ import annotations
@@ -99,15 +100,16 @@ def limit_curvature_cubic(
         slack = sol.x[prob.qp.n - prob.n_slack :]
         worst = curve.control_points[int(np.argmax(slack)), 1] if slack.size else None
         history.append(float(slack.sum()))
-        if best is None and len(history) > 3 and history[-1] > 0.98 * history[-3]:
-            break  # the slack has stopped shrinking: no admissible path in reach
-        if slack.max(initial=0.0) <= 1e-7 and curvature_bound_ok(curve, kappa_max):
-            obj = prob.qp.objective(sol.x)
+        if curvature_bound_ok(curve, kappa_max):
+            # the path's own objective (the slacks' penalty left out)
+            obj = prob.qp.objective(sol.x) - float(prob.qp.q[prob.qp.n - prob.n_slack :] @ slack)
             improved = best is None or obj < best[0] - 1e-4 * max(1.0, abs(best[0]))
             if best is None or obj < best[0]:
                 best = (obj, curve, prob)
             if not improved:
                 break
+        elif best is None and len(history) > 3 and history[-1] > 0.98 * history[-3]:
+            break  # the slack has stopped shrinking: no admissible path in reach
         P = curve.control_points
     if best is None:
         where = None if worst is None else (float(worst[0]), float(worst[1]))

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..curves import BezierCurve, Polyline
+from ..curves import BezierCurve, Polyline, bezier_points
 from ..errors import TimingError
 
 __all__ = [
@@ -94,6 +94,8 @@ class BezierPath(_Evaluations):
     def eval_in_segment(self, s: np.ndarray, seg: np.ndarray, order: int) -> np.ndarray:
         """Derivative ``order`` (0, 1, 2) at ``s`` of segment ``seg`` (same shape as ``s``)."""
         P = self._P[seg]
+        if self.curve.degree != 2:
+            return bezier_points(P, np.asarray(s, dtype=float) - seg, order)
         t = (np.asarray(s, dtype=float) - seg)[..., None]
         if order == 0:
             P0, P1, P2 = P[..., 0, :], P[..., 1, :], P[..., 2, :]

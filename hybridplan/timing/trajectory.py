@@ -298,8 +298,8 @@ def _heading_jumps(P: np.ndarray) -> list[tuple[float, float]]:
 
     out = []
     prev = None  # end tangent of the last segment of non-zero length
-    for i, (P0, P1, P2) in enumerate(P):
-        start, end = first(P1 - P0, P2 - P0), first(P2 - P1, P2 - P0)
+    for i, Q in enumerate(P):
+        start, end = first(Q[1] - Q[0], Q[-1] - Q[0]), first(Q[-1] - Q[-2], Q[-1] - Q[0])
         if start is None or end is None:
             continue
         if prev is not None:
@@ -310,17 +310,31 @@ def _heading_jumps(P: np.ndarray) -> list[tuple[float, float]]:
     return out
 
 
+def _peak_params(P: np.ndarray) -> np.ndarray:
+    """Local parameter of each segment's curvature peak: exact for quadratic segments (where
+    the hodograph is shortest); for degree n the largest of 257 samples."""
+    if P.shape[1] != 3:
+        from ..curves import bezier_points
+
+        t = np.broadcast_to(np.linspace(0.0, 1.0, 257), (len(P), 257))
+        d1, d2 = bezier_points(P[:, None], t, 1), bezier_points(P[:, None], t, 2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.abs(_cross(d1, d2)) / np.linalg.norm(d1, axis=-1) ** 3
+        return t[0][np.argmax(np.where(np.isnan(k), np.inf, k), axis=1)]
+    a = P[:, 1] - P[:, 0]
+    dd = P[:, 2] - 2 * P[:, 1] + P[:, 0]
+    den = np.einsum("ij,ij->i", dd, dd)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tpk = np.where(den > 1e-300, -np.einsum("ij,ij->i", a, dd) / den, 0.0)
+    return np.clip(tpk, 0.0, 1.0)
+
+
 def _curvature_violations(path, curve, robot: Robot) -> list[tuple[float, float]]:
     kmax = robot.kappa_max
     out: list[tuple[float, float]] = []
     if isinstance(path, BezierPath):
         P = curve.control_points
-        a = P[:, 1] - P[:, 0]
-        dd = P[:, 2] - 2 * P[:, 1] + P[:, 0]
-        den = np.einsum("ij,ij->i", dd, dd)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            tpk = np.where(den > 1e-300, -np.einsum("ij,ij->i", a, dd) / den, 0.0)
-        s_pk = np.arange(len(P)) + np.clip(tpk, 0.0, 1.0)
+        s_pk = np.arange(len(P)) + _peak_params(P)
         d1 = path.eval_in_segment(s_pk, np.arange(len(P)), 1)
         d2 = path.eval_in_segment(s_pk, np.arange(len(P)), 2)
         n = np.linalg.norm(d1, axis=1)
