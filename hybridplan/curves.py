@@ -112,7 +112,8 @@ def bezier_points(P: np.ndarray, t: np.ndarray, order: int = 0) -> np.ndarray:
 
 def bezier_length(P: np.ndarray, pieces: int = 8) -> np.ndarray:
     """Arc length [m] of each degree-n segment ``(M, n + 1, 2)``: Gauss-Legendre (16 points)
-    on ``pieces`` equal parts of ``[0, 1]``."""
+    on ``pieces`` equal parts of ``[0, 1]`` (about 1e-12 relative on smooth segments, 1e-5
+    where the speed has a kink: a cusp inside the segment)."""
     P = np.asarray(P, dtype=float)
     x = 0.5 * (_GL_X + 1.0)
     t = ((np.arange(pieces)[:, None] + x[None, :]) / pieces).reshape(-1)

@@ -10,6 +10,10 @@ measures with shapely:
   norm of the footprint) from every obstacle and from the bounds' boundary;
 * C0 (``P2`` of a segment is ``P0`` of the next) and C1 (the legs meeting at a joint are equal;
   at a change of gear, given by ``directions``, they point in opposite directions);
+* segments of any degree n (``control_points`` ``(M, n + 1, 2)``) are evaluated by de
+  Casteljau's algorithm (repeated linear interpolation, not the Bernstein basis), their
+  derivatives from the difference points; for n >= 3 also C2 (the second derivatives meeting
+  at a joint are equal where the gear stays);
 * end points and, where the world gives a yaw, end headings (the tangent times the gear);
 * the largest sampled curvature ``|B' x B''| / |B'|^3``.
 
@@ -46,6 +50,7 @@ class Report:
     goal_heading_error: float | None
     max_curvature: float
     n_samples: int
+    c2: float | None = None
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -136,6 +141,53 @@ def _samples_bezier(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarr
     return np.vstack(pts), np.concatenate(kap)
 
 
+def _casteljau(P: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Points ``(len(t), 2)`` of one Bezier segment ``P`` ``(n + 1, 2)`` by de Casteljau."""
+    Q = np.repeat(P[None], len(t), axis=0)
+    tt = t[:, None, None]
+    while Q.shape[1] > 1:
+        Q = (1 - tt) * Q[:, :-1] + tt * Q[:, 1:]
+    return Q[:, 0]
+
+
+def _derivative_points(P: np.ndarray, k: int) -> np.ndarray:
+    """Control points of the ``k``-th derivative of a segment ``P`` ``(n + 1, 2)``."""
+    for _ in range(k):
+        n = len(P) - 1
+        P = n * (P[1:] - P[:-1]) if n > 0 else np.zeros((1, 2))
+    return P
+
+
+def _samples_degree_n(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points and curvatures of segments of any degree (de Casteljau), at most ``spacing``
+    apart (by control-polygon length)."""
+    pts, kap = [], []
+    for S in P:
+        poly = float(np.sum(np.hypot(*np.diff(S, axis=0).T)))
+        t = np.linspace(0.0, 1.0, int(math.ceil(poly / spacing)) + 2)
+        pts.append(_casteljau(S, t))
+        d1 = _casteljau(_derivative_points(S, 1), t)
+        d2 = _casteljau(_derivative_points(S, 2), t)
+        speed = np.hypot(d1[:, 0], d1[:, 1])
+        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(cross < 1e-14, 0.0, cross / speed**3)
+        kap.append(np.nan_to_num(k, nan=np.inf))
+    return np.vstack(pts), np.concatenate(kap)
+
+
+def _c2_residual(P: np.ndarray, gears: np.ndarray) -> float:
+    """Largest jump of the second derivative at a joint where the gear stays."""
+    out = 0.0
+    for i in range(len(P) - 1):
+        if gears[i] != gears[i + 1]:
+            continue
+        end = _casteljau(_derivative_points(P[i], 2), np.array([1.0]))[0]
+        beg = _casteljau(_derivative_points(P[i + 1], 2), np.array([0.0]))[0]
+        out = max(out, float(np.hypot(*(end - beg))))
+    return out
+
+
 def _samples_polyline(Q: np.ndarray, spacing: float) -> np.ndarray:
     out = [Q[:1]]
     for a, b in zip(Q[:-1], Q[1:], strict=True):
@@ -171,12 +223,12 @@ def _angle_error(v: np.ndarray, yaw: float) -> float:
 
 def _leg(P: np.ndarray, first: bool) -> np.ndarray:
     """Tangent direction at the start (``first``) or the end of one segment."""
-    v = P[1] - P[0] if first else P[2] - P[1]
-    return v if np.linalg.norm(v) > 1e-9 else P[2] - P[0]
+    v = P[1] - P[0] if first else P[-1] - P[-2]
+    return v if np.linalg.norm(v) > 1e-9 else P[-1] - P[0]
 
 
 def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | None = None) -> Report:
-    """Measure ``curve`` (anything with ``control_points`` ``(M, 3, 2)`` or ``points``
+    """Measure ``curve`` (anything with ``control_points`` ``(M, n + 1, 2)`` or ``points``
     ``(N, 2)``, optionally ``directions``) in ``world`` (see :func:`describe`).
 
     ``margin`` overrides the world's ``safety_margin`` (a sweep's grid can do that).
@@ -186,17 +238,20 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
     start, goal = _as_array(desc["start"]), _as_array(desc["goal"])
     problems: list[str] = []
     if hasattr(curve, "control_points"):
-        P = np.asarray(curve.control_points, dtype=float).reshape(-1, 3, 2)
+        raw = np.asarray(curve.control_points, dtype=float)
+        P = raw.reshape(-1, raw.shape[-2] if raw.ndim == 3 else 3, 2)
         gears = getattr(curve, "directions", None)
         gears = np.ones(len(P), dtype=int) if gears is None else np.asarray(gears, dtype=int)
         if gears.shape != (len(P),):
             problems.append(f"{gears.shape[0]} directions for {len(P)} segments")
             gears = np.ones(len(P), dtype=int)
-        pts, kap = _samples_bezier(P, spacing)
-        c0 = float(np.max(np.linalg.norm(P[1:, 0] - P[:-1, 2], axis=1), initial=0.0))
+        quadratic = P.shape[1] == 3
+        pts, kap = _samples_bezier(P, spacing) if quadratic else _samples_degree_n(P, spacing)
+        c2 = None if quadratic else _c2_residual(P, gears)
+        c0 = float(np.max(np.linalg.norm(P[1:, 0] - P[:-1, -1], axis=1), initial=0.0))
         c1 = 0.0
         for i in range(len(P) - 1):
-            a, b = P[i, 2] - P[i, 1], P[i + 1, 1] - P[i + 1, 0]
+            a, b = P[i, -1] - P[i, -2], P[i + 1, 1] - P[i + 1, 0]
             if gears[i] == gears[i + 1]:
                 c1 = max(c1, float(np.linalg.norm(a - b)))
             else:  # a cusp: legs anti-parallel
@@ -206,7 +261,7 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
     else:
         Q = np.asarray(curve.points, dtype=float).reshape(-1, 2)
         pts, kap = _samples_polyline(Q, spacing), np.array([np.inf])
-        c0, c1 = 0.0, 0.0
+        c0, c1, c2 = 0.0, 0.0, None
         t_start, t_goal = None, None
     with np.errstate(all="ignore"):  # GEOS on subnormal coordinates (1e-300) warns, exactly
         d = _signed_clearance(desc, pts)
@@ -228,6 +283,7 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
         goal_heading_error=heading["goal"],
         max_curvature=float(np.max(kap)),
         n_samples=len(pts),
+        c2=c2,
     )
     if not np.all(np.isfinite(pts)):
         problems.append("non-finite points")
@@ -241,6 +297,8 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
         problems.append(f"C0 residual {c0:.3g} m")
     if c1 > 1e-6:
         problems.append(f"C1 residual {c1:.3g}")
+    if c2 is not None and c2 > 1e-6 * (1.0 + float(np.abs(P).max())):
+        problems.append(f"C2 residual {c2:.3g} m")
     for key in ("start", "goal"):
         if rep[f"{key}_error"] > 1e-6:
             problems.append(f"{key} missed by {rep[f'{key}_error']:.3g} m")

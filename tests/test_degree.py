@@ -1,0 +1,129 @@
+"""Curvature-continuous PWB paths: Bezier curves of any degree, the cubic C2 QP, its
+curvature bound, the option and the fallback to quadratic segments."""
+
+from __future__ import annotations
+
+import factory
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from oracle import assert_safe
+
+import hybridplan as hp
+from hybridplan.curves import (
+    BezierCurve,
+    bezier_curvature_bound,
+    quad_bezier_length,
+    quad_bezier_max_curvature,
+)
+from hybridplan.options import Options, OptionsError
+from hybridplan.smoothing.cubic import extraction
+
+
+def _elevate(P: np.ndarray) -> np.ndarray:
+    """The same quadratic segments written as cubic ones."""
+    return np.stack([P[:, 0], (P[:, 0] + 2 * P[:, 1]) / 3, (2 * P[:, 1] + P[:, 2]) / 3, P[:, 2]], 1)
+
+
+points = st.lists(st.floats(-5, 5), min_size=12, max_size=12).map(
+    lambda v: np.array(v).reshape(2, 3, 2)
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(points)
+def test_cubic_evaluation_matches_the_quadratic_it_elevates(P):
+    quad, cub = BezierCurve(P), BezierCurve(_elevate(P))
+    assert cub.degree == 3 and quad.degree == 2
+    s = np.linspace(0.0, 2.0, 41)
+    scale = 1.0 + np.abs(P).max()
+    for order in (0, 1, 2):
+        assert np.allclose(cub(s, order), quad(s, order), atol=1e-9 * scale**2)
+    # (a cusp inside a segment, where the speed has a kink, costs the plain rule accuracy)
+    assert cub.length == pytest.approx(quad.length, rel=1e-4, abs=1e-9)
+    assert np.allclose(quad_bezier_length(P), cub.segment_lengths, rtol=1e-4, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(points)
+def test_curvature_bound_is_above_and_close_to_the_peak(P):
+    k = quad_bezier_max_curvature(P)
+    b = bezier_curvature_bound(_elevate(P), 256)
+    finite = np.isfinite(k) & (k < 1e6)
+    assert np.all(b[finite] >= k[finite] * (1 - 1e-9))
+    tight = finite & (k > 1e-6) & (k < 1e2)
+    assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
+
+
+def test_extraction_is_a_c2_chain_with_clamped_ends():
+    rng = np.random.default_rng(3)
+    for S in (1, 2, 5, 9):
+        D = rng.normal(size=(S + 3, 2))
+        c = BezierCurve(np.einsum("skj,jd->skd", extraction(S), D))
+        c0, c1 = c.continuity_residuals()
+        assert max(c0, c1, c.c2_residual()) < 1e-12
+        assert np.allclose(c(0.0), D[0]) and np.allclose(c(float(S)), D[-1])
+        assert np.allclose(c(0.0, 1), 3 * (D[1] - D[0]))
+
+
+def test_degree_option_is_checked_and_quiet_at_its_default():
+    assert Options().degree == 2
+    assert "degree" not in Options().to_dict(factory.build(factory.one_square()))
+    with pytest.raises(OptionsError, match="degree must be one of 2, 3"):
+        Options(degree=4)
+    with pytest.raises(OptionsError, match="needs method pwb"):
+        Options(degree=3, method="pwl")
+
+
+@pytest.fixture(scope="module")
+def cubic_result():
+    w = factory.build(factory.l_shape())
+    return w, hp.solve(w, degree=3, route="graph")
+
+
+def test_cubic_path_is_curvature_continuous_safe_and_bounded(cubic_result):
+    w, r = cubic_result
+    assert r.status == "ok", r.message
+    assert r.curve.degree == 3
+    rep = assert_safe(factory.l_shape(), r.curve)
+    assert rep.c2 is not None and rep.c2 < 1e-6
+    m = r.metrics
+    assert m["max_kappa_jump"] <= 0.05
+    assert m["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-6)
+    assert m["curvature_bound"] >= m["max_curvature"] * (1 - 1e-9)
+    d = r.to_dict()
+    assert d["curve"]["degree"] == 3 and d["options"]["degree"] == 3
+    assert np.asarray(d["curve"]["control_points"]).shape[1:] == (4, 2)
+
+
+def test_oracle_evaluates_degree_n_on_its_own(cubic_result):
+    import oracle
+
+    _, r = cubic_result
+    P = r.curve.control_points
+    t = np.linspace(0.0, 1.0, 7)
+    for i in (0, len(P) - 1):
+        assert np.allclose(oracle._casteljau(P[i], t), r.curve(i + t), atol=1e-12)
+
+
+def test_no_bounded_cubic_falls_back_to_quadratic(monkeypatch):
+    from hybridplan.smoothing import smoother
+
+    monkeypatch.setattr(smoother, "_smooth_cubic", _always_unbounded)
+    w = factory.build(factory.l_shape())
+    r = hp.solve(w, degree=3, route="graph", track=False)
+    assert r.status == "ok" and r.curve.degree == 2
+    assert "degree-3" in r.metrics["degree_fallback"]
+    assert r.metrics["degree"] == 2
+
+
+def _always_unbounded(setup, settings, info):
+    return None, "no degree-3 path within the curvature limit"
+
+
+def test_cli_takes_the_degree():
+    from hybridplan.cli import _solve_options, build_parser
+
+    args = build_parser().parse_args(["solve", "w.yaml", "--degree", "3"])
+    assert _solve_options(args).degree == 3
