@@ -124,6 +124,15 @@ def _clearance_needed(desc: dict, margin: float | None) -> float:
     return float(eps) + size
 
 
+def _curvature(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """``|B' x B''| / |B'|^3`` from the derivatives (0 where straight, inf at a stop)."""
+    speed = np.hypot(d1[:, 0], d1[:, 1])
+    cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(cross < 1e-14, 0.0, cross / speed**3)
+    return np.nan_to_num(k, nan=np.inf)
+
+
 def _samples_bezier(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """Points and curvatures at samples at most ``spacing`` apart (by control-polygon length)."""
     pts, kap = [], []
@@ -133,11 +142,7 @@ def _samples_bezier(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarr
         pts.append((1 - t) ** 2 * P0 + 2 * t * (1 - t) * P1 + t**2 * P2)
         d1 = 2 * ((1 - t) * (P1 - P0) + t * (P2 - P1))
         d2 = np.broadcast_to(2 * (P2 - 2 * P1 + P0), d1.shape)
-        speed = np.hypot(d1[:, 0], d1[:, 1])
-        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.where(cross < 1e-14, 0.0, cross / speed**3)
-        kap.append(np.nan_to_num(k, nan=np.inf))
+        kap.append(_curvature(d1, d2))
     return np.vstack(pts), np.concatenate(kap)
 
 
@@ -168,11 +173,7 @@ def _samples_degree_n(P: np.ndarray, spacing: float) -> tuple[np.ndarray, np.nda
         pts.append(_casteljau(S, t))
         d1 = _casteljau(_derivative_points(S, 1), t)
         d2 = _casteljau(_derivative_points(S, 2), t)
-        speed = np.hypot(d1[:, 0], d1[:, 1])
-        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.where(cross < 1e-14, 0.0, cross / speed**3)
-        kap.append(np.nan_to_num(k, nan=np.inf))
+        kap.append(_curvature(d1, d2))
     return np.vstack(pts), np.concatenate(kap)
 
 
