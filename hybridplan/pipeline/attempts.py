@@ -102,6 +102,11 @@ class Candidate:
             return f"gear route ({n} gear segment(s)), per-gear PWB from a feasible anchor"
         counts = "all segment counts" if self.retries else "first segment counts"
         bound = ", curvature bound" if options.curvature_limit else ""
+        info = self.smoothing.info
+        if info.get("degree_fallback"):  # asked for cubic segments, got quadratic ones
+            bound += f", quadratic segments ({info['degree_fallback']})"
+        elif info.get("degree", 2) != 2:
+            bound += f", degree-{info['degree']} segments joined C2"
         return f"{self.route.source} cells ({len(self.route.cells)}), {counts}{bound}"
 
 
