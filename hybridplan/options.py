@@ -30,6 +30,7 @@ __all__ = [
     "LOOKAHEADS",
     "MAX_SEED",
     "NL_SOLVERS",
+    "DEGREES",
 ]
 
 #: ``pwb``: the paper's piece-wise Bezier QP; ``pwl``: the piece-wise linear QP baseline;
@@ -53,6 +54,9 @@ LOOKAHEADS = ("adaptive", "tight", "paper")
 #: Solvers of the nonlinear baselines: ``ipopt`` (through CasADi, the optional extra ``nl``;
 #: SLSQP when CasADi is missing, and the result's ``nl_note`` says so) or scipy's ``slsqp``.
 NL_SOLVERS = ("ipopt", "slsqp")
+#: Degrees of the PWB segments: 2, the paper's quadratic segments joined C1 (default); 3,
+#: cubic segments joined C2 (curvature continuous; quadratic as the fallback).
+DEGREES = (2, 3)
 #: Largest seed (OMPL receives ``seed + 1`` and refuses 0; its generator takes int32).
 MAX_SEED = 2**31 - 2
 
@@ -142,6 +146,11 @@ class Options:
         Solver of the nonlinear baselines ``pwb-nl`` / ``pwl-nl``: IPOPT through CasADi with
         exact derivatives (default; SLSQP, with a note in the result, when CasADi is not
         installed) or scipy's SLSQP.
+    degree : {2, 3}
+        Degree of the PWB segments (``method="pwb"`` only): 2, the paper's quadratic segments
+        joined C1 (default); 3, cubic segments joined C2, whose curvature never jumps; when no
+        (curvature-bounded) cubic path is found in a route's cells, the quadratic one is
+        returned and ``metrics.degree_fallback`` says why.
     """
 
     method: str = "pwb"
@@ -160,6 +169,7 @@ class Options:
     lookahead: str = "adaptive"
     deadline: float = 30.0
     nl_solver: str = "ipopt"
+    degree: int = 2
 
     def __post_init__(self) -> None:
         for name, valid in _CHOICES.items():
@@ -173,6 +183,11 @@ class Options:
         seed = self.seed
         if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
             raise OptionsError(f"seed must be an integer in [0, {MAX_SEED}] (got {seed!r})")
+        d = self.degree
+        if isinstance(d, bool) or not isinstance(d, int) or d not in DEGREES:
+            raise OptionsError(f"degree must be one of {', '.join(map(str, DEGREES))} (got {d!r})")
+        if d != 2 and self.method != "pwb":
+            raise OptionsError(f"degree {d} needs method pwb (got method {self.method!r})")
         self._number("time_limit")
         self._number("deadline")
         if self.lam is not None:
@@ -252,6 +267,8 @@ class Options:
             "deadline": self.deadline,
             "nl_solver": self.nl_solver,
         }
+        if self.degree != 2:  # absent: the quadratic segments
+            d["degree"] = self.degree
         if user_route:  # the route options did not apply
             for k in ("planner", "space", "time_limit", "seed"):
                 del d[k]
