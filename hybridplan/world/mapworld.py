@@ -5,10 +5,11 @@ world file) instead of ``bounds`` and ``obstacles``; an optional ``bounds`` crop
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..errors import WorldError
 from .gridpoly import grid_obstacles
+from .mappose import body_of, grid_gap, open_about
 from .maps import OccupancyGrid, load_map
 
 __all__ = ["map_bounds_and_obstacles", "check_poses"]
@@ -63,6 +64,7 @@ def map_bounds_and_obstacles(data: dict, source: str) -> tuple[OccupancyGrid, di
     else:
         bounds = ext
     pieces, region = grid_obstacles(grid, bounds)
+    pieces, region = _open_about_poses(grid, tuple(bounds), pieces, region, data, source)
     out = dict(data)
     out["bounds"] = list(bounds)
     out["obstacles"] = pieces
@@ -70,9 +72,43 @@ def map_bounds_and_obstacles(data: dict, source: str) -> tuple[OccupancyGrid, di
     return grid, out
 
 
+class _Robot(NamedTuple):
+    """What :func:`~hybridplan.world.mappose.body_of` reads of a world."""
+
+    robot: Any
+    safety_margin: float
+    clearance: float
+
+
+def _open_about_poses(grid, bounds, pieces, region, data: dict, source: str):
+    """The pieces and region with the exact blocked squares about each start or goal that
+    keeps its clearance in the grid but not from the conservative polygons (see
+    :mod:`~hybridplan.world.mappose`). Values that do not parse are left to the world model,
+    which reports them."""
+    from .model import _Ctx, _number, _robot, parse_pose
+
+    try:
+        robot = _robot(_Ctx(source), data.get("robot"))
+        margin = _number(_Ctx(source), "safety_margin", data.get("safety_margin", 0.2), nonneg=True)
+        poses = [parse_pose(k, data[k], source) for k in ("start", "goal") if k in data]
+    except WorldError:
+        return pieces, region
+    who = _Robot(robot, margin, margin + robot.circumradius)
+    for pose in poses:
+        body = body_of(who, pose)
+        if grid_gap(grid, body, bounds).distance < body.need - 1e-9:
+            continue  # refused by check_poses
+        if region.is_empty or region.distance(body.shape) >= body.need:
+            continue
+        pieces, region = open_about(grid, pieces, region, body, bounds)
+    return pieces, region
+
+
 def check_poses(world, data: dict, source: str) -> None:
-    """Refuse a start or goal on a blocked (occupied or unknown) pixel, or closer than the
-    world's clearance to one (distances from the grid itself)."""
+    """Refuse a start or goal on a blocked (occupied or unknown) pixel, or whose body comes
+    closer than its required distance to a blocked pixel square or the map's edge (distances
+    from the grid itself, :mod:`~hybridplan.world.mappose`); the message names the pixel and
+    the distance."""
     grid = world.grid
     h, w = grid.blocked.shape
     for key, pose in (("start", world.start), ("goal", world.goal)):
@@ -80,18 +116,44 @@ def check_poses(world, data: dict, source: str) -> None:
         if not (0 <= r < h and 0 <= c < w):
             continue  # outside the bounds: reported by the world model
         if grid.blocked[r, c]:
-            kind = "unknown" if grid.unknown is not None and grid.unknown[r, c] else "occupied"
-            raise _fail(
-                source, key, data[key], f"lies on an {kind} pixel (row {r}, column {c}) of the map"
-            )
-        if world.robot.footprint is not None and pose.yaw is not None:
-            continue  # the footprint at its pose: checked against the obstacles by the model
-        d = grid.near_blocked(pose.xy, world.clearance + grid.resolution)
-        if d < world.clearance - 1e-9:
             raise _fail(
                 source,
                 key,
                 data[key],
-                f"is {d:.3f} m from a blocked pixel of the map, closer than "
-                f"safety_margin + robot size = {world.clearance:.3f} m",
+                f"lies on an {_kind(grid, r, c)} pixel (row {r}, column {c}) of the map",
             )
+        body = body_of(world, pose)
+        gap = grid_gap(grid, body, world.bounds)
+        if gap.distance >= body.need - 1e-9:
+            continue
+        if gap.pixel is None:
+            near = "the edge of the map (the world's bounds)"
+        else:
+            pr, pc = gap.pixel
+            x0, y0, res = (
+                grid.origin[0] + pc * grid.resolution,
+                grid.origin[1] + (h - 1 - pr) * grid.resolution,
+                grid.resolution,
+            )
+            near = (
+                f"the {_kind(grid, pr, pc)} pixel (row {pr}, column {pc}; "
+                f"x {x0:g} to {x0 + res:g}, y {y0:g} to {y0 + res:g} m) of the map"
+            )
+        need = (
+            f"safety_margin = {body.need:.3f} m"
+            if body.terms.startswith("the footprint")
+            else f"safety_margin + robot size = {body.need:.3f} m"
+        )
+        hint = ""
+        if world.robot.footprint is not None and pose.yaw is None:
+            hint = "; without a yaw the disc about the reference point is used: give [x, y, yaw]"
+        raise _fail(
+            source,
+            key,
+            data[key],
+            f"{body.terms} is {gap.distance:.3f} m from {near}, closer than {need}{hint}",
+        )
+
+
+def _kind(grid, r: int, c: int) -> str:
+    return "unknown" if grid.unknown is not None and grid.unknown[r, c] else "occupied"
