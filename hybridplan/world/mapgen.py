@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["warehouse_image"]
+__all__ = ["warehouse_image", "street_image", "rooms_image"]
 
 FREE, UNKNOWN, OCCUPIED = 254, 205, 0
 
@@ -56,4 +56,85 @@ def warehouse_image(
     img[r[free], c[free]] = OCCUPIED
     two = free & (rng.random(specks) < 0.3)
     img[r[two], np.minimum(c[two] + 1, cols - 1)] = OCCUPIED
+    return img
+
+
+def street_image(
+    rows: int = 512, cols: int = 512, seed: int = 0, unknown: float = 0.1
+) -> np.ndarray:
+    """A ``(rows, cols)`` uint8 street map at about 1 m/pixel: city blocks (occupied, a fraction
+    ``unknown`` of them grey unknown) between streets 3 to 9 pixels wide, with a border wall,
+    some blocks split by an alley and specks of one pixel in the streets."""
+    rng = np.random.default_rng(seed)
+    img = np.full((rows, cols), OCCUPIED, dtype=np.uint8)
+
+    def cuts(n: int) -> list[tuple[int, int]]:
+        out, x = [], 1 + int(rng.integers(2, 6))
+        while x < n - 12:
+            width = int(rng.integers(3, 10))
+            out.append((x, min(n - 1, x + width)))
+            x += width + int(rng.integers(12, 45))
+        return out
+
+    r_streets, c_streets = cuts(rows), cuts(cols)
+    for a, b in r_streets:
+        img[a:b, 1:-1] = FREE
+    for a, b in c_streets:
+        img[1:-1, a:b] = FREE
+    # blocks: between consecutive streets; some grey, some split by an alley
+    r_edges = [(r_streets[k][1], r_streets[k + 1][0]) for k in range(len(r_streets) - 1)]
+    c_edges = [(c_streets[k][1], c_streets[k + 1][0]) for k in range(len(c_streets) - 1)]
+    for r0, r1 in r_edges:
+        for c0, c1 in c_edges:
+            u = rng.random()
+            if u < unknown:
+                img[r0:r1, c0:c1] = UNKNOWN
+            elif u < unknown + 0.25 and c1 - c0 > 10:
+                m = (c0 + c1) // 2
+                img[r0:r1, m - 1 : m + 2] = FREE
+    # specks in the streets
+    n = rows * cols // 2000
+    r, c = rng.integers(1, rows - 1, n), rng.integers(1, cols - 1, n)
+    free = img[r, c] == FREE
+    img[r[free], c[free]] = OCCUPIED
+    return img
+
+
+def rooms_image(rows: int = 512, cols: int = 512, seed: int = 0) -> np.ndarray:
+    """A ``(rows, cols)`` uint8 floor plan at about 0.1 m/pixel: rooms 40 to 90 pixels a side
+    with walls 2 pixels thick, each room opened to its right and lower neighbours by a door
+    8 to 12 pixels wide, a few pieces of furniture per room and a border wall."""
+    rng = np.random.default_rng(seed)
+    img = np.full((rows, cols), FREE, dtype=np.uint8)
+
+    def lines(n: int) -> list[int]:
+        out, x = [0], 0
+        while True:
+            x += int(rng.integers(40, 91))
+            if x > n - 40:
+                break
+            out.append(x)
+        return out + [n - 2]
+
+    rl, cl = lines(rows), lines(cols)
+    for r in rl:
+        img[r : r + 2, :] = OCCUPIED
+    for c in cl:
+        img[:, c : c + 2] = OCCUPIED
+    for i in range(len(rl) - 1):
+        for j in range(len(cl) - 1):
+            r0, r1, c0, c1 = rl[i] + 2, rl[i + 1], cl[j] + 2, cl[j + 1]
+            door = int(rng.integers(8, 13))
+            if j + 1 < len(cl) - 1:  # a door in the right wall
+                d = int(rng.integers(r0 + 2, max(r0 + 3, r1 - door - 2)))
+                img[d : d + door, c1 : c1 + 2] = FREE
+            if i + 1 < len(rl) - 1:  # a door in the lower wall
+                d = int(rng.integers(c0 + 2, max(c0 + 3, c1 - door - 2)))
+                img[r1 : r1 + 2, d : d + door] = FREE
+            for _ in range(int(rng.integers(0, 3))):  # furniture, away from the doors
+                hh, ww = int(rng.integers(4, 12)), int(rng.integers(4, 12))
+                if r1 - r0 > hh + 24 and c1 - c0 > ww + 24:
+                    a = int(rng.integers(r0 + 12, r1 - hh - 12))
+                    b = int(rng.integers(c0 + 12, c1 - ww - 12))
+                    img[a : a + hh, b : b + ww] = OCCUPIED
     return img
