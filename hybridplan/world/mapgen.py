@@ -103,7 +103,7 @@ def street_image(
 def rooms_image(rows: int = 512, cols: int = 512, seed: int = 0) -> np.ndarray:
     """A ``(rows, cols)`` uint8 floor plan at about 0.1 m/pixel: rooms 40 to 90 pixels a side
     with walls 2 pixels thick, each room opened to its right and lower neighbours by a door
-    8 to 12 pixels wide, a few pieces of furniture per room and a border wall."""
+    10 to 14 pixels wide, a few pieces of furniture per room and a border wall."""
     rng = np.random.default_rng(seed)
     img = np.full((rows, cols), FREE, dtype=np.uint8)
 
@@ -124,7 +124,7 @@ def rooms_image(rows: int = 512, cols: int = 512, seed: int = 0) -> np.ndarray:
     for i in range(len(rl) - 1):
         for j in range(len(cl) - 1):
             r0, r1, c0, c1 = rl[i] + 2, rl[i + 1], cl[j] + 2, cl[j + 1]
-            door = int(rng.integers(8, 13))
+            door = int(rng.integers(10, 15))
             if j + 1 < len(cl) - 1:  # a door in the right wall
                 d = int(rng.integers(r0 + 2, max(r0 + 3, r1 - door - 2)))
                 img[d : d + door, c1 : c1 + 2] = FREE
