@@ -41,6 +41,5 @@ def test_eight_connected_optimum_and_no_corner_cutting():
     assert d[4 * 7 + 6] == pytest.approx(4 * math.sqrt(2) + 2, abs=1e-12)  # octile distance
     ok[1, 1] = False
     d = dijkstra(gr.grid_graph(ok), indices=0)
-    assert d[2 * 7 + 2] == np.float64(
-        2 + math.sqrt(2)
-    )  # around the blocked pixel, no diagonal past it
+    # around the blocked pixel: no diagonal step may pass its corner
+    assert d[2 * 7 + 2] == pytest.approx(4.0, abs=1e-12)
