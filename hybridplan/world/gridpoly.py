@@ -202,6 +202,32 @@ def _polygons_from_rings(xy, ring, ring_poly) -> list:
     return list(arr)
 
 
+def _union_covering(parts: list, boxes: np.ndarray):
+    """The union of ``parts`` and, per box, whether no single part covers it (step 3).
+
+    Only the parts that meet another part are united; the others are disjoint and kept as
+    they are. A box covered by one part is
+    inside the union; the others are reported, to be added back."""
+    if not parts:
+        return shapely.Polygon(), np.ones(len(boxes), dtype=bool)
+    arr = np.array(parts, dtype=object)
+    tree = shapely.STRtree(arr)
+    a, b = tree.query(arr, predicate="intersects")
+    meets = np.zeros(len(arr), dtype=bool)
+    meets[a[a != b]] = True
+    united = polygons_of(shapely.union_all(arr[meets])) if meets.any() else []
+    grown = shapely.multipolygons([*arr[~meets], *united])
+    missed = np.ones(len(boxes), dtype=bool)
+    # boxes well inside a part first (cheap with the part prepared), then the others
+    _, bi = shapely.STRtree(boxes).query(arr, predicate="contains_properly")
+    missed[bi] = False
+    rest = np.flatnonzero(missed)
+    if len(rest):
+        _, bi = shapely.STRtree(boxes[rest]).query(arr, predicate="covers")
+        missed[rest[bi]] = False
+    return grown, missed
+
+
 def grid_obstacles(
     grid: OccupancyGrid,
     bounds: tuple[float, float, float, float] | None = None,
@@ -237,8 +263,7 @@ def grid_obstacles(
         xy, ring, ring_poly = _ring_arrays(exact)
         xy, ring = simplify_outward(xy, ring, max_growth)
         parts = _polygons_from_rings(xy, ring, ring_poly)
-        grown = shapely.union_all(parts) if parts else shapely.Polygon()
-        missed = ~shapely.covers(grown, boxes) if not grown.is_empty else np.ones(len(boxes), bool)
+        grown, missed = _union_covering(parts, boxes)
         if missed.any():
             grown = shapely.union_all([grown, *boxes[missed]])
     else:
