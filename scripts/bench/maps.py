@@ -59,7 +59,22 @@ def _world(folder: Path, rows: int, cols: int, res: float) -> Path:
         r, c, k = int(rows - y / res), int(x / res), int(1.5 / res)
         sub = img[r - k : r + k, c - k : c + k]
         sub[sub == 0] = 254
+    start, goal = (_clear_spot(img, res, p, 0.4) for p in (start, goal))
     return _write(folder, img, res, start, goal, ", 0.0", 0.2)
+
+
+def _clear_spot(img, res: float, xy, need: float):
+    """``xy`` [m], or when it is within ``need`` [m] of a non-free pixel (the layout scaled
+    to another size put a shelf there) the centre of the most open pixel within 1.5 m."""
+    from scipy.ndimage import distance_transform_edt
+
+    rows = img.shape[0]
+    r, c, k = int(rows - xy[1] / res), int(xy[0] / res), int(1.5 / res)
+    sub = distance_transform_edt(img[r - k : r + k, c - k : c + k] == 254)
+    if sub[k, k] * res >= need + res:
+        return xy
+    i, j = np.unravel_index(int(np.argmax(sub)), sub.shape)
+    return ((c - k + j + 0.5) * res, (rows - 1 - (r - k + i) + 0.5) * res)
 
 
 def _write(folder: Path, img, res: float, start, goal, yaw: str, radius: float) -> Path:
