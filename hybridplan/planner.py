@@ -46,7 +46,7 @@ class Planner:
     >>> import hybridplan as hp
     >>> planner = hp.Planner(hp.load_world("worlds/sparse.yaml"), track=False)
     >>> first = planner.plan()                      # the world's own poses
-    >>> again = planner.plan((1.0, 1.0, 0.0), (9.0, 8.0))  # another query, same cells
+    >>> again = planner.plan((1.0, 7.0, 0.0), (11.0, 0.8))  # another query, same cells
     """
 
     def __init__(self, world: World, options: Options | dict | None = None, **kw: Any):
@@ -87,7 +87,12 @@ class Planner:
             return base
         s = base.start if start is None else parse_pose("start", start, "query")
         g = base.goal if goal is None else parse_pose("goal", goal, "query")
-        world = base.with_poses(s, g)
+        if base.grid is None:
+            world = base.with_poses(s, g)
+        else:  # the polygons a fresh load with these poses would have
+            from .world.mapworld import map_world_for_poses
+
+            world = map_world_for_poses(base, s, g)
         raw = {"start": s.to_list() if start is None else start}
         raw["goal"] = g.to_list() if goal is None else goal
         validate_poses(world, raw, "query")

@@ -128,3 +128,24 @@ def test_footprint_with_a_yaw_is_judged_by_its_body_in_the_grid(tmp_path):
     w = _world(tmp_path, img, [9.5, 10.5], [3.5, 3.5], robot=fp)
     with pytest.raises(WorldError, match="without a yaw"):
         load_world(w)
+
+
+def test_planner_queries_open_the_polygons_as_a_fresh_load_does(tmp_path):
+    """A Planner built on a map world, queried with poses that the polygons swallow, builds
+    the obstacles a fresh load with those poses has (opened about them), and plans there;
+    the loaded world's own poses keep sharing the map's values."""
+    img = slanted_street()
+    pts = swallowed(img, tmp_path)
+    between = pts[(pts[:, 0] > 0.55 * 24 + 8) & (pts[:, 0] < 0.4 * 24 + 25)]
+    start, goal = between[np.argmax(between[:, 1])], between[np.argmin(between[:, 1])]
+    open_world = load_world(_world(tmp_path, img, [24.0, 44.0], [24.0, 3.0]))
+    planner = hp.Planner(open_world, route="graph", track=False)
+    q = planner.query_world(start.tolist(), goal.tolist())
+    fresh = load_world(_world(tmp_path, img, start.tolist(), goal.tolist()))
+    assert len(q.obstacles) == len(fresh.obstacles) != len(open_world.obstacles)
+    assert all(np.array_equal(a, b) for a, b in zip(q.obstacles, fresh.obstacles, strict=True))
+    res = planner.plan(start.tolist(), goal.tolist())
+    assert res.ok, res.message
+    assert_safe(_world(tmp_path, img, start.tolist(), goal.tolist()), res.curve)
+    again = planner.query_world(open_world.start, open_world.goal)
+    assert again.__dict__.get("_memo") is open_world.__dict__.get("_memo")

@@ -92,3 +92,36 @@ def test_pose_too_close_is_refused_with_distance():
     xy = np.asarray(world.obstacles[0]).min(axis=0) - [0.05, -0.5]
     with pytest.raises(WorldError, match=r"start.*m from an obstacle"):
         planner.plan(tuple(xy))
+
+
+def test_map_queries_equal_fresh_loads(tmp_path):
+    """On a map world, a query whose pose sits next to a wall (accepted by the grid, the
+    polygons opened about it) gives what a fresh load with that pose gives."""
+    from hybridplan.world.mapworld import map_world_for_poses
+
+    path = bundled("warehouse_map")[0]
+    data = yaml.safe_load(path.read_text())
+    data["map"] = str((path.parent / data["map"]).resolve())
+    world = hp.load_world(path)
+    planner = hp.Planner(world, track=False, route="graph")
+    grid = world.grid
+    # free pixel centres right next to a blocked pixel, kept by the grid's own clearance
+    rows, cols = np.nonzero(~grid.blocked)
+    tried = 0
+    for r, c in zip(rows[::97], cols[::97], strict=True):
+        xy = grid.origin[:2] + grid.resolution * np.array(
+            [c + 0.5, grid.blocked.shape[0] - r - 0.5]
+        )
+        try:
+            q = planner.query_world(start=tuple(xy))
+        except WorldError:
+            continue
+        fresh = world_from_dict(dict(data, start=[float(xy[0]), float(xy[1])]), str(path))
+        assert len(q.obstacles) == len(fresh.obstacles)
+        assert all(np.array_equal(a, b) for a, b in zip(q.obstacles, fresh.obstacles, strict=True))
+        tried += 1
+        if tried == 3:
+            break
+    assert tried > 0
+    same = map_world_for_poses(world, world.start, world.goal)
+    assert same.__dict__.get("_memo") is world.__dict__.get("_memo")

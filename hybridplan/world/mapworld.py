@@ -63,12 +63,13 @@ def map_bounds_and_obstacles(data: dict, source: str) -> tuple[OccupancyGrid, di
         bounds = tuple(b)
     else:
         bounds = ext
-    pieces, region = grid_obstacles(grid, bounds)
-    pieces, region = _open_about_poses(grid, tuple(bounds), pieces, region, data, source)
+    plain = grid_obstacles(grid, bounds)
+    pieces, region = _open_about_poses(grid, tuple(bounds), *plain, data, source)
     out = dict(data)
     out["bounds"] = list(bounds)
     out["obstacles"] = pieces
     out["_region"] = region
+    out["_map_plain"] = plain
     return grid, out
 
 
@@ -93,7 +94,13 @@ def _open_about_poses(grid, bounds, pieces, region, data: dict, source: str):
         poses = [parse_pose(k, data[k], source) for k in ("start", "goal") if k in data]
     except WorldError:
         return pieces, region
-    who = _Robot(robot, margin, margin + robot.circumradius)
+    return _open_poses(
+        grid, bounds, pieces, region, _Robot(robot, margin, margin + robot.circumradius), poses
+    )
+
+
+def _open_poses(grid, bounds, pieces, region, who: _Robot, poses):
+    """:func:`_open_about_poses` for parsed poses and robot."""
     for pose in poses:
         body = body_of(who, pose)
         if grid_gap(grid, body, bounds).distance < body.need - 1e-9:
@@ -102,6 +109,41 @@ def _open_about_poses(grid, bounds, pieces, region, data: dict, source: str):
             continue
         pieces, region = open_about(grid, pieces, region, body, bounds)
     return pieces, region
+
+
+def map_world_for_poses(world, start, goal):
+    """The map world ``world`` with other start and goal poses, its obstacles those a fresh
+    load with these poses would have: the map's polygons, with the exact blocked squares
+    about a pose that keeps its clearance in the grid but not from the polygons.
+
+    Parameters
+    ----------
+    world : World
+        A map world (``world.grid`` set) as loaded.
+    start, goal : Pose
+
+    Returns
+    -------
+    World
+        ``world.with_poses(start, goal)`` (sharing the map's values) when the polygons of
+        the map need no opening for either pose; else a world of its own.
+    """
+    import dataclasses
+
+    pieces, region = world.__dict__.get("_map_plain", (list(world.obstacles), None))
+    if region is None:
+        region = world.obstacle_region
+    who = _Robot(world.robot, world.safety_margin, world.clearance)
+    opened = _open_poses(world.grid, tuple(world.bounds), pieces, region, who, (start, goal))
+    as_loaded = len(pieces) == len(world.obstacles) and all(
+        a is b for a, b in zip(pieces, world.obstacles, strict=True)
+    )
+    if opened[1] is region and as_loaded:
+        return world.with_poses(start, goal)  # the map's own polygons, as loaded
+    out = dataclasses.replace(world, start=start, goal=goal, obstacles=tuple(opened[0]))
+    out.__dict__["obstacle_region"] = opened[1]
+    out.__dict__["_map_plain"] = (pieces, region)
+    return out
 
 
 def check_poses(world, data: dict, source: str) -> None:

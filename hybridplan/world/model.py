@@ -248,7 +248,7 @@ class World:
         """
         out = replace(self, start=start, goal=goal)
         self.__dict__.setdefault("_memo", {})
-        for k in ("_memo", *POSE_INDEPENDENT):
+        for k in ("_memo", "_map_plain", *POSE_INDEPENDENT):
             if k in self.__dict__:
                 out.__dict__[k] = self.__dict__[k]
         return out
@@ -569,6 +569,7 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     )
     if grid is not None and "_region" in data:  # the union is known: spare rebuilding it
         world.__dict__["obstacle_region"] = data["_region"]
+        world.__dict__["_map_plain"] = data["_map_plain"]  # the polygons before any opening
     validate_poses(world, {"start": data["start"], "goal": data["goal"]}, source)
     return world
 
