@@ -43,7 +43,8 @@ def test_reference_names_every_public_name():
     also = {f"hybridplan.{n}" for n in OMPL_NAMES if f"hybridplan.{n}" in public}
     assert public - documented - also == set(), "add these to a page of docs/reference/"
     assert ompl - documented == set(), "add these to docs/reference/ompl.md"
-    assert documented - public - ompl == set(), "documented names that are not public"
+    schemas = {f"hybridplan.schemas.{n}" for n in ("problems", "schema")}
+    assert documented - public - ompl - schemas == set(), "documented names that are not public"
 
 
 def _toctree_entries(page: Path) -> set[str]:
