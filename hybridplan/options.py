@@ -65,7 +65,18 @@ _CHOICES = {
 
 class OptionsError(HybridPlanError, ValueError):
     """An unknown or invalid option (the message names the option, the value and what is
-    valid). The CLI exits with status 2."""
+    valid). The CLI exits with status 2.
+
+    Also a ``ValueError``; raised when an :class:`Options` is made, before any work.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> hp.Options(method="spline")
+    Traceback (most recent call last):
+        ...
+    hybridplan.options.OptionsError: unknown method 'spline'; valid: pwb, pwl, pwb-nl, pwl-nl
+    """
 
 
 def _closest(name: str, valid) -> str:
@@ -133,6 +144,15 @@ class Options:
         Total time budget of one solve [s], in (0, 3600] (default 30). Checked between the
         stages and between the attempts; OMPL's time limit is cut to what remains. When it
         runs out the result's status is ``timeout`` and its message names the stage.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> opts = hp.Options(route="graph", planner="RRTstar", track=False)
+    >>> opts.route, opts.planner, opts.deadline
+    ('graph', 'rrtstar', 30.0)
+    >>> hp.Options.from_mapping({"lambda": 5}).lam   # lambda as a file spells it
+    5.0
     """
 
     method: str = "pwb"

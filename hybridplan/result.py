@@ -38,7 +38,19 @@ REQUIRED_KEYS = ("format_version", "status", "message", "method")
 
 
 class ResultError(HybridPlanError, ValueError):
-    """A result file or dictionary cannot be read (the message names the file, key and value)."""
+    """A result file or dictionary cannot be read (the message names the file, key and value).
+
+    Also a ``ValueError``. Raised by :func:`hybridplan.read_result` and
+    :meth:`Result.from_dict`.
+
+    Examples
+    --------
+    >>> from hybridplan import Result
+    >>> Result.from_dict({"format_version": 1, "status": "ok"})
+    Traceback (most recent call last):
+        ...
+    hybridplan.result.ResultError: format_version: 1 is not readable; valid: 2 (solve again ...)
+    """
 
 
 def _number(v: float) -> float | str | None:
@@ -167,6 +179,16 @@ class Result:
         The ``trajectory`` / ``tracking`` summaries of a ``result.json`` read without the
         samples (:meth:`from_dict`; :func:`hybridplan.read_result` without the companion
         file): :meth:`to_dict` writes them where the object is None. Empty otherwise.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> res = hp.solve(hp.load_world("worlds/sparse.yaml"), route="graph", track=False)
+    >>> res.ok, res.curve.control_points.shape, [a["stage"] for a in res.attempts]
+    (True, (20, 3, 2), ['route', 'smooth'])
+    >>> d = res.to_dict()                    # the content of result.json
+    >>> d["format_version"], d["status"]
+    (2, 'ok')
     """
 
     status: str

@@ -167,6 +167,15 @@ def write_result(
     ------
     OSError
         When a file cannot be written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import hybridplan as hp
+    >>> res = hp.solve(hp.load_world("worlds/sparse.yaml"), route="graph", track=False)
+    >>> json_file, npz_file = hp.write_result(res, f"{tempfile.mkdtemp()}/result.json")
+    >>> json_file.name, npz_file    # no trajectory, no drive: no companion file
+    ('result.json', None)
     """
     path = Path(path)
     raw = result.content() if content is None else content
@@ -286,6 +295,17 @@ def read_result(path: str | Path, arrays: bool = True) -> Result:
     ResultError
         When a file is missing, is not valid JSON or not a result of this format, or the
         companion file does not belong to this ``result.json`` (the message names the file).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import hybridplan as hp
+    >>> res = hp.solve(hp.load_world("worlds/sparse.yaml"), route="graph")
+    >>> folder = tempfile.mkdtemp()
+    >>> json_file, npz_file = hp.write_result(res, f"{folder}/result.json")
+    >>> back = hp.read_result(json_file)
+    >>> back.status, back.to_dict() == res.to_dict(), len(back.trajectory.t) > 0
+    ('ok', True, True)
     """
     p = Path(path)
     try:

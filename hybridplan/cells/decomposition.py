@@ -273,10 +273,24 @@ def decompose(world: World, kind: str = "merged", clearance: float = 0.0) -> Dec
     clearance : float
         Erosion radius r [m]; 0 decomposes the exact free space.
 
+    Returns
+    -------
+    Decomposition
+        The cells and their adjacency. Without a start or goal to patch in, the same object
+        is returned for the same map, kind and clearance (made once per map).
+
     Raises
     ------
     DecompositionError
         For an unknown kind, or when the (eroded) free space is empty.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> dec = hp.decompose(world, "merged", world.clearance)
+    >>> dec.kind, len(dec.cells), len(dec.adjacency)
+    ('merged', 76, 83)
     """
     if kind not in KINDS:
         raise DecompositionError(f"unknown decomposition kind {kind!r}; valid: {', '.join(KINDS)}")

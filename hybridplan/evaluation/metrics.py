@@ -216,6 +216,16 @@ def tracking_metrics(
         heading is the tangent turned by pi when the last segment is driven in reverse);
         ``min_footprint_clearance`` [m] or None without ``clearance_fn``; ``reached_goal``,
         ``timed_out`` (bool).
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> res = hp.solve(world, route="graph", track=False)
+    >>> drive = hp.track(res.curve, world.robot, hp.time_parameterize(res.curve, world.robot))
+    >>> m = hp.tracking_metrics(res.curve, drive, world.robot)
+    >>> round(m["max_deviation"], 3), m["reached_goal"]
+    (0.068, True)
     """
     P = np.column_stack([tracking.x, tracking.y])
     dev = distance_to_curve(curve, P)

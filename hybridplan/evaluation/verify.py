@@ -161,6 +161,18 @@ def min_obstacle_distance(
 def check_path(world: World, curve, spacing: float = 0.01) -> dict:
     """Clearance, continuity and end-point residuals of ``curve`` in ``world``.
 
+    The independent check behind a result's ``ok``: it samples the curve densely and measures
+    it against the world itself (shapely; the grid of a map world), not against the cells
+    the smoother used.
+
+    Parameters
+    ----------
+    world : World
+    curve : BezierCurve or Polyline
+        The path [m].
+    spacing : float
+        Largest distance between two samples along the curve [m].
+
     Returns
     -------
     dict
@@ -171,6 +183,15 @@ def check_path(world: World, curve, spacing: float = 0.01) -> dict:
         footprint also ``min_footprint_clearance_planned`` [m] (the body at poses sampled
         along the curve, heading the tangent times the gear, shapely), ``footprint_ok``
         (>= ``safety_margin`` minus 1e-6) and ``footprint_worst_pose`` (x, y, yaw).
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> res = hp.solve(world, route="graph", track=False)
+    >>> report = hp.check_path(world, res.curve)
+    >>> report["clearance_ok"], round(report["min_clearance"], 2), report["required_clearance"]
+    (True, 0.36, 0.2)
     """
     pts = curve.sample(sample_density(curve, spacing))
     if getattr(world, "grid", None) is not None:

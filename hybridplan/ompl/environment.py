@@ -61,6 +61,7 @@ class Environment:
 
     Examples
     --------
+    >>> from hybridplan.ompl import Environment
     >>> env = Environment("worlds/sparse.yaml", space="reedsshepp")
     >>> si = env.si                       # plan in OMPL with hybridplan's checker
     >>> env.is_valid(1.0, 1.0, 0.0)

@@ -141,6 +141,17 @@ def smooth_solution(
     ------
     RoutingError
         When ``ss`` has no solution path.
+
+    Examples
+    --------
+    >>> from ompl import geometric as og
+    >>> from hybridplan.ompl import Environment, smooth_solution
+    >>> env = Environment("worlds/sparse.yaml", track=False)
+    >>> ss = og.SimpleSetup(env.si)
+    >>> ss.setStartAndGoalStates(env.state(0.8, 0.8, 0.55), env.state(11.2, 7.2, 0.55))
+    >>> ss.setPlanner(og.RRTConnect(env.si))
+    >>> if ss.solve(1.0):
+    ...     res = smooth_solution(ss, env)     # the solution path is now the smooth one
     """
     from ..errors import RoutingError
 

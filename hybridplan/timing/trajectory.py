@@ -206,6 +206,15 @@ def time_parameterize(
     TimingError
         On invalid parameters, when TOPPRA finds no parameterisation, or when the curve has
         reverse segments and the robot may not reverse (``robot.reverse`` false).
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> res = hp.solve(world, route="graph", track=False)
+    >>> trajectory = hp.time_parameterize(res.curve, world.robot)
+    >>> round(trajectory.duration, 2), trajectory.t.shape == trajectory.v.shape
+    (14.73, True)
     """
     if not (dt > 0 and math.isfinite(dt)):
         raise TimingError(f"dt must be a positive number of seconds, got {dt}")

@@ -278,6 +278,16 @@ def track(
     TrackingError
         On invalid parameters, a missing trajectory when it is needed, or reverse segments
         for a robot that may not reverse.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> res = hp.solve(world, route="graph", track=False)
+    >>> trajectory = hp.time_parameterize(res.curve, world.robot)
+    >>> drive = hp.track(res.curve, world.robot, trajectory)
+    >>> drive.reached_goal, round(drive.execution_time, 1)
+    (True, 13.7)
     """
     adaptive = _check_args(dt, lookahead_steps, lookahead_distance, goal_tolerance, lookahead)
     if follow_speed_profile and trajectory is None:

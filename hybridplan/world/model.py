@@ -97,6 +97,13 @@ class Robot:
     max_reverse_speed : float or None
         Speed limit in reverse [m/s]; None (default): half of ``max_speed``
         (:attr:`reverse_speed_limit`).
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> robot = hp.Robot(radius=0.3, wheelbase=0.5)
+    >>> robot.circumradius, round(robot.kappa_max, 3), robot.reverse_speed_limit
+    (0.3, 1.4, 0.5)
     """
 
     radius: float = 0.0
@@ -154,7 +161,22 @@ class Robot:
 
 @dataclass(frozen=True)
 class Pose:
-    """A planar pose: position [m] and optional heading ``yaw`` [rad] (None: free heading)."""
+    """A planar pose: position [m] and optional heading ``yaw`` [rad] (None: free heading).
+
+    Attributes
+    ----------
+    x, y : float
+        Position [m].
+    yaw : float or None
+        Heading [rad] counter-clockwise from the x axis, in [-pi, pi] as loaded; None when
+        the heading is free.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> hp.Pose(1.0, 2.0).to_list(), hp.Pose(1.0, 2.0, 0.5).to_list()
+    ([1.0, 2.0], [1.0, 2.0, 0.5])
+    """
 
     x: float
     y: float
@@ -196,6 +218,14 @@ class World:
         File the world came from ("<dict>" when built in memory).
     grid : OccupancyGrid or None
         The map of a map world (its blocked pixels lie inside ``obstacles``), else None.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> round(world.free_space.area, 2), world.robot.radius
+    (84.25, 0.0)
+    >>> other = world.with_poses(hp.Pose(1.0, 1.0), hp.Pose(11.0, 7.0))  # same map, new query
     """
 
     bounds: tuple[float, float, float, float]
@@ -485,14 +515,34 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
     Parameters
     ----------
     data : dict
-        The mapping read from YAML (see the README for the format).
+        The mapping read from YAML (``docs/world-format.md``); lists may be tuples or NumPy
+        arrays.
     source : str
-        Name used in error messages (usually the file path).
+        Name used in error messages (usually the file path); a map world's ``map`` is
+        relative to its folder.
+
+    Returns
+    -------
+    World
 
     Raises
     ------
     WorldError
-        On any invalid key, type or value.
+        On any invalid key, type or value; unknown keys are named all at once, each with the
+        closest valid key.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.world_from_dict({"bounds": [0, 0, 10, 6], "start": [1, 3, 0],
+    ...                             "goal": [9, 3, 0], "obstacles": [[[4, 2], [6, 2], [6, 4]]]})
+    >>> len(world.obstacles), world.safety_margin, world.name
+    (1, 0.2, 'world')
+    >>> hp.world_from_dict({"bounds": [0, 0, 10, 6], "start": [1, 3], "goal": [9, 3],
+    ...                     "safety_margn": 0.3})
+    Traceback (most recent call last):
+        ...
+    hybridplan.errors.WorldError: <dict>: unknown key 'safety_margn' (did you mean ...
     """
     ctx = _Ctx(source)
     if data is None:
@@ -668,10 +718,33 @@ def load_world(path: str | Path) -> World:
     """Load and validate a world from a YAML file (safe loading only: a ``yaml.SafeLoader``
     subclass that also refuses aliases and duplicate keys).
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A world file (``docs/world-format.md``): a polygon world, or a map world whose
+        ``map`` is relative to this file.
+
+    Returns
+    -------
+    World
+        The validated world; its ``source`` is ``path``.
+
     Raises
     ------
     WorldError
-        When the file is missing, unreadable, binary, too large, malformed or invalid.
+        When the file is missing, unreadable, binary, too large, malformed or invalid; the
+        message names the file, the key and the value.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> world.name, world.bounds, world.clearance, len(world.obstacles)
+    ('sparse', (0.0, 0.0, 12.0, 8.0), 0.2, 8)
+    >>> hp.load_world("worlds/no_such.yaml")
+    Traceback (most recent call last):
+        ...
+    hybridplan.errors.WorldError: worlds/no_such.yaml: cannot read the file (No such file ...)
     """
     p = Path(path)
     src = str(path)
