@@ -74,7 +74,18 @@ _CHOICES = {
 
 class OptionsError(HybridPlanError, ValueError):
     """An unknown or invalid option (the message names the option, the value and what is
-    valid). The CLI exits with status 2."""
+    valid). The CLI exits with status 2.
+
+    Also a ``ValueError``; raised when an :class:`Options` is made, before any work.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> hp.Options(method="spline")
+    Traceback (most recent call last):
+        ...
+    hybridplan.options.OptionsError: unknown method 'spline'; valid: pwb, pwl, pwb-nl, pwl-nl
+    """
 
 
 def _closest(name: str, valid) -> str:
@@ -151,6 +162,15 @@ class Options:
         joined C1 (default); 3, cubic segments joined C2, whose curvature never jumps; when no
         (curvature-bounded) cubic path is found in a route's cells, the quadratic one is
         returned and ``metrics.degree_fallback`` says why.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> opts = hp.Options(route="graph", planner="RRTstar", track=False)
+    >>> opts.route, opts.planner, opts.deadline
+    ('graph', 'rrtstar', 30.0)
+    >>> hp.Options.from_mapping({"lambda": 5}).lam   # lambda as a file spells it
+    5.0
     """
 
     method: str = "pwb"
