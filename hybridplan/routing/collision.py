@@ -43,7 +43,12 @@ def _prism(polygon: np.ndarray, half_height: float):
 
 
 #: Side [m] of the squares of a disc robot's validity bounds (:meth:`FootprintChecker.is_valid`).
-LOWER_CELL = 0.2
+#: Measured on 100 random-heading worlds, one fresh checker per route (medians): OMPL's SE(2)
+#: route + simplification 23.3 to 24.5 ms without the bounds, 29 ms with 0.1 m squares, 24 ms
+#: with 0.2, 16 to 17 ms with 0.5, 18 to 21 ms with 0.8; the Reeds-Shepp plan 14.3 ms without,
+#: 13.4 to 14.3 ms with 0.5 m (a first query of a square costs a distance query, so small
+#: squares cost more than they save).
+LOWER_CELL = 0.5
 #: What a square's bound must exceed the margin by [m]: more than FCL's distance error on
 #: polytopes (GJK, about 1e-9 m measured), so that a bound never admits a state that the exact
 #: test refuses.
