@@ -215,12 +215,13 @@ def test_accepted_pose_the_disc_corridors_cannot_hold_is_planned_with_the_footpr
 
     w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
     res = hp.solve(w, route="graph", track=False)
-    # the disc's corridors cannot hold the start; the footprint's own regions can
+    # the disc is boxed in at the start (its corridors cannot hold it): the footprint pass
+    # is decided first, and the footprint's own regions hold the start
     first = res.attempts[0]
-    assert first["outcome"] == "infeasible" and "start's footprint keeps" in first["reason"]
+    assert first["what"] == "footprint gears first" and "boxed in" in first["reason"]
     assert res.status == "ok", res.message
     assert res.attempts[-1]["what"].startswith("footprint gear route")
-    assert "start's footprint keeps the margin" in res.metrics["footprint_pass"]
+    assert "boxed in" in res.metrics["footprint_pass"]
     d = _oracle(w.bounds, w.obstacles, TUGGER, res.curve.control_points, res.curve.directions)
     assert d >= w.safety_margin - 1e-6
 
