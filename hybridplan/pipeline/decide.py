@@ -93,11 +93,26 @@ def free_arc_length(world: World, pose: Pose, sign: float, length: float) -> flo
     dx = np.where(straight, s * math.cos(yaw), (np.sin(th) - math.sin(yaw)) / safe_c)
     dy = np.where(straight, s * math.sin(yaw), (math.cos(yaw) - np.cos(th)) / safe_c)
     xy = np.stack([pose.x + sign * dx, pose.y + sign * dy], axis=-1).reshape(-1, 2)
-    d = world.distance_to_obstacles(xy).reshape(ARCS, -1)
-    blocked = d < world.clearance - 1e-9
+    blocked = _closer(world, xy, world.clearance - 1e-9).reshape(ARCS, -1)
     first = np.where(blocked.any(axis=1), blocked.argmax(axis=1), n + 1)
     free = np.where(first > n, length, s[np.minimum(first, n)])
     return float(free.max())
+
+
+def _closer(world: World, xy: np.ndarray, distance: float) -> np.ndarray:
+    """Whether each point ``(N, 2)`` [m] is closer than ``distance`` to an obstacle or to the
+    bounds (an indexed within-distance query: no distance is computed where a box settles
+    it)."""
+    import shapely
+
+    xmin, ymin, xmax, ymax = world.bounds
+    x, y = xy[:, 0], xy[:, 1]
+    side = np.minimum(np.minimum(x - xmin, xmax - x), np.minimum(y - ymin, ymax - y))
+    out = side < distance
+    rest = np.flatnonzero(~out)
+    if len(rest):
+        out[rest] = world.obstacle_closer(shapely.points(xy[rest]), distance)
+    return out
 
 
 def decide_route(world: World, options: Options) -> RouteDecision:
