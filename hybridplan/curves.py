@@ -235,6 +235,16 @@ class BezierCurve:
         ``(M,)``: +1 where the segment is driven forward, -1 in reverse (default all +1). At
         a cusp (a change of direction) the two segments share the joint and their tangent
         legs are anti-parallel; the robot's heading is the tangent times the direction.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hybridplan import BezierCurve
+    >>> arc = BezierCurve(np.array([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]))
+    >>> arc(np.array([0.0, 0.5, 1.0])).tolist()     # points at parameters 0, 0.5, 1
+    [[0.0, 0.0], [0.75, 0.25], [1.0, 1.0]]
+    >>> round(arc.max_curvature, 3)                   # [1/m], exact for quadratic segments
+    1.414
     """
 
     control_points: np.ndarray
@@ -411,7 +421,19 @@ class BezierCurve:
 class Polyline:
     """A piece-wise linear path through ``points`` ``(N, 2)`` [m].
 
-    ``directions`` ``(N - 1,)``: +1 for an edge driven forward, -1 in reverse (default all +1).
+    Parameters
+    ----------
+    points : numpy.ndarray
+        ``(N >= 2, 2)`` vertices [m].
+    directions : numpy.ndarray, optional
+        ``(N - 1,)``: +1 for an edge driven forward, -1 in reverse (default all +1).
+
+    Examples
+    --------
+    >>> from hybridplan import Polyline
+    >>> path = Polyline([[0.0, 0.0], [3.0, 0.0], [3.0, 4.0]])
+    >>> path.n_segments, path.n_cusps
+    (2, 0)
     """
 
     points: np.ndarray

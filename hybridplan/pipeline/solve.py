@@ -179,6 +179,13 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
     ------
     OptionsError
         For an unknown or invalid option (before any work).
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> res = hp.solve(hp.load_world("worlds/sparse.yaml"), route="graph", track=False)
+    >>> res.status, res.curve.control_points.shape[1:]
+    ('ok', (3, 2))
     """
     from ..planner import Planner
 
@@ -380,6 +387,22 @@ def smooth(path, world: World, options: Options | dict | None = None, **kw: Any)
     -------
     Result
         The same result object as :func:`solve` (``route`` holds the given waypoints).
+
+    Raises
+    ------
+    OptionsError
+        For an unknown or invalid option.
+    RoutingError
+        When ``path`` is not an OMPL path or an ``(N, 2)`` / ``(N, 3)`` array of numbers.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> route = hp.solve(world, method="pwl", route="graph", track=False).curve.points
+    >>> res = hp.smooth(route, world, track=False)   # any (N, 2) waypoints, or an OMPL path
+    >>> res.status, res.warnings
+    ('ok', [])
     """
     from ..planner import Planner
 

@@ -295,6 +295,15 @@ def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int
     Stretches of the route outside every cell are sampled every half of the smallest cell's
     size (at most 100 000 samples in all). Cells outside the start's connected component that
     the route visits are skipped when the goal is still reachable.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> dec = hp.decompose(world, "merged", world.clearance)
+    >>> cells = hp.route_to_cells(dec, [world.start.xy, [6.0, 1.0], world.goal.xy])
+    >>> cells[0] == dec.locate(world.start.xy), cells[-1] == dec.locate(world.goal.xy)
+    (True, True)
     """
     P = _as_points(points)
     dec = decomposition

@@ -88,6 +88,14 @@ class FootprintChecker:
     ------
     RoutingError
         When ``inflate`` is negative or not finite, or FCL fails to build the geometry.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> world = hp.load_world("worlds/sparse.yaml")
+    >>> checker = hp.FootprintChecker(world, inflate=world.safety_margin)
+    >>> checker.is_valid(0.8, 0.8, 0.55), checker.is_valid(3.3, 2.0, 0.0)  # free, in a triangle
+    (True, False)
     """
 
     def __init__(self, world: World, inflate: float = 0.0):

@@ -412,6 +412,13 @@ def plan_route(
     -----
     Not thread-safe: OMPL's random seed and log level are process-wide. The log level in
     force before the call is restored after it.
+
+    Examples
+    --------
+    >>> import hybridplan as hp
+    >>> route = hp.plan_route(hp.load_world("worlds/sparse.yaml"), seed=1)
+    >>> route.points.shape[1], route.length > 12.0
+    (2, True)
     """
     planner = _normalise_name(planner, tuple(PLANNERS), "planner")
     space = _normalise_name(space, SPACES, "state space")

@@ -318,6 +318,19 @@ def load_map(
         resolution, NaN origin, an origin yaw other than 0, thresholds outside [0, 1] or
         ``free_thresh >= occupied_thresh``, an unknown mode), an image that is not an image
         or above :data:`MAX_PIXELS`.
+
+    Returns
+    -------
+    OccupancyGrid
+        The blocked pixels (occupied, and unknown ones with ``unknown="blocked"``), the
+        resolution [m/pixel] and the origin of the lower-left pixel [m].
+
+    Examples
+    --------
+    >>> from hybridplan import load_map
+    >>> grid = load_map("worlds/maps/warehouse.yaml")
+    >>> grid.blocked.shape, grid.resolution
+    ((350, 500), 0.06)
     """
     p = Path(path)
     src = source or str(path)
