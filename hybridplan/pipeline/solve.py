@@ -121,6 +121,9 @@ def _fallbacks(ledger: Ledger, world, prep, first: Candidate, lead: dict, skip=(
                 ledger, world, prep, cand, chk, _own_length(cand), {"route_fallback": why}
             )
         tried.append(chk)
+    late = ledger.timeout("verify")  # no time to check the kept path: no verdict
+    if late is not None:
+        return late
     chk = run_check(ledger, world, prep, first)
     record(ledger, first, "kept", "no alternative gives a path within the curvature limit")
     return finish(ledger, world, prep, first, chk, lead, {"curvature_alternatives": tried})
