@@ -54,9 +54,14 @@ def _node(key: str) -> dict:
     """The schema of a key of :data:`RANGES` (``robot.wheelbase``, ``obstacles[*][*][*]``)."""
     node = schema("world")
     head, *indices = key.split("[")
-    for part in head.split("."):
+    parts = head.split(".")
+    for k, part in enumerate(parts):
         node = node["properties"][part]
-        node = node["anyOf"][0] if "anyOf" in node else node
+        if "anyOf" in node:  # the branch that goes on: a mapping for a named key, else the first
+            inner = parts[k + 1] if k + 1 < len(parts) else None
+            node = next(
+                b for b in node["anyOf"] if inner is None or inner in b.get("properties", {})
+            )
     for index in indices:
         i = index.rstrip("]")
         node = node["items"] if i == "*" and "items" in node and node["items"] else node
@@ -153,6 +158,17 @@ BAD_WORLDS = {
     "start beyond any plausible coordinate": factory.base(start=[2e5, 3.0]),
     "yaw in degrees": factory.base(goal=[9.0, 3.0, 90.0]),
     "start of four numbers": factory.base(start=[1.0, 3.0, 0.0, 1.0]),
+    "pose mapping without a heading": factory.base(start={"x": 1.0, "y": 3.0}),
+    "pose mapping without y": factory.base(start={"x": 1.0, "yaw": 0.0}),
+    "pose mapping with both headings": factory.base(goal={"x": 9, "y": 3, "yaw": 0, "yaw_deg": 0}),
+    "yaw neither a number nor free": factory.base(goal={"x": 9.0, "y": 3.0, "yaw": "any"}),
+    "yaw null": factory.base(goal={"x": 9.0, "y": 3.0, "yaw": None}),
+    "yaw_deg free": factory.base(goal={"x": 9.0, "y": 3.0, "yaw_deg": "free"}),
+    "yaw_deg beyond one turn": factory.base(goal={"x": 9.0, "y": 3.0, "yaw_deg": 400}),
+    "yaw in radians beyond one turn": factory.base(goal={"x": 9.0, "y": 3.0, "yaw": 7.0}),
+    "misspelt pose key": factory.base(start={"x": 1.0, "y": 3.0, "yaw_degs": 0}),
+    "free in the list form": factory.base(start=[1.0, 3.0, "free"]),
+    "pose x far away": factory.base(start={"x": 2e5, "y": 3.0, "yaw": 0.0}),
     "steering of 90 degrees": _robot(max_steering_deg=90),
     "zero wheelbase": _robot(wheelbase=0),
     "radius and footprint": _robot(radius=0.2, footprint=factory.rect(-0.2, -0.2, 0.2, 0.2)),

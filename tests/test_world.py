@@ -267,7 +267,8 @@ BAD = [
     Bad(
         "bool_for_number", world_text(safety_margin="true"), "safety_margin", ("expected a number",)
     ),
-    Bad("mapping_for_list", world_text(start="{x: 1, y: 3}"), "start", ("expected a list",)),
+    Bad("mapping_without_yaw", world_text(start="{x: 1, y: 3}"), "start.yaw", ("yaw: free",)),
+    Bad("text_for_pose", world_text(start="here"), "start", ("expected [x, y], [x, y, yaw]",)),
     Bad("wrong_length_list", world_text(goal="[9, 3, 0, 1]"), "goal", ("2 or 3",)),
     Bad("nan", world_text(safety_margin=".nan"), "safety_margin", ("finite",)),
     Bad("inf", world_text(bounds="[0, 0, .inf, 6]"), "bounds[2]", ("finite",)),

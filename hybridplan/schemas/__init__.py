@@ -92,8 +92,9 @@ def key_name(path) -> str:
 
 def _message(error) -> str:
     """One line for a ``jsonschema`` error, naming its key as the loader does."""
-    while error.context:  # anyOf / oneOf: the branch that got furthest into the value
-        error = max(error.context, key=lambda e: len(e.absolute_path))
+    while error.context:  # anyOf / oneOf: the branch that got furthest into the value,
+        # one of the value's own type before one that wants another type
+        error = max(error.context, key=lambda e: (len(e.absolute_path), e.validator != "type"))
     where = list(error.absolute_path)
     inst, kind = error.instance, error.validator
     if kind == "additionalProperties" and isinstance(inst, dict):

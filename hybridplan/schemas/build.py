@@ -58,14 +58,35 @@ def _points(key: str, min_items: int, max_items: int | None = None) -> dict[str,
 
 
 def _pose(key: str) -> dict[str, Any]:
-    return {
+    """A start or goal: ``[x, y]``, ``[x, y, yaw]``, or a mapping of ``x``, ``y`` and one of
+    ``yaw`` (a number or ``free``) and ``yaw_deg`` (:func:`hybridplan.world.values.pose`)."""
+    from ..world.values import FREE, POSE_KEYS
+
+    listed = {
         "type": "array",
-        "description": "[x, y] or [x, y, yaw] [m, m, rad]; yaw given: the heading is fixed",
+        "description": "[x, y] (free heading) or [x, y, yaw] [m, m, rad]",
         "prefixItems": [_range(f"{key}[*]"), _range(f"{key}[*]"), _range(f"{key}[2]")],
         "items": False,
         "minItems": 2,
         "maxItems": 3,
     }
+    props = {
+        "x": _range(f"{key}.x"),
+        "y": _range(f"{key}.y"),
+        "yaw": {"anyOf": [_range(f"{key}.yaw"), {"const": FREE}]},
+        "yaw_deg": _range(f"{key}.yaw_deg"),
+    }
+    _same_keys(key, props, POSE_KEYS)
+    mapping = {
+        "type": "object",
+        "description": f"x, y [m] and a heading: yaw [rad] or {FREE}, or yaw_deg [deg]",
+        "properties": props,
+        "additionalProperties": False,
+        "required": ["x", "y"],
+        "anyOf": [{"required": ["yaw"]}, {"required": ["yaw_deg"]}],
+        "not": {"required": ["yaw", "yaw_deg"]},
+    }
+    return {"anyOf": [listed, mapping]}
 
 
 def _same_keys(where: str, props: dict[str, Any], keys: set[str]) -> None:

@@ -21,11 +21,12 @@ from shapely.ops import unary_union
 from ..errors import WorldError
 from ..geometry import convex_pieces, polygons_of
 from .ranges import check_conflicts, check_range
+from .values import POSE_KEYS, as_list, check_keys
 from .values import Ctx as _Ctx
-from .values import as_list, check_keys
 from .values import number as _number
 from .values import point_list as _point_list
 from .values import polygon as _polygon
+from .values import pose as _pose
 from .yamlsafe import load_strict
 
 __all__ = [
@@ -168,8 +169,8 @@ class Pose:
     x, y : float
         Position [m].
     yaw : float or None
-        Heading [rad] counter-clockwise from the x axis, in [-pi, pi] as loaded; None when
-        the heading is free.
+        Heading [rad] of the body's x axis, counter-clockwise from the world's x axis, in
+        [-pi, pi] as loaded; None when the heading is free.
 
     Examples
     --------
@@ -502,7 +503,7 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
 
 
 def _poses(ctx: _Ctx, data: dict) -> dict[str, Pose]:
-    """Start and goal: ``[x, y]`` or ``[x, y, yaw]`` (yaw in [-2 pi, 2 pi], wrapped)."""
+    """Start and goal (:func:`parse_pose`)."""
     poses = {key: parse_pose(key, data[key], ctx.source) for key in ("start", "goal")}
     if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
         raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
@@ -551,7 +552,8 @@ def world_from_dict(data: Any, source: str = "<dict>") -> World:
         raise WorldError(
             f"{source}: expected a mapping of keys at top level, got {type(data).__name__}"
         )
-    check_keys(ctx, data, _TOP_KEYS, {"robot": _ROBOT_KEYS, "smoother": _SMOOTHER_KEYS})
+    sections = {"robot": _ROBOT_KEYS, "smoother": _SMOOTHER_KEYS}
+    check_keys(ctx, data, _TOP_KEYS, sections | {"start": POSE_KEYS, "goal": POSE_KEYS})
     grid = None
     if "map" in data or "unknown" in data:
         from .mapworld import map_bounds_and_obstacles
@@ -636,27 +638,37 @@ POSE_INDEPENDENT = (
 
 
 def parse_pose(key: str, value: Any, source: str = "<dict>") -> Pose:
-    """A pose from ``[x, y]`` or ``[x, y, yaw]`` [m, m, rad] (yaw in [-2 pi, 2 pi], wrapped
-    to [-pi, pi]), or a :class:`Pose` as it is.
+    """A pose as a world file gives it, or a :class:`Pose` as it is.
+
+    The forms (``docs/conventions.md``): ``[x, y]`` (free heading), ``[x, y, yaw]``
+    [m, m, rad], or a mapping ``{x, y, yaw}`` with ``yaw`` [rad] or ``free``, or
+    ``{x, y, yaw_deg}`` [deg]. A yaw within one turn either way ([-2 pi, 2 pi], [-360, 360]
+    degrees) is accepted and wrapped to [-pi, pi].
 
     Parameters
     ----------
     key : str
         The pose's name in messages (``start`` or ``goal``).
-    value : Pose or sequence of float
+    value : Pose, sequence of float or dict
     source : str
         Where the value came from (named in messages).
 
     Raises
     ------
     WorldError
-        When it is not two or three finite numbers.
+        When it is none of the forms, naming the key (``start.yaw``) and the value.
+
+    Examples
+    --------
+    >>> parse_pose("start", {"x": 1.0, "y": 2.0, "yaw_deg": 180}) == parse_pose(
+    ...     "start", [1.0, 2.0, math.pi])
+    True
+    >>> parse_pose("goal", {"x": 1.0, "y": 2.0, "yaw": "free"})
+    Pose(x=1.0, y=2.0, yaw=None)
     """
     if isinstance(value, Pose):
         return value
-    vals = _point_list(_Ctx(source), key, value, lengths=(2, 3))
-    yaw = math.remainder(vals[2], 2 * math.pi) if len(vals) == 3 else None
-    return Pose(vals[0], vals[1], yaw)
+    return Pose(*_pose(_Ctx(source), key, value))
 
 
 def validate_poses(world: World, raw: dict[str, Any], source: str | None = None) -> None:

@@ -70,6 +70,9 @@ def _fmt(x: float) -> str:
 
 #: Coordinates [m] of bounds, obstacle vertices, start and goal: at most 100 km from the origin.
 _COORD = Range(-1e5, 1e5, "m")
+#: Start and goal headings: one turn either way, wrapped to [-pi, pi] at load.
+_YAW = Range(-MAX_YAW, MAX_YAW, "rad", judgement=False)
+_YAW_DEG = Range(-360.0, 360.0, "deg", judgement=False)
 
 #: The table of ranges. Keys are spelled as in a world file (``robot.wheelbase``); ``*`` stands
 #: for any index. Options of :func:`hybridplan.solve` are under ``options.``.
@@ -80,8 +83,16 @@ RANGES: dict[str, Range] = {
     "obstacles[*][*][*]": _COORD,
     "start[*]": _COORD,
     "goal[*]": _COORD,
-    "start[2]": Range(-MAX_YAW, MAX_YAW, "rad", judgement=False),  # yaw
-    "goal[2]": Range(-MAX_YAW, MAX_YAW, "rad", judgement=False),
+    "start[2]": _YAW,  # [x, y, yaw]
+    "goal[2]": _YAW,
+    "start.x": _COORD,  # {x: .., y: .., yaw: ..} or {x: .., y: .., yaw_deg: ..}
+    "start.y": _COORD,
+    "start.yaw": _YAW,
+    "start.yaw_deg": _YAW_DEG,
+    "goal.x": _COORD,
+    "goal.y": _COORD,
+    "goal.yaw": _YAW,
+    "goal.yaw_deg": _YAW_DEG,
     "safety_margin": Range(0.0, 100.0, "m"),
     # the robot
     "robot.radius": Range(0.0, 50.0, "m"),

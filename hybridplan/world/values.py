@@ -20,10 +20,26 @@ from ..errors import WorldError
 from ..geometry import orient_ccw
 from .ranges import check_range
 
-__all__ = ["MAX_VERTICES", "Ctx", "as_list", "number", "point_list", "polygon", "check_keys"]
+__all__ = [
+    "MAX_VERTICES",
+    "POSE_KEYS",
+    "FREE",
+    "Ctx",
+    "as_list",
+    "number",
+    "point_list",
+    "pose",
+    "polygon",
+    "check_keys",
+]
 
 #: Largest number of vertices per polygon accepted.
 MAX_VERTICES = 10_000
+#: Keys of a pose given as a mapping: position and one heading, ``yaw`` [rad] (or
+#: :data:`FREE`) or ``yaw_deg`` [deg].
+POSE_KEYS = {"x", "y", "yaw", "yaw_deg"}
+#: The value of ``yaw`` that says the heading is free.
+FREE = "free"
 
 
 class Ctx:
@@ -82,6 +98,58 @@ def point_list(ctx: Ctx, key: str, value: Any, lengths=(2,)) -> list[float]:
         want = " or ".join(str(n) for n in lengths)
         raise ctx.fail(key, value, f"expected a list of {want} numbers")
     return [number(ctx, f"{key}[{i}]", v) for i, v in enumerate(items)]
+
+
+def pose(ctx: Ctx, key: str, value: Any) -> tuple[float, float, float | None]:
+    """A pose ``(x, y, yaw)`` [m, m, rad] from ``[x, y]``, ``[x, y, yaw]`` or a mapping of
+    ``x``, ``y`` and one of ``yaw`` (radians, or ``free``) and ``yaw_deg`` (degrees).
+
+    The heading is wrapped to [-pi, pi] (the nearest multiple of 2 pi subtracted); None when
+    it is free (``[x, y]`` or ``yaw: free``). A mapping must name its heading.
+
+    Examples
+    --------
+    >>> ctx = Ctx("<dict>")
+    >>> pose(ctx, "start", [1, 2]), pose(ctx, "start", {"x": 1, "y": 2, "yaw": "free"})
+    ((1.0, 2.0, None), (1.0, 2.0, None))
+    >>> pose(ctx, "goal", {"x": 1, "y": 2, "yaw_deg": 270})  # wrapped: -90 degrees
+    (1.0, 2.0, -1.5707963267948966)
+    """
+    if not isinstance(value, dict):
+        items = as_list(value)
+        if items is None:
+            raise ctx.fail(key, value, "expected [x, y], [x, y, yaw] or {x, y, yaw}")
+        if len(items) == 3 and (items[2] is None or isinstance(items[2], str)):
+            free = "a free heading is [x, y], or yaw: free in the mapping form"
+            raise ctx.fail(f"{key}[2]", items[2], f"expected a yaw [rad]; {free}")
+        vals = point_list(ctx, key, value, lengths=(2, 3))
+        yaw = math.remainder(vals[2], 2 * math.pi) if len(vals) == 3 else None
+        return vals[0], vals[1], yaw
+    check_keys(ctx, {key: value}, {key}, {key: POSE_KEYS})
+    for k in ("x", "y"):
+        if k not in value:
+            raise ctx.fail(f"{key}.{k}", value, "missing: a pose mapping has x, y and a heading")
+    x = number(ctx, f"{key}.x", value["x"])
+    y = number(ctx, f"{key}.y", value["y"])
+    if "yaw" in value and "yaw_deg" in value:
+        raise ctx.fail(key, value, "give either 'yaw' [rad] or 'yaw_deg' [deg], not both")
+    if "yaw_deg" in value:
+        deg = value["yaw_deg"]
+        if deg is None or isinstance(deg, str):
+            raise ctx.fail(f"{key}.yaw_deg", deg, "expected a number [deg] (free: 'yaw: free')")
+        return x, y, math.remainder(math.radians(number(ctx, f"{key}.yaw_deg", deg)), 2 * math.pi)
+    if "yaw" not in value:
+        raise ctx.fail(
+            f"{key}.yaw",
+            value,
+            "missing: give yaw [rad], yaw_deg [deg], or 'yaw: free' for a free heading",
+        )
+    yaw = value["yaw"]
+    if isinstance(yaw, str) and yaw == FREE:
+        return x, y, None
+    if yaw is None or isinstance(yaw, str):
+        raise ctx.fail(f"{key}.yaw", yaw, f"expected a number [rad] or {FREE}")
+    return x, y, math.remainder(number(ctx, f"{key}.yaw", yaw), 2 * math.pi)
 
 
 def polygon(ctx: Ctx, key: str, value: Any) -> np.ndarray:
