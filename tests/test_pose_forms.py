@@ -105,3 +105,11 @@ def test_a_planner_query_takes_the_mapping_form():
     planner = hp.Planner(hp.world_from_dict(base()))
     world = planner.query_world({"x": 2, "y": 3, "yaw_deg": 90}, {"x": 8, "y": 3, "yaw": "free"})
     assert world.start == hp.Pose(2.0, 3.0, math.pi / 2) and world.goal == hp.Pose(8.0, 3.0)
+
+
+def test_a_yaw_in_degrees_is_accepted_up_to_one_turn():
+    for deg in (-360, 360):
+        hp.world_from_dict(base(goal={"x": 9, "y": 3, "yaw_deg": deg}))
+    for deg in (-360.001, 360.001):
+        with pytest.raises(hp.WorldError, match=r"key 'goal.yaw_deg': .* outside the range"):
+            hp.world_from_dict(base(goal={"x": 9, "y": 3, "yaw_deg": deg}))
