@@ -68,8 +68,9 @@ class Planner:
 
         Parameters
         ----------
-        start, goal : Pose or sequence of float, optional
-            ``[x, y]`` (free heading) or ``[x, y, yaw]`` [m, m, rad]; None keeps the world's.
+        start, goal : Pose, sequence of float or mapping, optional
+            ``[x, y]`` (free heading), ``[x, y, yaw]`` [m, m, rad] or a mapping as in a world
+            file (``{x, y, yaw}``, ``{x, y, yaw_deg}``, ``yaw: free``); None keeps the world's.
 
         Returns
         -------
