@@ -96,3 +96,35 @@ def test_reproduce_paper_one_world_exits_0(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     assert "Table I" in out and "Differences:" in out and "NLP (ipopt)" in out
+
+
+def test_leg_rows_are_the_legs_along_the_warm_chord():
+    from hybridplan.smoothing.nlipopt import leg_rows
+
+    captured = {}
+    import hybridplan.smoothing.nonlinear as nl
+
+    orig = nl.solve_pwb_nl
+
+    def spy(prob, warm, **kw):
+        captured["prob"], captured["warm"] = prob, warm
+        return orig(prob, warm, **kw)
+
+    nl.solve_pwb_nl = spy
+    try:
+        res = hp.solve(
+            _paper_world(), method="pwb-nl", route="graph", track=False, curvature_limit=False
+        )
+    finally:
+        nl.solve_pwb_nl = orig
+    prob, warm = captured["prob"], captured["warm"]
+    P0 = warm.control_points
+    G, h = leg_rows(prob, P0, 0.05)
+    x = np.random.default_rng(2).normal(size=prob.qp.n)
+    P = prob.control_points(x)
+    c = P0[:, 2] - P0[:, 0]
+    e = c / np.linalg.norm(c, axis=1)[:, None]
+    legs = np.concatenate([((P[:, 1] - P[:, 0]) * e).sum(1), ((P[:, 2] - P[:, 1]) * e).sum(1)])
+    assert np.allclose(G @ x - h, legs - 0.05 * np.tile(np.linalg.norm(c, axis=1), 2))
+    # the solver's own status says converged on the paper's sparse world
+    assert res.metrics["nl_converged"], res.metrics["nl_status"]

@@ -2,13 +2,16 @@
 derivatives of :mod:`.nlobjective`).
 
 * PWL-NL: the portal parameters ``l`` in [0, 1] as variables, the polyline length as objective.
-* PWB-NL: the PWB QP's variables ``x`` and two per segment: ``m``, a lower bound of
-  ``|a + t d|^2`` on [0, 1], and ``r >= 0``, the multiplier of a certificate of that bound
-  (``|a + t d|^2 - m = [1 t] Q [1 t]' + r t (1 - t)`` with ``Q`` positive semidefinite: a
-  quadratic is non-negative on [0, 1] exactly when it has this form). The curvature term is
-  decreasing in ``m``, so at a solution ``m`` is the minimum itself and the objective is the
-  paper's: the peak over ``t`` becomes two smooth constraints per segment instead of a
-  selection whose second derivatives jump. The QP's linear rows are kept as they are.
+* PWB-NL: the PWB QP's variables ``x``; the objective is the paper's, each segment's term a
+  CasADi function built once per ``(lam, K^2)`` and mapped over the segments (so building a
+  problem only assembles the linear maps). The QP's linear rows are kept as they are, plus two
+  per segment that keep its legs from shrinking to nothing: ``e . a >= delta |c|`` and
+  ``e . b >= delta |c|``, with ``e`` and ``|c|`` the warm start's chord direction and length
+  and ``delta =`` :data:`LEG_FRACTION`. Without them the objective lets a straight segment
+  shrink a leg towards zero, where its curvature is 0/0, and no minimum is reached; with them
+  the hodograph ``2 (a + t d)`` is at least ``2 delta |c|`` long everywhere (its projection on
+  ``e`` is), so the peak curvature is finite and smooth wherever the minimum of ``|a + t d|``
+  does not change between an end and the inside of [0, 1].
 
 IPOPT is told not to relax the bounds (``bound_relax_factor = 0``), so that an iterate it
 returns keeps the QP's rows; the caller checks them again.
@@ -16,6 +19,7 @@ returns keeps the QP's rows; the caller checks them again.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -24,7 +28,15 @@ import scipy.sparse as sp
 from . import nlobjective as nlo
 from .nlsolution import NLSolution
 
-__all__ = ["available", "ipopt_pwl", "ipopt_pwb", "IPOPT_OPTIONS", "PWB_MAX_ITER"]
+__all__ = [
+    "available",
+    "ipopt_pwl",
+    "ipopt_pwb",
+    "leg_rows",
+    "IPOPT_OPTIONS",
+    "PWB_MAX_ITER",
+    "LEG_FRACTION",
+]
 
 #: IPOPT settings of both baselines (quiet; bounds kept exactly; tolerance 1e-8).
 IPOPT_OPTIONS = {
@@ -36,8 +48,8 @@ IPOPT_OPTIONS = {
 }
 #: Iteration limit of PWB-NL.
 PWB_MAX_ITER = 1000
-#: Lower bound of PWB-NL's ``m`` [m^2].
-M_MIN = 1e-12
+#: Shortest leg of a PWB-NL segment along the warm start's chord, as a fraction of the chord.
+LEG_FRACTION = 0.05
 #: IPOPT's statuses that mean converged.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -51,10 +63,11 @@ def available() -> bool:
     return bool(casadi.has_nlpsol("ipopt"))
 
 
-def _run(nlp: dict, x0, bounds: dict, max_iter: int, t0: float) -> NLSolution:
+def _run(nlp: dict, x0, bounds: dict, max_iter: int, t0: float, expand: bool = False) -> NLSolution:
     import casadi as ca
 
-    solver = ca.nlpsol("nl", "ipopt", nlp, {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter})
+    opts = {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter, **({"expand": True} if expand else {})}
+    solver = ca.nlpsol("nl", "ipopt", nlp, opts)
     t1 = time.perf_counter()
     out = solver(x0=x0, **bounds)
     stats = solver.stats()
@@ -82,49 +95,52 @@ def ipopt_pwl(start, goal, A: np.ndarray, D: np.ndarray, l0: np.ndarray) -> NLSo
     return _run(nlp, l0, {"lbx": 0.0, "ubx": 1.0}, 3000, t0)
 
 
-def certificate_start(P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Feasible ``m`` (just below the minimum of ``|a + t d|^2``) and ``r`` of control points
-    ``P`` ``(S, 3, 2)``: the start of PWB-NL's extra variables."""
-    a, b = P[:, 1] - P[:, 0], P[:, 2] - P[:, 1]
-    d = b - a
-    aa, ad, dd = (a * a).sum(1), (a * d).sum(1), (d * d).sum(1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ts = np.clip(np.where(dd > 0, -ad / dd, 0.0), 0.0, 1.0)
-    v = a + ts[:, None] * d
-    m = np.maximum((1.0 - 1e-6) * (v * v).sum(1), M_MIN)
-    # the r that maximises the certificate's determinant (aa - m)(dd + r) - (ad - r / 2)^2
-    return m, np.maximum(0.0, 2.0 * (aa - m + ad))
+def leg_rows(prob, P: np.ndarray, fraction: float) -> tuple[sp.csc_matrix, np.ndarray]:
+    """Rows ``G x >= h`` of ``prob``'s vector ``x``: each segment's legs ``a = P1 - P0`` and
+    ``b = P2 - P1`` at least ``fraction`` of the chord of ``P`` ``(S, 3, 2)`` long along it."""
+    chord = P[:, 2] - P[:, 0]
+    length = np.linalg.norm(chord, axis=1)
+    e = chord / np.maximum(length, 1e-12)[:, None]
+    T = sp.csr_matrix(prob.T)
+    idx = 6 * np.arange(prob.n_segments)[:, None] + 2 * np.arange(3)[None, :]  # x of P0, P1, P2
+    blocks, consts = [], []
+    for j in (0, 1):  # leg a (P1 - P0), leg b (P2 - P1)
+        hi, lo = idx[:, j + 1], idx[:, j]
+        E = [sp.diags(e[:, k]) for k in (0, 1)]
+        blocks.append(sum(E[k] @ (T[hi + k] - T[lo + k]) for k in (0, 1)))
+        consts.append(sum(e[:, k] * (prob.t0[hi + k] - prob.t0[lo + k]) for k in (0, 1)))
+    h = np.concatenate([fraction * length - c for c in consts])
+    return sp.vstack(blocks).tocsc(), h
+
+
+@functools.lru_cache(maxsize=8)
+def segment_objective(lam: float, K2: float):
+    """The paper's term of one segment as a CasADi function of its control points
+    ``(x0, y0, x1, y1, x2, y2)`` (see :func:`.nlobjective.pwb_objective`)."""
+    import casadi as ca
+
+    P = ca.SX.sym("P", 6)
+    pts = [(P[2 * j], P[2 * j + 1]) for j in range(3)]
+    return ca.Function("segment", [P], [nlo.pwb_objective(ca, *pts, lam, K2)])
 
 
 def ipopt_pwb(prob, x0: np.ndarray, lam: float, K2: float) -> NLSolution:
-    """The paper's ideal PWB objective (``K2 = K^2``) under the rows of ``prob.qp``, from
-    ``x0``; the solution's ``x`` is the QP's vector (the extra variables dropped)."""
+    """The paper's ideal PWB objective (``K2 = K^2``) under the rows of ``prob.qp`` and the
+    legs' lower bounds (:func:`leg_rows` of ``x0``'s control points), from ``x0``."""
     import casadi as ca
 
     t0 = time.perf_counter()
     qp, n, S = prob.qp, prob.qp.n, prob.n_segments
-    z = ca.SX.sym("z", n + 2 * S)
-    x, m, r = z[:n], z[n : n + S], z[n + S :]
+    x = ca.MX.sym("x", n)
     p = ca.mtimes(ca.DM(sp.csc_matrix(prob.T)), x) + ca.DM(prob.t0)
-    a, b, d = nlo.legs(*[(p[2 * j :: 6], p[2 * j + 1 :: 6]) for j in range(3)])
-    f = ca.sum1(
-        (1.0 - lam) * nlo.arc_length(ca, a, d) + nlo.curvature_term(ca, nlo.cross(a, b), m, lam, K2)
-    )
-    aa_m = nlo.dot(a, a) - m
-    det = aa_m * (nlo.dot(d, d) + r) - (nlo.dot(a, d) - 0.5 * r) ** 2
-    rows = [ca.mtimes(ca.DM(sp.csc_matrix(qp.C)), x), aa_m, det]
-    lbg = [qp.l, np.zeros(2 * S)]
-    ubg = [qp.u, np.full(2 * S, np.inf)]
+    f = ca.sum2(segment_objective(lam, K2).map(S)(ca.reshape(p, 6, S)))
+    G, h = leg_rows(prob, prob.control_points(x0), LEG_FRACTION)
+    rows = [ca.mtimes(ca.DM(sp.csc_matrix(qp.C)), x), ca.mtimes(ca.DM(G), x)]
+    lbg, ubg = [qp.l, h], [qp.u, np.full(len(h), np.inf)]
     if qp.n_eq:
         rows.append(ca.mtimes(ca.DM(sp.csc_matrix(qp.A)), x))
         lbg.append(qp.b)
         ubg.append(qp.b)
-    nlp = {"x": z, "f": f, "g": ca.densify(ca.vertcat(*rows))}
-    m0, r0 = certificate_start(prob.control_points(x0))
-    bounds = {
-        "lbg": np.concatenate(lbg),
-        "ubg": np.concatenate(ubg),
-        "lbx": np.concatenate([np.full(n, -np.inf), np.full(S, M_MIN), np.zeros(S)]),
-    }
-    sol = _run(nlp, np.concatenate([x0, m0, r0]), bounds, PWB_MAX_ITER, t0)
-    return sol.with_x(sol.x[:n])
+    nlp = {"x": x, "f": f, "g": ca.densify(ca.vertcat(*rows))}
+    bounds = {"lbg": np.concatenate(lbg), "ubg": np.concatenate(ubg)}
+    return _run(nlp, x0, bounds, PWB_MAX_ITER, t0, expand=True)
