@@ -175,7 +175,8 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
     Returns
     -------
     Result
-        ``status`` is ``"ok"``, ``"infeasible"`` (message names where), ``"no_route"`` or
+        ``status`` is ``"ok"``, ``"infeasible"`` (message names where), ``"no_route"``,
+        ``"timeout"`` (the deadline ran out before a verdict; the message names the stage) or
         ``"error"`` (the independent check failed); ``attempts`` lists what was tried.
 
     Raises
