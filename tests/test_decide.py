@@ -65,7 +65,7 @@ def test_ompl_detour_is_replaced_by_the_graph_route():
     import numpy as np
 
     from hybridplan.pipeline.ledger import Ledger
-    from hybridplan.pipeline.solve import DETOUR, _held_against_graph
+    from hybridplan.pipeline.routes import DETOUR, _held_against_graph
     from hybridplan.pipeline.stages import RouteStage, graph_cells, prepare
 
     world = factory.build(factory.one_square())

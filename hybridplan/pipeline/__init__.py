@@ -9,6 +9,8 @@ drive.
   and assemble the :class:`~hybridplan.result.Result` from their values;
 * :mod:`~hybridplan.pipeline.finish`: the check, the drive and what ``ok`` promises;
 * :mod:`~hybridplan.pipeline.footprint`: the footprint pass (regions that know the heading);
+* :mod:`~hybridplan.pipeline.routes`: the first route and the graph route it is held against;
+* :mod:`~hybridplan.pipeline.decide`: the route kind decided from the poses;
 * :mod:`~hybridplan.pipeline.ledger`: the timings and attempts a solve records;
 * :mod:`~hybridplan.pipeline.gears`: planning from any pose with a gear route.
 """
