@@ -208,6 +208,9 @@ def run_solve(world: World, opts: Options) -> Result:
     if first is not None:  # the footprint pass ran and failed: the disc's attempts follow
         ledger.warnings.append(f"footprint gears first: {first.message}")
     res = _solve_disc(ledger, world, opts, decision)
+    if first is not None and not res.ok:
+        why = first.message.split("; with the footprint's own regions: ", 1)[-1]
+        res.message = f"{res.message}; the footprint pass before it (the disc boxed in): {why}"
     body = footprint_body(world, opts, res) if first is None else None
     if body is not None and ledger.remaining() > 0:
         res = body_pass(ledger, world, body, res)
