@@ -14,9 +14,9 @@ Usage::
 Each case is written as ``NAME.json`` (its result.json) and, with a trajectory, ``NAME.npz``
 (the samples of the trajectory and of the drive, :func:`hybridplan.write_result`).
 ``compare`` removes the wall-clock fields (``metrics.timings``, ``qp_build_time``,
-``qp_solve_time``, ``curvature_time``, ``nl_time``, the ``seconds`` of the attempts and of the
-summaries) and the ``attempts`` key itself, then compares the rest of each file byte for byte,
-and the arrays of the ``.npz`` files value for value. Exit status 0 when
+``qp_solve_time``, ``curvature_time``, ``nl_time``, ``nl_build_time``, the ``seconds`` of the
+attempts and of the summaries) and the ``attempts`` key itself, then compares the rest of
+each file byte for byte, and the arrays of the ``.npz`` files value for value. Exit status 0 when
 every case is identical, 1 otherwise (the differing cases and their first differing key are
 printed).
 """
@@ -29,7 +29,15 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-WALL_CLOCK = ("timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time", "seconds")
+WALL_CLOCK = (
+    "timings",
+    "qp_build_time",
+    "qp_solve_time",
+    "curvature_time",
+    "nl_time",
+    "nl_build_time",
+    "seconds",
+)
 #: keys added to result.json after the snapshot format was fixed (not compared)
 NEW_KEYS = ("attempts",)
 

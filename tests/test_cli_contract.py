@@ -15,7 +15,15 @@ from hybridplan.cli import main
 from hybridplan.errors import RoutingError
 
 SPARSE = WORLDS_DIR / "sparse.yaml"
-TIMING_KEYS = {"timings", "qp_build_time", "qp_solve_time", "curvature_time", "nl_time", "seconds"}
+TIMING_KEYS = {
+    "timings",
+    "qp_build_time",
+    "qp_solve_time",
+    "curvature_time",
+    "nl_time",
+    "nl_build_time",
+    "seconds",
+}
 
 
 def _no_route(*args, **kwargs):

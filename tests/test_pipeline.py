@@ -28,6 +28,7 @@ def _drop_timings(d):
                 "qp_solve_time",
                 "curvature_time",
                 "nl_time",
+                "nl_build_time",
                 "plan_time",
                 "seconds",
             )

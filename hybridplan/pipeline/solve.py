@@ -24,7 +24,7 @@ from .attempts import (
     gear_candidate,
     smooth_route,
 )
-from .decide import decide_route
+from .decide import RouteDecision, decide_route
 from .finish import bounded, finish, finite, no_path, record, run_check
 from .footprint import body_pass, footprint_body
 from .ledger import Ledger, NumericError, preload
@@ -129,11 +129,8 @@ def _fallbacks(ledger: Ledger, world, prep, first: Candidate, lead: dict, skip=(
 
 def _gears_first(ledger: Ledger, world: World, prep: Prepared, decision) -> Result | None:
     """The gear route of a query whose pose is boxed in (``decision``, a
-    :class:`~hybridplan.pipeline.decide.RouteDecision`): its result when it is verified and
-    curvature-bounded, else None (the attempt recorded). A robot with a footprint polygon
-    plans its gear route in the footprint pass instead (:func:`_footprint_first`)."""
-    if not decision.gears or footprint_pass_body(world, ledger.options) is not None:
-        return None
+    :class:`~hybridplan.pipeline.decide.RouteDecision` with ``gears`` set): its result when
+    it is verified and curvature-bounded, else None (the attempt recorded)."""
     ledger.attempts.append(Attempt("decide", "gears first", "gears", decision.reason, 0.0))
     cand, chk = _attempt(ledger, world, prep, None, "gears")
     if cand is None:
@@ -207,7 +204,9 @@ def run_solve(world: World, opts: Options) -> Result:
         return first  # a pass cut short by the deadline leaves no time for the disc's
     if first is not None:  # the footprint pass ran and failed: the disc's attempts follow
         ledger.warnings.append(f"footprint gears first: {first.message}")
-    res = _solve_disc(ledger, world, opts, decision)
+    # a robot with a footprint polygon plans its gear route in the footprint pass instead
+    gears_first = decision if decision.gears and body is None else None
+    res = _solve_disc(ledger, world, opts, gears_first)
     if first is not None and not res.ok:
         why = first.message.split("; with the footprint's own regions: ", 1)[-1]
         res.message = f"{res.message}; the footprint pass before it (the disc boxed in): {why}"
@@ -238,17 +237,20 @@ def _late_verdict(ledger: Ledger, res: Result) -> Result:
     return res
 
 
-def _solve_disc(ledger: Ledger, world: World, opts: Options, decision) -> Result:
+def _solve_disc(
+    ledger: Ledger, world: World, opts: Options, gears_first: RouteDecision | None
+) -> Result:
     """The pipeline with the robot as the disc of its circumradius (exact for a round robot):
-    decomposition, route, smoothing, the fallback chain, the check and the drive."""
+    decomposition, the gear route first when ``gears_first`` (a boxed-in pose) says so, then
+    the route, smoothing, the fallback chain, the check and the drive."""
     prep = prepare(world, opts)
     if isinstance(prep, Stop):
         return ledger.stopped(prep)
     ledger.add("decompose", prep.seconds)
-    decided = _gears_first(ledger, world, prep, decision)
-    if decided is not None:
-        return decided
-    tried_gears = any(a.what == "gears first" for a in ledger.attempts)
+    if gears_first:
+        decided = _gears_first(ledger, world, prep, gears_first)
+        if decided is not None:
+            return decided
     route = first_route(ledger, world, prep)
     if not isinstance(route, RouteStage):
         return route
@@ -263,7 +265,7 @@ def _solve_disc(ledger: Ledger, world: World, opts: Options, decision) -> Result
     if opts.curvature_limit and opts.method == "pwb" and first.smoothing.unbounded:
         # the route's cells admit no curvature-bounded path (e.g. a hairpin at a pose)
         record(ledger, first, "unbounded", "no path within the curvature limit")
-        skip = ("gears",) if tried_gears else ()
+        skip = ("gears",) if gears_first else ()
         if route.source == "graph":  # its cells were smoothed with every segment count
             skip += ("graph", "more segments")
         return _fallbacks(ledger, world, prep, first, lead, skip)

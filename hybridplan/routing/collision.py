@@ -221,11 +221,16 @@ class FootprintChecker:
         """Signed distance [m] of the footprint at the pose to the nearest obstacle."""
         if not self._objects:
             return math.inf
+        return self._nearest(x, y, yaw, self._request) - self._pad
+
+    def _nearest(self, x: float, y: float, yaw: float, request) -> float:
+        """FCL's distance [m] of the robot's body at the pose to the nearest obstacle, with
+        ``request`` (signed or not)."""
         fcl = self._fcl
         self._place(x, y, yaw)
-        data = fcl.DistanceData(self._request, fcl.DistanceResult())
+        data = fcl.DistanceData(request, fcl.DistanceResult())
         self._manager.distance(self._robot, data, fcl.defaultDistanceCallback)
-        return float(data.result.min_distance) - self._pad
+        return float(data.result.min_distance)
 
     # ------------------------------------------------------------------ queries
 
@@ -307,14 +312,10 @@ class FootprintChecker:
     def _centre_distance(self, x: float, y: float) -> float:
         """Unsigned distance [m] of the disc centred at ``(x, y)`` to the nearest obstacle
         (-inf when it meets one, or when FCL cannot tell: then the exact test decides)."""
-        fcl = self._fcl
-        self._place(x, y, 0.0)
-        data = fcl.DistanceData(self._plain_request, fcl.DistanceResult())
         try:
-            self._manager.distance(self._robot, data, fcl.defaultDistanceCallback)
+            d = self._nearest(x, y, 0.0, self._plain_request)
         except Exception:  # GJK gives up on a degenerate contact: no bound for this square
             return -math.inf
-        d = float(data.result.min_distance)
         return d - self._pad if d > 0 else -math.inf
 
     def _narrow_phase(self, o1, o2, data) -> bool:

@@ -503,11 +503,9 @@ def _robot(ctx: _Ctx, d: Any) -> Robot:
 
 
 def _poses(ctx: _Ctx, data: dict) -> dict[str, Pose]:
-    """Start and goal (:func:`parse_pose`)."""
-    poses = {key: parse_pose(key, data[key], ctx.source) for key in ("start", "goal")}
-    if math.hypot(poses["goal"].x - poses["start"].x, poses["goal"].y - poses["start"].y) < 1e-6:
-        raise ctx.fail("goal", data["goal"], "coincides with the start: there is nothing to plan")
-    return poses
+    """Start and goal (:func:`parse_pose`; their coincidence is refused by
+    :func:`validate_poses`)."""
+    return {key: parse_pose(key, data[key], ctx.source) for key in ("start", "goal")}
 
 
 def world_from_dict(data: Any, source: str = "<dict>") -> World:
