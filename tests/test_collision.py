@@ -211,8 +211,8 @@ def test_disc_validity_bounds_give_the_exact_answers():
     world = factory.build(factory.two_squares_gap(0.8))
     fast = FootprintChecker(world, inflate=world.safety_margin)
     exact = FootprintChecker(world, inflate=world.safety_margin)
-    exact._lower = None  # the exact test only
-    assert fast._lower is not None
+    exact._centre = None  # the exact test only
+    assert fast._centre is not None
     rng = np.random.default_rng(3)
     xmin, ymin, xmax, ymax = world.bounds
     pts = rng.uniform([xmin, ymin], [xmax, ymax], size=(4000, 2))
@@ -224,4 +224,4 @@ def test_disc_validity_bounds_give_the_exact_answers():
     pts = np.vstack([pts, near + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)]])
     answers = [fast.is_valid(x, y) for x, y in pts.tolist()]
     assert answers == [exact.is_valid(x, y) for x, y in pts.tolist()]
-    assert len(fast._lower) > 0
+    assert len(fast._centre) > 0

@@ -333,3 +333,57 @@ def test_path_to_array_arrays():
     ]:
         with pytest.raises(RoutingError, match=msg):
             path_to_array(bad)
+
+
+@pytest.mark.parametrize("robot", ["disc", "footprint"])
+def test_motion_checks_answer_as_the_discrete_check(robot):
+    """The SE(2) motion validator answers as OMPL's discrete check does: the end state and the
+    states at i / n of the way, each tested exactly (here with a checker that has no validity
+    bounds), on random motions and on short motions grazing the obstacles."""
+    from ompl import base as ob
+
+    from hybridplan.routing.ompl_route import set_si_validity, state_space
+
+    w = factory.build(factory.two_squares_gap(0.8) if robot == "disc" else factory.footprint_robot())
+    sp = state_space(ob, "se2", 1.0, w.bounds)
+    si = ob.SpaceInformation(sp)
+    fast = FootprintChecker(w, inflate=w.safety_margin)
+    validity = set_si_validity(si, ob, w, fast, "se2")
+    si.setup()
+    exact = FootprintChecker(w, inflate=w.safety_margin)
+    exact._centre = None  # the exact test only
+
+    def reference(s1, s2) -> bool:
+        n = sp.validSegmentCount(s1, s2)
+        states = [s2]
+        for i in range(1, n):
+            st = sp.allocState()
+            sp.interpolate(s1, s2, i / n, st)
+            states.append(st)
+        return all(exact.is_valid(s.getX(), s.getY(), s.getYaw()) for s in states)
+
+    rng = np.random.default_rng(5)
+    xmin, ymin, xmax, ymax = w.bounds
+    corners = np.vstack(w.obstacles)
+    answers, expected = [], []
+    for k in range(600):
+        s1, s2 = sp.allocState(), sp.allocState()
+        a = rng.uniform([xmin, ymin, -math.pi], [xmax, ymax, math.pi])
+        if k % 2:  # a short motion next to an obstacle's corner
+            c = corners[rng.integers(len(corners))]
+            a[:2] = c + rng.uniform(-0.8, 0.8, 2)
+            b = a + rng.uniform([-0.6, -0.6, -1.0], [0.6, 0.6, 1.0])
+        else:
+            b = rng.uniform([xmin, ymin, -math.pi], [xmax, ymax, math.pi])
+        b[2] = math.remainder(b[2], 2 * math.pi)
+        for st, (x, y, yaw) in ((s1, a), (s2, b)):
+            st.setX(float(np.clip(x, xmin, xmax)))
+            st.setY(float(np.clip(y, ymin, ymax)))
+            st.setYaw(float(yaw))
+        if not exact.is_valid(s1.getX(), s1.getY(), s1.getYaw()):
+            continue  # OMPL checks motions from valid states only
+        answers.append(validity.motions.checkMotion(s1, s2))
+        expected.append(reference(s1, s2))
+    assert len(answers) > 150
+    assert answers == expected
+    assert 0 < sum(answers) < len(answers)  # both answers occur

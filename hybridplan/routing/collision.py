@@ -166,16 +166,27 @@ class FootprintChecker:
             ymax - reach - inflate,
         )
         self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
-        # A disc's validity depends on its centre only: per square of LOWER_CELL metres, a
-        # lower bound of the obstacle distance over the square (the centre's distance minus
-        # the half diagonal: distance is 1-Lipschitz) settles every centre in it that is far
-        # from obstacles; the others get the exact test. The answers are those of the exact
-        # test, only cheaper where many states fall in one square (motion checks).
-        self._lower: dict[tuple[int, int], float] | None = None
-        if self._footprint is None and self._objects:
-            self._lower = {}
+        # Validity bounds. A disc's validity depends on its centre only, and a polygon
+        # footprint lies inside the disc of radius `reach` about the reference point. Per
+        # square of LOWER_CELL metres, the reference point's distance to the obstacles at the
+        # square's centre, minus `reach` (FCL, on the square's first query; a polygon
+        # footprint has a tiny prism of its own for it), bounds every pose near it: distance
+        # is 1-Lipschitz, so a pose within `d - inflate` of the centre keeps the margin at
+        # any yaw, and so does the whole square when `d` exceeds the half diagonal plus the
+        # margin. Only valid poses are settled this way; the others get the exact test, so
+        # the answers are those of the exact test, only cheaper where many states fall near
+        # one square (motion checks).
+        self._reach = reach
+        self._point = self._robot
+        self._centre: dict[tuple[int, int], float] | None = None
+        if self._objects:
+            self._centre = {}
             self._inv_cell = 1.0 / LOWER_CELL
             self._half_diagonal = math.sqrt(0.5) * LOWER_CELL
+            if self._footprint is not None:
+                self._point = fcl.CollisionObject(
+                    _prism(_POINT_RADIUS * _TRIANGLE, h), fcl.Transform()
+                )
 
     # ------------------------------------------------------------------ internals
 
@@ -287,8 +298,8 @@ class FootprintChecker:
                 return False
         if not self._objects:
             return True
-        if self._lower is not None and self._surely_clear(x, y):
-            return True
+        if self._centre is not None and self._surely_clear(x, y):
+            return True  # every yaw keeps the margin (the disc of radius `reach` does)
         # the footprint is only moved when the proxy meets an obstacle's box: in open space a
         # query costs one broad-phase test (about 2 of the 5 us of a query, measured)
         self._place_proxy(x, y, yaw)
@@ -297,26 +308,120 @@ class FootprintChecker:
         self._manager.collide(self._proxy, data, self._narrow_phase)
         return not data.done
 
+    def _square(self, x: float, y: float) -> tuple[float, float, float]:
+        """The centre of the square holding ``(x, y)`` and its bound ``d`` [m]: the disc of
+        radius ``reach`` centred there keeps ``d`` from every obstacle (computed once)."""
+        kx, ky = math.floor(x * self._inv_cell), math.floor(y * self._inv_cell)
+        cx, cy = (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL
+        d = self._centre.get((kx, ky))
+        if d is None:
+            d = self._centre_distance(cx, cy)
+            self._centre[(kx, ky)] = d
+        return cx, cy, d
+
     def _surely_clear(self, x: float, y: float) -> bool:
-        """Whether the disc centred anywhere in the square of ``(x, y)`` keeps ``inflate``
-        from every obstacle (by the square's lower bound, computed on its first query)."""
-        key = (math.floor(x * self._inv_cell), math.floor(y * self._inv_cell))
-        lower = self._lower.get(key)
-        if lower is None:
-            cx = (key[0] + 0.5) * LOWER_CELL
-            cy = (key[1] + 0.5) * LOWER_CELL
-            lower = self._centre_distance(cx, cy) - self._half_diagonal
-            self._lower[key] = lower
-        return lower >= self.inflate + LOWER_SLACK
+        """Whether the footprint with its reference point anywhere in the square of
+        ``(x, y)`` keeps ``inflate`` from every obstacle at every yaw (by the square's bound)."""
+        return self._square(x, y)[2] - self._half_diagonal >= self.inflate + LOWER_SLACK
 
     def _centre_distance(self, x: float, y: float) -> float:
-        """Unsigned distance [m] of the disc centred at ``(x, y)`` to the nearest obstacle
-        (-inf when it meets one, or when FCL cannot tell: then the exact test decides)."""
+        """Unsigned distance [m] of the disc of radius ``reach`` centred at ``(x, y)`` to the
+        nearest obstacle (-inf when it meets one, or when FCL cannot tell: then the exact test
+        decides)."""
         try:
-            d = self._nearest(x, y, 0.0, self._plain_request)
+            if self._footprint is None:
+                d = self._nearest(x, y, 0.0, self._plain_request)
+            else:
+                fcl = self._fcl
+                self._point.setTranslation(np.array([x, y, 0.0]))
+                data = fcl.DistanceData(self._plain_request, fcl.DistanceResult())
+                self._manager.distance(self._point, data, fcl.defaultDistanceCallback)
+                d = float(data.result.min_distance)
         except Exception:  # GJK gives up on a degenerate contact: no bound for this square
             return -math.inf
-        return d - self._pad if d > 0 else -math.inf
+        return d - self._reach if d > 0 else -math.inf
+
+    def surely_valid(self, x: float, y: float) -> bool:
+        """A sufficient test: True when the footprint with its reference point at ``(x, y)``
+        keeps ``inflate`` from the bounds and every obstacle at *every* yaw (by the square's
+        bound, see :meth:`is_valid`); False means undecided, not invalid.
+
+        Parameters
+        ----------
+        x, y : float
+            Position of the reference point [m] (finite).
+
+        Returns
+        -------
+        bool
+            True only where :meth:`is_valid` is True for every yaw.
+        """
+        ix0, iy0, ix1, iy1 = self._inner
+        if not (ix0 <= x <= ix1 and iy0 <= y <= iy1):
+            return False
+        if not self._objects:
+            return True
+        return self._surely_clear(x, y)
+
+    def unsettled(self, x1: float, y1: float, x2: float, y2: float, n: int) -> list[int]:
+        """Of the positions ``p_i = p1 + (p2 - p1) * (i / n)``, ``0 < i < n``, those that the
+        validity bounds do not settle (:meth:`surely_valid`, extended to the disc about
+        each square's centre that keeps the margin): every other one is valid at every yaw.
+
+        A motion check then tests only the returned indices exactly. In open space this is a
+        few bound lookups per motion, however many states the motion has.
+
+        Parameters
+        ----------
+        x1, y1, x2, y2 : float
+            The segment's ends [m] (finite).
+        n : int
+            Number of intervals (>= 1).
+
+        Returns
+        -------
+        list of int
+            Increasing indices in ``[1, n - 1]``.
+        """
+        if not self._objects:
+            return [i for i in range(1, n) if not self.surely_valid(*self._at(x1, y1, x2, y2, i, n))]
+        ix0, iy0, ix1, iy1 = self._inner
+        dx, dy = x2 - x1, y2 - y1
+        aa = dx * dx + dy * dy
+        need = self.inflate + LOWER_SLACK
+        rest = []
+        i = 1
+        while i < n:
+            t = i / n
+            x, y = x1 + dx * t, y1 + dy * t
+            cx, cy, d = self._square(x, y)
+            r = d - need
+            ex, ey = x - cx, y - cy
+            if r <= 0 or ex * ex + ey * ey > r * r or not (ix0 <= x <= ix1 and iy0 <= y <= iy1):
+                rest.append(i)
+                i += 1
+                continue
+            # the last index whose position is still in the disc: the larger root in t of
+            # |p1 + t (p2 - p1) - c| = r, then stepped back until the index is in the disc and
+            # the inner box (both convex: every index in between is then in them too)
+            fx, fy = x1 - cx, y1 - cy
+            b = dx * fx + dy * fy
+            disc = b * b - aa * (fx * fx + fy * fy - r * r)
+            t_out = (-b + math.sqrt(max(disc, 0.0))) / aa if aa > 0 else 1.0
+            j = min(n - 1, max(i, int(t_out * n)))
+            while j > i:
+                x, y = x1 + dx * (j / n), y1 + dy * (j / n)
+                ex, ey = x - cx, y - cy
+                if ex * ex + ey * ey <= r * r and ix0 <= x <= ix1 and iy0 <= y <= iy1:
+                    break
+                j -= 1
+            i = j + 1
+        return rest
+
+    @staticmethod
+    def _at(x1: float, y1: float, x2: float, y2: float, i: int, n: int) -> tuple[float, float]:
+        """Position ``i / n`` of the way from ``(x1, y1)`` to ``(x2, y2)``."""
+        return x1 + (x2 - x1) * (i / n), y1 + (y2 - y1) * (i / n)
 
     def _narrow_phase(self, o1, o2, data) -> bool:
         """Collide callback: exact distance to an obstacle whose AABB meets the proxy's."""

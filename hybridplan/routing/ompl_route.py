@@ -232,6 +232,9 @@ def set_si_validity(si, ob, world: World, checker: FootprintChecker, space: str)
     si.setStateValidityChecker(validity)
     extent = si.getStateSpace().getMaximumExtent()
     si.setStateValidityCheckingResolution(min(0.01, _step_length(world, space) / extent))
+    if space == "se2":
+        validity.motions = _motion_validator_class(ob)(si, validity)
+        si.setMotionValidator(validity.motions)
     return validity
 
 
@@ -282,16 +285,71 @@ def _checker_class(ob):
     class FootprintValidity(ob.StateValidityChecker):
         def __init__(self, si, checker: FootprintChecker):
             super().__init__(si)
+            self.checker = checker
             self._is_valid = checker.is_valid
             self._lock = threading.Lock()
             self.calls = 0
+            self.motions = None
 
         def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
             with self._lock:
                 self.calls += 1
                 return self._is_valid(state.getX(), state.getY(), state.getYaw())
 
+        def unlocked(self, state) -> bool:
+            """:meth:`isValid` for a caller that holds ``lock``."""
+            self.calls += 1
+            return self._is_valid(state.getX(), state.getY(), state.getYaw())
+
+        @property
+        def lock(self) -> threading.Lock:
+            """The lock serialising the FCL queries."""
+            return self._lock
+
     return FootprintValidity
+
+
+def _motion_validator_class(ob):
+    """An ``ob.MotionValidator`` for SE(2) with the answers of OMPL's discrete one, cheaper.
+
+    OMPL's ``DiscreteMotionValidator`` checks the end state and the states at ``i / n`` of
+    the way (``n`` the space's ``validSegmentCount``), each through the Python validity
+    checker. This one checks the same states and returns the same answer, but settles in
+    Python, without a call from OMPL per state, every state whose position lies in a square
+    where every yaw is valid (:meth:`FootprintChecker.surely_valid`: SE(2) interpolates
+    x and y linearly); only the other states are interpolated by OMPL and checked exactly,
+    the end state first, as OMPL does. Only for SE(2): Reeds-Shepp and Dubins motions are
+    curves, and keep OMPL's validator.
+    """
+
+    class SquareMotionValidator(ob.MotionValidator):
+        def __init__(self, si, validity):
+            super().__init__(si)
+            self._space = si.getStateSpace()
+            self._validity = validity
+            self._checker = validity.checker
+            self._test = self._space.allocState()
+
+        def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+            with self._validity.lock:  # the squares' bounds move FCL objects too
+                return self._check(s1, s2)
+
+        def _check(self, s1, s2) -> bool:
+            exact, checker = self._validity.unlocked, self._checker
+            x2, y2 = s2.getX(), s2.getY()
+            if not (checker.surely_valid(x2, y2) or exact(s2)):
+                return False
+            n = self._space.validSegmentCount(s1, s2)
+            if n < 2:
+                return True
+            test = self._test
+            for i in checker.unsettled(s1.getX(), s1.getY(), x2, y2, n):
+                self._space.interpolate(s1, s2, i / n, test)
+                if not exact(test):
+                    return False
+            return True
+
+    return SquareMotionValidator
 
 
 def _solve(
