@@ -25,12 +25,32 @@ def test_attempts_record_the_route_and_the_smoothing():
     assert [a["what"] for a in res.to_dict()["attempts"]] == [a["what"] for a in res.attempts]
 
 
-def test_a_curvature_fallback_is_an_attempt_with_its_reason():
-    # office's OMPL route passes the table on the side that asks for a hairpin at the goal
+def test_a_route_without_a_forward_connection_is_replaced_before_smoothing():
+    # office's OMPL route passes the table on the side that asks for a hairpin at the goal:
+    # the graph route, which reaches the goal forward, is smoothed first, and only it
     res = hp.solve(hp.load_world(OFFICE), track=False)
     assert res.ok
-    outcomes = [a["outcome"] for a in res.attempts if a["stage"] == "smooth"]
-    assert outcomes[0] == "unbounded" and outcomes[-1] == "ok"
+    decided = [a for a in res.attempts if a["stage"] == "decide"]
+    assert [(a["what"], a["outcome"]) for a in decided] == [("graph first", "graph")]
+    assert "goal has no forward connection" in decided[0]["reason"]
+    smoothed = [a for a in res.attempts if a["stage"] == "smooth"]
+    assert len(smoothed) == 1 and smoothed[0]["outcome"] == "ok"
+    assert smoothed[0]["what"].startswith("graph cells")
+    assert "route_fallback" in res.metrics and res.metrics.get("n_cusps", 0) == 0
+
+
+def test_a_curvature_fallback_is_an_attempt_with_its_reason():
+    # both poses connect forward to the OMPL route, whose cells still admit no
+    # curvature-bounded path (a tight spot along it): the fallbacks follow, each recorded
+    from hybridplan.world.generators import random_heading_world
+    from hybridplan.world.model import world_from_dict
+
+    res = hp.solve(world_from_dict(random_heading_world(12)), track=False)
+    assert res.ok
+    assert not [a for a in res.attempts if a["stage"] == "decide"]
+    smoothed = [a for a in res.attempts if a["stage"] == "smooth"]
+    assert smoothed[0]["outcome"] == "unbounded" and smoothed[-1]["outcome"] == "ok"
+    assert all(a["reason"] for a in smoothed[:-1])
     assert "route_fallback" in res.metrics
 
 

@@ -110,3 +110,52 @@ def test_a_late_verdict_is_a_timeout():
     assert _late_verdict(fresh, Result("infeasible", "x", "pwb", attempts=[smooth])).status == (
         "infeasible"
     )
+
+
+def _corridor(width: float, yaw: float) -> hp.World:
+    """A corridor along x of ``width`` [m] between two walls, the start at x = 2 with heading
+    ``yaw`` [rad], the goal at its far end facing along it."""
+    lo, hi = 3.0 - width / 2, 3.0 + width / 2
+    d = factory.base(
+        name="corridor",
+        obstacles=[factory.rect(0.0, 0.0, 10.0, lo), factory.rect(0.0, hi, 10.0, 6.0)],
+        start=[2.0, 3.0, yaw],
+        goal=[9.0, 3.0, 0.0],
+        safety_margin=0.05,
+    )
+    return factory.build(d)
+
+
+def test_a_pose_facing_along_its_route_connects_forward():
+    import numpy as np
+
+    from hybridplan.pipeline.decide import route_connections
+
+    world = _corridor(1.2, 0.0)
+    dec = route_connections(world, np.array([[2.0, 3.0], [9.0, 3.0]]), Options())
+    assert not dec.gears and dec.reason == ""
+    assert set(dec.free_arcs) == {"start", "goal"}
+    assert all(math.isfinite(v) for v in dec.free_arcs.values())
+
+
+def test_a_pose_facing_away_from_its_route_in_a_narrow_corridor_needs_gears():
+    """Facing back down a corridor narrower than a turn: no forward curve of 1.25 turning
+    radii joins the route ahead, so the gear route is planned first (and it drives)."""
+    import numpy as np
+
+    from hybridplan.pipeline.decide import CONNECT_RADIUS, route_connections
+
+    world = _corridor(1.2, math.pi)
+    rho = CONNECT_RADIUS / world.robot.kappa_max
+    assert 2.0 * rho > 1.2  # no U-turn fits
+    dec = route_connections(world, np.array([[2.0, 3.0], [9.0, 3.0]]), Options())
+    assert dec.gears and "start has no forward connection" in dec.reason
+    assert dec.free_arcs["start"] == math.inf and math.isfinite(dec.free_arcs["goal"])
+    assert not decide_route(world, Options()).gears  # its arcs alone run free: 2 m behind it
+    res = hp.solve(world, track=False)
+    assert res.ok, res.message
+    assert [a["what"] for a in res.attempts if a["stage"] == "decide"] == ["gears first"]
+    assert res.metrics["n_cusps"] >= 1
+    assert not route_connections(
+        world, np.array([[2.0, 3.0], [9.0, 3.0]]), Options(method="pwl")
+    ).gears

@@ -335,20 +335,26 @@ def test_path_to_array_arrays():
             path_to_array(bad)
 
 
-@pytest.mark.parametrize("robot", ["disc", "footprint"])
-def test_motion_checks_answer_as_the_discrete_check(robot):
-    """The SE(2) motion validator answers as OMPL's discrete check does: the end state and the
+@pytest.mark.parametrize(
+    "robot, space",
+    [("disc", "se2"), ("footprint", "se2"), ("disc", "reedsshepp"), ("footprint", "dubins")],
+)
+def test_motion_checks_answer_as_the_discrete_check(robot, space):
+    """The motion validator answers as OMPL's discrete check does: the end state and the
     states at i / n of the way, each tested exactly (here with a checker that has no validity
-    bounds), on random motions and on short motions grazing the obstacles."""
+    bounds), on random motions and on short motions grazing the obstacles, in straight (SE(2))
+    and curved spaces."""
     from ompl import base as ob
 
     from hybridplan.routing.ompl_route import set_si_validity, state_space
 
-    w = factory.build(factory.two_squares_gap(0.8) if robot == "disc" else factory.footprint_robot())
-    sp = state_space(ob, "se2", 1.0, w.bounds)
+    w = factory.build(
+        factory.two_squares_gap(0.8) if robot == "disc" else factory.footprint_robot()
+    )
+    sp = state_space(ob, space, 0.8, w.bounds)
     si = ob.SpaceInformation(sp)
     fast = FootprintChecker(w, inflate=w.safety_margin)
-    validity = set_si_validity(si, ob, w, fast, "se2")
+    validity = set_si_validity(si, ob, w, fast, space)
     si.setup()
     exact = FootprintChecker(w, inflate=w.safety_margin)
     exact._centre = None  # the exact test only

@@ -16,6 +16,20 @@ plain attempts still follow when the gear route fails.
 The arcs are sampled (points at most ``ARC_STEP`` turning radii apart) and each sample's
 clearance is exact, so "blocked" is never a guess; an arc that slips between samples past an
 obstacle only makes the test say "free", which leaves the plain attempts first, as before.
+
+A pose whose arcs run free may still face away from where its route goes. Once the first
+route is planned, :func:`route_connections` asks for a forward connection between each pose
+and its route: the shortest forward path of turning radius ``CONNECT_RADIUS`` times the
+robot's (a Dubins curve, OMPL's ``DubinsStateSpace``) from the start to a point of the route
+``CONNECT_AT`` such radii along it, heading along the route (and from such a point before the
+goal into the goal), free when every sample keeps the clearance. When no such connection is
+free, the query goes to the gear route before any plain attempt. Measured on random-heading
+worlds (seeds 0 to 79, the plain attempts run on every query to know the answer): 40 queries
+had a plain path, 40 did not; with the robot's own radius the test found 25 of the 40 and
+never a plain one; with 1.25 times it 33 of 40, never a plain one; 1.5 times 37 of 40 but 2
+plain ones; twice 38 but 10 plain ones. (The plain attempts bound the curvature by
+restricting the control points, which is conservative: a connection at exactly the robot's
+radius overstates what they can follow.) The arcs' test alone found 15 of the 40.
 """
 
 from __future__ import annotations
@@ -29,7 +43,17 @@ import numpy as np
 from ..options import Options
 from ..world.model import Pose, World
 
-__all__ = ["RouteDecision", "decide_route", "free_arc_length", "ARCS", "ARC_STEP", "BOXED_IN"]
+__all__ = [
+    "RouteDecision",
+    "decide_route",
+    "route_connections",
+    "free_arc_length",
+    "ARCS",
+    "ARC_STEP",
+    "BOXED_IN",
+    "CONNECT_RADIUS",
+    "CONNECT_AT",
+]
 
 #: Number of constant-curvature arcs tried per pose, from full left to full right steering.
 ARCS = 9
@@ -37,6 +61,10 @@ ARCS = 9
 ARC_STEP = 0.04
 #: Free arc length, in turning radii, below which a pose is boxed in.
 BOXED_IN = 2.0
+#: Turning radius of the connections between a pose and its route, in the robot's turning radii.
+CONNECT_RADIUS = 1.25
+#: Where along the route a connection may join it, in connection radii from the pose.
+CONNECT_AT = (1.0, 2.0, 3.0, 4.5, 6.0)
 
 
 @dataclass(frozen=True)
@@ -152,3 +180,89 @@ def decide_route(world: World, options: Options) -> RouteDecision:
             f"{BOXED_IN:g} turning radii ({need:.2f} m), so the gear route is planned first"
         )
     return RouteDecision(bool(boxed), reason, free, time.perf_counter() - t)
+
+
+def _along(points: np.ndarray, d: float) -> tuple[tuple[float, float, float], float]:
+    """The pose ``d`` [m] along the polyline ``points`` (heading along its segment there) and
+    the polyline's length."""
+    seg = np.diff(points, axis=0)
+    lengths = np.linalg.norm(seg, axis=1)
+    keep = lengths > 1e-12
+    seg, lengths, starts = seg[keep], lengths[keep], points[:-1][keep]
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    d = min(d, float(cum[-1]))
+    i = int(min(np.searchsorted(cum, d, side="right") - 1, len(lengths) - 1))
+    p = starts[i] + seg[i] * (d - cum[i]) / lengths[i]
+    return (float(p[0]), float(p[1]), math.atan2(seg[i, 1], seg[i, 0])), float(cum[-1])
+
+
+def _connection_free(world: World, space, a: tuple, b: tuple, step: float) -> bool:
+    """Whether the forward Dubins curve from pose ``a`` to pose ``b`` keeps the clearance at
+    samples at most ``step`` [m] apart."""
+    s0, s1, s = space.allocState(), space.allocState(), space.allocState()
+    for st, (x, y, yaw) in ((s0, a), (s1, b)):
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+    n = max(2, int(math.ceil(space.distance(s0, s1) / step)))
+    xy = np.empty((n + 1, 2))
+    for i in range(n + 1):
+        space.interpolate(s0, s1, i / n, s)
+        xy[i] = s.getX(), s.getY()
+    return not _closer(world, xy, world.clearance - 1e-9).any()
+
+
+def route_connections(world: World, points: np.ndarray, options: Options) -> RouteDecision:
+    """Whether the query goes to the gear route before its plain attempts, by the forward
+    connections between each pose and the first route ``points`` (see the module's
+    description).
+
+    Parameters
+    ----------
+    world : World
+    points : numpy.ndarray
+        ``(N, 2)`` route polyline [m] from the start to the goal.
+    options : Options
+
+    Returns
+    -------
+    RouteDecision
+        ``gears`` when a pose with a yaw has no free connection; ``free_arcs`` holds, per
+        pose, the route distance [m] of the first free connection (``inf`` when none).
+    """
+    t = time.perf_counter()
+    pts = np.asarray(points, dtype=float)[:, :2]
+    if not (options.curvature_limit and options.method == "pwb") or len(pts) < 2:
+        return RouteDecision(False, "", {}, time.perf_counter() - t)
+    from ompl import base as ob
+
+    rho = CONNECT_RADIUS / world.robot.kappa_max
+    space = ob.DubinsStateSpace(rho)
+    joined, blocked = {}, []
+    for key, pose, line in (("start", world.start, pts), ("goal", world.goal, pts[::-1])):
+        if pose.yaw is None:
+            continue
+        joined[key] = math.inf
+        for k in CONNECT_AT:
+            (x, y, yaw), total = _along(line, k * rho)
+            if key == "start":
+                a, b = (pose.x, pose.y, pose.yaw), (x, y, yaw)
+            else:  # from the route point, heading to the goal, into the goal
+                a, b = (x, y, yaw + math.pi), (pose.x, pose.y, pose.yaw)
+            if _connection_free(world, space, a, b, ARC_STEP * rho):
+                joined[key] = min(k * rho, total)
+                break
+            if k * rho >= total:
+                break
+        if not math.isfinite(joined[key]):
+            blocked.append(key)
+    reason = ""
+    if blocked:
+        which = " and the ".join(blocked)
+        verb = "have" if len(blocked) > 1 else "has"
+        reason = (
+            f"the {which} {verb} no forward connection to its route within "
+            f"{CONNECT_AT[-1] * rho:.2f} m (turning radius {rho:.2f} m, "
+            f"{CONNECT_RADIUS:g} times the robot's), so the gear route is planned first"
+        )
+    return RouteDecision(bool(blocked), reason, joined, time.perf_counter() - t)

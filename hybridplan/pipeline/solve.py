@@ -24,7 +24,7 @@ from .attempts import (
     gear_candidate,
     smooth_route,
 )
-from .decide import RouteDecision, decide_route
+from .decide import RouteDecision, decide_route, route_connections
 from .finish import bounded, finish, finite, no_path, record, run_check
 from .footprint import body_pass, footprint_body
 from .ledger import Ledger, NumericError, preload
@@ -137,6 +137,38 @@ def _gears_first(ledger: Ledger, world: World, prep: Prepared, decision) -> Resu
         return None
     own = _own_length(cand)
     return finish(ledger, world, prep, cand, chk, own, {"route_decision": decision.reason})
+
+
+def _route_kind(ledger: Ledger, world: World, prep: Prepared, route: RouteStage):
+    """What the first route's poses need (:func:`~.decide.route_connections`): ``None`` when
+    both poses connect to ``route`` forward (smooth it); the graph route over the cells when
+    it is another route and both poses connect to it (its cells are smoothed first, so the
+    first route's doomed attempt is never made); else the decision for the gear route."""
+    opts = ledger.options
+    joins = route_connections(world, route.points, opts)
+    ledger.add("decide", joins.seconds)
+    if not joins.gears:
+        return None
+    if route.source == "graph":
+        return joins
+    t = time.perf_counter()
+    try:
+        graph = graph_cells(world, prep)
+    except (RoutingError, DecompositionError):  # the cells connect the poses: not expected
+        ledger.add("route", time.perf_counter() - t)
+        return joins
+    ledger.add("route", graph.seconds)
+    alt = route_connections(world, graph.points, opts)
+    ledger.add("decide", alt.seconds)
+    if alt.gears:
+        return joins
+    why = (
+        f"the {route.source} route: {joins.reason.split(', so ')[0]}; the graph route over "
+        "the cells connects both poses forward, so its cells are smoothed first"
+    )
+    ledger.attempts.append(Attempt("decide", "graph first", "graph", why, 0.0))
+    ledger.warnings.append(f"graph: {why}")
+    return graph
 
 
 def _footprint_first(ledger: Ledger, world: World, body, decision) -> Result | None:
@@ -254,6 +286,15 @@ def _solve_disc(
     route = first_route(ledger, world, prep)
     if not isinstance(route, RouteStage):
         return route
+    if not gears_first and "gears" in fallback_routes(opts, world):
+        kind = _route_kind(ledger, world, prep, route)
+        if isinstance(kind, RouteStage):
+            route = kind
+        elif kind is not None:
+            gears_first = kind
+            decided = _gears_first(ledger, world, prep, kind)
+            if decided is not None:
+                return decided
     lead = {"route_length": route.length} if route.length is not None else {}
     if ledger.warnings and route.source == "graph" and opts.route == "ompl":
         lead["route_fallback"] = ledger.warnings[-1]

@@ -8,7 +8,7 @@ far) instead of raising: infeasible and no-route are outcomes the caller acts on
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -76,6 +76,7 @@ class Prepared:
     start_cell: int
     goal_cell: int
     seconds: float
+    routes: dict = field(default_factory=dict, repr=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,13 +171,17 @@ def graph_cells(world: World, prep: Prepared) -> RouteStage:
     from ..routing.cells import route_to_cells
     from ..routing.graph import graph_route
 
+    known = prep.routes.get("graph")
+    if known is not None:  # planned once per query: a second use costs nothing
+        return replace(known, seconds=0.0)
     t = time.perf_counter()
     dec = prep.dec
     lead_out, lead_in = lead_points(world, dec)
     _, pts = graph_route(dec, lead_out, lead_in, dec.locate(lead_out), dec.locate(lead_in))
     pts = np.vstack([world.start.xy, pts, world.goal.xy])
     cells = route_to_cells(dec, pts)
-    return RouteStage("graph", pts, cells, time.perf_counter() - t)
+    prep.routes["graph"] = stage = RouteStage("graph", pts, cells, time.perf_counter() - t)
+    return stage
 
 
 def _ompl_route(world: World, prep: Prepared, options: Options, space: str):

@@ -49,10 +49,13 @@ def _prism(polygon: np.ndarray, half_height: float):
 #: 13.4 to 14.3 ms with 0.5 m (a first query of a square costs a distance query, so small
 #: squares cost more than they save).
 LOWER_CELL = 0.5
-#: What a square's bound must exceed the margin by [m]: more than FCL's distance error on
-#: polytopes (GJK, about 1e-9 m measured), so that a bound never admits a state that the exact
-#: test refuses.
+#: What a square's bound must exceed the margin by [m]: more than the distance error of FCL's
+#: exact test on polytopes (GJK, about 1e-9 m measured) and of the bound's own point distance
+#: (shapely, exact to rounding), so that a bound never admits a state that the exact test
+#: refuses.
 LOWER_SLACK = 1e-6
+#: Squares a side of a block of validity bounds computed at once.
+BOUND_BLOCK = 8
 
 
 class FootprintChecker:
@@ -168,25 +171,20 @@ class FootprintChecker:
         self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
         # Validity bounds. A disc's validity depends on its centre only, and a polygon
         # footprint lies inside the disc of radius `reach` about the reference point. Per
-        # square of LOWER_CELL metres, the reference point's distance to the obstacles at the
-        # square's centre, minus `reach` (FCL, on the square's first query; a polygon
-        # footprint has a tiny prism of its own for it), bounds every pose near it: distance
-        # is 1-Lipschitz, so a pose within `d - inflate` of the centre keeps the margin at
-        # any yaw, and so does the whole square when `d` exceeds the half diagonal plus the
-        # margin. Only valid poses are settled this way; the others get the exact test, so
-        # the answers are those of the exact test, only cheaper where many states fall near
+        # square of LOWER_CELL metres, the distance from the square's centre to the obstacles,
+        # minus `reach`, bounds every pose near it: distance is 1-Lipschitz, so a pose within
+        # `d - inflate` of the centre keeps the margin at any yaw, and so does the whole square
+        # when `d` exceeds the half diagonal plus the margin. The distances are exact point
+        # distances (shapely, BOUND_BLOCK x BOUND_BLOCK squares at a time, on the first query
+        # near them). Only valid poses are settled this way; the others get FCL's exact test,
+        # so the answers are those of the exact test, only cheaper where many states fall near
         # one square (motion checks).
         self._reach = reach
-        self._point = self._robot
         self._centre: dict[tuple[int, int], float] | None = None
         if self._objects:
             self._centre = {}
             self._inv_cell = 1.0 / LOWER_CELL
             self._half_diagonal = math.sqrt(0.5) * LOWER_CELL
-            if self._footprint is not None:
-                self._point = fcl.CollisionObject(
-                    _prism(_POINT_RADIUS * _TRIANGLE, h), fcl.Transform()
-                )
 
     # ------------------------------------------------------------------ internals
 
@@ -310,36 +308,34 @@ class FootprintChecker:
 
     def _square(self, x: float, y: float) -> tuple[float, float, float]:
         """The centre of the square holding ``(x, y)`` and its bound ``d`` [m]: the disc of
-        radius ``reach`` centred there keeps ``d`` from every obstacle (computed once)."""
+        radius ``reach`` centred there keeps ``d`` from every obstacle (-inf when the centre
+        is in one)."""
         kx, ky = math.floor(x * self._inv_cell), math.floor(y * self._inv_cell)
-        cx, cy = (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL
         d = self._centre.get((kx, ky))
         if d is None:
-            d = self._centre_distance(cx, cy)
-            self._centre[(kx, ky)] = d
-        return cx, cy, d
+            self._fill_block(kx, ky)
+            d = self._centre[(kx, ky)]
+        return (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL, d
+
+    def _fill_block(self, kx: int, ky: int) -> None:
+        """The bounds of the block of :data:`BOUND_BLOCK` squares a side holding square
+        ``(kx, ky)``, in one vectorised distance query."""
+        import shapely
+
+        x0, y0 = kx - kx % BOUND_BLOCK, ky - ky % BOUND_BLOCK
+        ks = np.arange(BOUND_BLOCK)
+        gx, gy = np.meshgrid(x0 + ks, y0 + ks, indexing="ij")
+        gx, gy = gx.ravel(), gy.ravel()
+        pts = shapely.points((gx + 0.5) * LOWER_CELL, (gy + 0.5) * LOWER_CELL)
+        dist = self.world.obstacle_distance(pts)
+        bound = np.where(np.isfinite(dist) & (dist > 0), dist - self._reach, -np.inf)
+        keys = zip(gx.tolist(), gy.tolist(), strict=True)
+        self._centre.update(zip(keys, bound.tolist(), strict=True))
 
     def _surely_clear(self, x: float, y: float) -> bool:
         """Whether the footprint with its reference point anywhere in the square of
         ``(x, y)`` keeps ``inflate`` from every obstacle at every yaw (by the square's bound)."""
         return self._square(x, y)[2] - self._half_diagonal >= self.inflate + LOWER_SLACK
-
-    def _centre_distance(self, x: float, y: float) -> float:
-        """Unsigned distance [m] of the disc of radius ``reach`` centred at ``(x, y)`` to the
-        nearest obstacle (-inf when it meets one, or when FCL cannot tell: then the exact test
-        decides)."""
-        try:
-            if self._footprint is None:
-                d = self._nearest(x, y, 0.0, self._plain_request)
-            else:
-                fcl = self._fcl
-                self._point.setTranslation(np.array([x, y, 0.0]))
-                data = fcl.DistanceData(self._plain_request, fcl.DistanceResult())
-                self._manager.distance(self._point, data, fcl.defaultDistanceCallback)
-                d = float(data.result.min_distance)
-        except Exception:  # GJK gives up on a degenerate contact: no bound for this square
-            return -math.inf
-        return d - self._reach if d > 0 else -math.inf
 
     def surely_valid(self, x: float, y: float) -> bool:
         """A sufficient test: True when the footprint with its reference point at ``(x, y)``
@@ -363,6 +359,32 @@ class FootprintChecker:
             return True
         return self._surely_clear(x, y)
 
+    def settled_radius(self, x: float, y: float) -> float:
+        """The radius [m] about ``(x, y)`` within which the validity bounds settle every
+        position (valid at every yaw, as :meth:`surely_valid`); 0 when they settle none.
+
+        Parameters
+        ----------
+        x, y : float
+            A position [m] (finite).
+
+        Returns
+        -------
+        float
+            The radius [m], >= 0: the distance to the nearer of the inner box's sides (the
+            positions whose footprint keeps the bounds at every yaw) and the rim of the disc
+            about the square's centre that keeps the margin.
+        """
+        ix0, iy0, ix1, iy1 = self._inner
+        r = min(x - ix0, ix1 - x, y - iy0, iy1 - y)
+        if r <= 0:
+            return 0.0
+        if not self._objects:
+            return r
+        cx, cy, d = self._square(x, y)
+        r = min(r, d - self.inflate - LOWER_SLACK - math.hypot(x - cx, y - cy))
+        return r if r > 0 else 0.0
+
     def unsettled(self, x1: float, y1: float, x2: float, y2: float, n: int) -> list[int]:
         """Of the positions ``p_i = p1 + (p2 - p1) * (i / n)``, ``0 < i < n``, those that the
         validity bounds do not settle (:meth:`surely_valid`, extended to the disc about
@@ -384,7 +406,9 @@ class FootprintChecker:
             Increasing indices in ``[1, n - 1]``.
         """
         if not self._objects:
-            return [i for i in range(1, n) if not self.surely_valid(*self._at(x1, y1, x2, y2, i, n))]
+            return [
+                i for i in range(1, n) if not self.surely_valid(*self._at(x1, y1, x2, y2, i, n))
+            ]
         ix0, iy0, ix1, iy1 = self._inner
         dx, dy = x2 - x1, y2 - y1
         aa = dx * dx + dy * dy

@@ -232,9 +232,8 @@ def set_si_validity(si, ob, world: World, checker: FootprintChecker, space: str)
     si.setStateValidityChecker(validity)
     extent = si.getStateSpace().getMaximumExtent()
     si.setStateValidityCheckingResolution(min(0.01, _step_length(world, space) / extent))
-    if space == "se2":
-        validity.motions = _motion_validator_class(ob)(si, validity)
-        si.setMotionValidator(validity.motions)
+    validity.motions = _motion_validator_class(ob, space == "se2")(si, validity)
+    si.setMotionValidator(validity.motions)
     return validity
 
 
@@ -309,47 +308,65 @@ def _checker_class(ob):
     return FootprintValidity
 
 
-def _motion_validator_class(ob):
-    """An ``ob.MotionValidator`` for SE(2) with the answers of OMPL's discrete one, cheaper.
+def _motion_validator_class(ob, straight: bool):
+    """An ``ob.MotionValidator`` with the answers of OMPL's discrete one, cheaper.
 
     OMPL's ``DiscreteMotionValidator`` checks the end state and the states at ``i / n`` of
     the way (``n`` the space's ``validSegmentCount``), each through the Python validity
     checker. This one checks the same states and returns the same answer, but settles in
-    Python, without a call from OMPL per state, every state whose position lies in a square
-    where every yaw is valid (:meth:`FootprintChecker.surely_valid`: SE(2) interpolates
-    x and y linearly); only the other states are interpolated by OMPL and checked exactly,
-    the end state first, as OMPL does. Only for SE(2): Reeds-Shepp and Dubins motions are
-    curves, and keep OMPL's validator.
+    Python, without a call from OMPL per state, every state whose position lies where the
+    validity bounds hold at every yaw (:meth:`FootprintChecker.surely_valid`); the other
+    states are checked exactly, the end state first, as OMPL does.
+
+    ``straight`` (SE(2)): x and y are interpolated linearly, so the positions are computed
+    here (:meth:`FootprintChecker.unsettled`) and OMPL interpolates only the states left.
+    Otherwise (Reeds-Shepp, Dubins: the motion is a curve whose length is the space's
+    distance, travelled uniformly in ``t``) the states ``i / n`` are ``distance / n`` of
+    travel apart: from each state interpolated, the states within the radius that the
+    bounds settle about it (:meth:`FootprintChecker.settled_radius`) are skipped.
     """
 
-    class SquareMotionValidator(ob.MotionValidator):
+    class BoundsMotionValidator(ob.MotionValidator):
         def __init__(self, si, validity):
             super().__init__(si)
             self._space = si.getStateSpace()
             self._validity = validity
             self._checker = validity.checker
             self._test = self._space.allocState()
+            self._check = self._straight if straight else self._curved
 
         def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
-            with self._validity.lock:  # the squares' bounds move FCL objects too
-                return self._check(s1, s2)
+            with self._validity.lock:  # the bounds move FCL objects too
+                exact = self._validity.unlocked
+                if not (self._checker.surely_valid(s2.getX(), s2.getY()) or exact(s2)):
+                    return False
+                n = self._space.validSegmentCount(s1, s2)
+                return n < 2 or self._check(s1, s2, n, exact)
 
-        def _check(self, s1, s2) -> bool:
-            exact, checker = self._validity.unlocked, self._checker
-            x2, y2 = s2.getX(), s2.getY()
-            if not (checker.surely_valid(x2, y2) or exact(s2)):
-                return False
-            n = self._space.validSegmentCount(s1, s2)
-            if n < 2:
-                return True
+        def _straight(self, s1, s2, n: int, exact) -> bool:
             test = self._test
-            for i in checker.unsettled(s1.getX(), s1.getY(), x2, y2, n):
+            for i in self._checker.unsettled(s1.getX(), s1.getY(), s2.getX(), s2.getY(), n):
                 self._space.interpolate(s1, s2, i / n, test)
                 if not exact(test):
                     return False
             return True
 
-    return SquareMotionValidator
+        def _curved(self, s1, s2, n: int, exact) -> bool:
+            test, radius = self._test, self._checker.settled_radius
+            step = self._space.distance(s1, s2) / n  # travel between consecutive states [m]
+            i = 1
+            while i < n:
+                self._space.interpolate(s1, s2, i / n, test)
+                r = radius(test.getX(), test.getY())
+                if r > 0:
+                    i += 1 + int(r / step)
+                elif not exact(test):
+                    return False
+                else:
+                    i += 1
+            return True
+
+    return BoundsMotionValidator
 
 
 def _solve(
