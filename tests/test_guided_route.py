@@ -192,3 +192,23 @@ def test_the_poses_get_a_second_ompl_attempt_only_when_the_lead_poses_could_not_
     assert calls[0] != (world.start.x, world.start.y)  # the first one starts at the lead point
     if not timed_out:
         assert calls[1] == (world.start.x, world.start.y)
+
+
+def test_a_map_world_plans_its_route_in_the_graph_routes_cells_first():
+    """On a map world the guided route is the first route (no attempt across the whole map
+    before it), recorded with its reason; its path is safe by the tests' own check."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    path = root / "worlds" / "warehouse_map.yaml"
+    world = hp.load_world(path)
+    assert world.grid is not None
+    res = hp.solve(world, track=False)
+    assert res.ok, res.message
+    routes = [(a["what"], a["outcome"]) for a in res.attempts if a["stage"] == "route"]
+    assert routes[0] == ("ompl-guided", "ok")
+    assert "a map world" in res.attempts[0]["reason"] and "map world" in res.metrics["route_guided"]
+    assert_safe(world, res.curve)
+    # a polygon world keeps RRTConnect across its free space first
+    plain = hp.solve(hp.load_world(root / "worlds" / "sparse.yaml"), track=False)
+    assert plain.attempts[0]["what"] == "ompl"

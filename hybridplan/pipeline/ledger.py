@@ -26,7 +26,8 @@ class NumericError(HybridPlanError):
 @dataclass
 class Ledger:
     """What the orchestrator records while the stages run: stage timings [s] (summed over
-    attempts, in the order the stages first ran) and the attempts. Owned by one call of
+    attempts, in the order the stages first ran), the attempts, the warnings and the notes
+    (why a route kind was chosen, kept in the result's metrics). Owned by one call of
     :func:`solve` / :func:`smooth`; no stage sees it."""
 
     world: World
@@ -35,6 +36,7 @@ class Ledger:
     timings: dict[str, float] = field(default_factory=dict)
     attempts: list[Attempt] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    notes: dict[str, str] = field(default_factory=dict)
     t0: float = field(default_factory=time.perf_counter)
 
     def add(self, stage: str, seconds: float) -> None:

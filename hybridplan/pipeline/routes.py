@@ -1,5 +1,6 @@
-"""The first route of a query: the options' own (OMPL or the graph over the cells), what
-follows when OMPL finds none (OMPL's PRM sampling the graph route's cells, then the graph route
+"""The first route of a query: the options' own (OMPL or the graph over the cells; on a map
+world OMPL sampling the graph route's cells first, :func:`guided_first`), what follows when
+OMPL finds none (OMPL's PRM sampling the graph route's cells, then the graph route
 itself), and the graph route as the reference every OMPL route is held against (a detour is
 replaced by the graph route's cells). Every attempt is recorded in the ledger."""
 
@@ -18,17 +19,22 @@ from .attempts import Attempt
 from .ledger import Ledger
 from .stages import Prepared, RouteStage, Stop, graph_cells, guided_route, primary_route
 
-__all__ = ["first_route", "DETOUR"]
+__all__ = ["first_route", "guided_first", "DETOUR"]
 
 
 def first_route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | Result:
-    """The first route: the options' own; when OMPL finds none within its share of the time
+    """The first route: the options' own (on a map world the guided one first, see
+    :func:`guided_first`); when OMPL finds none within its share of the time
     limit (the decomposition already connects start and goal), OMPL's PRM sampling the graph
     route's cells (:func:`guided_route`), then the graph route itself, each with a warning
     (``route_guided`` / ``route_fallback``) and every attempt recorded."""
     late = ledger.timeout("route")
     if late is not None:
         return late
+    if guided_first(ledger.options, world):
+        route = _map_route(ledger, world, prep)
+        if route is not None:
+            return route
     route = primary_route(world, prep, _share(ledger, first=True))
     if isinstance(route, Stop) and route.status == "no_route":
         ledger.add("route", route.seconds)
@@ -47,6 +53,7 @@ def first_route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | Re
                 f"ompl-guided: {why}; OMPL PRM sampling the graph route's {len(graph.cells)} "
                 "cells found a route, which is used instead"
             )
+            ledger.notes["route_guided"] = ledger.warnings[-1]
             route = guided
         else:
             ledger.add("route", guided.seconds)
@@ -65,6 +72,47 @@ def first_route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | Re
     if route.source == "ompl":
         return _held_against_graph(ledger, world, prep, route)
     return route
+
+
+def guided_first(options: Options, world: World) -> bool:
+    """Whether the OMPL route of a query is planned in the graph route's cells first (OMPL's
+    PRM sampling them, :func:`~.stages.guided_route`) instead of across the whole free space:
+    on map worlds, with a planner that returns at its first solution.
+
+    A map's free space is a maze of many small polygons: measured on generated 512 x 512
+    street maps at 1 m (8 queries at least a quarter of the map apart), RRTConnect across
+    the whole map found no route within its 0.5 s on every query, and the guided attempt
+    after it found one in 41 to 77 ms. The graph route is the near-shortest homotopy of the
+    cells, so the guided route is short too (``scripts/bench/grid_routes.py``)."""
+    from ..routing.ompl_route import OPTIMISING
+
+    return world.grid is not None and options.route == "ompl" and options.planner not in OPTIMISING
+
+
+def _map_route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | None:
+    """The guided route of a map world (:func:`guided_first`), recorded; None when there is
+    none (the chain of :func:`first_route` follows, its time recorded)."""
+    t = time.perf_counter()
+    try:
+        graph = graph_cells(world, prep)
+    except RoutingError:
+        ledger.add("route", time.perf_counter() - t)
+        return None
+    ledger.add("route", graph.seconds)
+    guided = guided_route(world, prep, _share(ledger, first=False), graph)
+    ledger.add("route", guided.seconds)
+    why = (
+        f"a map world: OMPL's PRM samples the {len(graph.cells)} cells of the graph route "
+        "instead of the whole map"
+    )
+    if isinstance(guided, RouteStage):
+        ledger.attempts.append(Attempt("route", "ompl-guided", "ok", why, guided.seconds))
+        ledger.notes["route_guided"] = why
+        return replace(guided, seconds=0.0)
+    ledger.attempts.append(
+        Attempt("route", "ompl-guided", "no_route", guided.message, guided.seconds)
+    )
+    return None
 
 
 #: An OMPL route longer than this times the graph route over the cells is a detour (another

@@ -299,7 +299,7 @@ def _solve_disc(
     if ledger.warnings and route.source == "graph" and opts.route == "ompl":
         lead["route_fallback"] = ledger.warnings[-1]
     if route.source == "ompl-guided":
-        lead["route_guided"] = ledger.warnings[-1]
+        lead["route_guided"] = ledger.notes["route_guided"]
     first = _smooth(ledger, world, prep, route, retries=route.source == "graph")
     if first.smoothing.curve is None:
         return no_path(ledger, prep, first, lead)
