@@ -225,3 +225,42 @@ def test_disc_validity_bounds_give_the_exact_answers():
     answers = [fast.is_valid(x, y) for x, y in pts.tolist()]
     assert answers == [exact.is_valid(x, y) for x, y in pts.tolist()]
     assert len(fast._centre) > 0
+
+
+def test_footprint_validity_bounds_give_the_exact_answers():
+    """A polygon footprint's validity bounds (the squares' disc about its reference point, and
+    the cover of discs along its length at the pose's yaw) answer as the exact test does, on
+    random poses and on poses right at the margin of the obstacles' corners; the cover holds
+    the footprint."""
+    import factory
+    import numpy as np
+    from shapely.geometry import Point, Polygon
+    from shapely.ops import unary_union
+
+    from hybridplan.routing.collision import FootprintChecker, _disc_cover
+
+    world = factory.build(factory.footprint_robot())
+    fp = np.asarray(world.robot.footprint, dtype=float)
+    cover = _disc_cover(fp)
+    assert 1 < len(cover) <= 6
+    union = unary_union([Point(x, y).buffer(r, 256) for x, y, r in cover])
+    assert union.buffer(1e-6).contains(Polygon(fp))
+    fast = FootprintChecker(world, inflate=world.safety_margin)
+    exact = FootprintChecker(world, inflate=world.safety_margin)
+    exact._centre = None  # the exact test only
+    rng = np.random.default_rng(4)
+    xmin, ymin, xmax, ymax = world.bounds
+    poses = rng.uniform([xmin, ymin, -np.pi], [xmax, ymax, np.pi], size=(3000, 3))
+    corners = np.vstack(world.obstacles)
+    near = corners[rng.integers(len(corners), size=3000)]
+    ang = rng.uniform(0, 2 * np.pi, 3000)
+    rad = rng.uniform(0.0, 2.5, 3000)
+    ring = np.c_[
+        near + rad[:, None] * np.c_[np.cos(ang), np.sin(ang)], rng.uniform(-np.pi, np.pi, 3000)
+    ]
+    poses = np.vstack([poses, ring])
+    answers = [fast.is_valid(x, y, t) for x, y, t in poses.tolist()]
+    assert answers == [exact.is_valid(x, y, t) for x, y, t in poses.tolist()]
+    assert 0.2 < np.mean(answers) < 0.95
+    settled = sum(fast._cover_clear(x, y, t) for x, y, t in poses.tolist())
+    assert settled > 0

@@ -42,13 +42,13 @@ def _prism(polygon: np.ndarray, half_height: float):
     return fcl.Convex(vertices, n + 2, faces)
 
 
-#: Side [m] of the squares of a disc robot's validity bounds (:meth:`FootprintChecker.is_valid`).
-#: Measured on 100 random-heading worlds, one fresh checker per route (medians): OMPL's SE(2)
-#: route + simplification 23.3 to 24.5 ms without the bounds, 29 ms with 0.1 m squares, 24 ms
-#: with 0.2, 16 to 17 ms with 0.5, 18 to 21 ms with 0.8; the Reeds-Shepp plan 14.3 ms without,
-#: 13.4 to 14.3 ms with 0.5 m (a first query of a square costs a distance query, so small
-#: squares cost more than they save).
-LOWER_CELL = 0.5
+#: Side [m] of the squares of the validity bounds (:meth:`FootprintChecker.is_valid`).
+#: Measured with the bounds filled a block at a time (CPU time of whole solves, tracking off):
+#: 6 aisle worlds with elongated footprints 3.17 s with 0.5 m squares, 2.57 s with 0.25 m,
+#: 2.82 s with 0.15 m (the footprint's discs settle 38, 52, 56 % of their queries); 30
+#: random-heading worlds (disc robots) 4.87 / 4.92 s with 0.5 m and 5.53 / 4.86 s with
+#: 0.25 m, two runs each: no difference beyond the machine's noise.
+LOWER_CELL = 0.25
 #: What a square's bound must exceed the margin by [m]: more than the distance error of FCL's
 #: exact test on polytopes (GJK, about 1e-9 m measured) and of the bound's own point distance
 #: (shapely, exact to rounding), so that a bound never admits a state that the exact test
@@ -56,6 +56,34 @@ LOWER_CELL = 0.5
 LOWER_SLACK = 1e-6
 #: Squares a side of a block of validity bounds computed at once.
 BOUND_BLOCK = 8
+
+
+#: Most discs of a polygon footprint's cover (:func:`_disc_cover`).
+COVER_DISCS = 6
+
+
+def _disc_cover(footprint: np.ndarray) -> list[tuple[float, float, float]]:
+    """Discs ``(x, y, r)`` in the body frame whose union holds the convex ``footprint``: the
+    polygon cut across its length into about square slabs (at most :data:`COVER_DISCS`),
+    each slab in the disc about its box centre through its farthest vertex. A pose whose
+    discs all keep the margin keeps it."""
+    from shapely.geometry import Polygon, box
+
+    poly = Polygon(footprint)
+    x0, y0, x1, y1 = poly.bounds
+    k = int(min(COVER_DISCS, max(1, math.ceil((x1 - x0) / max(y1 - y0, 1e-9)))))
+    edges = np.linspace(x0, x1, k + 1)
+    cover = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        piece = poly.intersection(box(a, y0 - 1.0, b, y1 + 1.0))
+        if piece.is_empty:
+            continue
+        px0, py0, px1, py1 = piece.bounds
+        cx, cy = 0.5 * (px0 + px1), 0.5 * (py0 + py1)
+        xy = np.asarray(piece.exterior.coords) if piece.geom_type == "Polygon" else footprint
+        r = float(np.max(np.hypot(xy[:, 0] - cx, xy[:, 1] - cy))) + 1e-12
+        cover.append((float(cx), float(cy), r))
+    return cover
 
 
 class FootprintChecker:
@@ -180,6 +208,7 @@ class FootprintChecker:
         # so the answers are those of the exact test, only cheaper where many states fall near
         # one square (motion checks).
         self._reach = reach
+        self._cover = None if self._footprint is None else _disc_cover(self._footprint)
         self._centre: dict[tuple[int, int], float] | None = None
         if self._objects:
             self._centre = {}
@@ -298,6 +327,8 @@ class FootprintChecker:
             return True
         if self._centre is not None and self._surely_clear(x, y):
             return True  # every yaw keeps the margin (the disc of radius `reach` does)
+        if self._cover is not None and self._centre is not None and self._cover_clear(x, y, yaw):
+            return True  # this yaw keeps it (every disc of the footprint's cover does)
         # the footprint is only moved when the proxy meets an obstacle's box: in open space a
         # query costs one broad-phase test (about 2 of the 5 us of a query, measured)
         self._place_proxy(x, y, yaw)
@@ -315,7 +346,24 @@ class FootprintChecker:
         if d is None:
             self._fill_block(kx, ky)
             d = self._centre[(kx, ky)]
-        return (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL, d
+        return (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL, d - self._reach
+
+    def _cover_clear(self, x: float, y: float, yaw: float) -> bool:
+        """Whether every disc of the footprint's cover, at the pose, keeps ``inflate`` from
+        every obstacle by the squares' bounds (a sufficient test, for a polygon footprint)."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        need = self.inflate + LOWER_SLACK
+        cell, inv, centre = LOWER_CELL, self._inv_cell, self._centre
+        for bx, by, r in self._cover:
+            wx, wy = x + c * bx - s * by, y + s * bx + c * by
+            kx, ky = math.floor(wx * inv), math.floor(wy * inv)
+            d = centre.get((kx, ky))
+            if d is None:
+                self._fill_block(kx, ky)
+                d = centre[(kx, ky)]
+            if d - r - math.hypot(wx - (kx + 0.5) * cell, wy - (ky + 0.5) * cell) < need:
+                return False
+        return True
 
     def _fill_block(self, kx: int, ky: int) -> None:
         """The bounds of the block of :data:`BOUND_BLOCK` squares a side holding square
@@ -328,7 +376,7 @@ class FootprintChecker:
         gx, gy = gx.ravel(), gy.ravel()
         pts = shapely.points((gx + 0.5) * LOWER_CELL, (gy + 0.5) * LOWER_CELL)
         dist = self.world.obstacle_distance(pts)
-        bound = np.where(np.isfinite(dist) & (dist > 0), dist - self._reach, -np.inf)
+        bound = np.where(np.isfinite(dist) & (dist > 0), dist, -np.inf)
         keys = zip(gx.tolist(), gy.tolist(), strict=True)
         self._centre.update(zip(keys, bound.tolist(), strict=True))
 
