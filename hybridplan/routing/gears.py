@@ -237,9 +237,11 @@ def _split(poses: list, signs: list) -> tuple[GearSegment, ...]:
     return tuple(segs)
 
 
-def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level):
+def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level, until=None):
     """One OMPL solve + simplification; returns ``(waypoints, poses, signs, length, plan
-    time, simplify time)`` or None. Every OMPL object dies on return."""
+    time, simplify time)`` or None. Every OMPL object dies on return. With ``until`` (a
+    ``time.perf_counter()`` deadline) the simplification stops there (OMPL's same
+    simplification, whose result is the converged one when the time suffices)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -260,7 +262,7 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     if not ss.haveExactSolutionPath():
         return None
     t0 = time.perf_counter()
-    ss.simplifySolution()
+    ss.simplifySolution(0.0 if until is None else max(until - t0, 1e-3))  # 0: to convergence
     simplify_time = time.perf_counter() - t0
     path = ss.getSolutionPath()
     states = list(path.getStates())
@@ -429,7 +431,8 @@ def plan_gear_route(
         Routes to plan (seeds in turn); the one with the fewest cusps, then the shortest, is
         returned. 1: the first route found.
     until : float, optional
-        A deadline (a ``time.perf_counter()`` value): no attempt plans past it.
+        A deadline (a ``time.perf_counter()`` value): no attempt plans, and no simplification
+        runs, past it.
 
     Returns
     -------
@@ -463,7 +466,7 @@ def plan_gear_route(
                 break
         buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
         with ompl_call(f"RRTConnect ({space})"):
-            out = _solve_once(dw, checker, start, goal, space, rho, limit, seed + k, level)
+            out = _solve_once(dw, checker, start, goal, space, rho, limit, seed + k, level, until)
         if out is None:
             tried.append(f"seed {seed + k}: no route in {limit:g} s")
             if body and buf > 0:  # the buffer may be what closes a passage: plan without it
