@@ -17,7 +17,7 @@ import numpy as np
 from .curves import BezierCurve, Polyline
 from .errors import HybridPlanError
 
-__all__ = ["Result", "ResultError", "STATUSES", "FORMAT_VERSION"]
+__all__ = ["Result", "ResultError", "STATUSES", "FORMAT_VERSION", "GEOMETRY"]
 
 #: ``ok``: a verified path; ``infeasible``: no path keeps the margin (message names where);
 #: ``no_route``: the route planner found none; ``error``: a stage failed (see message);
@@ -28,10 +28,15 @@ STATUSES = ("ok", "infeasible", "no_route", "error", "timeout")
 #: ``seconds`` of the trajectory and drive summaries):
 TIMING_KEYS = ("timings", "seconds")
 
-#: Version of the layout of ``result.json``: 2 keeps summaries of the trajectory and of the
-#: drive (their samples are in the companion file); the files written before carried no
-#: ``format_version`` and held the samples as lists.
-FORMAT_VERSION = 2
+#: Version of the layout of ``result.json``: 3 keeps summaries of the trajectory, of the
+#: drive and of the geometry (the cells, the route and the safe regions: their coordinates,
+#: like the samples, are in the companion file); 2 held the geometry itself; the files
+#: written before carried no ``format_version`` and held the samples as lists.
+FORMAT_VERSION = 3
+
+#: What :meth:`Result.to_dict` summarises by counts under ``geometry`` (its coordinates go to
+#: the companion file): the cell polygons, the route's points and the safe regions.
+GEOMETRY = ("cells", "route_points", "regions")
 
 #: The keys of ``result.json`` that :meth:`Result.from_dict` requires.
 REQUIRED_KEYS = ("format_version", "status", "message", "method")
@@ -49,7 +54,7 @@ class ResultError(HybridPlanError, ValueError):
     >>> Result.from_dict({"format_version": 1, "status": "ok"})
     Traceback (most recent call last):
         ...
-    hybridplan.result.ResultError: format_version: 1 is not readable; valid: 2 (solve again ...)
+    hybridplan.result.ResultError: format_version: 1 is not readable; valid: 3 (solve again ...)
     """
 
 
@@ -176,9 +181,10 @@ class Result:
         What the pipeline repaired or replaced (e.g. a user's route that crosses an obstacle,
         an OMPL route replaced by the graph route), each naming where.
     summaries : dict
-        The ``trajectory`` / ``tracking`` summaries of a ``result.json`` read without the
-        samples (:meth:`from_dict`; :func:`hybridplan.read_result` without the companion
-        file): :meth:`to_dict` writes them where the object is None. Empty otherwise.
+        The ``trajectory`` / ``tracking`` / ``geometry`` summaries of a ``result.json`` read
+        without the arrays (:meth:`from_dict`; :func:`hybridplan.read_result` without the
+        companion file): :meth:`to_dict` writes them where the objects are missing. Empty
+        otherwise.
 
     Examples
     --------
@@ -187,8 +193,8 @@ class Result:
     >>> res.ok, res.curve.control_points.shape, [a["stage"] for a in res.attempts]
     (True, (20, 3, 2), ['route', 'smooth'])
     >>> d = res.to_dict()                    # the content of result.json
-    >>> d["format_version"], d["status"]
-    (2, 'ok')
+    >>> d["format_version"], d["status"], d["geometry"]["cells"] == len(res.cell_polygons)
+    (3, 'ok', True)
     """
 
     status: str
@@ -224,9 +230,28 @@ class Result:
         """The content of ``result.json`` (``docs/results.md``), JSON-ready: floats rounded to
         12 significant digits, infinities as ``"inf"`` / ``"-inf"``, NaN as null. The
         trajectory and the drive appear as their summaries (``Trajectory.to_dict``,
-        ``Tracking.to_dict``); their samples go to the companion file
-        (:func:`hybridplan.resultfile.write_result`)."""
+        ``Tracking.to_dict``), the cells, the route and the safe regions as their counts
+        (``geometry``, :data:`GEOMETRY`); the samples and the coordinates go to the companion
+        file (:func:`hybridplan.resultfile.write_result`)."""
         return _jsonable(self.content())
+
+    @property
+    def regions(self) -> list:
+        """The safe regions of the smoothing, each a ``(K, 2)`` vertex array [m] (the
+        ``regions`` of :attr:`metrics`; empty when there are none)."""
+        return list(self.metrics.get("regions") or [])
+
+    def geometry_counts(self) -> dict[str, int]:
+        """The counts of :data:`GEOMETRY` (those of a file read without its companion when
+        the geometry itself is missing)."""
+        have = {
+            "cells": len(self.cell_polygons),
+            "route_points": 0 if self.route is None else len(self.route),
+            "regions": len(self.regions),
+        }
+        if not any(have.values()) and "geometry" in self.summaries:
+            return dict(self.summaries["geometry"])
+        return have
 
     def content(self) -> dict:
         """:meth:`to_dict` before the rounding: the arrays as arrays (what
@@ -242,10 +267,9 @@ class Result:
             "world": self.world,
             "options": self.options,
             "curve": self.curve.to_dict() if self.curve is not None else None,
-            "cells": list(self.cell_polygons),
             "cell_indices": list(self.cells),
-            "route": self.route if self.route is not None else [],
-            "metrics": self.metrics,
+            "geometry": self.geometry_counts(),
+            "metrics": {k: v for k, v in self.metrics.items() if k != "regions"},
             "attempts": self.attempts,
             "warnings": self.warnings,
         }
@@ -258,12 +282,14 @@ class Result:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict, trajectory: Any = None, tracking: Any = None) -> Result:
+    def from_dict(
+        cls, d: dict, trajectory: Any = None, tracking: Any = None, geometry: Any = None
+    ) -> Result:
         """The result of a ``result.json`` content (:meth:`to_dict`), with its curve as a
         :class:`~hybridplan.curves.BezierCurve` / :class:`~hybridplan.curves.Polyline`.
 
         ``to_dict()`` of the returned result equals ``d``. Without ``trajectory`` /
-        ``tracking`` (the objects rebuilt from the companion file, as
+        ``tracking`` / ``geometry`` (the objects rebuilt from the companion file, as
         :func:`hybridplan.read_result` does) their summaries are kept in
         :attr:`summaries`.
 
@@ -273,6 +299,9 @@ class Result:
             The parsed ``result.json``, of format :data:`FORMAT_VERSION`.
         trajectory, tracking : optional
             The timed path and the drive to attach.
+        geometry : tuple, optional
+            ``(cell_polygons, route, regions)``: the cells' ``(K, 2)`` vertex arrays, the
+            ``(N, 2)`` route (or None) and the regions' vertex arrays [m], to attach.
 
         Returns
         -------
@@ -299,30 +328,35 @@ class Result:
             raise ResultError(f"missing key(s) {', '.join(map(repr, missing))}")
         if d["status"] not in STATUSES:
             raise ResultError(f"status: {d['status']!r} is not one of {', '.join(STATUSES)}")
-        try:
-            cells = [np.asarray(c, dtype=float).reshape(-1, 2) for c in d.get("cells", [])]
-            route = np.asarray(d["route"], dtype=float).reshape(-1, 2) if d.get("route") else None
-        except (ValueError, TypeError) as e:
-            raise ResultError(f"cells / route: not lists of [x, y] points: {e}") from e
+        counts = d.get("geometry", dict.fromkeys(GEOMETRY, 0))
+        if not (isinstance(counts, dict) and all(isinstance(counts.get(k), int) for k in GEOMETRY)):
+            raise ResultError(f"geometry: {counts!r} is not an object of counts {GEOMETRY}")
+        cells, route, regions = geometry if geometry is not None else ([], None, None)
+        metrics = _unjson(d.get("metrics", {}))
+        if regions:
+            metrics["regions"] = regions
         objects = {"trajectory": trajectory, "tracking": tracking}
+        summaries = {
+            k: _unjson(d[k]) for k in ("trajectory", "tracking") if k in d and not objects[k]
+        }
+        if geometry is None:
+            summaries["geometry"] = {k: int(counts[k]) for k in GEOMETRY}
         return cls(
             status=d["status"],
             message=d["message"],
             method=d["method"],
             curve=curve_from_dict(d.get("curve")),
             cells=[int(c) for c in d.get("cell_indices", [])],
-            cell_polygons=cells,
+            cell_polygons=list(cells),
             route=route,
-            metrics=_unjson(d.get("metrics", {})),
+            metrics=metrics,
             trajectory=trajectory,
             tracking=tracking,
             options=dict(d.get("options", {})),
             world=d.get("world", ""),
             attempts=list(d.get("attempts", [])),
             warnings=list(d.get("warnings", [])),
-            summaries={
-                k: _unjson(d[k]) for k in ("trajectory", "tracking") if k in d and not objects[k]
-            },
+            summaries=summaries,
         )
 
     def summary(self) -> str:

@@ -1,16 +1,19 @@
 """``result.json`` and its companion file: writing them and reading them back.
 
 ``result.json`` is :meth:`hybridplan.Result.to_dict`: everything about a plan but the dense
-samples of the timed trajectory and of the drive, which it summarises. The samples go to the
-companion file next to it, same name with the suffix ``.npz`` (``out/result.json`` ->
-``out/result.npz``): a NumPy ``.npz`` archive (:func:`numpy.load` reads it, no pickle) of
-float64 arrays named ``trajectory_<field>`` (:data:`hybridplan.timing.trajectory.ARRAYS`)
-and ``tracking_<field>`` (:data:`hybridplan.tracking.pure_pursuit.ARRAYS`), plus
-``format_version`` and ``summaries``, the JSON text of the two summaries as written in
-``result.json`` (less their wall-clock ``seconds``), which ties the pair together. The
-archive is byte-identical between runs that give the same arrays (fixed entry dates, no
-compression). A result without trajectory
-(not ``ok``, or ``--no-track``) has no companion file; writing one removes a stale one.
+samples of the timed trajectory and of the drive and the coordinates of the cells, the route
+and the safe regions, which it summarises. Those go to the companion file next to it, same
+name with the suffix ``.npz`` (``out/result.json`` -> ``out/result.npz``): a NumPy ``.npz``
+archive (:func:`numpy.load` reads it, no pickle) of float64 arrays named
+``trajectory_<field>`` (:data:`hybridplan.timing.trajectory.ARRAYS`), ``tracking_<field>``
+(:data:`hybridplan.tracking.pure_pursuit.ARRAYS`), ``route`` ``(N, 2)``, and ``cells_xy`` /
+``regions_xy`` ``(K, 2)`` (the polygons' vertices one after the other) with
+``cells_offsets`` / ``regions_offsets`` (int64, where each polygon starts, and the total
+count last), plus ``format_version`` and ``summaries``, the JSON text of the summaries as
+written in ``result.json`` (less their wall-clock ``seconds``), which ties the pair
+together. The archive is byte-identical between runs that give the same arrays (fixed entry
+dates, no compression). A result without trajectory, cells, route and regions has no
+companion file; writing one removes a stale one.
 
 The layout is described in ``docs/results.md``.
 """
@@ -32,6 +35,8 @@ __all__ = ["write_result", "read_result", "read_arrays", "companion_path", "dump
 
 #: Prefixes of the arrays in the companion file, one per summarised object.
 PARTS = ("trajectory", "tracking")
+#: The summaries that tie a companion file to its ``result.json``.
+TIED = (*PARTS, "geometry")
 #: Date of every entry of the companion archive (a fixed one keeps the bytes stable).
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
@@ -126,8 +131,37 @@ def dumps(d: dict) -> str:
 def _summaries_text(d: dict) -> str:
     """The summaries of ``result.json`` content ``d`` without their wall-clock times, as
     JSON: what ties a companion file to its ``result.json``."""
-    parts = {k: {n: v for n, v in d[k].items() if n not in TIMING_KEYS} for k in PARTS if k in d}
+    parts = {k: {n: v for n, v in d[k].items() if n not in TIMING_KEYS} for k in TIED if k in d}
     return json.dumps(parts, sort_keys=True, allow_nan=False)
+
+
+def _polygons(name: str, polygons: list) -> dict[str, np.ndarray]:
+    """``<name>_xy`` (the vertices one after the other) and ``<name>_offsets``."""
+    xy = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polygons]
+    offsets = np.cumsum([0] + [len(p) for p in xy]).astype(np.int64)
+    return {f"{name}_xy": np.vstack(xy) if xy else np.zeros((0, 2)), f"{name}_offsets": offsets}
+
+
+def _unpolygons(arrays: dict, name: str, p: Path) -> list[np.ndarray]:
+    xy, off = arrays.get(f"{name}_xy"), arrays.get(f"{name}_offsets")
+    if xy is None or off is None:
+        raise ResultError(f"{p}: missing array(s) {name}_xy / {name}_offsets")
+    if xy.ndim != 2 or xy.shape[1] != 2 or off.ndim != 1 or int(off[-1]) != len(xy):
+        raise ResultError(f"{p}: {name}_xy / {name}_offsets do not describe polygons")
+    return [xy[a:b] for a, b in zip(off[:-1].tolist(), off[1:].tolist(), strict=True)]
+
+
+def _geometry_arrays(result: Result) -> dict[str, np.ndarray]:
+    """The companion's arrays of the cells, the route and the regions (none when all three
+    are empty)."""
+    if not any(result.geometry_counts().values()) or "geometry" in result.summaries:
+        return {}
+    route = np.zeros((0, 2)) if result.route is None else np.asarray(result.route, dtype=float)
+    return {
+        **_polygons("cells", result.cell_polygons),
+        "route": route.reshape(-1, 2),
+        **_polygons("regions", result.regions),
+    }
 
 
 def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
@@ -146,8 +180,9 @@ def _npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 def write_result(
     result: Result, path: str | Path, content: dict | None = None
 ) -> tuple[Path, Path | None]:
-    """Write ``result.json`` (at ``path``) and, when the result has a trajectory or a drive,
-    its companion file (:func:`companion_path`); each through a temporary file and a rename.
+    """Write ``result.json`` (at ``path``) and, when the result has a trajectory, a drive,
+    cells, a route or safe regions, its companion file (:func:`companion_path`); each
+    through a temporary file and a rename.
 
     Parameters
     ----------
@@ -174,14 +209,14 @@ def write_result(
     >>> import hybridplan as hp
     >>> res = hp.solve(hp.load_world("worlds/sparse.yaml"), route="graph", track=False)
     >>> json_file, npz_file = hp.write_result(res, f"{tempfile.mkdtemp()}/result.json")
-    >>> json_file.name, npz_file    # no trajectory, no drive: no companion file
-    ('result.json', None)
+    >>> json_file.name, npz_file.name  # no trajectory, no drive; the cells and the route
+    ('result.json', 'result.npz')
     """
     path = Path(path)
     raw = result.content() if content is None else content
-    d = {k: _jsonable(raw[k]) for k in PARTS if k in raw}  # the summaries, as in the file
+    d = {k: _jsonable(raw[k]) for k in TIED if k in raw}  # the summaries, as in the file
     companion = companion_path(path)
-    arrays: dict[str, np.ndarray] = {}
+    arrays: dict[str, np.ndarray] = _geometry_arrays(result)
     for part in PARTS:
         obj = getattr(result, part)
         if obj is not None:
@@ -210,7 +245,8 @@ def read_arrays(path: str | Path) -> dict[str, np.ndarray]:
     -------
     dict of str to numpy.ndarray
         ``trajectory_t`` [s], ``trajectory_x`` [m], ..., ``tracking_reference`` ``(K, 2)``
-        [m] (see ``docs/results.md``), ``format_version`` and ``summaries``.
+        [m], ``route``, ``cells_xy``, ``cells_offsets``, ``regions_xy``, ``regions_offsets``
+        (see ``docs/results.md``), ``format_version`` and ``summaries``.
 
     Raises
     ------
@@ -273,8 +309,10 @@ def read_result(path: str | Path, arrays: bool = True) -> Result:
 
     With the companion file the result's ``trajectory`` and ``tracking`` are the
     :class:`~hybridplan.timing.Trajectory` and
-    :class:`~hybridplan.tracking.pure_pursuit.Tracking` that were written (the same arrays);
-    without it they are None and their summaries are in ``Result.summaries``. Either way
+    :class:`~hybridplan.tracking.pure_pursuit.Tracking` that were written (the same arrays),
+    and its ``cell_polygons``, ``route`` and ``regions`` those of the plan (float64, not
+    rounded); without it they are None or empty and their summaries are in
+    ``Result.summaries``. Either way
     ``read_result(path).to_dict()`` equals the file's content, and ``curve`` is a
     :class:`~hybridplan.curves.BezierCurve` / :class:`~hybridplan.curves.Polyline`, so
     ``to_ompl`` and the exporters work on it.
@@ -321,13 +359,13 @@ def read_result(path: str | Path, arrays: bool = True) -> Result:
     except ResultError as e:
         raise ResultError(f"{p}: {e}") from None
     companion = companion_path(p)
-    if not (arrays and any(k in d for k in PARTS) and companion.exists()):
+    if not (arrays and companion.exists()):
         return Result.from_dict(d)
     a = read_arrays(companion)
     if str(a.get("summaries", "")) != _summaries_text(d):
         raise ResultError(
-            f"{companion} does not belong to {p} (their trajectory / tracking summaries "
-            "differ: one of them was overwritten by another run)"
+            f"{companion} does not belong to {p} (their trajectory / tracking / geometry "
+            "summaries differ: one of them was overwritten by another run)"
         )
     from .timing.trajectory import ARRAYS as TRAJECTORY
     from .tracking.pure_pursuit import ARRAYS as TRACKING
@@ -343,4 +381,8 @@ def read_result(path: str | Path, arrays: bool = True) -> Result:
             objects["tracking"] = _tracking(_unjson(d["tracking"]), part)
     except (KeyError, TypeError, ValueError) as e:
         raise ResultError(f"{p}: a trajectory / tracking summary is incomplete: {e!r}") from e
+    if "route" in a:
+        route = a["route"] if len(a["route"]) else None
+        cells, regions = _unpolygons(a, "cells", companion), _unpolygons(a, "regions", companion)
+        objects["geometry"] = (cells, route, regions)
     return Result.from_dict(d, **objects)

@@ -13,9 +13,11 @@ Usage::
 
 Each case is written as ``NAME.json`` (its result.json) and, with a trajectory, ``NAME.npz``
 (the samples of the trajectory and of the drive, :func:`hybridplan.write_result`).
-``compare`` removes the wall-clock fields (``metrics.timings``, ``qp_build_time``,
-``qp_solve_time``, ``curvature_time``, ``nl_time``, ``nl_build_time``, the ``seconds`` of the
-attempts and of the summaries) and the ``attempts`` key itself, then compares the rest of
+``compare`` puts the geometry of format 3 (the cells, the route and the safe regions, kept
+in the companion file) back where format 2 wrote it, removes the format keys, the wall-clock
+fields (``metrics.timings``, ``qp_build_time``, ``qp_solve_time``, ``curvature_time``,
+``nl_time``, ``nl_build_time``, the ``seconds`` of the attempts and of the summaries) and the
+``attempts`` key itself, then compares the rest of
 each file byte for byte, and the arrays of the ``.npz`` files value for value. Exit status 0 when
 every case is identical, 1 otherwise (the differing cases and their first differing key are
 printed).
@@ -101,6 +103,49 @@ def snapshot(out: Path) -> int:
     return 0
 
 
+#: Arrays of the companion file that hold the geometry (compared as the JSON of format 2).
+GEOMETRY_ARRAYS = ("route", "cells_xy", "cells_offsets", "regions_xy", "regions_offsets")
+
+
+def _canonical(path: Path) -> dict:
+    """A case's result.json with its geometry back in it, as format 2 held it (the cells, the
+    route and ``metrics.regions`` from the companion file, rounded as JSON rounds them), and
+    without the format keys: snapshots of both formats compare."""
+    import numpy as np
+
+    from hybridplan.result import _jsonable
+
+    d = json.loads(path.read_text())
+    d.pop("format_version", None)
+    counts = d.pop("geometry", None)
+    if counts is None:
+        return d
+    cells, route, regions = [], [], []
+    if path.with_suffix(".npz").exists():
+        with np.load(path.with_suffix(".npz")) as z:
+            if "route" in z.files:
+                off = z["cells_offsets"].tolist()
+                cells = [z["cells_xy"][a:b] for a, b in zip(off[:-1], off[1:], strict=True)]
+                off = z["regions_offsets"].tolist()
+                regions = [z["regions_xy"][a:b] for a, b in zip(off[:-1], off[1:], strict=True)]
+                route = z["route"]
+    out = {}
+    for k, v in d.items():  # format 2's key order: cells before cell_indices, route after
+        if k == "cell_indices":
+            out["cells"] = _jsonable(list(cells))
+            out[k] = v
+            out["route"] = _jsonable(route)
+        elif k == "metrics" and regions:
+            order = list(v)  # regions came just before n_regions
+            at = order.index("n_regions") if "n_regions" in order else len(order)
+            out[k] = dict(
+                list(v.items())[:at] + [("regions", _jsonable(regions))] + list(v.items())[at:]
+            )
+        else:
+            out[k] = v
+    return out
+
+
 def _strip(d):
     if isinstance(d, dict):
         return {k: _strip(v) for k, v in d.items() if k not in WALL_CLOCK + NEW_KEYS}
@@ -124,7 +169,7 @@ def _first_difference(a, b, path="") -> str:
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
             if x != y:
                 return _first_difference(x, y, f"{path}[{i}]")
-    return f"{path}: {a!r} vs {b!r}"
+    return f"{path}: {a!r:.200} vs {b!r:.200}"
 
 
 def _arrays_difference(a: Path, b: Path) -> str:
@@ -132,17 +177,29 @@ def _arrays_difference(a: Path, b: Path) -> str:
     import numpy as np
 
     a, b = a.with_suffix(".npz"), b.with_suffix(".npz")
-    if a.exists() != b.exists():
-        return f"{(a if a.exists() else b).name} only in {'A' if a.exists() else 'B'}"
-    if not a.exists():
+    if not (a.exists() and b.exists()):  # the samples: a companion with geometry only has none
+        with_samples = [p for p in (a, b) if p.exists() and _has_samples(p)]
+        if with_samples:
+            return (
+                f"{with_samples[0].name} has samples only in {'A' if with_samples[0] == a else 'B'}"
+            )
         return ""
     with np.load(a) as za, np.load(b) as zb:
-        if set(za.files) != set(zb.files):
-            return f"npz arrays {sorted(set(za.files) ^ set(zb.files))} only on one side"
-        for k in sorted(za.files):
+        fa = set(za.files) - {"format_version", "summaries", *GEOMETRY_ARRAYS}
+        fb = set(zb.files) - {"format_version", "summaries", *GEOMETRY_ARRAYS}
+        if fa != fb:
+            return f"npz arrays {sorted(fa ^ fb)} only on one side"
+        for k in sorted(fa):
             if za[k].shape != zb[k].shape or not np.array_equal(za[k], zb[k]):
                 return f"npz array {k} differs"
     return ""
+
+
+def _has_samples(p: Path) -> bool:
+    import numpy as np
+
+    with np.load(p) as z:
+        return any(k.startswith(("trajectory_", "tracking_")) for k in z.files)
 
 
 def compare(a_dir: Path, b_dir: Path) -> int:
@@ -153,8 +210,8 @@ def compare(a_dir: Path, b_dir: Path) -> int:
     for name in names:
         if name in missing:
             continue
-        a = _strip(json.loads((a_dir / name).read_text()))
-        b = _strip(json.loads((b_dir / name).read_text()))
+        a = _strip(_canonical(a_dir / name))
+        b = _strip(_canonical(b_dir / name))
         if json.dumps(a, indent=1) != json.dumps(b, indent=1):
             bad.append(f"{name}: {_first_difference(a, b)}")
         elif why := _arrays_difference(a_dir / name, b_dir / name):

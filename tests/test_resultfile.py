@@ -77,8 +77,21 @@ def test_read_result_gives_back_what_was_written(written):
     assert back.trajectory.duration == res.trajectory.duration
     assert back.tracking.reached_goal == res.tracking.reached_goal
     assert back.trajectory.cusp_times == res.trajectory.cusp_times
-    assert len(back.cell_polygons) == len(res.cell_polygons) and back.cells == res.cells
-    assert np.allclose(back.route, res.route, rtol=1e-11, atol=1e-12)
+    assert len(back.cell_polygons) == len(res.cell_polygons) > 0 and back.cells == res.cells
+    # the geometry comes back from the companion file exactly, not rounded
+    assert all(
+        np.array_equal(a, b) for a, b in zip(back.cell_polygons, res.cell_polygons, strict=True)
+    )
+    assert np.array_equal(back.route, res.route)
+    assert len(back.regions) == len(res.regions) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(back.regions, res.regions, strict=True))
+    content = json.loads(path.read_text())
+    assert not {"cells", "route"} & set(content) and "regions" not in content["metrics"]
+    assert content["geometry"] == {
+        "cells": len(res.cell_polygons),
+        "route_points": len(res.route),
+        "regions": len(res.regions),
+    }
     assert back.summary().splitlines()[:3] == res.summary().splitlines()[:3]
     # writing the loaded result again gives the same files
     again, companion = write_result(back, path.with_name("again.json"))
@@ -119,6 +132,8 @@ def test_without_the_companion_file_the_summaries_stay(written):
     back = read_result(path, arrays=False)
     assert back.trajectory is None and back.tracking is None
     assert back.summaries["trajectory"]["samples"] == content["trajectory"]["samples"]
+    assert back.cell_polygons == [] and back.route is None and back.regions == []
+    assert back.summaries["geometry"] == content["geometry"]
     assert back.to_dict() == content
     companion.unlink()
     assert read_result(path).to_dict() == content
@@ -126,17 +141,29 @@ def test_without_the_companion_file_the_summaries_stay(written):
         write_export(read_result(path), path.with_name("t.csv"))
 
 
-def test_a_polyline_result_without_tracking_has_no_companion(tmp_path):
+def test_a_polyline_result_without_tracking_has_a_companion_of_its_geometry(tmp_path):
     res = hp.solve(hp.load_world(SPARSE), method="pwl", route="graph", track=False)
     path = tmp_path / "r.json"
-    companion_path(path).write_bytes(b"stale")  # from an earlier run with tracking
-    assert write_result(res, path) == (path, None)
-    assert not companion_path(path).exists()
+    companion_path(path).write_bytes(b"stale")  # from an earlier run
+    assert write_result(res, path) == (path, companion_path(path))
+    arrays = read_arrays(path)
+    assert not any(k.startswith(("trajectory_", "tracking_")) for k in arrays)
+    assert {"route", "cells_xy", "cells_offsets"} <= set(arrays)
     back = read_result(path)
     assert isinstance(back.curve, Polyline) and np.array_equal(
         back.curve.points, np.array(json.loads(path.read_text())["curve"]["points"])
     )
     assert back.to_dict() == json.loads(path.read_text())
+    assert np.array_equal(back.route, res.route) and len(back.cell_polygons) == len(res.cells)
+
+
+def test_a_result_without_arrays_has_no_companion(tmp_path):
+    res = hp.Result("infeasible", "no cells", "pwb")
+    path = tmp_path / "r.json"
+    companion_path(path).write_bytes(b"stale")  # from an earlier run
+    assert write_result(res, path) == (path, None)
+    assert not companion_path(path).exists()
+    assert read_result(path).to_dict() == json.loads(path.read_text()) == res.to_dict()
 
 
 def test_a_failed_result_round_trips(tmp_path):
@@ -199,15 +226,15 @@ def test_the_companion_of_another_run_is_refused(written, tmp_path):
         ("{not json", "not JSON"),
         ('{"status": "ok", "message": "", "method": "pwb"}', "format_version"),
         ('{"format_version": 1, "status": "ok", "message": "", "method": "pwb"}', "1"),
-        ('{"format_version": 2, "status": "fine", "message": "", "method": "pwb"}', "'fine'"),
-        ('{"format_version": 2, "message": "", "method": "pwb"}', "'status'"),
+        ('{"format_version": 3, "status": "fine", "message": "", "method": "pwb"}', "'fine'"),
+        ('{"format_version": 3, "message": "", "method": "pwb"}', "'status'"),
         (
-            '{"format_version": 2, "status": "ok", "message": "", "method": "pwb", '
+            '{"format_version": 3, "status": "ok", "message": "", "method": "pwb", '
             '"curve": {"type": "spline"}}',
             "'spline'",
         ),
         (
-            '{"format_version": 2, "status": "ok", "message": "", "method": "pwb", '
+            '{"format_version": 3, "status": "ok", "message": "", "method": "pwb", '
             '"curve": {"type": "pwb", "control_points": [[1, 2]]}}',
             "control_points",
         ),

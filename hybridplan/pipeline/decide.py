@@ -65,6 +65,8 @@ BOXED_IN = 2.0
 CONNECT_RADIUS = 1.25
 #: Where along the route a connection may join it, in connection radii from the pose.
 CONNECT_AT = (1.0, 2.0, 3.0, 4.5, 6.0)
+#: Samples of a connection checked at once (the first blocked chunk ends the check).
+CONNECT_CHUNK = 24
 
 
 @dataclass(frozen=True)
@@ -205,11 +207,15 @@ def _connection_free(world: World, space, a: tuple, b: tuple, step: float) -> bo
         st.setY(y)
         st.setYaw(yaw)
     n = max(2, int(math.ceil(space.distance(s0, s1) / step)))
-    xy = np.empty((n + 1, 2))
-    for i in range(n + 1):
-        space.interpolate(s0, s1, i / n, s)
-        xy[i] = s.getX(), s.getY()
-    return not _closer(world, xy, world.clearance - 1e-9).any()
+    for lo in range(0, n + 1, CONNECT_CHUNK):  # a blocked curve is mostly blocked early
+        ts = range(lo, min(n, lo + CONNECT_CHUNK - 1) + 1)
+        xy = np.empty((len(ts), 2))
+        for j, i in enumerate(ts):
+            space.interpolate(s0, s1, i / n, s)
+            xy[j] = s.getX(), s.getY()
+        if _closer(world, xy, world.clearance - 1e-9).any():
+            return False
+    return True
 
 
 def route_connections(world: World, points: np.ndarray, options: Options) -> RouteDecision:

@@ -57,7 +57,7 @@ def schema(name: str) -> dict[str, Any]:
     --------
     >>> from hybridplan.schemas import schema
     >>> schema("result")["properties"]["format_version"]
-    {'const': 2}
+    {'const': 3}
     """
     return json.loads(_text(name))
 

@@ -242,7 +242,7 @@ def _summary(props: dict[str, Any], what: str) -> dict[str, Any]:
 
 def result_schema() -> dict[str, Any]:
     """The schema of ``result.json`` (``docs/results.md``)."""
-    from ..result import FORMAT_VERSION, REQUIRED_KEYS, STATUSES
+    from ..result import FORMAT_VERSION, GEOMETRY, REQUIRED_KEYS, STATUSES
 
     floats = {"type": "array", "items": FLOAT}
     count = {"type": "integer", "minimum": 0}
@@ -347,9 +347,15 @@ def result_schema() -> dict[str, Any]:
         "world": {"type": "string"},
         "options": _options_schema(),
         "curve": {"oneOf": [pwb, pwl, {"type": "null"}]},
-        "cells": {"type": "array", "items": POINTS, "description": "the cell sequence [m]"},
         "cell_indices": {"type": "array", "items": count},
-        "route": POINTS | {"description": "the coarse route [m]"},
+        "geometry": {
+            "type": "object",
+            "description": "counts of the cell polygons, the route's points and the safe "
+            "regions, whose coordinates are in the companion file DIR/result.npz",
+            "properties": {k: count for k in GEOMETRY},
+            "required": list(GEOMETRY),
+            "additionalProperties": False,
+        },
         "metrics": metrics,
         "attempts": {"type": "array", "items": attempt},
         "warnings": {"type": "array", "items": {"type": "string"}},
