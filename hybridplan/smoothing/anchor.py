@@ -196,7 +196,11 @@ def _balance(f0: float, f1: float, n0: int, n1: int) -> tuple[int, int]:
 
 
 def fit_anchor(
-    states: np.ndarray, direction: int, rho: float, arc_step: float = ARC_STEP
+    states: np.ndarray,
+    direction: int,
+    rho: float,
+    arc_step: float = ARC_STEP,
+    line_step: float = LINE_STEP,
 ) -> Anchor:
     """Fit the anchor to a gear segment's dense poses ``(N, 3)`` driven in ``direction``.
 
@@ -218,6 +222,8 @@ def fit_anchor(
     arc_step : float
         Largest angle [rad] of an arc interval (peak curvature ``1 / (rho cos(step / 2))``;
         the control points stand ``rho (1 / cos(step / 2) - 1)`` outside the arc).
+    line_step : float
+        Longest step [m] between control points on a line.
     """
     X = np.asarray(states, dtype=float)[:, :2]
     yu = np.unwrap(np.asarray(states, dtype=float)[:, 2])
@@ -249,10 +255,10 @@ def fit_anchor(
         ell = max(float((ends[k][1] - ends[k][0]) @ u), 1e-9)
         hin = _leg(rho, psi, n, k - 1) if k > 0 else None
         hout = _leg(rho, psi, n, k + 1) if k + 1 < len(pieces) else None
-        free = 0.5 * min(LINE_STEP, ell - (hin or 0.0) - (hout or 0.0))
+        free = 0.5 * min(line_step, ell - (hin or 0.0) - (hout or 0.0))
         lo = hin if hin is not None else max(free, 0.25 * ell if hout is None else free)
         hi = ell - (hout if hout is not None else max(free, 0.25 * ell if hin is None else free))
-        m = max(0 if hi - lo < 1e-9 else 1, int(np.ceil((hi - lo) / LINE_STEP)))
+        m = max(0 if hi - lo < 1e-9 else 1, int(np.ceil((hi - lo) / line_step)))
         h = np.linspace(lo, hi, m + 1)
         Qs.append(cur + h[:, None] * u)
         at.append(a + h)

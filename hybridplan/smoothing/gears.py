@@ -13,6 +13,8 @@ the headings at the start, at every cusp and at the goal, times the segment's di
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -20,23 +22,35 @@ import numpy as np
 
 from ..curves import BezierCurve, quad_bezier_max_curvature
 from ..world.model import World
-from .anchor import ARC_STEP, anchor_regions, fit_anchor
+from .anchor import ARC_STEP, LINE_STEP, anchor_regions, fit_anchor
 from .body import Body, body_regions
 
-__all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective"]
+__all__ = ["GearSmoothing", "GearOutcome", "smooth_gears", "paper_objective", "anchor_steps"]
 
 #: Relative tolerance on the curvature bound of an accepted path.
 KAPPA_TOL = 1e-9
 #: Arc steps [rad] of the anchor tried with a footprint's regions, coarsest first: a segment
 #: turning by ``step`` sweeps a body vertex ``|f| step`` sideways.
 BODY_ARC_STEPS = tuple(ARC_STEP / 2**k for k in (2, 3, 4, 5, 6))
+#: Longest arc step [rad] of the coarse anchor (:func:`anchor_steps`).
+COARSE_ARC_STEP = 0.8
+#: Step [m] between control points on the coarse anchor's lines.
+COARSE_LINE_STEP = 2.0
+#: How far inside the bound [relative] the coarse anchor's arcs peak.
+COARSE_MARGIN = 0.01
 
 
-def paper_objective(P: np.ndarray, lam: float) -> float:
-    """The PWB objective ``sum |P1 - P0|^2 + |P2 - P1|^2 + lam |P2 - P0|^2`` [m^2]."""
+def paper_objective(P: np.ndarray, lam: float, smoothness: float = 0.0) -> float:
+    """The PWB objective ``sum |P1 - P0|^2 + |P2 - P1|^2 + lam |P2 - P0|^2`` [m^2], plus
+    ``smoothness`` times the squared jumps of ``B'' = 2 (P0 - 2 P1 + P2)`` across the joints
+    (the smooth objective of :func:`~hybridplan.smoothing.pwb.build_pwb`)."""
     P = np.asarray(P, dtype=float)
     a, b, c = P[:, 1] - P[:, 0], P[:, 2] - P[:, 1], P[:, 2] - P[:, 0]
-    return float((a * a).sum() + (b * b).sum() + lam * (c * c).sum())
+    obj = float((a * a).sum() + (b * b).sum() + lam * (c * c).sum())
+    if smoothness and len(P) > 1:
+        J = np.diff(2.0 * (b - a), axis=0)
+        obj += float(smoothness) * float((J * J).sum())
+    return obj
 
 
 @dataclass(frozen=True)
@@ -61,6 +75,8 @@ class GearSmoothing:
         Wall-clock time [s].
     cones : tuple of float
         Full width [rad] of each region's cone of headings (empty for the disc's regions).
+    arc_step : float
+        Arc step [rad] of the anchor the path was smoothed from (:func:`anchor_steps`).
     """
 
     direction: int
@@ -74,6 +90,7 @@ class GearSmoothing:
     max_curvature: float
     time: float
     cones: tuple[float, ...] = ()
+    arc_step: float = ARC_STEP
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,14 +152,33 @@ def _admissible(P: np.ndarray, kappa: float) -> bool:
     return bool(np.all(quad_bezier_max_curvature(P) <= kappa * (1 + KAPPA_TOL)))
 
 
-def _regions(world, seg, rho, body):
-    """The anchor and its regions, at the coarsest arc step that gives them: ``(anchor,
-    corridor or None, runs or the failing segment)``. Finer arc steps bring the control points
-    closer to the route where it is tight; with a body they also narrow each segment's cone
-    of headings, hence the swept footprint."""
-    steps = BODY_ARC_STEPS if body is not None else (ARC_STEP, 0.5 * ARC_STEP, 0.25 * ARC_STEP)
-    for step in steps:
-        anchor = fit_anchor(seg.states, seg.direction, rho, step)
+def anchor_steps(rho: float, kappa: float, body: Body | None) -> tuple[tuple, ...]:
+    """The anchors tried for a gear segment, in order: groups of ``(arc step [rad], line
+    step [m])``; the first step of a group that gives regions is smoothed, and the next
+    group is tried only when that gives no path.
+
+    Without a body the first group is the coarse anchor: arcs cut at the longest step whose
+    peak curvature ``1 / (rho cos(step / 2))`` stays :data:`COARSE_MARGIN` inside the bound
+    (at most :data:`COARSE_ARC_STEP`), lines at :data:`COARSE_LINE_STEP`; as many segments as
+    the shape needs. Then the fine anchors (:data:`~.anchor.ARC_STEP` and its halves, lines
+    at :data:`~.anchor.LINE_STEP`), whose control points stay closer to the route."""
+    if body is not None:
+        return (tuple((a, LINE_STEP) for a in BODY_ARC_STEPS),)
+    fine = tuple((a, LINE_STEP) for a in (ARC_STEP, 0.5 * ARC_STEP, 0.25 * ARC_STEP))
+    c = rho * kappa * (1.0 - COARSE_MARGIN)
+    if c <= 1.0 / math.cos(0.5 * ARC_STEP):  # no room for a step longer than the fine one
+        return (fine,)
+    step = min(COARSE_ARC_STEP, 2.0 * math.acos(1.0 / c))
+    return (((step, COARSE_LINE_STEP),), fine)
+
+
+def _regions(world, seg, rho, body, steps):
+    """The anchor and its regions, at the first ``(arc step, line step)`` of ``steps`` that
+    gives them: ``(anchor, corridor or None, runs or the failing segment, arc step)``. Finer arc steps
+    bring the control points closer to the route where it is tight; with a body they also
+    narrow each segment's cone of headings, hence the swept footprint."""
+    for arc, line in steps:
+        anchor = fit_anchor(seg.states, seg.direction, rho, arc, line)
         A = anchor.control_points
         if body is None:
             corridor, runs = anchor_regions(world, A, world.clearance)
@@ -150,16 +186,28 @@ def _regions(world, seg, rho, body):
             corridor, runs = body_regions(world, A, seg.direction, body)
         if corridor is not None:
             break
-    return anchor, corridor, runs
+    return anchor, corridor, runs, arc
 
 
-def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None):
-    """Smooth one gear segment; returns ``(control points or None, GearSmoothing, regions,
-    failure message)``."""
+def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0):
+    """Smooth one gear segment from each group of :func:`anchor_steps` until one gives a
+    path; returns ``(control points or None, GearSmoothing, regions, failure message)``."""
+    t0 = time.perf_counter()
+    for steps in anchor_steps(rho, kappa, body):
+        out = _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps)
+        if out[1] is not None:
+            break
+    P, info, regions, msg = out
+    if info is not None:
+        info = dataclasses.replace(info, time=time.perf_counter() - t0)
+    return P, info, regions, msg
+
+
+def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps):
+    """:func:`_smooth_one` from the anchor of one group of steps."""
     from .curvature import limit_curvature
 
-    t0 = time.perf_counter()
-    anchor, corridor, runs = _regions(world, seg, rho, body)
+    anchor, corridor, runs, arc = _regions(world, seg, rho, body, steps)
     A = anchor.control_points
     k_anchor = float(quad_bezier_max_curvature(A).max())
     if corridor is None:
@@ -171,7 +219,7 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None):
         )
         return None, None, [], f"the route comes closer than {what} near ({p[0]:.2f}, {p[1]:.2f})"
     regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
-    obj_anchor = paper_objective(A, lam)
+    obj_anchor = paper_objective(A, lam, smoothness)
     best = (A, "anchor") if _admissible(A, kappa) else (None, "none")
     out = limit_curvature(
         corridor,
@@ -184,12 +232,13 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None):
         A,
         iterations=iterations,
         heading_min=0.5 * anchor.leg_min,
+        smoothness=smoothness,
     )
     its = out.iterations
     if out.curve is not None:
         C = out.curve.control_points
         if _admissible(C, kappa) and (
-            best[0] is None or paper_objective(C, lam) < obj_anchor - 1e-9
+            best[0] is None or paper_objective(C, lam, smoothness) < obj_anchor - 1e-9
         ):
             best = (C, "optimised")
     P, source = best
@@ -212,11 +261,12 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None):
         source=source,
         iterations=its,
         anchor_objective=obj_anchor,
-        objective=paper_objective(P, lam),
+        objective=paper_objective(P, lam, smoothness),
         anchor_max_curvature=k_anchor,
         max_curvature=float(quad_bezier_max_curvature(P).max()),
-        time=time.perf_counter() - t0,
+        time=0.0,
         cones=tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else (),
+        arc_step=arc,
     )
     return P, info, regions, ""
 
@@ -259,6 +309,7 @@ def smooth_gears(
     iterations: int = 8,
     body: Body | None = None,
     dense_check: bool = True,
+    smoothness: float | None = None,
 ) -> GearOutcome:
     """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
 
@@ -292,9 +343,10 @@ def smooth_gears(
     t0 = time.perf_counter()
     lam = world.lam if lam is None else float(lam)
     kappa = world.robot.kappa_max if kappa_limit is None else float(kappa_limit)
+    w = world.smoothness_weight if smoothness is None else float(smoothness)
     parts, gears, regions = [], [], []
     for k, seg in enumerate(route.segments):
-        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations, body)
+        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations, body, w)
         regions.append(regs)
         if info is None:
             partial = _concat(parts + ([P] if P is not None else []), route, len(parts) + 1)
