@@ -174,9 +174,9 @@ def anchor_steps(rho: float, kappa: float, body: Body | None) -> tuple[tuple, ..
 
 def _regions(world, seg, rho, body, steps):
     """The anchor and its regions, at the first ``(arc step, line step)`` of ``steps`` that
-    gives them: ``(anchor, corridor or None, runs or the failing segment, arc step)``. Finer arc steps
-    bring the control points closer to the route where it is tight; with a body they also
-    narrow each segment's cone of headings, hence the swept footprint."""
+    gives them: ``(anchor, corridor or None, runs or the failing segment, arc step)``. Finer
+    arc steps bring the control points closer to the route where it is tight; with a body they
+    also narrow each segment's cone of headings, hence the swept footprint."""
     for arc, line in steps:
         anchor = fit_anchor(seg.states, seg.direction, rho, arc, line)
         A = anchor.control_points
