@@ -99,7 +99,10 @@ class Candidate:
                     f"footprint gear route ({n} gear segment(s)), regions that know the "
                     "heading (the footprint swept over each run's cone of headings)"
                 )
-            return f"gear route ({n} gear segment(s)), per-gear PWB from a feasible anchor"
+            joined = ""
+            if self.smoothing.info.get("degree", 2) != 2:
+                joined = f", degree-{self.smoothing.info['degree']} segments joined C2"
+            return f"gear route ({n} gear segment(s)), per-gear PWB from a feasible anchor{joined}"
         counts = "all segment counts" if self.retries else "first segment counts"
         bound = ", curvature bound" if options.curvature_limit else ""
         info = self.smoothing.info
@@ -164,6 +167,7 @@ def gear_candidate(
         # a footprint path is measured by the independent body check right after
         dense_check=body is None,
         until=until,
+        degree=options.degree if options.method == "pwb" else 2,
     )
     cells = [c for seg in (out.cells or ()) for c in seg]
     states = np.vstack([seg.states[:, :2] for seg in out.route.segments])
@@ -179,6 +183,11 @@ def gear_candidate(
         "gear_sources": [g.source for g in out.gears],
         "curvature_limited": out.ok,
     }
+    if out.degree != 2:
+        info["degree"] = out.degree
+    elif out.degree_fallback:
+        info["degree"] = 2
+        info["degree_fallback"] = out.degree_fallback
     if body is not None:
         info["footprint_cones_deg"] = [
             round(float(np.degrees(c)), 3) for g in out.gears for c in g.cones

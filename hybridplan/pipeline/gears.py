@@ -38,6 +38,7 @@ def solve_gears(
     body: Body | None = None,
     dense_check: bool = True,
     until: float | None = None,
+    degree: int = 2,
 ) -> GearOutcome:
     """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
 
@@ -64,6 +65,9 @@ def solve_gears(
         See :func:`~hybridplan.smoothing.gears.smooth_gears`.
     until : float, optional
         A deadline (a ``time.perf_counter()`` value): no route is planned past it.
+    degree : {2, 3}
+        Degree of the segments (3: C2 within each gear segment, quadratic as the fallback;
+        see :func:`~hybridplan.smoothing.gears.smooth_gears`).
 
     Returns
     -------
@@ -110,7 +114,13 @@ def solve_gears(
         timings["route"] += time.perf_counter() - t1
         t2 = time.perf_counter()
         out = smooth_gears(
-            world, route, lam, iterations=iterations, body=body, dense_check=dense_check
+            world,
+            route,
+            lam,
+            iterations=iterations,
+            body=body,
+            dense_check=dense_check,
+            degree=degree,
         )
         timings["smooth"] += time.perf_counter() - t2
         out = dataclasses.replace(out, route=route)

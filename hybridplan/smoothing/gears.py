@@ -77,6 +77,10 @@ class GearSmoothing:
         Full width [rad] of each region's cone of headings (empty for the disc's regions).
     arc_step : float
         Arc step [rad] of the anchor the path was smoothed from (:func:`anchor_steps`).
+    cubic : str
+        With ``degree`` > 2: ``"plain"`` or ``"bounded"`` (how the C2 chain was found) or why
+        there is none; empty for quadratic segments. The other fields describe the quadratic
+        path (the C2 chain's start point).
     """
 
     direction: int
@@ -91,6 +95,7 @@ class GearSmoothing:
     time: float
     cones: tuple[float, ...] = ()
     arc_step: float = ARC_STEP
+    cubic: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +132,10 @@ class GearOutcome:
         ``route``, ``smooth``, ``cells`` and ``total``).
     route : GearRoute, optional
         The route that was smoothed (set by :func:`hybridplan.pipeline.gears.solve_gears`).
+    degree : int
+        Degree of ``curve``'s segments.
+    degree_fallback : str
+        Asked for ``degree`` > 2 but given quadratic segments: why (else empty).
     """
 
     status: str
@@ -141,6 +150,8 @@ class GearOutcome:
     time: float = 0.0
     timings: dict = field(default_factory=dict)
     route: object = None
+    degree: int = 2
+    degree_fallback: str = ""
 
     @property
     def ok(self) -> bool:
@@ -189,22 +200,35 @@ def _regions(world, seg, rho, body, steps):
     return anchor, corridor, runs, arc
 
 
-def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0):
+def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0, degree=2):
     """Smooth one gear segment from each group of :func:`anchor_steps` until one gives a
-    path; returns ``(control points or None, GearSmoothing, regions, failure message)``."""
+    path; returns ``(quadratic control points or None, GearSmoothing, regions, failure
+    message, degree-n control points or None)`` (the last for ``degree`` > 2 only)."""
     t0 = time.perf_counter()
     for steps in anchor_steps(rho, kappa, body):
         out = _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps)
         if out[1] is not None:
             break
-    P, info, regions, msg = out
+    P, info, regions, msg, fit = out
+    C = None
+    if info is not None and degree > 2 and body is None:
+        from .gear_cubic import cubic_gear_segment
+
+        corridor, runs, anchor = fit
+        C, how = cubic_gear_segment(
+            corridor, runs, (P[0, 0], P[-1, 2]), (anchor.start_yaw, anchor.goal_yaw), lam, kappa,
+            heading_min=0.5 * anchor.leg_min * 2.0 / degree, smoothness=smoothness, P_init=P,
+            degree=degree, iterations=iterations,
+        )  # fmt: skip
+        info = dataclasses.replace(info, cubic=how)
     if info is not None:
         info = dataclasses.replace(info, time=time.perf_counter() - t0)
-    return P, info, regions, msg
+    return P, info, regions, msg, C
 
 
 def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps):
-    """:func:`_smooth_one` from the anchor of one group of steps."""
+    """:func:`_smooth_one` from the anchor of one group of steps; the last item is
+    ``(corridor, runs, anchor)`` (None without a path)."""
     from .curvature import limit_curvature
 
     anchor, corridor, runs, arc = _regions(world, seg, rho, body, steps)
@@ -217,7 +241,8 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
             if body is None
             else f"the margin {body.margin:.3f} m with the footprint swept over its headings"
         )
-        return None, None, [], f"the route comes closer than {what} near ({p[0]:.2f}, {p[1]:.2f})"
+        msg = f"the route comes closer than {what} near ({p[0]:.2f}, {p[1]:.2f})"
+        return None, None, [], msg, None
     regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
     obj_anchor = paper_objective(A, lam, smoothness)
     best = (A, "anchor") if _admissible(A, kappa) else (None, "none")
@@ -253,6 +278,7 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
                 f"no path within the curvature limit {kappa:.3f} 1/m: the anchor peaks at "
                 f"{k.max():.3f} 1/m near ({p[0]:.2f}, {p[1]:.2f})"
             ),
+            None,
         )
     info = GearSmoothing(
         direction=seg.direction,
@@ -268,7 +294,7 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
         cones=tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else (),
         arc_step=arc,
     )
-    return P, info, regions, ""
+    return P, info, regions, "", (corridor, runs, anchor)
 
 
 def _vertices(H: np.ndarray, b: np.ndarray) -> list:
@@ -310,6 +336,7 @@ def smooth_gears(
     body: Body | None = None,
     dense_check: bool = True,
     smoothness: float | None = None,
+    degree: int = 2,
 ) -> GearOutcome:
     """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
 
@@ -331,11 +358,19 @@ def smooth_gears(
     dense_check : bool
         Measure dense samples of the result (below); False leaves that to the caller's own
         independent check (the regions guarantee it).
+    smoothness : float, optional
+        Weight of the smoothness term (default ``world.smoothness_weight``, as the plain path).
+    degree : {2, 3}
+        3: each gear segment a cubic C2 chain (:mod:`.gear_cubic`) in the same regions; when
+        one gear segment has none, every gear segment keeps its quadratic path
+        (``degree_fallback`` says why). A footprint's regions (``body``) take quadratic
+        segments only.
 
     Returns
     -------
     GearOutcome
-        ``ok`` only when every segment's exact peak curvature is within the bound and dense
+        ``ok`` only when every segment's peak curvature (exact for quadratic segments, a
+        rigorous bound for higher degrees) is within the bound and dense
         samples (1 cm) of the curve keep ``world.clearance`` (with a body: the footprint at
         poses along the curve keeps the margin; shapely); otherwise the reason, the place
         and the best curve found.
@@ -344,9 +379,11 @@ def smooth_gears(
     lam = world.lam if lam is None else float(lam)
     kappa = world.robot.kappa_max if kappa_limit is None else float(kappa_limit)
     w = world.smoothness_weight if smoothness is None else float(smoothness)
-    parts, gears, regions = [], [], []
+    parts, gears, regions, raised = [], [], [], []
     for k, seg in enumerate(route.segments):
-        P, info, regs, msg = _smooth_one(world, seg, route.rho, lam, kappa, iterations, body, w)
+        P, info, regs, msg, C = _smooth_one(
+            world, seg, route.rho, lam, kappa, iterations, body, w, degree
+        )
         regions.append(regs)
         if info is None:
             partial = _concat(parts + ([P] if P is not None else []), route, len(parts) + 1)
@@ -365,8 +402,18 @@ def smooth_gears(
             )
         parts.append(P)
         gears.append(info)
+        raised.append(C)
+    fallback = ""
+    if degree > 2:
+        if body is not None:
+            fallback = "a footprint's regions take quadratic segments"
+        elif any(C is None for C in raised):
+            k = next(i for i, C in enumerate(raised) if C is None)
+            fallback = f"gear segment {k}: {gears[k].cubic}"
+        else:
+            parts = raised
     curve = _concat(parts, route, len(parts))
-    kmax = curve.max_curvature
+    kmax = curve.max_curvature if curve.degree == 2 else curve.curvature_bound
     status, reason, message = "ok", "", "ok"
     need = world.clearance if body is None else body.margin
     for k, P in enumerate(parts if dense_check else ()):
@@ -393,6 +440,8 @@ def smooth_gears(
         tuple(regions),
         None,
         time.perf_counter() - t0,
+        degree=curve.degree,
+        degree_fallback=fallback,
     )
 
 
