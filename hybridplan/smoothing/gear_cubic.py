@@ -1,23 +1,52 @@
 """Curvature-continuous gear segments: one degree-n (cubic) C2 chain per gear segment, in the
 safe regions of the gear segment's anchor (:mod:`.gears`).
 
-Within a gear segment the cubic chain of :mod:`.cubic` (a clamped uniform B-spline, so every
-joint is C2 by construction) is solved in the anchor's regions with the segment counts of the
-anchor's runs, the end tangents at the gear segment's headings; a plain QP first, then, when
-its rigorous curvature bound exceeds the limit, the convex-concave sequence of
-:mod:`.cubic_curvature` from that optimum. Unlike the quadratic smoothing there is no
-feasible start point: when neither gives a path within the bound, the caller keeps the
-quadratic segments (``None`` here). Across a cusp nothing is joined: the gear changes there,
-and so may the curvature.
+Within a gear segment the chain of :mod:`.cubic` (a clamped uniform B-spline, so every joint
+is C2 by construction) is found by the convex-concave sequence of :mod:`.cubic_curvature` in
+the anchor's regions, with the segment counts of the anchor's runs and the end tangents at
+the gear segment's headings, started from the anchor raised to degree n (the same curve,
+within the bound but only C1, so the first programs carry slack). The plain QP is not solved
+first: on gear segments, which turn at the limit, its optimum exceeded the bound on every
+gear segment measured (random-heading worlds), and the sequence does not need it. Unlike the
+quadratic smoothing there is no feasible start point: when no iterate is within the bound,
+the caller keeps quadratic segments. Across a cusp nothing is joined: the gear changes
+there, and so may the curvature.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from ..curves import bezier_curvature_bound
 from .corridor import Corridor
 
-__all__ = ["cubic_gear_segment"]
+__all__ = ["CubicGear", "cubic_gear_segment", "chain_objective", "elevate"]
+
+
+class CubicGear(NamedTuple):
+    """The C2 chain of one gear segment (:func:`cubic_gear_segment`).
+
+    Attributes
+    ----------
+    points : numpy.ndarray or None
+        ``(S, n + 1, 2)`` control points [m], None when no chain within the bound was found.
+    why : str
+        Why there is no chain (empty with one).
+    iterations : int
+        Convex programs solved.
+    objective : float
+        :func:`chain_objective` of the chain [m^2].
+    curvature_bound : float
+        Rigorous bound [1/m] of the chain's peak curvature (inf without one).
+    """
+
+    points: np.ndarray | None
+    why: str = ""
+    iterations: int = 0
+    objective: float = float("nan")
+    curvature_bound: float = float("inf")
 
 
 def cubic_gear_segment(
@@ -29,10 +58,10 @@ def cubic_gear_segment(
     kappa: float,
     heading_min: float,
     smoothness: float,
-    P_init: np.ndarray | None = None,
+    P_init: np.ndarray,
     degree: int = 3,
     iterations: int = 8,
-) -> tuple[np.ndarray | None, str]:
+) -> CubicGear:
     """The degree-``degree`` C2 chain of one gear segment within the curvature bound.
 
     Parameters
@@ -51,46 +80,51 @@ def cubic_gear_segment(
         Curvature bound [1/m].
     heading_min : float
         Shortest first and last leg [m].
-    P_init : numpy.ndarray, optional
-        ``(S, 3, 2)`` quadratic control points (the anchor, or the quadratic path) that the
-        plain QP starts from (fitted by least squares).
+    P_init : numpy.ndarray
+        ``(S, 3, 2)`` quadratic control points to start from (the anchor).
     degree : int
         Degree of the segments (3: cubic).
     iterations : int
-        Most convex programs of the curvature restriction.
+        Most convex programs.
 
     Returns
     -------
-    (numpy.ndarray or None, str)
-        ``(S, degree + 1, 2)`` control points whose rigorous peak-curvature bound is within
-        ``kappa``, and ``"plain"`` or ``"bounded"``; or ``(None, why)``.
+    CubicGear
+        Control points whose rigorous peak-curvature bound is within ``kappa``, or why there
+        are none.
     """
-    from .cubic import build_cubic, curvature_bound_ok, solve_cubic
     from .cubic_curvature import limit_curvature_cubic
 
-    guess = None if P_init is None else _elevate(np.asarray(P_init, dtype=float), degree)
-    prob = build_cubic(
-        corridor, ends[0], ends[1], lam, runs, *yaws,
-        heading_min=heading_min, smoothness=smoothness, guess_points=guess, degree=degree,
-    )  # fmt: skip
-    sol, curve = solve_cubic(prob)
-    if curve is None:
-        return None, f"the degree-{degree} QP is {sol.status} in the gear segment's regions"
-    if curvature_bound_ok(curve, kappa):
-        return curve.control_points, "plain"
+    P0 = elevate(np.asarray(P_init, dtype=float), degree)
     out = limit_curvature_cubic(
-        corridor, ends, lam, runs, yaws, kappa, curve.control_points,
+        corridor, ends, lam, runs, yaws, kappa, P0,
         iterations=iterations, heading_min=heading_min, smoothness=smoothness,
     )  # fmt: skip
     if out.curve is None:
-        where = "" if out.where is None else f" (slack left near ({out.where[0]:.2f}, "
-        where += "" if out.where is None else f"{out.where[1]:.2f}) m)"
-        return None, f"no degree-{degree} path within the curvature limit{where}"
-    return out.curve.control_points, "bounded"
+        where = "" if out.where is None else f" (slack left near {_xy(out.where)})"
+        why = f"no degree-{degree} path within the curvature limit{where}"
+        return CubicGear(None, why, out.iterations)
+    P = out.curve.control_points
+    bound = float(np.max(bezier_curvature_bound(P, 256)))
+    return CubicGear(P, "", out.iterations, chain_objective(P, lam), bound)
 
 
-def _elevate(P: np.ndarray, degree: int) -> np.ndarray:
-    """Quadratic segments ``(S, 3, 2)`` raised to ``degree`` (the same curves)."""
+def _xy(p) -> str:
+    return f"({p[0]:.2f}, {p[1]:.2f}) m"
+
+
+def chain_objective(P: np.ndarray, lam: float) -> float:
+    """The paper's objective generalised to degree n (:mod:`.cubic`, without the smoothness
+    term): ``sum (n / 2) sum_k |P(k+1) - Pk|^2 + lam |Pn - P0|^2`` [m^2]."""
+    P = np.asarray(P, dtype=float)
+    n = P.shape[1] - 1
+    legs = np.diff(P, axis=1)
+    chord = P[:, -1] - P[:, 0]
+    return float(0.5 * n * (legs * legs).sum() + lam * (chord * chord).sum())
+
+
+def elevate(P: np.ndarray, degree: int) -> np.ndarray:
+    """Bezier segments ``(S, n + 1, 2)`` raised to ``degree`` (the same curves)."""
     for n in range(P.shape[1] - 1, degree):  # from degree n to n + 1
         k = np.arange(1, n + 1)[None, :, None] / (n + 1)
         inner = k * P[:, :-1][:, :n] + (1 - k) * P[:, 1:][:, :n]

@@ -38,6 +38,11 @@ COARSE_ARC_STEP = 0.8
 COARSE_LINE_STEP = 2.0
 #: How far inside the bound [relative] the coarse anchor's arcs peak.
 COARSE_MARGIN = 0.01
+#: Weight of the C2 chains' smoothness term (the jumps of the third derivative) in units of
+#: the quadratic path's. Measured on the 19 gear routes of random-heading worlds 0..39 (curvature
+#: sign changes per 10 m): x1 a median of 2.1 and 3 paths above 5, x4 1.3 and none, x10 1.3
+#: and one; the length within 0.2 % of x1's.
+CUBIC_SMOOTHNESS = 4.0
 
 
 def paper_objective(P: np.ndarray, lam: float, smoothness: float = 0.0) -> float:
@@ -78,9 +83,10 @@ class GearSmoothing:
     arc_step : float
         Arc step [rad] of the anchor the path was smoothed from (:func:`anchor_steps`).
     cubic : str
-        With ``degree`` > 2: ``"plain"`` or ``"bounded"`` (how the C2 chain was found) or why
-        there is none; empty for quadratic segments. The other fields describe the quadratic
-        path (the C2 chain's start point).
+        Asked for ``degree`` > 2 and given quadratic segments: why (else empty).
+    degree : int
+        Degree of the segments: the C2 chain's (its ``objective`` is
+        :func:`~.gear_cubic.chain_objective`, its ``max_curvature`` a rigorous bound), or 2.
     """
 
     direction: int
@@ -96,6 +102,7 @@ class GearSmoothing:
     cones: tuple[float, ...] = ()
     arc_step: float = ARC_STEP
     cubic: str = ""
+    degree: int = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -202,33 +209,24 @@ def _regions(world, seg, rho, body, steps):
 
 def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0, degree=2):
     """Smooth one gear segment from each group of :func:`anchor_steps` until one gives a
-    path; returns ``(quadratic control points or None, GearSmoothing, regions, failure
-    message, degree-n control points or None)`` (the last for ``degree`` > 2 only)."""
+    path; returns ``(control points or None, GearSmoothing, regions, failure message)``.
+    With ``degree`` > 2 the path is the C2 chain of :mod:`.gear_cubic` when one is found in
+    the first regions built (``GearSmoothing.degree`` says which), else the quadratic one."""
     t0 = time.perf_counter()
     for steps in anchor_steps(rho, kappa, body):
-        out = _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps)
+        out = _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree)
         if out[1] is not None:
             break
-    P, info, regions, msg, fit = out
-    C = None
-    if info is not None and degree > 2 and body is None:
-        from .gear_cubic import cubic_gear_segment
-
-        corridor, runs, anchor = fit
-        C, how = cubic_gear_segment(
-            corridor, runs, (P[0, 0], P[-1, 2]), (anchor.start_yaw, anchor.goal_yaw), lam, kappa,
-            heading_min=0.5 * anchor.leg_min * 2.0 / degree, smoothness=smoothness, P_init=P,
-            degree=degree, iterations=iterations,
-        )  # fmt: skip
-        info = dataclasses.replace(info, cubic=how)
+        if out[2]:  # regions were built and the C2 chain tried in them: quadratic from here
+            degree = 2
+    P, info, regions, msg = out
     if info is not None:
         info = dataclasses.replace(info, time=time.perf_counter() - t0)
-    return P, info, regions, msg, C
+    return P, info, regions, msg
 
 
-def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps):
-    """:func:`_smooth_one` from the anchor of one group of steps; the last item is
-    ``(corridor, runs, anchor)`` (None without a path)."""
+def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree=2):
+    """:func:`_smooth_one` from the anchor of one group of steps."""
     from .curvature import limit_curvature
 
     anchor, corridor, runs, arc = _regions(world, seg, rho, body, steps)
@@ -242,9 +240,36 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
             else f"the margin {body.margin:.3f} m with the footprint swept over its headings"
         )
         msg = f"the route comes closer than {what} near ({p[0]:.2f}, {p[1]:.2f})"
-        return None, None, [], msg, None
+        return None, None, [], msg
     regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
     obj_anchor = paper_objective(A, lam, smoothness)
+    why = ""
+    if degree > 2 and body is None:
+        from .gear_cubic import cubic_gear_segment
+
+        cub = cubic_gear_segment(
+            corridor, runs, (A[0, 0], A[-1, 2]), (anchor.start_yaw, anchor.goal_yaw), lam, kappa,
+            heading_min=0.5 * anchor.leg_min * 2.0 / degree,
+            smoothness=CUBIC_SMOOTHNESS * smoothness, P_init=A,
+            degree=degree, iterations=iterations,
+        )  # fmt: skip
+        if cub.points is not None:
+            info = GearSmoothing(
+                direction=seg.direction,
+                n_segments=len(cub.points),
+                n_regions=len(corridor),
+                source="optimised",
+                iterations=cub.iterations,
+                anchor_objective=obj_anchor,
+                objective=cub.objective,
+                anchor_max_curvature=k_anchor,
+                max_curvature=cub.curvature_bound,
+                time=0.0,
+                arc_step=arc,
+                degree=degree,
+            )
+            return cub.points, info, regions, ""
+        why = cub.why
     best = (A, "anchor") if _admissible(A, kappa) else (None, "none")
     out = limit_curvature(
         corridor,
@@ -278,7 +303,6 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
                 f"no path within the curvature limit {kappa:.3f} 1/m: the anchor peaks at "
                 f"{k.max():.3f} 1/m near ({p[0]:.2f}, {p[1]:.2f})"
             ),
-            None,
         )
     info = GearSmoothing(
         direction=seg.direction,
@@ -293,8 +317,9 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
         time=0.0,
         cones=tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else (),
         arc_step=arc,
+        cubic=why,
     )
-    return P, info, regions, "", (corridor, runs, anchor)
+    return P, info, regions, ""
 
 
 def _vertices(H: np.ndarray, b: np.ndarray) -> list:
@@ -379,9 +404,9 @@ def smooth_gears(
     lam = world.lam if lam is None else float(lam)
     kappa = world.robot.kappa_max if kappa_limit is None else float(kappa_limit)
     w = world.smoothness_weight if smoothness is None else float(smoothness)
-    parts, gears, regions, raised = [], [], [], []
+    parts, gears, regions = [], [], []
     for k, seg in enumerate(route.segments):
-        P, info, regs, msg, C = _smooth_one(
+        P, info, regs, msg = _smooth_one(
             world, seg, route.rho, lam, kappa, iterations, body, w, degree
         )
         regions.append(regs)
@@ -402,18 +427,27 @@ def smooth_gears(
             )
         parts.append(P)
         gears.append(info)
-        raised.append(C)
     fallback = ""
-    if degree > 2:
-        if body is not None:
-            fallback = "a footprint's regions take quadratic segments"
-        elif any(C is None for C in raised):
-            k = next(i for i, C in enumerate(raised) if C is None)
-            fallback = f"gear segment {k}: {gears[k].cubic}"
-        else:
-            parts = raised
+    if degree > 2 and body is not None:
+        fallback = "a footprint's regions take quadratic segments"
+    elif degree > 2 and any(g.degree != degree for g in gears):
+        k = next(i for i, g in enumerate(gears) if g.degree != degree)
+        fallback = f"gear segment {k}: {gears[k].cubic}"
+        for i, seg in enumerate(route.segments):  # every gear segment quadratic, then
+            if gears[i].degree == 2:
+                continue
+            P, info, regions[i], msg = _smooth_one(
+                world, seg, route.rho, lam, kappa, iterations, body, w
+            )
+            if info is None:  # only the C2 chain was found here: no path of one degree
+                return GearOutcome(
+                    "infeasible", "curvature", f"gear segment {i}: {msg} ({fallback})", None,
+                    kappa, np.inf, tuple(gears), tuple(regions), time=time.perf_counter() - t0,
+                )  # fmt: skip
+            parts[i], gears[i] = P, info
     curve = _concat(parts, route, len(parts))
-    kmax = curve.max_curvature if curve.degree == 2 else curve.curvature_bound
+    # quadratic: exact; higher degrees: the rigorous bounds of the returned chains
+    kmax = curve.max_curvature if curve.degree == 2 else max(g.max_curvature for g in gears)
     status, reason, message = "ok", "", "ok"
     need = world.clearance if body is None else body.margin
     for k, P in enumerate(parts if dense_check else ()):
