@@ -14,6 +14,8 @@ leg of the curve.
 Constraints: every control point of a segment lies in that segment's safe region (``b_in``
 for ``P0``, ``b_in`` and ``b_out`` for the inner points, ``b_out`` for ``Pn``); by the convex
 hull property the segment then lies in the region, so the margin holds for any degree. A
+footprint's regions carry a cone of headings each: every leg of the segment is kept in it
+(two rows per leg), hence the tangent too. A
 joint inside one region is the midpoint of its neighbours ``P(n-1)^i`` and ``P1^{i+1}`` (C1),
 already in that region: no rows.
 
@@ -187,6 +189,25 @@ def _region_rows(corridor: Corridor, seg: np.ndarray, Tp, t0p):
     return C, u, kind
 
 
+def _cone_rows(corridor: Corridor, seg: np.ndarray, Tp, t0p):
+    """``m . leg >= 0`` for the two edge normals ``m`` of the heading cone of each segment's
+    region (a footprint's corridor, :func:`~hybridplan.smoothing.body.cone_normals`) and every
+    leg of the segment: the tangent, a non-negative combination of the legs, then stays in the
+    cone. ``(C, lo)`` over the point variables, or None without cones."""
+    from .body import cone_normals
+
+    cones = corridor.cones
+    iS = [i for i in range(len(seg)) if cones is not None and cones[seg[i]] is not None]
+    if not iS:
+        return None
+    M = np.array([cone_normals(*cones[seg[i]]) for i in iS])  # (s, 2 normals, 2)
+    legs_x = Tp[iS, 1:] - Tp[iS, :-1]  # (s, n, 2, n_x)
+    legs_c = t0p[iS, 1:] - t0p[iS, :-1]
+    C = np.einsum("sjd,skdx->sjkx", M, legs_x).reshape(-1, Tp.shape[-1])
+    lo = -np.einsum("sjd,skd->sjk", M, legs_c).reshape(-1)
+    return C, lo
+
+
 def _curvature_rows(Tp, t0p, n_x: int, curvature: dict, S: int, n: int):
     """Leg rows ``d . leg - l >= 0`` and the cones ``|second difference| <= ...`` of the
     curvature restriction (:mod:`.cubic_curvature`): ``(C, lo, K, k)`` over the extended
@@ -278,6 +299,11 @@ def build_cubic(
     Cr, ur, kind = _region_rows(corridor, seg, Tp, t0p)
     C_blocks = [np.pad(Cr, ((0, 0), (0, nv - n_x)))]
     lo_b, hi_b = [np.full(len(ur), -np.inf)], [ur]
+    cone = _cone_rows(corridor, seg, Tp, t0p)
+    if cone is not None:  # after the region rows: the screened working set counts on that
+        C_blocks.append(np.pad(cone[0], ((0, 0), (0, nv - n_x))))
+        lo_b.append(cone[1])
+        hi_b.append(np.full(len(cone[1]), np.inf))
     heads = [i for i in (i_sa, i_sb) if i is not None]
     if heads:
         Ch = np.zeros((len(heads), nv))

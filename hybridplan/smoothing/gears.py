@@ -244,7 +244,7 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
     regions = [_vertices(h, b) for h, b in zip(corridor.H, corridor.b_in, strict=True)]
     obj_anchor = paper_objective(A, lam, smoothness)
     why = ""
-    if degree > 2 and body is None:
+    if degree > 2:
         from .gear_cubic import cubic_gear_segment
 
         cub = cubic_gear_segment(
@@ -388,8 +388,7 @@ def smooth_gears(
     degree : {2, 3}
         3: each gear segment a cubic C2 chain (:mod:`.gear_cubic`) in the same regions; when
         one gear segment has none, every gear segment keeps its quadratic path
-        (``degree_fallback`` says why). A footprint's regions (``body``) take quadratic
-        segments only.
+        (``degree_fallback`` says why). With a body every leg keeps to its region's cone.
 
     Returns
     -------
@@ -427,11 +426,11 @@ def smooth_gears(
             )
         parts.append(P)
         gears.append(info)
+        if info.degree != degree:  # no C2 chain here: quadratic segments from here on
+            degree = 2
     fallback = ""
-    if degree > 2 and body is not None:
-        fallback = "a footprint's regions take quadratic segments"
-    elif degree > 2 and any(g.degree != degree for g in gears):
-        k = next(i for i, g in enumerate(gears) if g.degree != degree)
+    if any(g.cubic for g in gears):  # a C2 chain was asked for and not found
+        k = next(i for i, g in enumerate(gears) if g.cubic)
         fallback = f"gear segment {k}: {gears[k].cubic}"
         for i, seg in enumerate(route.segments):  # every gear segment quadratic, then
             if gears[i].degree == 2:
