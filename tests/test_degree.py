@@ -127,3 +127,41 @@ def test_cli_takes_the_degree():
 
     args = build_parser().parse_args(["solve", "w.yaml", "--degree", "3"])
     assert _solve_options(args).degree == 3
+
+
+def _jump_where_the_gear_stays(curve) -> float:
+    j = curve.curvature_jumps()
+    return float(j[curve.directions[:-1] == curve.directions[1:]].max(initial=0.0))
+
+
+def test_gear_route_in_degree_3_is_c2_within_each_gear_segment():
+    from hybridplan.world.generators import random_heading_world
+    from hybridplan.world.model import world_from_dict
+
+    w = world_from_dict(random_heading_world(38))  # a pose boxed in: the gear route
+    r2 = hp.solve(w, track=False)
+    r = hp.solve(w, degree=3, track=False)
+    assert r.status == "ok" and r.metrics["corridor"] == "gear regions"
+    assert r.curve.degree == 3 and r.metrics["degree"] == 3
+    assert "degree_fallback" not in r.metrics
+    assert r.curve.c2_residual() <= 1e-7
+    assert _jump_where_the_gear_stays(r.curve) <= 0.05 < _jump_where_the_gear_stays(r2.curve)
+    assert r.metrics["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-9)
+    assert r.curve.length <= 1.02 * r2.curve.length
+    assert_safe(random_heading_world(38), r.curve)
+
+
+def test_footprint_gear_route_in_degree_3_keeps_the_cones_or_falls_back():
+    """Aisle worlds (a footprint robot): the cubic chain's legs keep to each region's cone of
+    headings, so the footprint check passes; where no chain fits, the whole path is quadratic
+    and the fallback says which gear segment."""
+    from hybridplan.world.generators import aisle_world
+    from hybridplan.world.model import world_from_dict
+
+    r = hp.solve(world_from_dict(aisle_world(0)), degree=3, track=False)
+    assert r.status == "ok" and r.metrics["corridor"] == "footprint gear regions"
+    assert r.curve.degree == 3 and r.curve.c2_residual() <= 1e-7
+    assert _jump_where_the_gear_stays(r.curve) <= 0.05
+    r = hp.solve(world_from_dict(aisle_world(8)), degree=3, track=False)
+    assert r.status == "ok" and r.curve.degree == 2
+    assert r.metrics["degree"] == 2 and "gear segment" in r.metrics["degree_fallback"]

@@ -248,3 +248,119 @@ def test_a_tiny_arc_before_a_line_leaves_no_kink(tiny):
     assert abs(math.remainder(math.atan2(t1[1], t1[0]) - states[-1, 2], 2 * math.pi)) < 1e-9
     gap = shapely.distance(shapely.points(_samples(P)), shapely.LineString(states[:, :2])).max()
     assert gap <= 0.01
+
+
+# --------------------------------------------------------------------------- shape and degree
+
+
+def _signed_curvature(curve, per: int = 50) -> np.ndarray:
+    """Curvature at ``per`` samples of each segment, signed as the steering sees it (times the
+    gear), from the control points' own derivatives (any degree, Bernstein form here)."""
+    P, n = curve.control_points, curve.control_points.shape[1] - 1
+    t = np.linspace(0.0, 1.0, per)[:, None]
+    out = []
+    for seg, d in zip(P, curve.directions, strict=True):
+        d1 = sum(
+            math.comb(n - 1, k) * t**k * (1 - t) ** (n - 1 - k) * n * (seg[k + 1] - seg[k])
+            for k in range(n)
+        )
+        dd = [seg[k + 2] - 2 * seg[k + 1] + seg[k] for k in range(n - 1)]
+        d2 = sum(
+            math.comb(n - 2, k) * t**k * (1 - t) ** (n - 2 - k) * n * (n - 1) * dd[k]
+            for k in range(n - 1)
+        )
+        cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+        out.append(d * cross / np.linalg.norm(d1, axis=1) ** 3)
+    return np.array(out)
+
+
+def _sign_changes_per_10m(curve, threshold: float = 0.05) -> float:
+    k = _signed_curvature(curve).ravel()
+    s = np.sign(k[np.abs(k) > threshold])
+    return 10.0 * np.count_nonzero(s[1:] != s[:-1]) / curve.length
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_gear_paths_have_shape_driven_segments_and_few_sign_changes(solved, seed):
+    """The coarse anchor: about one segment per metre, a fifth fewer or more than the fine
+    anchor's (one per 0.35 rad of arc and per metre of line), and the smooth objective: no
+    zig-zag of the curvature."""
+    world, out = solved[seed]
+    c = out.curve
+    fine = sum(len(fit_anchor(g.states, g.direction, out.route.rho).control_points)
+               for g in out.route.segments)  # fmt: skip
+    assert len(c.control_points) <= min(0.8 * fine, 1.6 * c.length)
+    assert _sign_changes_per_10m(c) <= 5.0
+    for g, seg in zip(out.gears, out.route.segments, strict=True):
+        assert g.n_segments >= 1 and g.arc_step > 0
+        # the coarse anchor where it fits: more than the fine step's 0.35 rad
+        assert g.arc_step > 0.35 or g.n_segments >= seg.length
+
+
+def test_coarse_anchor_steps_keep_the_bound():
+    """The coarse anchor's step: symmetric arc segments peak at 1 / (rho cos(step / 2)),
+    inside the bound by the margin; the fine anchors follow."""
+    from hybridplan.smoothing.gears import COARSE_MARGIN, anchor_steps
+
+    kappa = 2.0
+    for rho in (1.1 / kappa, 1.5 / kappa):
+        groups = anchor_steps(rho, kappa, None)
+        (step, line), *_ = groups[0]
+        assert 0.35 < step <= 0.8 and line == 2.0
+        assert 1.0 / (rho * math.cos(step / 2)) <= kappa * (1 - COARSE_MARGIN) + 1e-12
+        assert groups[1][0][0] == 0.35
+    # a turning radius with no room: the fine anchors only
+    assert anchor_steps(1.0 / kappa, kappa, None)[0][0][0] == 0.35
+
+
+def _casteljau_points(P: np.ndarray, n: int = 100) -> np.ndarray:
+    out = []
+    for t in np.linspace(0.0, 1.0, n + 1):
+        Q = P.copy()
+        while Q.shape[1] > 1:
+            Q = (1 - t) * Q[:, :-1] + t * Q[:, 1:]
+        out.append(Q[:, 0])
+    return np.stack(out, axis=1).reshape(-1, 2)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_degree_3_gear_segments_are_c2_safe_and_bounded(solved, seed):
+    world, out2 = solved[seed]
+    out = smooth_gears(world, out2.route, degree=3)
+    assert out.ok, out.message
+    c = out.curve
+    assert c.degree == 3 and out.degree == 3 and not out.degree_fallback
+    P, d = c.control_points, c.directions
+    same = d[:-1] == d[1:]
+    assert np.allclose(P[:-1, 3], P[1:, 0], atol=1e-9, rtol=0)  # C0
+    out_leg, in_leg = P[:-1, 3] - P[:-1, 2], P[1:, 1] - P[1:, 0]
+    assert np.allclose(out_leg[same], in_leg[same], atol=1e-7, rtol=0)  # C1 inside a gear
+    dd_out = P[:-1, 3] - 2 * P[:-1, 2] + P[:-1, 1]
+    dd_in = P[1:, 2] - 2 * P[1:, 1] + P[1:, 0]
+    assert np.allclose(dd_out[same], dd_in[same], atol=1e-7, rtol=0)  # C2 inside a gear
+    for k in np.flatnonzero(~same):  # cusps: anti-parallel legs
+        cos = out_leg[k] @ in_leg[k] / (np.linalg.norm(out_leg[k]) * np.linalg.norm(in_leg[k]))
+        assert cos < -1 + 1e-9
+    # the curvature measured on the returned curve: continuous where the gear stays
+    k = _signed_curvature(c)
+    assert np.abs(k[1:, 0] - k[:-1, -1])[same].max(initial=0.0) <= 0.05
+    assert np.abs(k).max() <= world.robot.kappa_max * (1 + 1e-6)
+    assert c.curvature_bound <= world.robot.kappa_max * (1 + 1e-9)
+    assert _clearance(world, _casteljau_points(P)) >= world.clearance - 1e-6
+    assert np.allclose(P[0, 0], world.start.xy) and np.allclose(P[-1, 3], world.goal.xy)
+    hs = _angle(d[0] * (P[0, 1] - P[0, 0]))
+    hg = _angle(d[-1] * (P[-1, 3] - P[-1, 2]))
+    assert abs(math.remainder(hs - world.start.yaw, 2 * math.pi)) < 1e-7
+    assert abs(math.remainder(hg - world.goal.yaw, 2 * math.pi)) < 1e-7
+    assert c.length <= 1.02 * out2.curve.length
+    assert _sign_changes_per_10m(c) <= 5.0
+
+
+def test_elevate_keeps_the_curve():
+    from hybridplan.smoothing.gear_cubic import elevate
+
+    rng = np.random.default_rng(3)
+    P = rng.normal(size=(4, 3, 2))
+    E = elevate(P, 3)
+    assert E.shape == (4, 4, 2)
+    assert np.allclose(_casteljau_points(E), _casteljau_points(P), atol=1e-12)
