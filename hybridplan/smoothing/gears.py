@@ -3,12 +3,20 @@ on every returned path.
 
 Each gear segment of a :class:`~hybridplan.routing.gears.GearRoute` gets an anchor (a PWB
 path fitted to the route that already satisfies the bound; :mod:`.anchor`) and safe convex
-regions that contain it. The curvature restriction of :mod:`.curvature` (a sequence of
-convex programs, each linearised at the last iterate) starts from the anchor: the anchor is
-a feasible point of the first program with zero slack, so the sequence can only improve on
-it. An iterate replaces the anchor only with zero slack, exact peak curvature within the
-bound and a lower objective; otherwise the anchor itself is returned. The end tangents are
-the headings at the start, at every cusp and at the goal, times the segment's direction.
+regions that contain it. The coarse anchor comes first (:func:`anchor_steps`): arcs cut at
+the longest step whose symmetric segments stay inside the bound, lines every
+:data:`COARSE_LINE_STEP` metres, so that a gear segment has about as many Bezier segments as
+its turning and length need (about one per metre, as a plain path); the finer anchors follow
+only where the coarse one's regions or path cannot be had. The curvature restriction of
+:mod:`.curvature` (a sequence of convex programs, each linearised at the last iterate) starts
+from the anchor, with the plain path's objective (the world's smoothness weight: without it
+the many short segments zig-zag, the curvature changing sign from one to the next): the
+anchor is a feasible point of the first program with zero slack, so the sequence can only
+improve on it. An iterate replaces the anchor only with zero slack, exact peak curvature
+within the bound and a lower objective; otherwise the anchor itself is returned. The end
+tangents are the headings at the start, at every cusp and at the goal, times the segment's
+direction. With ``degree=3`` each gear segment is a cubic C2 chain in the same regions
+(:mod:`.gear_cubic`), the quadratic path the fallback.
 """
 
 from __future__ import annotations

@@ -8,9 +8,12 @@ headings next to walls and corners), in the same run:
   ``simplifySolution``, its path interpolated densely.
 
 Every path is checked here with shapely alone (dense samples against the obstacles and the
-bounds; curvature of the Bezier segments in closed form, written out below). Run by hand:
+bounds; curvature of the Bezier segments from their own derivatives, written out below), and
+its shape measured: curvature sign changes per 10 m (steering sign, samples above 0.05 1/m),
+the largest curvature jump at a joint where the gear stays, Bezier segments per metre and the
+smoothing time. Run by hand:
 
-    OMP_NUM_THREADS=1 python scripts/bench/gears.py --worlds 200 [--csv out.csv]
+    OMP_NUM_THREADS=1 python scripts/bench/gears.py --worlds 200 [--degree 3] [--csv out.csv]
 """
 
 from __future__ import annotations
@@ -25,14 +28,40 @@ import shapely
 from shapely.geometry import Polygon, box
 
 
+def _bernstein_sum(C: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``sum_k C(m, k) t^k (1 - t)^(m - k) C_k`` for points ``C`` ``(S, m + 1, 2)``:
+    ``(S, len(t), 2)``."""
+    m = C.shape[1] - 1
+    w = np.array([math.comb(m, k) * t**k * (1 - t) ** (m - k) for k in range(m + 1)])
+    return np.einsum("kt,skd->std", w, C)
+
+
+def signed_curvature(P: np.ndarray, d: np.ndarray, per: int = 401) -> np.ndarray:
+    """Curvature ``(S, per)`` of Bezier segments of any degree times the gear (independent)."""
+    n = P.shape[1] - 1
+    t = np.linspace(0.0, 1.0, per)
+    d1 = n * _bernstein_sum(np.diff(P, axis=1), t)
+    d2 = n * (n - 1) * _bernstein_sum(np.diff(P, n=2, axis=1), t)
+    cr = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    return d[:, None] * cr / np.linalg.norm(d1, axis=2) ** 3
+
+
 def peak_curvature(P: np.ndarray) -> float:
-    """Peak curvature of quadratic Bezier segments, by dense sampling (independent)."""
-    t = np.linspace(0.0, 1.0, 401)[None, :, None]
-    a, b = (P[:, 1] - P[:, 0])[:, None], (P[:, 2] - P[:, 1])[:, None]
-    d1 = 2 * ((1 - t) * a + t * b)
-    d2 = 2 * (b - a)
-    cr = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
-    return float(np.max(cr / np.linalg.norm(d1, axis=2) ** 3))
+    """Peak curvature of Bezier segments, by dense sampling (independent)."""
+    return float(np.abs(signed_curvature(P, np.ones(len(P)))).max())
+
+
+def shape(P: np.ndarray, d: np.ndarray, length: float) -> dict:
+    """Sign changes per 10 m (samples above 0.05 1/m), the largest joint jump where the gear
+    stays [1/m] and segments per metre."""
+    k = signed_curvature(P, d, 101)
+    s = np.sign(k.ravel()[np.abs(k.ravel()) > 0.05])
+    jumps = np.abs(k[1:, 0] - k[:-1, -1])[d[:-1] == d[1:]]
+    return {
+        "sign_changes": 10.0 * np.count_nonzero(s[1:] != s[:-1]) / length,
+        "jump": float(jumps.max(initial=0.0)),
+        "per_m": len(P) / length,
+    }
 
 
 def clearance(world, pts: np.ndarray) -> float:
@@ -49,11 +78,10 @@ def clearance(world, pts: np.ndarray) -> float:
 
 
 def bezier_samples(P: np.ndarray, spacing: float = 0.01) -> np.ndarray:
-    seg = np.linalg.norm(P[:, 1] - P[:, 0], axis=1) + np.linalg.norm(P[:, 2] - P[:, 1], axis=1)
-    n = int(np.clip(np.ceil(seg.max() / spacing), 8, 400))
-    t = np.linspace(0.0, 1.0, n + 1)[None, :, None]
-    pts = (1 - t) ** 2 * P[:, None, 0] + 2 * (1 - t) * t * P[:, None, 1] + t**2 * P[:, None, 2]
-    return pts.reshape(-1, 2)
+    """Points of Bezier segments of any degree, at most about ``spacing`` apart."""
+    legs = np.linalg.norm(np.diff(P, axis=1), axis=2).sum(axis=1)
+    n = int(np.clip(np.ceil(legs.max() / spacing), 8, 400))
+    return _bernstein_sum(P, np.linspace(0.0, 1.0, n + 1)).reshape(-1, 2)
 
 
 def ompl_baseline(world, seed: int, time_limit: float):
@@ -104,6 +132,7 @@ def main() -> None:
     ap.add_argument("--first", type=int, default=0)
     ap.add_argument("--time-limit", type=float, default=1.0)
     ap.add_argument("--csv", default=None)
+    ap.add_argument("--degree", type=int, default=2, help="degree of the gear segments")
     args = ap.parse_args()
 
     from hybridplan.errors import HybridPlanError
@@ -125,7 +154,8 @@ def main() -> None:
             row["ompl_violation"] = base["clear"] < r - 1e-9
         t0 = time.perf_counter()
         try:
-            out = solve_gears(world, args.time_limit, 0)
+            kw = {} if args.degree == 2 else {"degree": args.degree}
+            out = solve_gears(world, args.time_limit, 0, **kw)
             row["status"], row["reason"] = out.status, out.reason
             row["message"] = out.message
         except HybridPlanError as e:
@@ -141,8 +171,10 @@ def main() -> None:
             row["kappa_ok"] = row["kappa"] <= kmax * (1 + 1e-6)
             row["clear"] = clearance(world, bezier_samples(P))
             row["clear_ok"] = row["clear"] >= r - 1e-6
+            row.update(shape(P, d, out.curve.length))
+            row["degree"] = out.curve.degree
             # C1 inside gear segments, anti-parallel legs at cusps, headings at the ends
-            lo = P[:-1, 2] - P[:-1, 1]
+            lo = P[:-1, -1] - P[:-1, -2]
             li = P[1:, 1] - P[1:, 0]
             same = d[:-1] == d[1:]
             c1 = np.linalg.norm(lo - li, axis=1)
@@ -152,7 +184,7 @@ def main() -> None:
             row["c1"] = float(c1[same].max(initial=0.0))
             row["cusp_cos"] = float(ang[~same].max(initial=-1.0))
             hs = d[0] * (P[0, 1] - P[0, 0])
-            hg = d[-1] * (P[-1, 2] - P[-1, 1])
+            hg = d[-1] * (P[-1, -1] - P[-1, -2])
             row["heading_err"] = max(
                 abs(math.remainder(math.atan2(hs[1], hs[0]) - world.start.yaw, 2 * math.pi)),
                 abs(math.remainder(math.atan2(hg[1], hg[0]) - world.goal.yaw, 2 * math.pi)),
@@ -224,6 +256,21 @@ def summarise(rows: list[dict]) -> None:
         f"{sum(r.get('anchor_only', 0) for r in rows)} / "
         f"{sum(r.get('anchor_over', 0) for r in rows)} | |"
     )
+    print(
+        f"| curvature sign changes / 10 m median / max / above 5 | "
+        f"{med([r['sign_changes'] for r in ok]):.2f} / "
+        f"{max([r['sign_changes'] for r in ok], default=nan):.2f} / "
+        f"{sum(r['sign_changes'] > 5 for r in ok)} | |"
+    )
+    print(
+        f"| largest joint jump in a gear segment median / max [1/m] | "
+        f"{med([r['jump'] for r in ok]):.3g} / {max([r['jump'] for r in ok], default=nan):.3g} | |"
+    )
+    print(
+        f"| Bezier segments per metre median / max | {med([r['per_m'] for r in ok]):.2f} / "
+        f"{max([r['per_m'] for r in ok], default=nan):.2f} | |"
+    )
+    print(f"| degree 3 returned | {sum(r.get('degree') == 3 for r in ok)} / {len(ok)} | |")
     bad = [r for r in rows if r["status"] != "ok"]
     for r in bad:
         print(f"not ok: seed {r['seed']}: {r['status']} ({r['reason']}): {r['message'][:160]}")

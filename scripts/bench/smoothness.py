@@ -11,6 +11,11 @@ the tracking deviation of the default tracker (all from ``hybridplan.solve``'s m
 
 Prints the README's tables (markdown). Timings are medians of ``--repeats`` solves of each
 bundled world, taken round-robin over the objectives (a slow spell hits all of them alike).
+
+``--heading N`` adds random-heading worlds 0..N-1
+(:func:`hybridplan.world.generators.random_heading_world`) solved with the defaults: sign
+changes per 10 m, the largest joint jump where the gear stays, segments per metre and the
+smoothing time, over all results and split into gear-route and plain results.
 """
 
 from __future__ import annotations
@@ -144,12 +149,60 @@ def random_worlds(weights: list[float], n: int) -> None:
         )
 
 
+def heading_worlds(n: int, degree: int = 2) -> None:
+    """Medians over random-heading worlds ``0..n-1``, all results and gear / plain apart."""
+    from hybridplan.world.generators import random_heading_world
+
+    rows = []
+    for seed in range(n):
+        res = hp.solve(world_from_dict(random_heading_world(seed)), degree=degree, track=False)
+        if res.curve is None:
+            rows.append({"seed": seed, "status": res.status})
+            continue
+        c = res.curve
+        same = c.directions[:-1] == c.directions[1:]
+        rows.append(
+            {
+                "seed": seed,
+                "status": res.status,
+                "gear": "gear" in str(res.metrics.get("corridor", "")),
+                "sc": smoothness_metrics(c)["kappa_sign_changes_per_10m"],
+                "jump": float(c.curvature_jumps()[same].max(initial=0.0)),
+                "per_m": c.n_segments / c.length,
+                "length": c.length,
+                "smooth_ms": 1e3 * res.metrics["timings"]["smooth"],
+            }
+        )
+    ok = [r for r in rows if r["status"] == "ok"]
+    print(f"\nRandom-heading worlds 0..{n - 1}, degree {degree}: {len(ok)}/{n} ok")
+    print(
+        "| results | n | sign changes / 10 m median | max | above 5 | max jump [1/m] median "
+        "| segments / m median | smooth [ms] median |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for label, sel in (
+        ("all", ok),
+        ("gear route", [r for r in ok if r["gear"]]),
+        ("plain", [r for r in ok if not r["gear"]]),
+    ):
+        if not sel:
+            continue
+        med = lambda k, sel=sel: float(np.median([r[k] for r in sel]))  # noqa: E731
+        print(
+            f"| {label} | {len(sel)} | {med('sc'):.2f} | {max(r['sc'] for r in sel):.2f} | "
+            f"{sum(r['sc'] > 5 for r in sel)} | {med('jump'):.3f} | {med('per_m'):.2f} | "
+            f"{med('smooth_ms'):.1f} |"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--weights", type=float, nargs="+", default=None)
     ap.add_argument("--random", type=int, default=200, help="random worlds (0: none)")
     ap.add_argument("--repeats", type=int, default=5, help="solves per bundled world")
     ap.add_argument("--no-bundled", action="store_true")
+    ap.add_argument("--heading", type=int, default=0, help="random-heading worlds (0: none)")
+    ap.add_argument("--degree", type=int, default=2, help="degree of the random-heading solves")
     a = ap.parse_args()
     weights = a.weights if a.weights else [hp.World.__dataclass_fields__["smoothness"].default]
     t = time.perf_counter()
@@ -157,6 +210,8 @@ def main() -> None:
         bundled(weights, a.repeats)
     if a.random:
         random_worlds(weights, a.random)
+    if a.heading:
+        heading_worlds(a.heading, a.degree)
     print(f"\n({time.perf_counter() - t:.0f} s)")
 
 
