@@ -160,6 +160,8 @@ def finish(
     if why:
         status, message = "infeasible", why
         metrics["infeasible_reason"] = why.split(":", 1)[0]
+    if chk.status == "ok" and world.robot.max_steering_rate is not None:
+        metrics.update(_curvature_rate(world, curve))
     res = ledger.result(
         status,
         message,
@@ -170,6 +172,15 @@ def finish(
     if driven is not None:
         res.trajectory, res.tracking = driven.trajectory, driven.tracking
     return res
+
+
+def _curvature_rate(world: World, curve) -> dict:
+    """With a steering-rate limit: the curvature rate it allows, the path's and who holds it
+    (:func:`~hybridplan.smoothing.curvature_rate.curvature_rate_report`)."""
+    from ..smoothing.curvature_rate import curvature_rate_report
+
+    rep = curvature_rate_report(curve, world.robot)
+    return {} if rep is None else rep.to_metrics()
 
 
 def drove(ledger: Ledger, world: World, curve, driven: Driven) -> tuple[Driven, str]:

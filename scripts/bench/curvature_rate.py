@@ -1,0 +1,82 @@
+"""Who holds a steering-rate limit: the path or the time law, with degree 2 and degree 3.
+
+Random-heading worlds (:func:`hybridplan.world.generators.random_heading_world`) with
+``max_steering_rate_deg`` set, each solved with ``degree=2`` and ``degree=3`` and driven
+(tracking on). Per solve: the curvature rate the limit allows at full speed
+(``sigma = max_steering_rate / (wheelbase v_max)``), the path's largest ``|d kappa / ds|``
+within its segments (exact for quadratic segments, a rigorous bound for cubic ones), its
+curvature jumps where the gear stays, who holds the limit (``path`` or ``time law``), the
+timed trajectory's steering-rate and steering-jump ratios (value / limit, checked on its
+grid) and the drive's peak steering rate against the limit. Run by hand::
+
+    OMP_NUM_THREADS=1 python scripts/bench/curvature_rate.py [--worlds 40] [--rate-deg 60]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--worlds", type=int, default=40)
+    ap.add_argument("--rate-deg", type=float, default=60.0, help="max_steering_rate_deg")
+    a = ap.parse_args(argv)
+    import hybridplan as hp
+    from hybridplan.world.generators import random_heading_world
+    from hybridplan.world.model import world_from_dict
+
+    t0 = time.perf_counter()
+    rows = []
+    for seed in range(a.worlds):
+        w = world_from_dict(random_heading_world(seed))
+        robot = dataclasses.replace(w.robot, max_steering_rate=math.radians(a.rate_deg))
+        w = dataclasses.replace(w, robot=robot)
+        for degree in (2, 3):
+            r = hp.solve(w, degree=degree)
+            m = r.metrics
+            row = {"seed": seed, "degree": degree, "status": r.status}
+            if r.status == "ok" and r.trajectory is not None:
+                lim = r.trajectory.limit_ratios
+                row.update(
+                    gear="gear" in str(m.get("corridor", "")),
+                    returned=r.curve.degree,
+                    sigma=m["curvature_rate_limit"],
+                    rate=m["max_curvature_rate"],
+                    jumps=m["curvature_rate_jumps"],
+                    held=m["curvature_rate_held_by"],
+                    traj_rate=lim.get("steering_rate", 0.0),
+                    traj_jump=lim.get("steering_jump", 0.0),
+                    drive=r.tracking.to_dict()["peak_steering_rate"] / robot.max_steering_rate,
+                )
+            rows.append(row)
+            print(row, flush=True)
+    print(
+        "\n| degree | ok | held by the path | by the time law | path rate / sigma median "
+        "| trajectory steering rate / limit max | steering jump / limit max "
+        "| drive peak steering rate / limit max |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for degree in (2, 3):
+        ok = [r for r in rows if r["degree"] == degree and r["status"] == "ok" and "held" in r]
+        ratio = [r["rate"] / r["sigma"] for r in ok if r["rate"] is not None]
+        print(
+            f"| {degree} | {len(ok)}/{a.worlds} | {sum(r['held'] == 'path' for r in ok)} "
+            f"| {sum(r['held'] == 'time law' for r in ok)} | {np.median(ratio):.2f} "
+            f"| {max(r['traj_rate'] for r in ok):.3f} | {max(r['traj_jump'] for r in ok):.3f} "
+            f"| {max(r['drive'] for r in ok):.3f} |"
+        )
+    print(f"\n{time.perf_counter() - t0:.0f} s in all")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
