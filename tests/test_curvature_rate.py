@@ -111,3 +111,21 @@ def test_a_solve_with_a_steering_rate_limit_says_who_holds_it():
         assert r.trajectory.limit_ratios.get("steering_jump", 0.0) <= 1.0 + 1e-6
         assert r.tracking.to_dict()["peak_steering_rate"] <= robot.max_steering_rate * (1 + 1e-9)
     assert held == {2: "time law", 3: "path"}
+
+
+@pytest.mark.parametrize("seed", [29, 34])
+def test_the_time_law_keeps_the_steering_rate_on_cubic_paths(seed):
+    """The time law's steering-rate bound on a cubic segment counts the change of
+    ``B' x B''`` along it (a quadratic segment's is constant): without it the timed
+    trajectory steered up to 1.66 times the limit on these worlds."""
+    import dataclasses
+
+    import hybridplan as hp
+    from hybridplan.world.generators import random_heading_world
+    from hybridplan.world.model import world_from_dict
+
+    w = world_from_dict(random_heading_world(seed))
+    robot = dataclasses.replace(w.robot, max_steering_rate=math.radians(60.0))
+    r = hp.solve(dataclasses.replace(w, robot=robot), degree=3)
+    assert r.status == "ok" and r.curve.degree == 3
+    assert r.trajectory.limit_ratios["steering_rate"] <= 1.0 + 1e-6

@@ -120,6 +120,8 @@ def pointwise_bounds(
         if robot.max_steering_rate is not None and isinstance(path, BezierPath):
             kap = c / n**3
             dk = -3.0 * c * np.einsum("...i,...i->...", d1, d2) / n**5
+            if path.curve.degree > 2:  # c = B' x B'' varies: d kappa / dt gains c' / n^3
+                dk = dk + _cross(d1, path.eval_in_segment(s, seg[:, None], 3)) / n**3
             dd = L * dk / (1.0 + (L * kap) ** 2)
             sr = np.where(np.abs(dd) > 0, robot.max_steering_rate**2 / dd**2, _BIG)
             sr = np.where(np.abs(c) > 0, np.where(n > 0, sr, 0.0), _BIG)
