@@ -111,11 +111,28 @@ def test_no_bounded_cubic_falls_back_to_quadratic(monkeypatch):
     from hybridplan.smoothing import smoother
 
     monkeypatch.setattr(smoother, "_smooth_cubic", _always_unbounded)
+    monkeypatch.setattr(smoother, "_cubic_from_quadratic", lambda *a: None)
     w = factory.build(factory.l_shape())
     r = hp.solve(w, degree=3, route="graph", track=False)
     assert r.status == "ok" and r.curve.degree == 2
     assert "degree-3" in r.metrics["degree_fallback"]
     assert r.metrics["degree"] == 2
+
+
+def test_a_failed_cubic_is_tried_again_from_the_bounded_quadratic_path(monkeypatch):
+    """When the cubic restriction from the plain cubic optimum finds nothing, it runs again
+    from the bounded quadratic path raised to degree 3 (within the bound, only C1)."""
+    from hybridplan.smoothing import smoother
+
+    monkeypatch.setattr(smoother, "_smooth_cubic", _always_unbounded)
+    w = factory.build(factory.l_shape())
+    r = hp.solve(w, degree=3, route="graph", track=False)
+    assert r.status == "ok" and r.curve.degree == 3
+    assert r.metrics["degree"] == 3 and r.metrics["degree_from"] == "quadratic"
+    assert "degree_fallback" not in r.metrics
+    assert r.curve.c2_residual() <= 1e-7
+    assert r.metrics["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-9)
+    assert_safe(factory.l_shape(), r.curve)
 
 
 def _always_unbounded(setup, settings, info):
@@ -165,3 +182,16 @@ def test_footprint_gear_route_in_degree_3_keeps_the_cones_or_falls_back():
     r = hp.solve(world_from_dict(aisle_world(8)), degree=3, track=False)
     assert r.status == "ok" and r.curve.degree == 2
     assert r.metrics["degree"] == 2 and "gear segment" in r.metrics["degree_fallback"]
+
+
+def test_plain_cubic_near_a_pose_comes_from_the_quadratic_path():
+    """A random-heading world whose plain cubic restriction leaves slack near a pose: the
+    chain from the bounded quadratic path is curvature continuous and within the bound."""
+    from hybridplan.world.generators import random_heading_world
+    from hybridplan.world.model import world_from_dict
+
+    r = hp.solve(world_from_dict(random_heading_world(27)), degree=3, track=False)
+    assert r.status == "ok" and r.metrics["corridor"] == "regions"
+    assert r.curve.degree == 3 and r.metrics.get("degree_from") == "quadratic"
+    assert _jump_where_the_gear_stays(r.curve) <= 0.05
+    assert_safe(random_heading_world(27), r.curve)

@@ -227,6 +227,12 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     )
     if settings.curvature_limit and curve.max_curvature > kmax:
         curve, prob = _bound_curvature(setup, prob, curve, per_cell, hmin, settings, info)
+    if "degree_fallback" in info and curve.max_curvature <= kmax * (1 + 1e-9):
+        cubic = _cubic_from_quadratic(setup, curve, info["segments_per_cell"], hmin, settings)
+        if cubic is not None:  # the C2 chain after all, from the bounded quadratic path
+            info.update(degree=settings.degree, degree_from="quadratic")
+            del info["degree_fallback"]
+            return cubic, "ok"
     if settings.method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's
         from .nonlinear import solve_pwb_nl
 
@@ -364,6 +370,26 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict):
         curve = out.curve
     info.update(found)
     return curve, "ok"
+
+
+def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settings):
+    """The degree-``settings.degree`` chain found by the cubic curvature restriction started
+    from the bounded quadratic path ``curve`` raised to that degree (the same curve: within
+    the bound, only C1), with its segment counts; None when no iterate is within the bound.
+    Its first and last legs are at least 2/3 of ``hmin`` (the raised curve's are)."""
+    from .cubic_curvature import limit_curvature_cubic
+    from .gear_cubic import elevate
+
+    w = setup.world
+    if setup.used.cones is not None:
+        return None
+    n = int(settings.degree)
+    out = limit_curvature_cubic(
+        setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
+        (w.start.yaw, w.goal.yaw), w.robot.kappa_max, elevate(curve.control_points, n),
+        heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight,
+    )  # fmt: skip
+    return out.curve
 
 
 def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
