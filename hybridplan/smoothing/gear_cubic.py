@@ -6,8 +6,9 @@ is C2 by construction) is found by the convex-concave sequence of :mod:`.cubic_c
 the anchor's regions, with the segment counts of the anchor's runs and the end tangents at
 the gear segment's headings, started from the anchor raised to degree n (the same curve,
 within the bound but only C1, so the first programs carry slack). The plain QP is not solved
-first: on gear segments, which turn at the limit, its optimum exceeded the bound on every
-gear segment measured (random-heading worlds), and the sequence does not need it. Unlike the
+first: gear segments turn at the limit, and its optimum exceeded the bound on 42 of the 45
+gear segments of the 19 gear routes of random-heading worlds 0..39; the sequence does not
+need it. Unlike the
 quadratic smoothing there is no feasible start point: when no iterate is within the bound,
 the caller keeps quadratic segments. Across a cusp nothing is joined: the gear changes
 there, and so may the curvature.
