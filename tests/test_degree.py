@@ -52,7 +52,11 @@ def test_curvature_bound_is_above_and_close_to_the_peak(P):
     b = bezier_curvature_bound(_elevate(P), 256)
     finite = np.isfinite(k) & (k < 1e6)
     assert np.all(b[finite] >= k[finite] * (1 - 1e-9))
-    tight = finite & (k > 1e-6) & (k < 1e2)
+    # close to the peak where the speed keeps away from zero: a leg far below a micrometre
+    # (hypothesis draws legs of 1e-45 m) lets the speed vanish to rounding, and the bound is
+    # then infinite, as documented
+    legs = np.linalg.norm(np.diff(P, axis=1), axis=2).min(axis=1)
+    tight = finite & (k > 1e-6) & (k < 1e2) & (legs > 1e-6)
     assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
 
 

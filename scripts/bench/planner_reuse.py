@@ -9,6 +9,11 @@ without the planner object would do it). Both results are compared (status, leng
 curvature): the kept values are exact, so they must agree. Tracking is off (planning only).
 
     OMP_NUM_THREADS=1 python scripts/bench/planner_reuse.py [--queries 10] [worlds ...]
+    OMP_NUM_THREADS=1 python scripts/bench/planner_reuse.py --street 512 --queries 10
+
+``--street N`` adds a generated street map of N x N cells at 1 m
+(:func:`hybridplan.world.mapgen.street_image`, robot radius 0.3 m, margin 0.1 m: the maps of
+the map-world benchmarks) to the worlds.
 """
 
 from __future__ import annotations
@@ -89,13 +94,45 @@ def measure(path: Path, queries: int, seed: int) -> dict:
     }
 
 
+def street_world(folder: Path, n: int) -> Path:
+    """A world file on a generated ``n`` x ``n`` street map at 1 m per cell (poses: the most
+    open free cells of the lower-left and upper-right quarters; each query draws its own)."""
+    from scipy.ndimage import distance_transform_edt
+
+    from hybridplan.world.maps import write_map
+    from hybridplan.world.mapgen import street_image
+
+    img = street_image(n, n, seed=0)
+    dt = distance_transform_edt(img == 254)
+    poses = []
+    for r0, c0 in ((n // 2, 0), (0, n // 2)):
+        sub = dt[r0 : r0 + n // 2, c0 : c0 + n // 2]
+        r, c = np.unravel_index(int(np.argmax(sub)), sub.shape)
+        poses.append((c0 + c + 0.5, n - 1 - (r0 + r) + 0.5))
+    write_map(folder / f"street{n}.yaml", img, 1.0)
+    path = folder / f"street{n}_world.yaml"
+    (a, b), (c, d) = poses
+    path.write_text(
+        f"name: street{n}\nmap: street{n}.yaml\nstart: [{a}, {b}]\ngoal: [{c}, {d}]\n"
+        "robot: {radius: 0.3}\nsafety_margin: 0.1\n"
+    )
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
+    import tempfile
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("worlds", nargs="*", default=DEFAULT)
+    ap.add_argument("worlds", nargs="*", default=None)
     ap.add_argument("--queries", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--street", type=int, action="append", default=[], metavar="N")
     args = ap.parse_args(argv)
     import hybridplan as hp
+
+    tmp = tempfile.TemporaryDirectory()
+    worlds = list(args.worlds or ([] if args.street else DEFAULT))
+    worlds += [str(street_world(Path(tmp.name), n)) for n in args.street]
 
     hp.solve(hp.load_world(ROOT / "worlds/sparse.yaml"), track=False)  # imports, not timed
     print(
@@ -103,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         "per query, median [ms] | ratio | ok | same results |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    for w in args.worlds:
+    for w in worlds:
         r = measure((ROOT / w) if not Path(w).is_absolute() else Path(w), args.queries, args.seed)
         print(
             f"| {r['world']} | {r['load']:.0f} | {r['first']:.0f} | {r['kept']:.0f} | "
@@ -111,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['same']}/{r['n']} |",
             flush=True,
         )
+    tmp.cleanup()
     return 0
 
 
