@@ -73,8 +73,9 @@ def _attempt(ledger: Ledger, world, prep, first, name: str):
     try:
         cand = _alternative(ledger, world, prep, first, name)
     except (RoutingError, DecompositionError) as e:
-        ledger.add("route", time.perf_counter() - t)
-        ledger.attempts.append(Attempt("route", name, "no_route", str(e), 0.0))
+        spent = time.perf_counter() - t
+        ledger.add("route", spent)
+        ledger.attempts.append(Attempt("route", name, "no_route", str(e), spent))
         return None, f"{name}: no route"
     if cand.smoothing.curve is None:
         record(ledger, cand, "infeasible", cand.smoothing.message)

@@ -8,6 +8,8 @@ The shortest node path gives both a coarse polyline route and the cell sequence.
 from __future__ import annotations
 
 import functools
+import weakref
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -103,6 +105,62 @@ def _within_cell_pairs(group: np.ndarray, node: np.ndarray) -> tuple[np.ndarray,
     return node[a], node[b]
 
 
+@dataclass(frozen=True, eq=False)
+class _PortalGraph:
+    """The part of the portal graph that does not depend on the query: the portal nodes
+    (numbered from 2: 0 and 1 are the start and the goal), the edges between portals of one
+    cell (a canonical CSR matrix of ``2 + portals`` nodes) and the portals of each cell."""
+
+    pairs: np.ndarray  # (E, 2) adjacency pairs
+    edge: np.ndarray  # shared edge of each portal
+    portals: np.ndarray  # (K, 2)
+    matrix: sp.csr_matrix
+    members: dict  # cell -> portal node indices (from 2), in node order
+    order: np.ndarray  # the cells in order of first mention in `pairs`
+    rank: dict  # cell -> its place in `order`
+
+
+_GRAPHS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _portal_graph(dec: Decomposition, spacing: float) -> _PortalGraph:
+    """:class:`_PortalGraph` of ``dec``, built once per decomposition and spacing (a
+    :class:`~hybridplan.Planner` keeps its decomposition between queries)."""
+    per_dec = _GRAPHS.setdefault(dec, {})
+    known = per_dec.get(float(spacing))
+    if known is not None:
+        return known
+    adj, segs = _shared_edges(dec)
+    portals, edge = _portal_nodes(segs, spacing)
+    pairs = np.asarray(adj, dtype=np.int64).reshape(-1, 2)
+    n = len(portals) + 2
+    nodes = np.arange(2, n)
+    member_cell = np.concatenate([pairs[edge, 0], pairs[edge, 1]])
+    member_node = np.concatenate([nodes, nodes])
+    by_cell = np.argsort(member_cell, kind="stable")
+    cells, node = member_cell[by_cell], member_node[by_cell]
+    groups = np.unique(cells, return_inverse=True)[1] if len(cells) else cells
+    u, v = _within_cell_pairs(groups, node) if len(cells) else (cells, cells)
+    P = np.vstack([np.zeros((2, 2)), portals])
+    d = np.linalg.norm(P[u] - P[v], axis=1) + 1e-12
+    # two portal points of one shared edge lie in both of its cells: keep their edge once
+    # (a sparse matrix would add the duplicates up and count that distance twice)
+    r_, c_, w_ = np.concatenate([u, v]), np.concatenate([v, u]), np.concatenate([d, d])
+    _, once = np.unique(r_ * n + c_, return_index=True)
+    matrix = sp.csr_matrix((w_[once], (r_[once], c_[once])), shape=(n, n))
+    split = np.flatnonzero(np.diff(cells)) + 1
+    members = {
+        int(g[0]): nd for g, nd in zip(np.split(cells, split), np.split(node, split), strict=True)
+    }
+    ids, first = np.unique(pairs.ravel(), return_index=True)
+    order = ids[np.argsort(first, kind="stable")]
+    graph = _PortalGraph(
+        pairs, edge, portals, matrix, members, order, {int(c): i for i, c in enumerate(order)}
+    )
+    per_dec[float(spacing)] = graph
+    return graph
+
+
 def graph_route(
     dec: Decomposition,
     start: np.ndarray,
@@ -127,36 +185,36 @@ def graph_route(
     """
     if start_cell == goal_cell:
         return [start_cell], np.array([start, goal], dtype=float)
-    adj, segs = _shared_edges(dec)
-    portals, edge = _portal_nodes(segs, spacing)
-    P = np.vstack([np.asarray(start, float), np.asarray(goal, float), portals])
+    g = _portal_graph(dec, spacing)
+    P = np.vstack([np.asarray(start, float), np.asarray(goal, float), g.portals])
+    pairs, edge = g.pairs, g.edge
     # the cells in order of first mention (start, goal, then the pairs): when two cells hold
     # both ends of a route edge, the later one is that edge's cell
-    pairs = np.asarray(adj, dtype=np.int64).reshape(-1, 2)
-    mention = np.concatenate([[start_cell, goal_cell], pairs.ravel()])
-    ids, first = np.unique(mention, return_index=True)
-    rank = np.empty(len(ids), dtype=np.int64)
-    rank[np.argsort(first, kind="stable")] = np.arange(len(ids))
-    cell_ids = ids[np.argsort(first, kind="stable")]
+    ends = (int(start_cell), int(goal_cell))
 
-    def pos(c):
-        return rank[np.searchsorted(ids, c)]
+    def pos(c: int) -> int:
+        if c in ends:
+            return ends.index(c)
+        r = g.rank[c]
+        return r + 2 - sum(1 for e in ends if g.rank.get(e, -1) < r and e in g.rank)
 
-    nodes = np.arange(len(P))
-    member_cell = np.concatenate(
-        [pos([start_cell, goal_cell]), pos(pairs[edge, 0]), pos(pairs[edge, 1])]
-    )
-    member_node = np.concatenate([[0, 1], nodes[2:], nodes[2:]])
-    order = np.argsort(member_cell, kind="stable")
-    u, v = _within_cell_pairs(member_cell[order], member_node[order])
-    if not len(u):
+    # the start's and the goal's edges to the portals of their cells, added to the fixed part
+    qu, qv = [], []
+    for node, cell in ((0, ends[0]), (1, ends[1])):
+        ports = g.members.get(cell, np.zeros(0, dtype=np.int64))
+        qu.append(np.full(len(ports), node, dtype=np.int64))
+        qv.append(ports)
+    u, v = np.concatenate(qu), np.concatenate(qv)
+    if not len(u) and not g.matrix.nnz:
         raise RoutingError("the cell graph has no edges")
     d = np.linalg.norm(P[u] - P[v], axis=1) + 1e-12
-    # two portal points of one shared edge lie in both of its cells: keep their edge once
-    # (a sparse matrix would add the duplicates up and count that distance twice)
-    r_, c_, w_ = np.concatenate([u, v]), np.concatenate([v, u]), np.concatenate([d, d])
-    _, once = np.unique(r_ * len(P) + c_, return_index=True)
-    G = sp.csr_matrix((w_[once], (r_[once], c_[once])), shape=(len(P), len(P)))
+    n = len(P)
+    query = sp.csr_matrix(
+        (np.concatenate([d, d]), (np.concatenate([u, v]), np.concatenate([v, u]))), shape=(n, n)
+    )
+    query.sum_duplicates()  # canonical (sorted indices), as the fixed part is
+    G = g.matrix + query
+    G.sum_duplicates()
     dist, pred = dijkstra(G, directed=True, indices=0, return_predecessors=True)
     if not np.isfinite(dist[1]):
         raise RoutingError(f"cells {start_cell} (start) and {goal_cell} (goal) are not connected")
@@ -165,14 +223,17 @@ def graph_route(
         path.append(int(pred[path[-1]]))
     path.reverse()
 
-    def held(x: int) -> set:
+    def held(x: int) -> dict:
         if x < 2:
-            return {int(pos(start_cell if x == 0 else goal_cell))}
-        return {int(pos(pairs[edge[x - 2], 0])), int(pos(pairs[edge[x - 2], 1]))}
+            c = ends[x]
+            return {pos(c): c}
+        a, b = int(pairs[edge[x - 2], 0]), int(pairs[edge[x - 2], 1])
+        return {pos(a): a, pos(b): b}
 
     cells: list[int] = []
     for x, y in zip(path[:-1], path[1:], strict=True):
-        c = int(cell_ids[max(held(x) & held(y))])
+        hx, hy = held(x), held(y)
+        c = hx[max(hx.keys() & hy.keys())]
         if not cells or cells[-1] != c:
             cells.append(c)
     if cells[0] != start_cell:
