@@ -2,9 +2,11 @@
 derivatives of :mod:`.nlobjective`).
 
 * PWL-NL: the portal parameters ``l`` in [0, 1] as variables, the polyline length as objective.
-* PWB-NL: the PWB QP's variables ``x``; the objective is the paper's, each segment's term a
-  CasADi function built once per ``(lam, K^2)`` and mapped over the segments (so building a
-  problem only assembles the linear maps). The QP's linear rows are kept as they are, plus two
+* PWB-NL: the PWB QP's variables ``x``; the objective is the paper's, each segment's term,
+  gradient and Hessian CasADi functions built once per ``(lam, K^2)`` and mapped over the
+  segments; a problem only assembles the linear maps around them and hands IPOPT the
+  derivative functions (:func:`ipopt_pwb`), so that no symbolic differentiation runs per
+  problem. The QP's linear rows are kept as they are, plus two
   per segment that keep its legs from shrinking to nothing: ``e . a >= delta |c|`` and
   ``e . b >= delta |c|``, with ``e`` and ``|c|`` the warm start's chord direction and length
   and ``delta =`` :data:`LEG_FRACTION`. Without them the objective lets a straight segment
@@ -33,6 +35,8 @@ __all__ = [
     "ipopt_pwl",
     "ipopt_pwb",
     "leg_rows",
+    "pwb_rows",
+    "segment_functions",
     "IPOPT_OPTIONS",
     "PWB_MAX_ITER",
     "LEG_FRACTION",
@@ -63,10 +67,10 @@ def available() -> bool:
     return bool(casadi.has_nlpsol("ipopt"))
 
 
-def _run(nlp: dict, x0, bounds: dict, max_iter: int, t0: float, expand: bool = False) -> NLSolution:
+def _run(nlp: dict, x0, bounds: dict, max_iter: int, t0: float, options=None) -> NLSolution:
     import casadi as ca
 
-    opts = {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter, **({"expand": True} if expand else {})}
+    opts = {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter, **(options or {})}
     solver = ca.nlpsol("nl", "ipopt", nlp, opts)
     t1 = time.perf_counter()
     out = solver(x0=x0, **bounds)
@@ -114,33 +118,62 @@ def leg_rows(prob, P: np.ndarray, fraction: float) -> tuple[sp.csc_matrix, np.nd
 
 
 @functools.lru_cache(maxsize=8)
-def segment_objective(lam: float, K2: float):
-    """The paper's term of one segment as a CasADi function of its control points
-    ``(x0, y0, x1, y1, x2, y2)`` (see :func:`.nlobjective.pwb_objective`)."""
+def segment_functions(lam: float, K2: float):
+    """The paper's term of one segment as CasADi functions of its control points
+    ``z = (x0, y0, x1, y1, x2, y2)`` (see :func:`.nlobjective.pwb_objective`): ``(f, (f,
+    gradient), Hessian)``, built once per ``(lam, K^2)`` and shared by every problem."""
     import casadi as ca
 
-    P = ca.SX.sym("P", 6)
-    pts = [(P[2 * j], P[2 * j + 1]) for j in range(3)]
-    return ca.Function("segment", [P], [nlo.pwb_objective(ca, *pts, lam, K2)])
+    z = ca.SX.sym("z", 6)
+    f = nlo.pwb_objective(ca, *[(z[2 * j], z[2 * j + 1]) for j in range(3)], lam, K2)
+    H, g = ca.hessian(f, z)
+    return (
+        ca.Function("segment_f", [z], [f]),
+        ca.Function("segment_fg", [z], [f, g]),
+        ca.Function("segment_h", [z], [ca.densify(H)]),
+    )
+
+
+def pwb_rows(prob, x0: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+    """All rows of PWB-NL as ``lower <= M x <= upper``: the QP's inequalities, the legs' lower
+    bounds (:func:`leg_rows` of ``x0``'s control points) and the QP's equalities."""
+    qp = prob.qp
+    G, h = leg_rows(prob, prob.control_points(x0), LEG_FRACTION)
+    blocks, lo, hi = [sp.csc_matrix(qp.C), G], [qp.l, h], [qp.u, np.full(len(h), np.inf)]
+    if qp.n_eq:
+        blocks.append(sp.csc_matrix(qp.A))
+        lo.append(qp.b)
+        hi.append(qp.b)
+    return sp.vstack(blocks).tocsc(), np.concatenate(lo), np.concatenate(hi)
 
 
 def ipopt_pwb(prob, x0: np.ndarray, lam: float, K2: float) -> NLSolution:
     """The paper's ideal PWB objective (``K2 = K^2``) under the rows of ``prob.qp`` and the
-    legs' lower bounds (:func:`leg_rows` of ``x0``'s control points), from ``x0``."""
+    legs' lower bounds (:func:`pwb_rows`), from ``x0``.
+
+    Nothing is differentiated per problem: with ``p = T x + t0`` the control points, the
+    gradient is ``T' g(p)`` and the Hessian ``T' blockdiag(H_s(p)) T`` from the segments'
+    functions (:func:`segment_functions`), handed to IPOPT as its derivative functions; the
+    rows' Jacobian is the constant ``M``."""
     import casadi as ca
 
     t0 = time.perf_counter()
-    qp, n, S = prob.qp, prob.qp.n, prob.n_segments
-    x = ca.MX.sym("x", n)
-    p = ca.mtimes(ca.DM(sp.csc_matrix(prob.T)), x) + ca.DM(prob.t0)
-    f = ca.sum2(segment_objective(lam, K2).map(S)(ca.reshape(p, 6, S)))
-    G, h = leg_rows(prob, prob.control_points(x0), LEG_FRACTION)
-    rows = [ca.mtimes(ca.DM(sp.csc_matrix(qp.C)), x), ca.mtimes(ca.DM(G), x)]
-    lbg, ubg = [qp.l, h], [qp.u, np.full(len(h), np.inf)]
-    if qp.n_eq:
-        rows.append(ca.mtimes(ca.DM(sp.csc_matrix(qp.A)), x))
-        lbg.append(qp.b)
-        ubg.append(qp.b)
-    nlp = {"x": x, "f": f, "g": ca.densify(ca.vertcat(*rows))}
-    bounds = {"lbg": np.concatenate(lbg), "ubg": np.concatenate(ubg)}
-    return _run(nlp, x0, bounds, PWB_MAX_ITER, t0, expand=True)
+    n, S = prob.qp.n, prob.n_segments
+    seg_f, seg_fg, seg_h = segment_functions(lam, K2)
+    M, lo, hi = pwb_rows(prob, x0)
+    T, Md = ca.DM(sp.csc_matrix(prob.T)), ca.DM(M)
+    x, par = ca.MX.sym("x", n), ca.MX.sym("p", 0)
+    sigma, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M.shape[0])
+    Z = ca.reshape(ca.mtimes(T, x) + ca.DM(prob.t0), 6, S)
+    fs, gs = seg_fg.map(S)(Z)
+    B = ca.diagcat(*ca.horzsplit(seg_h.map(S)(Z), 6))
+    g = ca.mtimes(Md, x)
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, par], [ca.sum2(fs), ca.mtimes(T.T, ca.vec(gs))]),
+        "jac_g": ca.Function("jac_g", [x, par], [g, Md]),
+        "hess_lag": ca.Function(
+            "hess_lag", [x, par, sigma, lam_g], [sigma * ca.triu(ca.mtimes(T.T, ca.mtimes(B, T)))]
+        ),
+    }
+    nlp = {"x": x, "p": par, "f": ca.sum2(seg_f.map(S)(Z)), "g": ca.densify(g)}
+    return _run(nlp, x0, {"lbg": lo, "ubg": hi}, PWB_MAX_ITER, t0, options=derivatives)

@@ -7,7 +7,7 @@ the solvers see and the value reported are the same formula.
 * :func:`polyline_length`: Euclidean length of a polyline, ``sum sqrt(|p_{k+1} - p_k|^2 + eps)``.
 * :func:`pwb_objective`: the paper's ideal PWB objective
   ``sum (1 - lam) L_i + lam K^2 log(1 + kappa_i^2 / K^2)`` over quadratic Bezier segments,
-  with arc length ``L_i`` by 32-point Gauss-Legendre quadrature over [0, 1] and the
+  with arc length ``L_i`` by 16-point Gauss-Legendre quadrature over [0, 1] and the
   closed-form peak curvature ``kappa_i^2 = (a x b)^2 / (4 min_t |(1 - t) a + t b|^6)``
   (as :func:`hybridplan.curves.quad_bezier_max_curvature`; the minimum in closed form, so
   that no division by the location of the minimum enters the derivatives).
@@ -41,9 +41,12 @@ LENGTH_EPS = 1e-16
 #: Floor of the squared hodograph minimum [m^2] in the peak curvature (a cusp's curvature is
 #: then large and finite).
 SPEED_EPS = 1e-30
+#: Gauss-Legendre nodes of the arc length: on the paths of the bundled worlds (warm starts and
+#: optima) 16 nodes agree with 200 to 2e-15 relative (12 nodes: 1e-11).
+GL_NODES = 16
 #: Gauss-Legendre nodes on [0, 1] and weights (x 2 for the hodograph ``2 (a + t d)``, / 2 for
 #: the interval) of the arc length.
-_X, _W = np.polynomial.legendre.leggauss(32)
+_X, _W = np.polynomial.legendre.leggauss(GL_NODES)
 GL_T, GL_W = 0.5 * (_X + 1.0), _W
 
 
