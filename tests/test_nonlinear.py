@@ -128,3 +128,57 @@ def test_leg_rows_are_the_legs_along_the_warm_chord():
     assert np.allclose(G @ x - h, legs - 0.05 * np.tile(np.linalg.norm(c, axis=1), 2))
     # the solver's own status says converged on the paper's sparse world
     assert res.metrics["nl_converged"], res.metrics["nl_status"]
+
+
+def test_segment_functions_gradient_and_hessian_against_finite_differences():
+    from hybridplan.smoothing.nlipopt import segment_functions
+
+    seg_f, seg_fg, seg_h = segment_functions(10.0 / 11.0, 400.0)
+    rng = np.random.default_rng(3)
+    h = 1e-6
+    for z in rng.normal(size=(5, 6)):
+        f, g = (np.asarray(v, dtype=float).ravel() for v in seg_fg(z))
+        assert f[0] == pytest.approx(nlo.pwb_objective_points(z, 10.0 / 11.0, 400.0), rel=1e-12)
+        assert float(seg_f(z)) == pytest.approx(f[0], rel=1e-14)
+        E = np.eye(6)
+        fd = [(float(seg_f(z + h * e)) - float(seg_f(z - h * e))) / (2 * h) for e in E]
+        assert np.allclose(g, fd, rtol=1e-5, atol=1e-5)
+        H = np.asarray(seg_h(z), dtype=float)
+
+        def grad(v):
+            return np.asarray(seg_fg(v)[1], dtype=float).ravel()
+
+        fdH = np.array([(grad(z + h * e) - grad(z - h * e)) / (2 * h) for e in E])
+        assert np.allclose(H, H.T) and np.allclose(H, fdH, rtol=1e-4, atol=1e-4)
+
+
+def test_ipopt_and_slsqp_rows_are_verified_independently(monkeypatch):
+    """Both solvers' PWB-NL curves satisfy the QP's rows to 1e-8, checked here from the
+    returned control points, and IPOPT's objective is no worse than SLSQP's (paper's sparse
+    world)."""
+    import hybridplan.smoothing.nonlinear as nl
+
+    orig, seen = nl.solve_pwb_nl, {}
+
+    def spy(prob, warm, **kw):
+        curve, info = orig(prob, warm, **kw)
+        seen[kw["solver"]] = (prob, curve, info, kw)
+        return curve, info
+
+    monkeypatch.setattr(nl, "solve_pwb_nl", spy)
+    for solver in ("ipopt", "slsqp"):
+        res = hp.solve(
+            _paper_world(), method="pwb-nl", route="graph", track=False,
+            curvature_limit=False, nl_solver=solver,
+        )  # fmt: skip
+        assert res.ok and res.metrics["min_clearance"] >= 0
+    objective = {}
+    for solver, (prob, curve, info, kw) in seen.items():
+        assert info["nl_accepted"], (solver, info["nl_status"])
+        P = curve.control_points
+        x = prob.vector(P)
+        assert np.allclose(prob.control_points(x), P, atol=1e-12)  # a C1 curve of the QP
+        assert max(prob.qp.residuals(x)) <= 1e-8
+        K2 = nlo.curvature_scale(kw["kappa_ref"])
+        objective[solver] = nlo.pwb_objective_points(P, kw["lam"], K2)
+    assert objective["ipopt"] <= objective["slsqp"]

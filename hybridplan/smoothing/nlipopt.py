@@ -53,7 +53,11 @@ IPOPT_OPTIONS = {
 #: Iteration limit of PWB-NL.
 PWB_MAX_ITER = 1000
 #: Shortest leg of a PWB-NL segment along the warm start's chord, as a fraction of the chord.
-LEG_FRACTION = 0.05
+#: Measured on the paper's two worlds and the six bundled ones (see docs/paper.md): at 0.05
+#: the bound is active on the paper's narrow passage and IPOPT ends above SLSQP (8.769
+#: against 8.735); at 0.03 its objective is below SLSQP's on all eight and it converges on
+#: seven (not on parking); at 0.02 it converges on three, at 0.01 on one.
+LEG_FRACTION = 0.03
 #: IPOPT's statuses that mean converged.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 

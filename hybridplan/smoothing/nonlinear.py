@@ -6,7 +6,7 @@
   (``lam = 10/11``) under the PWB QP's constraints, warm-started from the QP's path. As the
   paper makes "minor adjustments for numerical stability", the squared peak curvature is
   replaced by ``K^2 log(1 + kappa^2 / K^2)`` with ``K = 10 * kappa_ref`` (see
-  :mod:`.nlobjective`). With IPOPT each segment's legs are also kept at least 5% of the warm
+  :mod:`.nlobjective`). With IPOPT each segment's legs are also kept at least 3% of the warm
   start's chord long along that chord (:func:`.nlipopt.leg_rows`): without this the objective
   has no minimum (a straight segment's leg shrinks towards a 0/0 curvature). SLSQP solves
   the problem without these rows.
