@@ -140,9 +140,13 @@ def segment_functions(lam: float, K2: float):
 
 def pwb_rows(prob, x0: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
     """All rows of PWB-NL as ``lower <= M x <= upper``: the QP's inequalities, the legs' lower
-    bounds (:func:`leg_rows` of ``x0``'s control points) and the QP's equalities."""
+    bounds (:func:`leg_rows` of ``x0``'s control points, none above the warm start's own leg)
+    and the QP's equalities."""
     qp = prob.qp
     G, h = leg_rows(prob, prob.control_points(x0), LEG_FRACTION)
+    # a leg of the warm start that is already shorter (a cusp, or a leg pointing backwards
+    # along the chord) is bounded by its own value: the warm start stays feasible
+    h = np.minimum(h, G @ x0)
     blocks, lo, hi = [sp.csc_matrix(qp.C), G], [qp.l, h], [qp.u, np.full(len(h), np.inf)]
     if qp.n_eq:
         blocks.append(sp.csc_matrix(qp.A))

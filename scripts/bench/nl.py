@@ -1,5 +1,7 @@
-"""PWB-QP (build + solve) against PWB-NL (SLSQP) on the pipeline's problem, NL started at the
-QP optimum and at the QP's own guess; and the smooth stage of both methods through
+"""PWB-QP (build + solve) against PWB-NL (IPOPT and SLSQP) on the pipeline's problem, NL
+started at the QP optimum: each solver's own status, iterations, objective, its time and
+the ratio to the QP's, and the largest violation of the QP's rows recomputed here from the
+returned control points; plus the smooth stage of methods pwb and pwb-nl through
 :func:`hybridplan.solve` (``--qp-repeats`` QP runs, ``--nl-repeats`` NL runs)."""
 
 from __future__ import annotations
@@ -14,13 +16,14 @@ COLUMNS = [
     "world",
     "n",
     "qp_ms",
-    "nl_opt_ms",
-    "nl_opt/qp",
-    "nl_opt_iter",
-    "nl_guess_ms",
-    "nl_guess/qp",
-    "nl_guess_iter",
-    "nl_guess_accepted",
+    "solver",
+    "status",
+    "iter",
+    "objective",
+    "nl_ms",
+    "build_ms",
+    "nl/qp",
+    "violation",
     "smooth_pwb_ms",
     "smooth_pwbnl_ms",
     "pipeline nl/qp",
@@ -28,13 +31,13 @@ COLUMNS = [
 
 
 def add_arguments(parser) -> None:
-    """``--nl-repeats``: PWB-NL solves per world and start."""
+    """``--nl-repeats``: PWB-NL solves per world and solver; ``--nl-solvers``."""
     parser.add_argument("--nl-repeats", type=int, default=3)
+    parser.add_argument("--nl-solvers", default="ipopt,slsqp", help="comma separated")
 
 
-def _qp_and_nl(path, args) -> dict:
-    """QP build + solve, then SLSQP from the QP optimum and from the QP's guess [ms]."""
-    from hybridplan.curves import BezierCurve
+def _qp_and_nl(path, args) -> list[dict]:
+    """QP build + solve, then each NL solver from the QP optimum [ms]."""
     from hybridplan.smoothing.nonlinear import solve_pwb_nl
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
 
@@ -45,19 +48,29 @@ def _qp_and_nl(path, args) -> dict:
         prob = build_pwb(*a, **kw)
         _, curve = solve_pwb(prob)
         tq.append(time.perf_counter() - t)
-    guess = BezierCurve(prob.control_points(prob.guess))
-    row = {"world": path.stem, "n": prob.qp.n, "qp_ms": 1e3 * median(tq)}
-    for tag, warm in (("opt", curve), ("guess", guess)):
-        tn, info = [], {}
+    base = {"world": path.stem, "n": prob.qp.n, "qp_ms": 1e3 * median(tq)}
+    rows = []
+    for solver in args.nl_solvers.split(","):
+        tn, out, info = [], curve, {}
         for _ in range(args.nl_repeats):
             t = time.perf_counter()
-            _, info = solve_pwb_nl(prob, warm)
+            out, info = solve_pwb_nl(prob, curve, kappa_ref=w.robot.kappa_max, solver=solver)
             tn.append(time.perf_counter() - t)
-        row[f"nl_{tag}_ms"] = 1e3 * median(tn)
-        row[f"nl_{tag}_iter"] = info.get("nl_iterations")
-        row[f"nl_{tag}_accepted"] = info.get("nl_accepted")
-        row[f"nl_{tag}/qp"] = row[f"nl_{tag}_ms"] / row["qp_ms"]
-    return row
+        # the rows of the QP, from the returned curve's control points (not the solver's word)
+        violation = max(prob.qp.residuals(prob.vector(out.control_points)))
+        row = {
+            **base,
+            "solver": info.get("nl_solver"),
+            "status": info.get("nl_status"),
+            "iter": info.get("nl_iterations"),
+            "objective": info.get("nl_objective"),
+            "nl_ms": 1e3 * median(tn),
+            "build_ms": 1e3 * info.get("nl_build_time", float("nan")),
+            "violation": violation,
+        }
+        row["nl/qp"] = row["nl_ms"] / row["qp_ms"]
+        rows.append(row)
+    return rows
 
 
 def _pipeline_smooth(path, repeats: int) -> dict:
@@ -82,14 +95,14 @@ def run(args) -> list[dict]:
     rows = []
     for path in bundled_worlds():
         try:
-            row = _qp_and_nl(path, args)
-            row.update(_pipeline_smooth(path, args.nl_repeats))
-            rows.append(row)
+            nl_rows = _qp_and_nl(path, args)
+            smooth = _pipeline_smooth(path, args.nl_repeats)
+            rows.extend({**r, **smooth} for r in nl_rows)
         except Exception as e:  # noqa: BLE001
             fail(f"nl on {path.stem}", e)
     table(
-        "(c) PWB-QP (build + solve) vs PWB-NL (SLSQP) on the pipeline's problem [ms]; NL started "
-        "at the QP optimum (its least possible cost) and at the QP's own guess (the same start)",
+        "(c) PWB-QP (build + solve) vs PWB-NL (IPOPT, SLSQP) on the pipeline's problem [ms], NL "
+        "started at the QP optimum; violation: the QP's rows at the returned curve [m]",
         rows,
         COLUMNS,
         ".3g",
