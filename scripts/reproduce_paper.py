@@ -201,6 +201,9 @@ def table(name: str, runs: dict[str, dict]) -> str:
             + (f"; min clearance {mm['min_clearance']:.3f} m" if res.ok else "")
             + extra
         )
+    if "pwb" in runs and "pwb-nl" in runs:
+        ratio = runs["pwb-nl"]["time_smooth"] / runs["pwb"]["time_smooth"]
+        notes.append(f"  computing time PWB gradient / PWB QP: {ratio:.1f}")
     note = textwrap.fill(NOTES[name], width=max(len(text[0]), 60))
     return "\n".join([text[0], "-" * len(text[0]), *text[1:], *notes, note])
 

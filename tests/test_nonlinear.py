@@ -96,6 +96,7 @@ def test_reproduce_paper_one_world_exits_0(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0
     assert "Table I" in out and "Differences:" in out and "NLP (ipopt)" in out
+    assert "PWB gradient / PWB QP" in out
 
 
 def test_leg_rows_are_the_legs_along_the_warm_chord():
