@@ -183,3 +183,39 @@ def test_ipopt_and_slsqp_rows_are_verified_independently(monkeypatch):
         K2 = nlo.curvature_scale(kw["kappa_ref"])
         objective[solver] = nlo.pwb_objective_points(P, kw["lam"], K2)
     assert objective["ipopt"] <= objective["slsqp"]
+
+
+def test_a_stopped_ipopt_solve_is_started_again_from_its_last_iterate(monkeypatch):
+    import hybridplan.smoothing.nlipopt as nli
+    from hybridplan.smoothing.nlsolution import NLSolution
+
+    calls = []
+
+    def fake_run(nlp, x0, bounds, max_iter, t0, options=None):
+        calls.append((np.array(x0), dict(options or {})))
+        first = len(calls) == 1
+        return NLSolution(
+            x=np.asarray(x0) + 1.0,
+            status="Error_In_Step_Computation" if first else "Solve_Succeeded",
+            converged=not first,
+            solver="ipopt",
+            iterations=10 if first else 3,
+        )
+
+    captured = {}
+    import hybridplan.smoothing.nonlinear as nl
+
+    orig = nl.solve_pwb_nl
+
+    def spy(prob, warm, **kw):
+        captured["prob"], captured["x0"] = prob, prob.vector(warm.control_points)
+        return orig(prob, warm, **kw)
+
+    monkeypatch.setattr(nl, "solve_pwb_nl", spy)
+    hp.solve(_paper_world(), method="pwb-nl", route="graph", track=False, curvature_limit=False)
+    monkeypatch.setattr(nli, "_run", fake_run)
+    sol = nli.ipopt_pwb(captured["prob"], captured["x0"], 10.0 / 11.0, 400.0)
+    assert len(calls) == 2 and sol.restarts == 1 and sol.converged
+    assert sol.iterations == 13 and sol.status == "Solve_Succeeded"
+    assert np.allclose(calls[1][0], captured["x0"] + 1.0)  # from the first solve's iterate
+    assert calls[1][1]["ipopt.mu_init"] == nli.RESTART_OPTIONS["ipopt.mu_init"]

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,6 +41,9 @@ __all__ = [
     "IPOPT_OPTIONS",
     "PWB_MAX_ITER",
     "LEG_FRACTION",
+    "RESTART_ON",
+    "RESTART_OPTIONS",
+    "RESTART_MAX_ITER",
 ]
 
 #: IPOPT settings of both baselines (quiet; bounds kept exactly; tolerance 1e-8).
@@ -60,6 +64,19 @@ PWB_MAX_ITER = 1000
 LEG_FRACTION = 0.03
 #: IPOPT's statuses that mean converged.
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: Statuses after which PWB-NL is solved once more from the last iterate, with a small
+#: barrier parameter and the iterate kept where it is (:data:`RESTART_OPTIONS`), for at most
+#: :data:`RESTART_MAX_ITER` iterations. Measured from the QP optimum (see docs/paper.md): it
+#: converged so on office and slalom (the pipeline's first segment counts) and on parking
+#: (the pipeline's problem), where the first solve stopped.
+RESTART_ON = (
+    "Error_In_Step_Computation",
+    "Maximum_Iterations_Exceeded",
+    "Restoration_Failed",
+    "Search_Direction_Becomes_Too_Small",
+)
+RESTART_OPTIONS = {"ipopt.mu_init": 1e-6, "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8}
+RESTART_MAX_ITER = 1000
 
 
 def available() -> bool:
@@ -184,4 +201,24 @@ def ipopt_pwb(prob, x0: np.ndarray, lam: float, K2: float) -> NLSolution:
         ),
     }
     nlp = {"x": x, "p": par, "f": ca.sum2(seg_f.map(S)(Z)), "g": ca.densify(g)}
-    return _run(nlp, x0, {"lbg": lo, "ubg": hi}, PWB_MAX_ITER, t0, options=derivatives)
+    bounds = {"lbg": lo, "ubg": hi}
+    sol = _run(nlp, x0, bounds, PWB_MAX_ITER, t0, options=derivatives)
+    if sol.converged or sol.status not in RESTART_ON or not np.all(np.isfinite(sol.x)):
+        return sol
+    again = _run(
+        nlp, sol.x, bounds, RESTART_MAX_ITER, time.perf_counter(),
+        options={**derivatives, **RESTART_OPTIONS},
+    )  # fmt: skip
+
+    def objective(s: NLSolution) -> float:
+        f = nlo.pwb_objective_points(prob.control_points(s.x), lam, K2)
+        return f if np.isfinite(f) else np.inf
+
+    keep = again if again.converged or objective(again) <= objective(sol) else sol
+    return replace(
+        keep,
+        iterations=sol.iterations + again.iterations,
+        build_time=sol.build_time + again.build_time,
+        solve_time=sol.solve_time + again.solve_time,
+        restarts=1,
+    )

@@ -27,6 +27,9 @@ class NLSolution:
     iterations : int
     build_time, solve_time : float
         Problem set-up (symbolic derivatives) and solve wall times [s].
+    restarts : int
+        Solves started again from the last iterate (``iterations`` and the times add them up;
+        ``status`` is the last solve's).
     """
 
     x: np.ndarray
@@ -36,6 +39,7 @@ class NLSolution:
     iterations: int
     build_time: float = 0.0
     solve_time: float = 0.0
+    restarts: int = 0
 
     def with_x(self, x: np.ndarray) -> NLSolution:
         """The same outcome with another vector (e.g. the extra variables dropped)."""

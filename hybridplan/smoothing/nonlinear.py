@@ -62,6 +62,7 @@ def _info(sol: NLSolution, note: str | None, t0: float, objective: float) -> dic
         "nl_time": time.perf_counter() - t0,
         "nl_build_time": sol.build_time,
         "nl_objective": objective,
+        "nl_restarts": sol.restarts,
     }
     if note:
         info["nl_note"] = note
