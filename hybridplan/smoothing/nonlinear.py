@@ -18,7 +18,8 @@ Solvers (``nl_solver``): ``ipopt`` (IPOPT through CasADi, exact sparse derivativ
 A nonlinear solution is accepted only if it satisfies the QP's rows to 1e-8 and its
 objective is no worse than the warm start's; otherwise the warm start is kept and the
 metrics say so (``nl_accepted``). ``nl_status`` is the solver's own status, ``nl_converged``
-whether it reports convergence to its tolerance.
+whether it reports convergence to its tolerance, ``nl_restarts`` how often IPOPT was started
+again from its last iterate (:data:`.nlipopt.RESTART_ON`).
 """
 
 from __future__ import annotations
