@@ -6,7 +6,7 @@
   (``lam = 10/11``) under the PWB QP's constraints, warm-started from the QP's path. As the
   paper makes "minor adjustments for numerical stability", the squared peak curvature is
   replaced by ``K^2 log(1 + kappa^2 / K^2)`` with ``K = 10 * kappa_ref`` (see
-  :mod:`.nlobjective`). With IPOPT each segment's legs are also kept at least 5% of the warm
+  :mod:`.nlobjective`). With IPOPT each segment's legs are also kept at least 3% of the warm
   start's chord long along that chord (:func:`.nlipopt.leg_rows`): without this the objective
   has no minimum (a straight segment's leg shrinks towards a 0/0 curvature). SLSQP solves
   the problem without these rows.
@@ -18,7 +18,8 @@ Solvers (``nl_solver``): ``ipopt`` (IPOPT through CasADi, exact sparse derivativ
 A nonlinear solution is accepted only if it satisfies the QP's rows to 1e-8 and its
 objective is no worse than the warm start's; otherwise the warm start is kept and the
 metrics say so (``nl_accepted``). ``nl_status`` is the solver's own status, ``nl_converged``
-whether it reports convergence to its tolerance.
+whether it reports convergence to its tolerance, ``nl_restarts`` how often IPOPT was started
+again from its last iterate (:data:`.nlipopt.RESTART_ON`).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def _info(sol: NLSolution, note: str | None, t0: float, objective: float) -> dic
         "nl_time": time.perf_counter() - t0,
         "nl_build_time": sol.build_time,
         "nl_objective": objective,
+        "nl_restarts": sol.restarts,
     }
     if note:
         info["nl_note"] = note
