@@ -335,9 +335,20 @@ def test_path_to_array_arrays():
             path_to_array(bad)
 
 
+def test_a_polygon_footprint_keeps_ompls_motion_validator():
+    from ompl import base as ob
+
+    from hybridplan.routing.ompl_route import set_si_validity, state_space
+
+    w = factory.build(factory.footprint_robot())
+    si = ob.SpaceInformation(state_space(ob, "se2", 0.8, w.bounds))
+    validity = set_si_validity(si, ob, w, FootprintChecker(w, inflate=w.safety_margin), "se2")
+    assert validity.motions is None
+
+
 @pytest.mark.parametrize(
     "robot, space",
-    [("disc", "se2"), ("footprint", "se2"), ("disc", "reedsshepp"), ("footprint", "dubins")],
+    [("disc", "se2"), ("point", "se2"), ("disc", "reedsshepp"), ("disc", "dubins")],
 )
 def test_motion_checks_answer_as_the_discrete_check(robot, space):
     """The motion validator answers as OMPL's discrete check does: the end state and the
@@ -348,9 +359,10 @@ def test_motion_checks_answer_as_the_discrete_check(robot, space):
 
     from hybridplan.routing.ompl_route import set_si_validity, state_space
 
-    w = factory.build(
-        factory.two_squares_gap(0.8) if robot == "disc" else factory.footprint_robot()
-    )
+    data = factory.two_squares_gap(0.8)
+    if robot == "disc":
+        data["robot"] = {"radius": 0.3}
+    w = factory.build(data)
     sp = state_space(ob, space, 0.8, w.bounds)
     si = ob.SpaceInformation(sp)
     fast = FootprintChecker(w, inflate=w.safety_margin)

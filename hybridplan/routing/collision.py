@@ -42,13 +42,14 @@ def _prism(polygon: np.ndarray, half_height: float):
     return fcl.Convex(vertices, n + 2, faces)
 
 
-#: Side [m] of the squares of the validity bounds (:meth:`FootprintChecker.is_valid`).
-#: Measured with the bounds filled a block at a time (CPU time of whole solves, tracking off):
-#: 6 aisle worlds with elongated footprints 3.17 s with 0.5 m squares, 2.57 s with 0.25 m,
-#: 2.82 s with 0.15 m (the footprint's discs settle 38, 52, 56 % of their queries); 30
-#: random-heading worlds (disc robots) 4.87 / 4.92 s with 0.5 m and 5.53 / 4.86 s with
-#: 0.25 m, two runs each: no difference beyond the machine's noise.
-LOWER_CELL = 0.25
+#: Side [m] of the squares of the validity bounds (:meth:`FootprintChecker.is_valid`): for a
+#: disc robot, and for a polygon footprint (whose discs need finer bounds). Measured in fresh
+#: worlds (CPU time, medians): SE(2) routes on 40 random-heading worlds 13.4 ms with 0.5 m
+#: squares, 17.0 ms with 0.25 m (16.3 ms before the bounds were filled a block at a time);
+#: whole solves of 8 aisle worlds with elongated footprints 226 ms with 0.25 m, 272 ms with
+#: 0.5 m (275 ms before the footprints had bounds).
+LOWER_CELL = 0.5
+FOOTPRINT_CELL = 0.25
 #: What a square's bound must exceed the margin by [m]: more than the distance error of FCL's
 #: exact test on polytopes (GJK, about 1e-9 m measured) and of the bound's own point distance
 #: (shapely, exact to rounding), so that a bound never admits a state that the exact test
@@ -56,6 +57,10 @@ LOWER_CELL = 0.25
 LOWER_SLACK = 1e-6
 #: Squares a side of a block of validity bounds computed at once.
 BOUND_BLOCK = 8
+#: Vertices of the obstacle union up to which a point's distance is computed to the union
+#: directly (a vectorised GEOS query whose cost grows with the vertices) instead of through
+#: its index (whose nearest-neighbour search costs about 6 us a point: 0.4 ms a block).
+DIRECT_VERTICES = 2000
 
 
 #: Most discs of a polygon footprint's cover (:func:`_disc_cover`).
@@ -199,7 +204,7 @@ class FootprintChecker:
         self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
         # Validity bounds. A disc's validity depends on its centre only, and a polygon
         # footprint lies inside the disc of radius `reach` about the reference point. Per
-        # square of LOWER_CELL metres, the distance from the square's centre to the obstacles,
+        # square of LOWER_CELL metres (FOOTPRINT_CELL for a polygon), the distance from the square's centre to the obstacles,
         # minus `reach`, bounds every pose near it: distance is 1-Lipschitz, so a pose within
         # `d - inflate` of the centre keeps the margin at any yaw, and so does the whole square
         # when `d` exceeds the half diagonal plus the margin. The distances are exact point
@@ -212,8 +217,9 @@ class FootprintChecker:
         self._centre: dict[tuple[int, int], float] | None = None
         if self._objects:
             self._centre = {}
-            self._inv_cell = 1.0 / LOWER_CELL
-            self._half_diagonal = math.sqrt(0.5) * LOWER_CELL
+            self._cell = LOWER_CELL if self._footprint is None else FOOTPRINT_CELL
+            self._inv_cell = 1.0 / self._cell
+            self._half_diagonal = math.sqrt(0.5) * self._cell
 
     # ------------------------------------------------------------------ internals
 
@@ -346,14 +352,14 @@ class FootprintChecker:
         if d is None:
             self._fill_block(kx, ky)
             d = self._centre[(kx, ky)]
-        return (kx + 0.5) * LOWER_CELL, (ky + 0.5) * LOWER_CELL, d - self._reach
+        return (kx + 0.5) * self._cell, (ky + 0.5) * self._cell, d - self._reach
 
     def _cover_clear(self, x: float, y: float, yaw: float) -> bool:
         """Whether every disc of the footprint's cover, at the pose, keeps ``inflate`` from
         every obstacle by the squares' bounds (a sufficient test, for a polygon footprint)."""
         c, s = math.cos(yaw), math.sin(yaw)
         need = self.inflate + LOWER_SLACK
-        cell, inv, centre = LOWER_CELL, self._inv_cell, self._centre
+        cell, inv, centre = self._cell, self._inv_cell, self._centre
         for bx, by, r in self._cover:
             wx, wy = x + c * bx - s * by, y + s * bx + c * by
             kx, ky = math.floor(wx * inv), math.floor(wy * inv)
@@ -367,23 +373,53 @@ class FootprintChecker:
 
     def _fill_block(self, kx: int, ky: int) -> None:
         """The bounds of the block of :data:`BOUND_BLOCK` squares a side holding square
-        ``(kx, ky)``, in one vectorised distance query."""
-        import shapely
-
+        ``(kx, ky)``. One distance, at the block's centre, bounds every square's centre from
+        below (distance is 1-Lipschitz); where that settles every square of the block, it is
+        kept, else the squares' own distances are computed, in one vectorised query."""
         x0, y0 = kx - kx % BOUND_BLOCK, ky - ky % BOUND_BLOCK
         ks = np.arange(BOUND_BLOCK)
         gx, gy = np.meshgrid(x0 + ks, y0 + ks, indexing="ij")
         gx, gy = gx.ravel(), gy.ravel()
-        pts = shapely.points((gx + 0.5) * LOWER_CELL, (gy + 0.5) * LOWER_CELL)
-        dist = self.world.obstacle_distance(pts)
+        cell = self._cell
+        cx, cy = (gx + 0.5) * cell, (gy + 0.5) * cell
+        bx, by = (x0 + 0.5 * BOUND_BLOCK) * cell, (y0 + 0.5 * BOUND_BLOCK) * cell
+        d = self._point_distances(np.array([bx]), np.array([by]))[0]
+        lower = d - np.hypot(cx - bx, cy - by)
+        need = self._reach + self._half_diagonal + self.inflate + LOWER_SLACK
+        dist = lower if lower.min() >= need else self._point_distances(cx, cy)
         bound = np.where(np.isfinite(dist) & (dist > 0), dist, -np.inf)
         keys = zip(gx.tolist(), gy.tolist(), strict=True)
         self._centre.update(zip(keys, bound.tolist(), strict=True))
+
+    def _point_distances(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Exact distances [m] of the points to the obstacles (0 inside one), by shapely: to
+        the obstacle union directly when it has few vertices, else through its index."""
+        import shapely
+
+        pts = shapely.points(x, y)
+        if self._few_vertices:
+            return shapely.distance(pts, self.world.obstacle_region)
+        return self.world.obstacle_distance(pts)
+
+    @property
+    def _few_vertices(self) -> bool:
+        few = self.__dict__.get("_few")
+        if few is None:
+            import shapely
+
+            few = shapely.get_num_coordinates(self.world.obstacle_region) <= DIRECT_VERTICES
+            self.__dict__["_few"] = few
+        return few
 
     def _surely_clear(self, x: float, y: float) -> bool:
         """Whether the footprint with its reference point anywhere in the square of
         ``(x, y)`` keeps ``inflate`` from every obstacle at every yaw (by the square's bound)."""
         return self._square(x, y)[2] - self._half_diagonal >= self.inflate + LOWER_SLACK
+
+    @property
+    def disc(self) -> bool:
+        """Whether the robot is a disc (or a point): its validity does not depend on the yaw."""
+        return self._footprint is None
 
     def surely_valid(self, x: float, y: float) -> bool:
         """A sufficient test: True when the footprint with its reference point at ``(x, y)``

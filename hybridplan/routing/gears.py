@@ -299,20 +299,6 @@ class _NearEndsRelaxed:
         """The footprint's clearance [m] at the pose."""
         return self.plain.distance(x, y, yaw)
 
-    # The strict checker's validity bounds settle positions valid here too (valid at
-    # margin + buffer implies valid at the margin, near the ends or not).
-    def surely_valid(self, x: float, y: float) -> bool:
-        """:meth:`FootprintChecker.surely_valid` at margin + buffer."""
-        return self.strict.surely_valid(x, y)
-
-    def settled_radius(self, x: float, y: float) -> float:
-        """:meth:`FootprintChecker.settled_radius` at margin + buffer."""
-        return self.strict.settled_radius(x, y)
-
-    def unsettled(self, x1: float, y1: float, x2: float, y2: float, n: int) -> list[int]:
-        """:meth:`FootprintChecker.unsettled` at margin + buffer."""
-        return self.strict.unsettled(x1, y1, x2, y2, n)
-
 
 def _body_end_poses(world: World, buf: float, tried: list):
     """As :func:`_end_poses` for the footprint: the poses need only the margin; when one has

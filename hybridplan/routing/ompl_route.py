@@ -232,8 +232,9 @@ def set_si_validity(si, ob, world: World, checker: FootprintChecker, space: str)
     si.setStateValidityChecker(validity)
     extent = si.getStateSpace().getMaximumExtent()
     si.setStateValidityCheckingResolution(min(0.01, _step_length(world, space) / extent))
-    validity.motions = _motion_validator_class(ob, space == "se2")(si, validity)
-    si.setMotionValidator(validity.motions)
+    if getattr(checker, "disc", False):  # a polygon footprint keeps OMPL's validator
+        validity.motions = _motion_validator_class(ob, space == "se2")(si, validity)
+        si.setMotionValidator(validity.motions)
     return validity
 
 
@@ -310,6 +311,10 @@ def _checker_class(ob):
 
 def _motion_validator_class(ob, straight: bool):
     """An ``ob.MotionValidator`` with the answers of OMPL's discrete one, cheaper.
+
+    For a disc robot (measured: with a polygon footprint, whose states near obstacles are
+    mostly left to the exact test, the Python loop cost more than OMPL's own, 283 against
+    226 ms median on whole solves of 8 aisle worlds).
 
     OMPL's ``DiscreteMotionValidator`` checks the end state and the states at ``i / n`` of
     the way (``n`` the space's ``validSegmentCount``), each through the Python validity
