@@ -204,14 +204,14 @@ class FootprintChecker:
         self._collision_data = fcl.CollisionData()  # reused: the callback only sets `done`
         # Validity bounds. A disc's validity depends on its centre only, and a polygon
         # footprint lies inside the disc of radius `reach` about the reference point. Per
-        # square of LOWER_CELL metres (FOOTPRINT_CELL for a polygon), the distance from the square's centre to the obstacles,
-        # minus `reach`, bounds every pose near it: distance is 1-Lipschitz, so a pose within
-        # `d - inflate` of the centre keeps the margin at any yaw, and so does the whole square
-        # when `d` exceeds the half diagonal plus the margin. The distances are exact point
-        # distances (shapely, BOUND_BLOCK x BOUND_BLOCK squares at a time, on the first query
-        # near them). Only valid poses are settled this way; the others get FCL's exact test,
-        # so the answers are those of the exact test, only cheaper where many states fall near
-        # one square (motion checks).
+        # square of LOWER_CELL metres (FOOTPRINT_CELL for a polygon), the distance from the
+        # square's centre to the obstacles, minus `reach`, bounds every pose near it: distance
+        # is 1-Lipschitz, so a pose within `d - inflate` of the centre keeps the margin at any
+        # yaw, and so does the whole square when `d` exceeds the half diagonal plus the margin.
+        # The distances are exact point distances (shapely, BOUND_BLOCK x BOUND_BLOCK squares
+        # at a time, on the first query near them). Only valid poses are settled this way; the
+        # others get FCL's exact test, so the answers are those of the exact test, only cheaper
+        # where many states fall near one square (motion checks).
         self._reach = reach
         self._cover = None if self._footprint is None else _disc_cover(self._footprint)
         self._centre: dict[tuple[int, int], float] | None = None

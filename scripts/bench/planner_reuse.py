@@ -99,8 +99,8 @@ def street_world(folder: Path, n: int) -> Path:
     open free cells of the lower-left and upper-right quarters; each query draws its own)."""
     from scipy.ndimage import distance_transform_edt
 
-    from hybridplan.world.maps import write_map
     from hybridplan.world.mapgen import street_image
+    from hybridplan.world.maps import write_map
 
     img = street_image(n, n, seed=0)
     dt = distance_transform_edt(img == 254)
