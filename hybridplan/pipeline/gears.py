@@ -64,7 +64,8 @@ def solve_gears(
     dense_check : bool
         See :func:`~hybridplan.smoothing.gears.smooth_gears`.
     until : float, optional
-        A deadline (a ``time.perf_counter()`` value): no route is planned past it.
+        A deadline (a ``time.perf_counter()`` value): no route is planned or smoothed past
+        it, and a curvature restriction running then stops after its iteration.
     degree : {2, 3}
         Degree of the segments (3: C2 within each gear segment, quadratic as the fallback;
         see :func:`~hybridplan.smoothing.gears.smooth_gears`).
@@ -112,6 +113,10 @@ def solve_gears(
                 break
             continue
         timings["route"] += time.perf_counter() - t1
+        if until is not None and time.perf_counter() >= until:
+            if out is None:
+                error = RoutingError("the deadline ran out before the gear route was smoothed")
+            break
         t2 = time.perf_counter()
         out = smooth_gears(
             world,
@@ -121,6 +126,7 @@ def solve_gears(
             body=body,
             dense_check=dense_check,
             degree=degree,
+            until=until,
         )
         timings["smooth"] += time.perf_counter() - t2
         out = dataclasses.replace(out, route=route)

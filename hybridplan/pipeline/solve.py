@@ -301,6 +301,9 @@ def _solve_disc(
         lead["route_fallback"] = ledger.warnings[-1]
     if route.source == "ompl-guided":
         lead["route_guided"] = ledger.notes["route_guided"]
+    late = ledger.timeout("smooth")  # e.g. a gear route tried first took the time
+    if late is not None:
+        return late
     first = _smooth(ledger, world, prep, route, retries=route.source == "graph")
     if first.smoothing.curve is None:
         return no_path(ledger, prep, first, lead)

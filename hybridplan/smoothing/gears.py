@@ -107,14 +107,18 @@ def _regions(world, seg, rho, body, steps):
     return anchor, corridor, runs, arc
 
 
-def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0, degree=2):
+def _smooth_one(
+    world, seg, rho, lam, kappa, iterations, body=None, smoothness=0.0, degree=2, until=None
+):
     """Smooth one gear segment from each group of :func:`anchor_steps` until one gives a
     path; returns ``(control points or None, GearSmoothing, regions, failure message)``.
     With ``degree`` > 2 the path is the C2 chain of :mod:`.gear_cubic` when one is found in
     the first regions built (``GearSmoothing.degree`` says which), else the quadratic one."""
     t0 = time.perf_counter()
     for steps in anchor_steps(rho, kappa, body):
-        out = _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree)
+        out = _smooth_from(
+            world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree, until
+        )
         if out[1] is not None:
             break
         if out[2]:  # regions were built and the C2 chain tried in them: quadratic from here
@@ -125,8 +129,11 @@ def _smooth_one(world, seg, rho, lam, kappa, iterations, body=None, smoothness=0
     return P, info, regions, msg
 
 
-def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree=2):
-    """:func:`_smooth_one` from the anchor of one group of steps."""
+def _smooth_from(
+    world, seg, rho, lam, kappa, iterations, body, smoothness, steps, degree=2, until=None
+):
+    """:func:`_smooth_one` from the anchor of one group of steps (the curvature restriction
+    stops after the iteration running at ``until``, a ``time.perf_counter()`` deadline)."""
     from .curvature import limit_curvature
 
     anchor, corridor, runs, arc = _regions(world, seg, rho, body, steps)
@@ -183,6 +190,7 @@ def _smooth_from(world, seg, rho, lam, kappa, iterations, body, smoothness, step
         iterations=iterations,
         heading_min=0.5 * anchor.leg_min,
         smoothness=smoothness,
+        until=until,
     )
     its = out.iterations
     if out.curve is not None:
@@ -262,6 +270,7 @@ def smooth_gears(
     dense_check: bool = True,
     smoothness: float | None = None,
     degree: int = 2,
+    until: float | None = None,
 ) -> GearOutcome:
     """Smooth every gear segment of ``route`` into a PWB path within the curvature limit.
 
@@ -289,6 +298,9 @@ def smooth_gears(
         3: each gear segment a cubic C2 chain (:mod:`.gear_cubic`) in the same regions; when
         one gear segment has none, every gear segment keeps its quadratic path
         (``degree_fallback`` says why). With a body every leg keeps to its region's cone.
+    until : float, optional
+        A deadline (a ``time.perf_counter()`` value): each gear segment's curvature
+        restriction stops after the iteration running then.
 
     Returns
     -------
@@ -306,7 +318,7 @@ def smooth_gears(
     parts, gears, regions = [], [], []
     for k, seg in enumerate(route.segments):
         P, info, regs, msg = _smooth_one(
-            world, seg, route.rho, lam, kappa, iterations, body, w, degree
+            world, seg, route.rho, lam, kappa, iterations, body, w, degree, until
         )
         regions.append(regs)
         if info is None:
