@@ -212,3 +212,28 @@ def test_a_map_world_plans_its_route_in_the_graph_routes_cells_first():
     # a polygon world keeps RRTConnect across its free space first
     plain = hp.solve(hp.load_world(root / "worlds" / "sparse.yaml"), track=False)
     assert plain.attempts[0]["what"] == "ompl"
+
+
+def test_a_map_worlds_gear_route_is_planned_in_the_graph_routes_cells():
+    """A start facing away from its route on a map: the gear route comes from OMPL's PRM in the
+    Reeds-Shepp space sampling the graph route's cells and their neighbours (RRTConnect across
+    the map finds none in its time on larger maps), and drives: safe by the tests' own check,
+    within the curvature limit, with cusps."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    world = hp.load_world(root / "worlds" / "warehouse_map.yaml")
+    planner = hp.Planner(world, track=False)
+    start = (world.start.x, world.start.y, math.pi)
+    res = planner.plan(start, None)
+    assert res.ok, res.message
+    assert res.metrics["gear_route_planner"] == "prm-corridor"
+    assert 1 <= res.metrics["n_cusps"] <= 4
+    from oracle import describe
+
+    desc = dict(describe(root / "worlds" / "warehouse_map.yaml"), start=list(start))
+    assert_safe(desc, res.curve, kappa_max=world.robot.kappa_max)
+    # a polygon world plans its gear route with RRTConnect
+    from hybridplan.routing.gears import plan_gear_route
+
+    assert plan_gear_route(hp.load_world(root / "worlds" / "parking.yaml")).planner == "rrtconnect"

@@ -147,6 +147,28 @@ def footprint_pass_body(world: World, options: Options):
     return body_of(world)
 
 
+def gear_corridor(world: World, prep: Prepared) -> list | None:
+    """The cells a map world's gear route is planned in: the graph route's cells and their
+    neighbours (room to turn about); None for other worlds, whose gear route is planned
+    across the bounds. On a map, RRTConnect in the Reeds-Shepp space across the whole map
+    found no route (measured: a 512 x 512 street map, 6 s for its two routes of three
+    attempts), PRM sampling these cells one in about 0.6 s."""
+    if world.grid is None:
+        return None
+    from ..errors import RoutingError
+    from .stages import graph_cells
+
+    try:
+        cells = graph_cells(world, prep).cells
+    except RoutingError:
+        return None
+    dec = prep.dec
+    near = set(cells)
+    for c in cells:
+        near.update(dec.cells[c].neighbors)
+    return [dec.cells[c].vertices for c in sorted(near)]
+
+
 def gear_candidate(
     world: World, prep: Prepared, options: Options, body=None, until: float | None = None
 ) -> Candidate:
@@ -157,6 +179,7 @@ def gear_candidate(
     from .gears import solve_gears
 
     t = time.perf_counter()
+    corridor = gear_corridor(world, prep) if body is None else None
     out = solve_gears(
         world,
         time_limit=options.time_limit,
@@ -168,6 +191,7 @@ def gear_candidate(
         dense_check=body is None,
         until=until,
         degree=options.degree if options.method == "pwb" else 2,
+        corridor=corridor,
     )
     cells = [c for seg in (out.cells or ()) for c in seg]
     states = np.vstack([seg.states[:, :2] for seg in out.route.segments])
@@ -180,6 +204,7 @@ def gear_candidate(
         "n_gear_segments": len(out.gears),
         "gear_route_length": out.route.length,
         "gear_route_cusps": out.route.n_cusps,
+        "gear_route_planner": out.route.planner,
         "gear_sources": [g.source for g in out.gears],
         "curvature_limited": out.ok,
     }

@@ -38,6 +38,7 @@ def solve_gears(
     body: Body | None = None,
     dense_check: bool = True,
     until: float | None = None,
+    corridor: list | None = None,
     degree: int = 2,
 ) -> GearOutcome:
     """Decompose, plan a gear route and smooth it; up to ``routes`` routes until one is ok.
@@ -66,6 +67,9 @@ def solve_gears(
     until : float, optional
         A deadline (a ``time.perf_counter()`` value): no route is planned or smoothed past
         it, and a curvature restriction running then stops after its iteration.
+    corridor : list of (K, 2) arrays, optional
+        Cells to plan the disc's routes in (see
+        :func:`~hybridplan.routing.gears.plan_gear_route`).
     degree : {2, 3}
         Degree of the segments (3: C2 within each gear segment, quadratic as the fallback;
         see :func:`~hybridplan.smoothing.gears.smooth_gears`).
@@ -105,6 +109,7 @@ def solve_gears(
                 body=body is not None,
                 candidates=1 if body is None else BODY_CANDIDATES,
                 until=until,
+                corridor=corridor if body is None else None,
             )
         except RoutingError as e:
             timings["route"] += time.perf_counter() - t1

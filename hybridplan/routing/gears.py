@@ -105,6 +105,8 @@ class GearRoute:
         Extra clearance [m] beyond ``world.clearance`` the states were planned with.
     attempts : tuple of str
         What each attempt gave.
+    planner : str
+        ``"rrtconnect"``, or ``"prm-corridor"`` when planned in given cells.
     """
 
     segments: tuple[GearSegment, ...]
@@ -119,6 +121,7 @@ class GearRoute:
     seed: int
     buffer: float
     attempts: tuple[str, ...] = ()
+    planner: str = "rrtconnect"
 
     @property
     def n_cusps(self) -> int:
@@ -271,6 +274,32 @@ def _solve_once(world, checker, start, goal, space, rho, time_limit, seed, level
     return waypoints, poses, signs, float(path.length()), plan_time, simplify_time
 
 
+def _solve_in_cells(world, checker, corridor, rho, time_limit, seed, verbose):
+    """:func:`_solve_once` with OMPL's PRM sampling the ``corridor`` cells (Reeds-Shepp
+    space): the same tuple, or None when it finds no route."""
+    from ompl import base as ob
+
+    from .guided import plan_guided_route
+
+    try:
+        r = plan_guided_route(
+            world, corridor, time_limit=time_limit, seed=seed, space="reedsshepp",
+            verbose=verbose, rho=rho, checker=checker, shortcut=True,
+        )  # fmt: skip
+    except RoutingError:
+        return None
+    sp = state_space(ob, "reedsshepp", rho, world.bounds)
+    states = []
+    for x, y, yaw in r.waypoints.tolist():
+        st = sp.allocState()
+        st.setX(x)
+        st.setY(y)
+        st.setYaw(yaw)
+        states.append(st)
+    poses, signs = _dense(sp, states, DENSE_STEP)
+    return r.waypoints, poses, signs, r.length, r.plan_time, r.simplify_time
+
+
 def _body_world(world: World, buffer: float) -> World:
     """``world`` with its footprint polygon kept and the margin grown by ``buffer``."""
     return dataclasses.replace(world, safety_margin=world.safety_margin + buffer)
@@ -386,6 +415,7 @@ def plan_gear_route(
     body: bool = False,
     candidates: int = 1,
     until: float | None = None,
+    corridor: list | None = None,
 ) -> GearRoute:
     """Plan a route of bounded curvature (RRTConnect, simplified) and split it at its cusps.
 
@@ -419,6 +449,10 @@ def plan_gear_route(
     until : float, optional
         A deadline (a ``time.perf_counter()`` value): no attempt plans, and no simplification
         runs, past it.
+    corridor : list of (K, 2) arrays, optional
+        Convex cells [m] to plan in (Reeds-Shepp only): OMPL's PRM sampling them
+        (:func:`~hybridplan.routing.guided.plan_guided_route`) instead of RRTConnect across
+        the bounds, for the maze of a map, where RRTConnect finds no route in its time.
 
     Returns
     -------
@@ -451,8 +485,13 @@ def plan_gear_route(
                 tried.append("the deadline ran out")
                 break
         buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
-        with ompl_call(f"RRTConnect ({space})"):
-            out = _solve_once(dw, checker, start, goal, space, rho, limit, seed + k, level, until)
+        if corridor is not None and space == "reedsshepp":
+            out = _solve_in_cells(dw, checker, corridor, rho, limit, seed + k, verbose)
+        else:
+            with ompl_call(f"RRTConnect ({space})"):
+                out = _solve_once(
+                    dw, checker, start, goal, space, rho, limit, seed + k, level, until
+                )
         if out is None:
             tried.append(f"seed {seed + k}: no route in {limit:g} s")
             if body and buf > 0:  # the buffer may be what closes a passage: plan without it
@@ -465,6 +504,8 @@ def plan_gear_route(
         tried.append(f"seed {seed + k}: {why}")
         if route is None:
             continue
+        if corridor is not None and space == "reedsshepp":
+            route = dataclasses.replace(route, planner="prm-corridor")
         found.append(dataclasses.replace(route, total_time=time.perf_counter() - t_all))
         if len(found) >= candidates:
             break

@@ -152,6 +152,9 @@ def plan_guided_route(
     simplify: bool = True,
     verbose: bool = False,
     leads: tuple[np.ndarray, np.ndarray] | None = None,
+    rho: float | None = None,
+    checker: FootprintChecker | None = None,
+    shortcut: bool = False,
 ) -> Route:
     """Plan a route with OMPL's PRM sampling the cells of ``corridor`` (see the module notes).
 
@@ -179,6 +182,15 @@ def plan_guided_route(
         Points [m] to plan between instead of the start and the goal (e.g. one turning radius
         ahead of the start and behind the goal), with the poses' yaws, when both keep the
         margin; the route then runs start, leads' route, goal.
+    rho : float, optional
+        Turning radius [m] of the Reeds-Shepp space (default ``1 / robot.kappa_max``).
+    checker : FootprintChecker, optional
+        The states' validity (default the footprint at ``world.safety_margin``).
+    shortcut : bool
+        After the vertex reduction, OMPL's whole simplification (``simplifyMax``: shortcuts,
+        B-spline smoothing), which removes needless cusps of a Reeds-Shepp route (measured on
+        the bundled warehouse map's gear routes: 2 to 3 cusps instead of 4 to 5, 34 m instead
+        of 38 m); it grows quadratically with the states.
 
     Returns
     -------
@@ -200,20 +212,22 @@ def plan_guided_route(
         )
     if not (isinstance(time_limit, (int, float)) and math.isfinite(time_limit) and time_limit > 0):
         raise RoutingError(f"time_limit must be finite and > 0 [s] (got {time_limit!r})")
-    checker = shared_checker(world, world.safety_margin)
+    if checker is None:
+        checker = shared_checker(world, world.safety_margin)
     start, goal, led = _ends(world, checker, leads)
     draws = CorridorDraws(corridor, world.bounds, np.random.default_rng(seed))
     level = ompl_log_level(verbose)
     with ompl_call("PRM (corridor-guided)"):
         out = _solve(
-            world, checker, draws, start, goal, space, float(time_limit), seed, simplify, level
-        )
+            world, checker, draws, start, goal, space, float(time_limit), seed, simplify, level,
+            rho, shortcut,
+        )  # fmt: skip
     if out is None:
         raise NoRouteInTime(
             f"OMPL PRM sampling the {len(corridor)} corridor cells found no route in "
             f"{float(time_limit):g} s (space {space})"
         )
-    states, length, plan_time, simplify_time, checks = out
+    states, length, plan_time, simplify_time, checks, waypoints = out
     check_states(checker, states, "the corridor-guided OMPL PRM", space)
     if led:  # the straight lead pieces keep the clearance (see lead_points)
         ends = []
@@ -230,6 +244,7 @@ def plan_guided_route(
         simplify_time=simplify_time,
         checks=checks,
         seed=int(seed),
+        waypoints=None if space == "se2" else waypoints,
     )
 
 
@@ -253,7 +268,10 @@ def _ends(world: World, checker: FootprintChecker, leads):
     return start, goal, False
 
 
-def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify, level):
+def _solve(
+    world, checker, draws, start, goal, space, time_limit, seed, simplify, level, rho=None,
+    shortcut=False,
+):  # fmt: skip
     """Grow PRM's roadmap until it joins start and goal, then extract and simplify the path;
     ``None`` when the time runs out first. Every OMPL object is local to this call."""
     from ompl import base as ob
@@ -263,7 +281,8 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(seed + 1)
     ou.setLogLevel(level)
-    sp = state_space(ob, space, 1.0 / world.robot.kappa_max, world.bounds)
+    rho = 1.0 / world.robot.kappa_max if rho is None else float(rho)
+    sp = state_space(ob, space, rho, world.bounds)
     ss = og.SimpleSetup(sp)
     si = ss.getSpaceInformation()
     validity = set_validity(ss, ob, world, checker, space)
@@ -322,9 +341,12 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
         for _ in range(_REDUCE_ROUNDS):
             if not simplifier.reduceVertices(path):
                 break
+        if shortcut:  # then OMPL's whole simplification (shortcuts remove needless cusps)
+            simplifier.simplifyMax(path)
         simplify_time = time.perf_counter() - t1
+    waypoints = path_to_array(path)
     if space == "se2":
-        states = path_to_array(path)
+        states = waypoints
         length = float(np.sum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)))
     else:
         length = float(path.length())
@@ -332,4 +354,4 @@ def _solve(world, checker, draws, start, goal, space, time_limit, seed, simplify
         count = int(min(5000, max(path.getStateCount(), math.ceil(length / step) + 1)))
         path.interpolate(count)
         states = path_to_array(path)
-    return states, length, plan_time, simplify_time, validity.calls
+    return states, length, plan_time, simplify_time, validity.calls, waypoints

@@ -69,6 +69,10 @@ class Route:
         simplifying.
     seed : int
         The seed given to :func:`plan_route`.
+    waypoints : numpy.ndarray or None
+        ``(K, 3)`` the planner's own states, before the curves between them were sampled
+        (Reeds-Shepp routes of :func:`~hybridplan.routing.guided.plan_guided_route`); None
+        otherwise.
     """
 
     points: np.ndarray
@@ -80,6 +84,7 @@ class Route:
     simplify_time: float = 0.0
     checks: int = 0
     seed: int = 0
+    waypoints: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         pts = np.array(self.points, dtype=float)
