@@ -24,6 +24,9 @@ __all__ = [
     "triangulate",
     "inflate_convex",
     "inflate_convex_many",
+    "inflated_polygons",
+    "convex_pieces_many",
+    "ccw_order",
     "halfspaces_many",
 ]
 
@@ -233,14 +236,97 @@ def inflate_convex_many(polys: list[np.ndarray], r: float, sides: int = 12) -> l
     same vertices in the same order)."""
     if not polys or r <= 0:
         return [inflate_convex(v, r, sides) for v in polys]
+    xy, sizes = _inflated_rings(polys, r, sides)
+    return np.split(xy, np.cumsum(sizes)[:-1])
+
+
+def inflated_polygons(polys: list[np.ndarray], r: float, sides: int = 12) -> np.ndarray:
+    """Shapely polygons of :func:`inflate_convex_many` (``r > 0``), built in one call: the same
+    geometries as ``Polygon(v)`` of each of its arrays."""
+    xy, sizes = _inflated_rings(polys, r, sides)
+    if len(sizes) == 0:
+        return np.zeros(0, dtype=object)
+    return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(sizes)), sizes)))
+
+
+def _inflated_rings(polys: list[np.ndarray], r: float, sides: int) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices of every inflated polygon stacked, CCW, and their counts.
+
+    The hull of each polygon's points is taken as the hull of a line string through them
+    (GEOS hulls the coordinates, the same as of a multi-point, without making a point geometry
+    for each); each ring is turned as :func:`orient_ccw` turns it."""
     ang = (np.arange(sides) + 0.5) * (2 * np.pi / sides)
     R = r / np.cos(np.pi / sides)
     disc = R * np.column_stack([np.cos(ang), np.sin(ang)])
-    sizes = np.array([len(v) for v in polys])
+    sizes = np.fromiter(map(len, polys), dtype=np.int64, count=len(polys))
     pts = (np.concatenate(polys)[:, None, :] + disc[None, :, :]).reshape(-1, 2)
     owner = np.repeat(np.arange(len(polys)), sizes * sides)
-    hulls = shapely.convex_hull(shapely.multipoints(pts, indices=owner))
+    hulls = shapely.convex_hull(shapely.linestrings(pts, indices=owner))
     xy, idx = shapely.get_coordinates(hulls, return_index=True)
     last = np.r_[idx[1:] != idx[:-1], True]  # drop each ring's closing vertex
     xy, idx = xy[~last], idx[~last]
-    return [orient_ccw(v) for v in np.split(xy, np.cumsum(np.bincount(idx))[:-1])]
+    counts = np.bincount(idx, minlength=len(polys))
+    return xy[ccw_order(xy, counts)], counts
+
+
+def ccw_order(xy: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """The rows of stacked rings ``xy`` (``sizes`` vertices each, no closing vertex) that put
+    every ring in the order :func:`orient_ccw` gives it: reversed where its signed area is
+    negative.
+
+    The areas are summed for all rings at once; where a sum is within its rounding error of
+    0 the ring's sign is taken from :func:`signed_area` itself, so that every ring is turned
+    exactly as :func:`orient_ccw` turns it."""
+    n = len(xy)
+    sizes = np.asarray(sizes, dtype=np.int64)
+    first = np.cumsum(sizes) - sizes
+    start = np.repeat(first, sizes)
+    idx = np.arange(n)
+    nxt = np.where(idx + 1 - start < np.repeat(sizes, sizes), idx + 1, start)
+    terms = xy[:, 0] * xy[nxt, 1] - xy[nxt, 0] * xy[:, 1]
+    nonempty = sizes > 0
+    area2 = np.zeros(len(sizes))
+    scale = np.zeros(len(sizes))
+    area2[nonempty] = np.add.reduceat(terms, first[nonempty])
+    scale[nonempty] = np.add.reduceat(np.abs(terms), first[nonempty])
+    flip = area2 < 0
+    unsure = np.flatnonzero(np.abs(area2) <= 1e-8 * scale)
+    for k in unsure.tolist():
+        flip[k] = signed_area(xy[first[k] : first[k] + sizes[k]]) < 0
+    rev = np.repeat(flip, sizes)
+    # a reversed ring: row start + size - 1 - (i - start)
+    end = np.repeat(first + sizes - 1, sizes)
+    return np.where(rev, end - (idx - start), idx)
+
+
+def convex_pieces_many(polys: list[Polygon]) -> list[np.ndarray]:
+    """``[piece for p in polys for piece in convex_pieces(p)]``: the polygons without holes
+    that are convex are recognised for all at once (the same vertex arrays as
+    :func:`convex_pieces` gives them); the others go through :func:`convex_pieces`."""
+    if not polys:
+        return []
+    arr = np.array(polys, dtype=object)
+    xy, idx = shapely.get_coordinates(shapely.get_exterior_ring(arr), return_index=True)
+    last = np.r_[idx[1:] != idx[:-1], True]  # drop each ring's closing vertex
+    xy, idx = xy[~last], idx[~last]
+    sizes = np.bincount(idx, minlength=len(arr))
+    v = xy[ccw_order(xy, sizes)]
+    first = np.cumsum(sizes) - sizes
+    start = np.repeat(first, sizes)
+    i = np.arange(len(v))
+    nxt = np.where(i + 1 - start < np.repeat(sizes, sizes), i + 1, start)
+    e = v[nxt] - v  # as is_convex, ring by ring
+    en = e[nxt]
+    cross = e[:, 0] * en[:, 1] - e[:, 1] * en[:, 0]
+    scale = np.linalg.norm(e, axis=1) * np.linalg.norm(en, axis=1)
+    reflex = cross < -_EPS * np.maximum(scale, 1e-300)
+    has_reflex = np.bincount(idx[reflex], minlength=len(arr)) > 0
+    plain = (shapely.get_num_interior_rings(arr) == 0) & ~has_reflex & (sizes > 0)
+    ends = (first + sizes).tolist()
+    out: list[np.ndarray] = []
+    for k, ok in enumerate(plain.tolist()):
+        if ok:
+            out.append(v[first[k] : ends[k]].copy())
+        else:
+            out.extend(convex_pieces(polys[k]))
+    return out

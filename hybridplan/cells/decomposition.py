@@ -13,11 +13,12 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import shapely
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflate_convex_many, triangulate
+from ..geometry import halfspaces_many, inflated_polygons, triangulate
 from ..world.model import World
 from .merge import edge_neighbors, merge_convex
 
@@ -221,8 +222,8 @@ def eroded_map_space(world: World, r: float, sides: int = 12):
         inner = box(xmin + r, ymin + r, xmax - r, ymax - r)
         if not world.obstacles:
             return inner
-        grown = inflate_convex_many(list(world.obstacles), r, sides)
-        return inner.difference(unary_union([Polygon(v) for v in grown]))
+        grown = inflated_polygons(list(world.obstacles), r, sides)
+        return inner.difference(shapely.union_all(grown))
 
     return world.memo(("eroded", float(r), int(sides)), make)
 

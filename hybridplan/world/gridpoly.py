@@ -21,7 +21,8 @@ every blocked pixel square (never shaved off) and lies within ``max_growth`` pix
    rectangle of step 1 that the result does not cover (possible only where simplified rings
    of two obstacles cross) is added back, so containment holds whatever the geometry.
 4. Clipped to the bounds and split into convex pieces (constrained Delaunay triangles merged
-   while convex, :func:`hybridplan.geometry.convex_pieces`).
+   while convex, :func:`hybridplan.geometry.convex_pieces`; the convex ones recognised for
+   all at once, :func:`~hybridplan.geometry.convex_pieces_many`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 import shapely
 from shapely.geometry import box
 
-from ..geometry import convex_pieces, polygons_of
+from ..geometry import convex_pieces_many, polygons_of
 from .maps import OccupancyGrid
 
 __all__ = ["grid_obstacles", "pixel_rectangles", "simplify_outward"]
@@ -274,9 +275,11 @@ def grid_obstacles(
         grown, lambda c: np.column_stack([x0 + c[:, 0] * res, y0 + c[:, 1] * res])
     )
     region = metres.intersection(bnd) if not bnd.covers(metres) else metres
-    pieces: list[np.ndarray] = []
-    for poly in polygons_of(region):
-        poly = shapely.set_precision(poly, 1e-9) if not poly.is_valid else poly
-        for q in polygons_of(poly):
-            pieces.extend(convex_pieces(q))
-    return pieces, region
+    polys = polygons_of(region)
+    valid = shapely.is_valid(np.array(polys, dtype=object)).tolist() if polys else []
+    flat = [
+        q
+        for poly, ok in zip(polys, valid, strict=True)
+        for q in ([poly] if ok else polygons_of(shapely.set_precision(poly, 1e-9)))
+    ]
+    return convex_pieces_many(flat), region
