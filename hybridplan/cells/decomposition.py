@@ -18,7 +18,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflated_polygons, triangulate
+from ..geometry import halfspaces_many, inflated_polygons, polygons_of, triangulate
 from ..world.model import World
 from .merge import edge_neighbors, merge_convex
 
@@ -223,9 +223,26 @@ def eroded_map_space(world: World, r: float, sides: int = 12):
         if not world.obstacles:
             return inner
         grown = inflated_polygons(list(world.obstacles), r, sides)
-        return inner.difference(shapely.union_all(grown))
+        return inner.difference(union_of_overlapping(grown))
 
     return world.memo(("eroded", float(r), int(sides)), make)
+
+
+def union_of_overlapping(polys: np.ndarray):
+    """The union of the shapely polygons ``polys`` as one (multi)polygon: only those that meet
+    another one are united (shapely), the others are disjoint from all and kept as they are.
+
+    The same point set as ``shapely.union_all(polys)``; the rings come in another order (and
+    where united, with other roundings of their crossings). A map's inflated obstacles are
+    mostly apart (of a 1024 x 1024 street map's 1359, 134 meet another), and uniting only
+    those is about five times faster."""
+    if len(polys) == 0:
+        return Polygon()
+    a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
+    meets = np.zeros(len(polys), dtype=bool)
+    meets[a[a != b]] = True
+    united = polygons_of(shapely.union_all(polys[meets])) if meets.any() else []
+    return shapely.multipolygons([*polys[~meets], *united])
 
 
 def _uncovered_poses(world: World, region) -> list:
@@ -255,6 +272,23 @@ def _build_cells(polys: list[np.ndarray]) -> tuple[Cell, ...]:
         )
         for i, (p, e, k) in enumerate(zip(polys, ends, sizes.tolist(), strict=True))
     )
+
+
+def without_slivers(tris: list[np.ndarray]) -> list[np.ndarray]:
+    """The triangles whose three corners are three distinct nanometre keys (as the cells'
+    vertices and neighbours are compared, :mod:`~hybridplan.cells.merge`).
+
+    Where GEOS gives one corner of the region as two floats a few 1e-14 m apart, a
+    triangle can span them: of zero area once its corners are taken as keys, it would be a
+    cell through one vertex twice, and it would leave the merge to its slow list form."""
+    if not tris:
+        return tris
+    k = np.rint(np.asarray(tris) * 1e9).astype(np.int64)
+    same = lambda i, j: (k[:, i] == k[:, j]).all(axis=1)  # noqa: E731
+    sliver = same(0, 1) | same(1, 2) | same(0, 2)
+    if not sliver.any():
+        return tris
+    return [t for t, s in zip(tris, sliver.tolist(), strict=True) if not s]
 
 
 #: Free-space polygons with more vertices than this are triangulated in strips (see
@@ -309,7 +343,7 @@ def _decompose_region(world: World, kind: str, clearance: float) -> Decompositio
         raise DecompositionError(
             f"no free space is left after keeping {clearance:.3f} m from obstacles and bounds"
         )
-    tris = triangulate(region, TILE_VERTICES)
+    tris = without_slivers(triangulate(region, TILE_VERTICES))
     if not tris:
         raise DecompositionError("triangulation of free space produced no cells")
     polys = merge_convex(tris) if kind == "merged" else tris
