@@ -137,6 +137,21 @@ def polygons_of(geom) -> list[Polygon]:
     return out
 
 
+def _cuts_agree(pieces: list, cuts: list[float], axis: int) -> bool:
+    """True when, for every cut ``k``, strips ``k`` and ``k + 1`` have the same vertices on
+    it (coordinate ``axis`` equal to the cut; no vertex of the cut polygon is there)."""
+    xy, which = shapely.get_coordinates(np.array(pieces, dtype=object), return_index=True)
+    c = np.asarray(cuts)
+    k = np.minimum(np.searchsorted(c, xy[:, axis]), len(c) - 1)
+    on = c[k] == xy[:, axis]
+    k, which, other = k[on], which[on], xy[on, 1 - axis]
+    left, right = which == k, which == k + 1
+    if not np.all(left | right):
+        return False
+    side = lambda m: np.unique(np.column_stack([k[m], other[m]]), axis=0)  # noqa: E731
+    return bool(np.array_equal(side(left), side(right)))
+
+
 def _strips(poly: Polygon, max_vertices: int) -> list[Polygon]:
     """``poly`` cut into strips across its longer side, each with about ``max_vertices / 2``
     of its vertices (``[poly]`` when it has at most ``max_vertices``).
@@ -162,14 +177,22 @@ def _strips(poly: Polygon, max_vertices: int) -> list[Polygon]:
     lo, hi = (x0, x1) if axis == 0 else (y0, y1)
     ends = [lo - 1.0, *cuts, hi + 1.0]
     o0, o1 = (y0, y1) if axis == 0 else (x0, x1)
-    boxes = [
-        shapely.box(a, o0 - 1.0, b, o1 + 1.0)
-        if axis == 0
-        else shapely.box(o0 - 1.0, a, o1 + 1.0, b)
+    rects = [
+        (a, o0 - 1.0, b, o1 + 1.0) if axis == 0 else (o0 - 1.0, a, o1 + 1.0, b)
         for a, b in zip(ends[:-1], ends[1:], strict=True)
     ]
+    # GEOS's rectangle clip (several times faster than the overlay) is not promised valid,
+    # and computes a crossing of a cut from either end of the edge: when a strip is not
+    # valid, or the two sides of a cut do not have the same vertices on it, all the strips
+    # are cut by the overlay instead
+    pieces = [shapely.clip_by_rect(poly, *r) for r in rects]
+    if not (
+        shapely.is_valid(np.array(pieces, dtype=object)).all()
+        and _cuts_agree(pieces, ends[1:-1], axis)
+    ):
+        pieces = shapely.intersection(poly, [shapely.box(*r) for r in rects])
     out: list[Polygon] = []
-    for piece in shapely.intersection(poly, boxes):
+    for piece in pieces:
         out.extend(polygons_of(piece))
     return out
 
