@@ -136,8 +136,12 @@ def simplify_outward(
     ring = np.asarray(ring)
     if len(xy0) == 0:
         return xy0, ring
+    ring0 = ring
     _, _, first0, size0 = _ring_links(ring)
-    o = np.arange(len(xy0))  # input index of each remaining vertex
+    o = np.arange(len(xy0))  # input index of each remaining vertex of the rings still worked on
+    # a ring without a removal in a round is the same in the next one, and so is everything
+    # decided about it: it is set aside (``done``) and the rounds go on with the others
+    done = []
     for _ in range(_MAX_ROUNDS):
         xy = xy0[o]
         n = len(o)
@@ -172,8 +176,13 @@ def simplify_outward(
             later = np.ones(len(k), dtype=bool)
             later[firsts] = False
             rm[k[too_many & later]] = False
-        o, ring = o[~rm], ring[~rm]
-    return xy0[o], ring
+        changed = np.zeros(int(ring.max()) + 1, dtype=bool)
+        changed[ring[rm]] = True
+        active = changed[ring]
+        done.append(o[~active])
+        o, ring = o[active & ~rm], ring[active & ~rm]
+    o = np.sort(np.concatenate([*done, o]))
+    return xy0[o], ring0[o]
 
 
 def _polygons_from_rings(xy, ring, ring_poly) -> list:
