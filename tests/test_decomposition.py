@@ -27,7 +27,7 @@ from shapely.ops import unary_union
 from hybridplan.cells.decomposition import KINDS, Cell, decompose
 from hybridplan.cells.polytopes import safe_polytope
 from hybridplan.errors import DecompositionError
-from hybridplan.geometry import halfspaces, signed_area
+from hybridplan.geometry import halfspaces, inflate_convex, signed_area
 from hybridplan.world.generators import random_world
 from hybridplan.world.model import load_world, world_from_dict
 
@@ -371,3 +371,94 @@ def test_cli_decompose_bad_world_exits_2(tmp_path):
     r = run_cli("decompose", str(bad), "--json")
     assert r.returncode == 2 and r.stdout == "" and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "'start'" in r.stderr
+
+
+# --------------------------------------------------------------------------- map-sized regions
+
+
+def _street_world(tmp_path, n: int = 480):
+    """A generated street map (1 m pixels) as a map world, start and goal at the most open
+    free pixels of two quadrants."""
+    from scipy.ndimage import distance_transform_edt
+
+    from hybridplan.world.mapgen import street_image
+    from hybridplan.world.maps import write_map
+
+    img = street_image(n, n, seed=4)
+    write_map(tmp_path / "map.yaml", img, 1.0)
+    dt = distance_transform_edt(img == 254)
+    poses = []
+    for r0, c0 in ((0, 0), (n // 2, n // 2)):
+        sub = dt[r0 : r0 + n // 2, c0 : c0 + n // 2]
+        r, c = np.unravel_index(int(np.argmax(sub)), sub.shape)
+        poses.append([float(c0 + c) + 0.5, float(n - 1 - r0 - r) + 0.5])
+    (tmp_path / "world.yaml").write_text(
+        f"map: map.yaml\nstart: {poses[0]}\ngoal: {poses[1]}\nrobot: {{radius: 0.3}}\n"
+        "safety_margin: 0.1\n"
+    )
+    return load_world(tmp_path / "world.yaml")
+
+
+def test_map_world_partition_keeps_the_clearance_from_every_blocked_pixel(tmp_path):
+    from hybridplan.world.gridpoly import pixel_rectangles
+
+    w = _street_world(tmp_path)
+    r = w.clearance
+    dec = decompose(w, "merged", r)
+    assert shapely.get_num_coordinates(dec.region) > 2000  # triangulated in strips
+    # an exact partition of the eroded free space, with a symmetric adjacency
+    cells = np.array([Polygon(c.vertices) for c in dec.cells], dtype=object)
+    assert shapely.area(cells).sum() == pytest.approx(dec.region.area, rel=1e-9)
+    assert shapely.union_all(cells).symmetric_difference(dec.region).area < REL * dec.region.area
+    for c in dec.cells:
+        assert all(c.index in dec.cells[j].neighbors for j in c.neighbors if j >= 0)
+    # the same point set as the free space eroded from the convex pieces one by one
+    grown = shapely.union_all([Polygon(inflate_convex(v, r)) for v in w.obstacles])
+    want = box(r, r, w.bounds[2] - r, w.bounds[3] - r).difference(grown)
+    assert dec.region.symmetric_difference(want).area < REL * want.area
+    # against the grid itself: the blocked pixel squares, exactly
+    h = w.grid.blocked.shape[0]
+    k = pixel_rectangles(w.grid.blocked)
+    squares = shapely.box(k[:, 2], h - 1 - k[:, 1], k[:, 3], h - k[:, 0])  # 1 m pixels at 0, 0
+    near = shapely.STRtree(squares).query(cells, predicate="dwithin", distance=r - 1e-9)
+    assert near.shape[1] == 0, "a cell comes closer than the clearance to a blocked pixel"
+    assert dec.locate(w.start.xy) is not None and dec.locate(w.goal.xy) is not None
+
+
+def test_union_of_overlapping_is_the_union():
+    from hybridplan.cells.decomposition import union_of_overlapping
+
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(0, 40, (120, 2))
+    polys = shapely.buffer(shapely.points(centres), rng.uniform(0.3, 2.0, 120), quad_segs=3)
+    got = union_of_overlapping(polys)
+    want = shapely.union_all(polys)
+    assert got.is_valid and got.geom_type == "MultiPolygon"
+    assert got.symmetric_difference(want).area < 1e-12 * want.area
+    assert len(got.geoms) == len(want.geoms)
+    # a polygon that meets no other is kept as it is
+    alone = [
+        i for i in range(len(polys)) if not shapely.intersects(polys[i], np.delete(polys, i)).any()
+    ]
+    assert alone
+    kept = {shapely.to_wkb(g) for g in got.geoms}
+    assert all(shapely.to_wkb(polys[i]) in kept for i in alone)
+    assert union_of_overlapping(np.zeros(0, dtype=object)).is_empty
+
+
+def test_slivers_through_one_key_twice_are_dropped_and_the_merge_stays_fast():
+    from hybridplan.cells.decomposition import without_slivers
+    from hybridplan.cells.merge import _mesh, merge_convex
+
+    top = np.array([1.0, 1.0 + 1e-14])  # the corner (1, 1) as GEOS may round it once more
+    t1 = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    t2 = np.array([[0.0, 0.0], top, [0.0, 1.0]])
+    sliver = np.array([[0.0, 0.0], [1.0, 1.0], top])
+    tris = [t1, sliver, t2]
+    assert _mesh(tris) is None  # a directed edge twice (as keys): the list merge would run
+    kept = without_slivers(tris)
+    assert len(kept) == 2 and kept[0] is t1 and kept[1] is t2
+    assert _mesh(kept) is not None
+    (cell,) = merge_convex(kept)
+    assert Polygon(cell).area == pytest.approx(1.0)
+    assert without_slivers([t1, t2]) == [t1, t2] and without_slivers([]) == []

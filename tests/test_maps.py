@@ -400,3 +400,88 @@ def test_truncated_pgm_is_refused(tmp_path):
     write_yaml(tmp_path / "t.yaml", "t.pgm")
     with pytest.raises(WorldError, match="truncated"):
         load_map(tmp_path / "t.yaml")
+
+
+# --------------------------------------------------------------------------- simplification
+
+
+def _simplify_reference(xy, ring, max_growth):
+    """``simplify_outward`` as it was before finished rings were set aside: every round over
+    every ring (the reference for the faster loop)."""
+    from hybridplan.world.gridpoly import _MAX_ROUNDS, _chord_growth, _ring_links
+
+    xy0 = np.asarray(xy, dtype=float)
+    ring = np.asarray(ring)
+    _, _, first0, size0 = _ring_links(ring)
+    o = np.arange(len(xy0))
+    for _ in range(_MAX_ROUNDS):
+        xy = xy0[o]
+        n = len(o)
+        nxt, prv, _, size = _ring_links(ring)
+        p, a, b = xy[prv], xy, xy[nxt]
+        cross = (a[:, 0] - p[:, 0]) * (b[:, 1] - a[:, 1]) - (a[:, 1] - p[:, 1]) * (
+            b[:, 0] - a[:, 0]
+        )
+        L = np.hypot(b[:, 0] - p[:, 0], b[:, 1] - p[:, 1])
+        cand = np.nonzero((cross <= 0) & (size > 3) & (L > 0))[0]
+        if len(cand) == 0:
+            break
+        cost = np.full(n, np.inf)
+        cost[cand] = _chord_growth(xy0, first0, size0, o[prv[cand]], o[nxt[cand]], p[cand], b[cand])
+        ok = cost <= max_growth
+        if not ok.any():
+            break
+        key = np.where(ok, cost, np.inf)
+        idx = np.arange(n)
+        lt_prev = (key < key[prv]) | ((key == key[prv]) & (idx < prv))
+        lt_next = (key < key[nxt]) | ((key == key[nxt]) & (idx < nxt))
+        rm = ok & lt_prev & lt_next
+        if not rm.any():
+            break
+        k = np.nonzero(rm)[0]
+        cnt = np.bincount(ring[k], minlength=int(ring.max()) + 1)[ring[k]]
+        too_many = size[k] - cnt < 3
+        if too_many.any():
+            _, firsts = np.unique(ring[k], return_index=True)
+            later = np.ones(len(k), dtype=bool)
+            later[firsts] = False
+            rm[k[too_many & later]] = False
+        o, ring = o[~rm], ring[~rm]
+    return xy0[o], ring
+
+
+def _blocked_maps():
+    from hybridplan.world.mapgen import rooms_image, street_image, warehouse_image
+
+    rng = np.random.default_rng(11)
+    stairs = np.zeros((90, 90), dtype=bool)
+    for k in range(80):  # staircases of several slopes: many rounds for a few rings
+        stairs[k : k + 3, int(0.3 * k) + 2] = True
+        stairs[int(0.7 * k), k : k + 2] = True
+    blobs = rng.random((60, 80)) < 0.3
+    return {
+        "street": street_image(256, 256, seed=1) != 254,
+        "rooms": rooms_image(256, 256, seed=2) != 254,
+        "warehouse": warehouse_image(300, 400, 0.05, seed=3) != 254,
+        "stairs": stairs,
+        "blobs": blobs,
+    }
+
+
+@pytest.mark.parametrize("name", ["street", "rooms", "warehouse", "stairs", "blobs"])
+def test_simplify_outward_gives_the_reference_vertices(name):
+    import shapely
+
+    from hybridplan.world.gridpoly import _ring_arrays, pixel_rectangles, simplify_outward
+
+    B = _blocked_maps()[name]
+    h = B.shape[0]
+    k = pixel_rectangles(B)
+    exact = shapely.union_all(shapely.box(k[:, 2], h - 1 - k[:, 1], k[:, 3], h - k[:, 0]))
+    xy, ring, _ = _ring_arrays(exact)
+    for growth in (0.5, 1.5, 4.0):
+        got = simplify_outward(xy, ring, growth)
+        want = _simplify_reference(xy, ring, growth)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+        assert got[1].dtype == want[1].dtype
+    assert len(got[0]) < len(xy)  # something was simplified
