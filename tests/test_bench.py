@@ -5,6 +5,7 @@ CLI; and the dispatcher runs any section module dropped into ``scripts/bench/``.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import shutil
 import subprocess
@@ -169,3 +170,45 @@ def test_bench_footprint_section(tmp_path):
             assert (float(r["body"]) < float(r["margin"]) - 1e-6) == (r["violation"] == "True")
         if r["planner"] == "hybridplan" and r["ok"] == "True":
             assert r["violation"] == "False"
+
+
+def _maps_module(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCH))
+    import maps
+
+    return maps
+
+
+def test_bench_maps_json_measures_the_stages_of_a_generated_map(tmp_path, monkeypatch):
+    maps = _maps_module(monkeypatch)
+    import hybridplan as hp
+
+    argv = ["--kind", "street", "--rows", "160", "--cols", "160", "--res", "1"]
+    p = subprocess.run(
+        [sys.executable, str(BENCH / "maps.py"), *argv, "--repeats", "2", "--no-solve", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    m = json.loads(p.stdout.strip().splitlines()[-1])
+    for k in maps.STAGES:
+        assert len(m["cpu"][k]) == 2 and len(m["wall"][k]) == 2
+    # the same map, generated here: its pieces and cells are the figures reported
+    w = hp.load_world(maps.generate(tmp_path, "street", 160, 160, 1.0))
+    assert m["info"]["pieces"] == len(w.obstacles)
+    assert m["info"]["cells"] == len(hp.decompose(w, "merged", w.clearance).cells)
+    assert m["info"]["pixels"] == 160 * 160
+    info = m["info"]
+    assert info["peak memory (max RSS) [MB]"] >= info["RSS before the map [MB]"] > 0
+    assert info["peak Python allocations [MB]"] > 0
+
+
+def test_bench_maps_scaling_prints_one_row_per_map(monkeypatch, capsys):
+    maps = _maps_module(monkeypatch)
+    monkeypatch.setattr(maps, "SCALING", (("street", 96, 1.0), ("street", 128, 0.5)))
+    maps.main(["--scaling", "--repeats", "1"])
+    out = capsys.readouterr().out
+    assert "failed" not in out, out
+    assert "street 96 x 96, 1 m" in out and "street 128 x 128, 0.5 m" in out
+    assert "peak RSS [MB]" in out and "YAML to decomposition" in out
