@@ -269,7 +269,9 @@ def inflated_polygons(polys: list[np.ndarray], r: float, sides: int = 12) -> np.
     xy, sizes = _inflated_rings(polys, r, sides)
     if len(sizes) == 0:
         return np.zeros(0, dtype=object)
-    return shapely.polygons(shapely.linearrings(xy, indices=np.repeat(np.arange(len(sizes)), sizes)))
+    return shapely.polygons(
+        shapely.linearrings(xy, indices=np.repeat(np.arange(len(sizes)), sizes))
+    )
 
 
 def _inflated_rings(polys: list[np.ndarray], r: float, sides: int) -> tuple[np.ndarray, np.ndarray]:
