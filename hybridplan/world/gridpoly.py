@@ -194,18 +194,11 @@ def _polygons_from_rings(xy, ring, ring_poly) -> list:
     rings = shapely.linearrings(xy, indices=inv)
     is_shell = np.r_[True, ring_poly[1:] != ring_poly[:-1]][ids]
     rp = ring_poly[ids]
-    out = []
-    k = 0
-    while k < len(rings):
-        j = k + 1
-        while j < len(rings) and not is_shell[j] and rp[j] == rp[k]:
-            j += 1
-        if is_shell[k]:
-            out.append(shapely.Polygon(rings[k], list(rings[k + 1 : j])))
-        k = j
-    if not out:
+    kept = np.isin(rp, rp[is_shell])  # a shell, or a hole of a shell that is there
+    if not kept.any():
         return []
-    arr = np.array(out, dtype=object)
+    # each polygon's rings in order, its shell first: built in one call
+    arr = shapely.polygons(rings[kept], indices=np.unique(rp[kept], return_inverse=True)[1])
     bad = ~shapely.is_valid(arr)
     if bad.any():
         arr[bad] = shapely.make_valid(arr[bad])
@@ -228,13 +221,10 @@ def _union_covering(parts: list, boxes: np.ndarray):
     united = polygons_of(shapely.union_all(arr[meets])) if meets.any() else []
     grown = shapely.multipolygons([*arr[~meets], *united])
     missed = np.ones(len(boxes), dtype=bool)
-    # boxes well inside a part first (cheap with the part prepared), then the others
-    _, bi = shapely.STRtree(boxes).query(arr, predicate="contains_properly")
+    # one query (the parts prepared): a box is rarely well inside a part, most share its edges,
+    # so that a first pass for the boxes properly inside saved nothing
+    _, bi = shapely.STRtree(boxes).query(arr, predicate="covers")
     missed[bi] = False
-    rest = np.flatnonzero(missed)
-    if len(rest):
-        _, bi = shapely.STRtree(boxes[rest]).query(arr, predicate="covers")
-        missed[rest[bi]] = False
     return grown, missed
 
 
