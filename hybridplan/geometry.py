@@ -266,9 +266,9 @@ def inflate_convex_many(polys: list[np.ndarray], r: float, sides: int = 12) -> l
 def inflated_polygons(polys: list[np.ndarray], r: float, sides: int = 12) -> np.ndarray:
     """Shapely polygons of :func:`inflate_convex_many` (``r > 0``), built in one call: the same
     geometries as ``Polygon(v)`` of each of its arrays."""
-    xy, sizes = _inflated_rings(polys, r, sides)
-    if len(sizes) == 0:
+    if len(polys) == 0:
         return np.zeros(0, dtype=object)
+    xy, sizes = _inflated_rings(polys, r, sides)
     return shapely.polygons(
         shapely.linearrings(xy, indices=np.repeat(np.arange(len(sizes)), sizes))
     )

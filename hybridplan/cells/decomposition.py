@@ -234,8 +234,8 @@ def union_of_overlapping(polys: np.ndarray):
 
     The same point set as ``shapely.union_all(polys)``; the rings come in another order (and
     where united, with other roundings of their crossings). A map's inflated obstacles are
-    mostly apart (of a 1024 x 1024 street map's 1359, 134 meet another), and uniting only
-    those is about five times faster."""
+    mostly apart: of a 1024 x 1024 street map's 1359, 134 meet another, and the eroded free
+    space (union and difference) took 24 ms instead of 123."""
     if len(polys) == 0:
         return Polygon()
     a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
