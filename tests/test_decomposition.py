@@ -426,11 +426,15 @@ def test_map_world_partition_keeps_the_clearance_from_every_blocked_pixel(tmp_pa
 
 
 def test_union_of_overlapping_is_the_union():
-    from hybridplan.cells.decomposition import union_of_overlapping
+    from hybridplan.cells.decomposition import UNITE_ALL_BELOW, union_of_overlapping
 
     rng = np.random.default_rng(3)
-    centres = rng.uniform(0, 40, (120, 2))
-    polys = shapely.buffer(shapely.points(centres), rng.uniform(0.3, 2.0, 120), quad_segs=3)
+    centres = rng.uniform(0, 80, (400, 2))
+    polys = shapely.buffer(shapely.points(centres), rng.uniform(0.3, 2.0, 400), quad_segs=3)
+    assert len(polys) >= UNITE_ALL_BELOW
+    # few polygons: shapely's union itself, to the byte
+    few = polys[: UNITE_ALL_BELOW - 1]
+    assert shapely.to_wkb(union_of_overlapping(few)) == shapely.to_wkb(shapely.union_all(few))
     got = union_of_overlapping(polys)
     want = shapely.union_all(polys)
     assert got.is_valid and got.geom_type == "MultiPolygon"

@@ -228,9 +228,15 @@ def eroded_map_space(world: World, r: float, sides: int = 12):
     return world.memo(("eroded", float(r), int(sides)), make)
 
 
+#: Below this many polygons :func:`union_of_overlapping` is ``shapely.union_all`` itself (as
+#: fast there), so that the regions and cells of small worlds are the ones they always were.
+UNITE_ALL_BELOW = 256
+
+
 def union_of_overlapping(polys: np.ndarray):
     """The union of the shapely polygons ``polys`` as one (multi)polygon: only those that meet
-    another one are united (shapely), the others are disjoint from all and kept as they are.
+    another one are united (shapely), the others are disjoint from all and kept as they are
+    (``shapely.union_all`` of all below :data:`UNITE_ALL_BELOW` polygons).
 
     The same point set as ``shapely.union_all(polys)``; the rings come in another order (and
     where united, with other roundings of their crossings). A map's inflated obstacles are
@@ -238,6 +244,8 @@ def union_of_overlapping(polys: np.ndarray):
     space (union and difference) took 24 ms instead of 123."""
     if len(polys) == 0:
         return Polygon()
+    if len(polys) < UNITE_ALL_BELOW:
+        return shapely.union_all(polys)
     a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
     meets = np.zeros(len(polys), dtype=bool)
     meets[a[a != b]] = True
