@@ -167,3 +167,24 @@ def test_strips_fall_back_to_the_overlay_when_the_clip_is_not_valid(monkeypatch)
     assert sum(s.area for s in overlay) == pytest.approx(poly.area, rel=1e-12)
     assert sum(s.area for s in clipped) == pytest.approx(poly.area, rel=1e-12)
     assert all(not s.equals(bowtie) for s in overlay)
+
+
+def test_meets_another_answers_as_the_intersects_query():
+    from hybridplan.geometry import meets_another
+
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(0, 60, (300, 2))
+    discs = shapely.buffer(shapely.points(centres), rng.uniform(0.2, 1.5, 300), quad_segs=2)
+    # a frame whose envelope holds everything (a map's border wall), touched by one square only
+    frame = Polygon(
+        [(-5, -5), (65, -5), (65, 65), (-5, 65)], [[(-4, -4), (-4, 64), (64, 64), (64, -4)]]
+    )
+    touching = shapely.box(64, 30, 66, 31)
+    geoms = np.array([frame, *discs, touching], dtype=object)
+    a, b = shapely.STRtree(geoms).query(geoms, predicate="intersects")
+    want = np.zeros(len(geoms), dtype=bool)
+    want[a[a != b]] = True
+    got = meets_another(geoms)
+    assert np.array_equal(got, want)
+    assert got[0] and got[-1] and 0 < got.sum() < len(geoms)
+    assert not meets_another(geoms[:1]).any() and len(meets_another(geoms[:0])) == 0

@@ -18,7 +18,7 @@ from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
 from ..errors import DecompositionError
-from ..geometry import halfspaces_many, inflated_polygons, polygons_of, triangulate
+from ..geometry import halfspaces_many, inflated_polygons, meets_another, polygons_of, triangulate
 from ..world.model import World
 from .merge import edge_neighbors, merge_convex
 
@@ -246,9 +246,7 @@ def union_of_overlapping(polys: np.ndarray):
         return Polygon()
     if len(polys) < UNITE_ALL_BELOW:
         return shapely.union_all(polys)
-    a, b = shapely.STRtree(polys).query(polys, predicate="intersects")
-    meets = np.zeros(len(polys), dtype=bool)
-    meets[a[a != b]] = True
+    meets = meets_another(polys)
     united = polygons_of(shapely.union_all(polys[meets])) if meets.any() else []
     return shapely.multipolygons([*polys[~meets], *united])
 

@@ -31,7 +31,7 @@ import numpy as np
 import shapely
 from shapely.geometry import box
 
-from ..geometry import convex_pieces_many, polygons_of
+from ..geometry import convex_pieces_many, meets_another, polygons_of
 from .maps import OccupancyGrid
 
 __all__ = ["grid_obstacles", "pixel_rectangles", "simplify_outward"]
@@ -214,10 +214,7 @@ def _union_covering(parts: list, boxes: np.ndarray):
     if not parts:
         return shapely.Polygon(), np.ones(len(boxes), dtype=bool)
     arr = np.array(parts, dtype=object)
-    tree = shapely.STRtree(arr)
-    a, b = tree.query(arr, predicate="intersects")
-    meets = np.zeros(len(arr), dtype=bool)
-    meets[a[a != b]] = True
+    meets = meets_another(arr)
     united = polygons_of(shapely.union_all(arr[meets])) if meets.any() else []
     grown = shapely.multipolygons([*arr[~meets], *united])
     missed = np.ones(len(boxes), dtype=bool)
