@@ -1,4 +1,4 @@
-"""The many-polygon forms of the geometry helpers give what their one-polygon forms give, and
+"""The many-polygon forms of the geometry functions give what their one-polygon forms give, and
 the strips of a large region are cut so that their triangulations conform.
 
 ``ccw_order``, ``convex_pieces_many`` and ``inflated_polygons`` are compared value for value
