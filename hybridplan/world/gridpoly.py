@@ -21,7 +21,8 @@ every blocked pixel square (never shaved off) and lies within ``max_growth`` pix
    rectangle of step 1 that the result does not cover (possible only where simplified rings
    of two obstacles cross) is added back, so containment holds whatever the geometry.
 4. Clipped to the bounds and split into convex pieces (constrained Delaunay triangles merged
-   while convex, :func:`hybridplan.geometry.convex_pieces`).
+   while convex, :func:`hybridplan.geometry.convex_pieces`; the convex ones recognised for
+   all at once, :func:`~hybridplan.geometry.convex_pieces_many`).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ import numpy as np
 import shapely
 from shapely.geometry import box
 
-from ..geometry import convex_pieces, polygons_of
+from ..geometry import convex_pieces_many, meets_another, polygons_of
 from .maps import OccupancyGrid
 
 __all__ = ["grid_obstacles", "pixel_rectangles", "simplify_outward"]
@@ -135,8 +136,12 @@ def simplify_outward(
     ring = np.asarray(ring)
     if len(xy0) == 0:
         return xy0, ring
+    ring0 = ring
     _, _, first0, size0 = _ring_links(ring)
-    o = np.arange(len(xy0))  # input index of each remaining vertex
+    o = np.arange(len(xy0))  # input index of each remaining vertex of the rings still worked on
+    # a ring without a removal in a round is the same in the next one, and so is everything
+    # decided about it: it is set aside (``done``) and the rounds go on with the others
+    done = []
     for _ in range(_MAX_ROUNDS):
         xy = xy0[o]
         n = len(o)
@@ -171,8 +176,13 @@ def simplify_outward(
             later = np.ones(len(k), dtype=bool)
             later[firsts] = False
             rm[k[too_many & later]] = False
-        o, ring = o[~rm], ring[~rm]
-    return xy0[o], ring
+        changed = np.zeros(int(ring.max()) + 1, dtype=bool)
+        changed[ring[rm]] = True
+        active = changed[ring]
+        done.append(o[~active])
+        o, ring = o[active & ~rm], ring[active & ~rm]
+    o = np.sort(np.concatenate([*done, o]))
+    return xy0[o], ring0[o]
 
 
 def _polygons_from_rings(xy, ring, ring_poly) -> list:
@@ -184,18 +194,11 @@ def _polygons_from_rings(xy, ring, ring_poly) -> list:
     rings = shapely.linearrings(xy, indices=inv)
     is_shell = np.r_[True, ring_poly[1:] != ring_poly[:-1]][ids]
     rp = ring_poly[ids]
-    out = []
-    k = 0
-    while k < len(rings):
-        j = k + 1
-        while j < len(rings) and not is_shell[j] and rp[j] == rp[k]:
-            j += 1
-        if is_shell[k]:
-            out.append(shapely.Polygon(rings[k], list(rings[k + 1 : j])))
-        k = j
-    if not out:
+    kept = np.isin(rp, rp[is_shell])  # a shell, or a hole of a shell that is there
+    if not kept.any():
         return []
-    arr = np.array(out, dtype=object)
+    # each polygon's rings in order, its shell first: built in one call
+    arr = shapely.polygons(rings[kept], indices=np.unique(rp[kept], return_inverse=True)[1])
     bad = ~shapely.is_valid(arr)
     if bad.any():
         arr[bad] = shapely.make_valid(arr[bad])
@@ -211,20 +214,14 @@ def _union_covering(parts: list, boxes: np.ndarray):
     if not parts:
         return shapely.Polygon(), np.ones(len(boxes), dtype=bool)
     arr = np.array(parts, dtype=object)
-    tree = shapely.STRtree(arr)
-    a, b = tree.query(arr, predicate="intersects")
-    meets = np.zeros(len(arr), dtype=bool)
-    meets[a[a != b]] = True
+    meets = meets_another(arr)
     united = polygons_of(shapely.union_all(arr[meets])) if meets.any() else []
     grown = shapely.multipolygons([*arr[~meets], *united])
     missed = np.ones(len(boxes), dtype=bool)
-    # boxes well inside a part first (cheap with the part prepared), then the others
-    _, bi = shapely.STRtree(boxes).query(arr, predicate="contains_properly")
+    # one query (the parts prepared): a box is rarely well inside a part, most share its edges,
+    # so that a first pass for the boxes properly inside saved nothing
+    _, bi = shapely.STRtree(boxes).query(arr, predicate="covers")
     missed[bi] = False
-    rest = np.flatnonzero(missed)
-    if len(rest):
-        _, bi = shapely.STRtree(boxes[rest]).query(arr, predicate="covers")
-        missed[rest[bi]] = False
     return grown, missed
 
 
@@ -274,9 +271,11 @@ def grid_obstacles(
         grown, lambda c: np.column_stack([x0 + c[:, 0] * res, y0 + c[:, 1] * res])
     )
     region = metres.intersection(bnd) if not bnd.covers(metres) else metres
-    pieces: list[np.ndarray] = []
-    for poly in polygons_of(region):
-        poly = shapely.set_precision(poly, 1e-9) if not poly.is_valid else poly
-        for q in polygons_of(poly):
-            pieces.extend(convex_pieces(q))
-    return pieces, region
+    polys = polygons_of(region)
+    valid = shapely.is_valid(np.array(polys, dtype=object)).tolist() if polys else []
+    flat = [
+        q
+        for poly, ok in zip(polys, valid, strict=True)
+        for q in ([poly] if ok else polygons_of(shapely.set_precision(poly, 1e-9)))
+    ]
+    return convex_pieces_many(flat), region
