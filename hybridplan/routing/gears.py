@@ -192,7 +192,10 @@ def _dense(sp, states: list, step: float) -> tuple[list, list]:
 
     The direction of motion is taken at every sample from a displacement of 1e-7 of the
     motion (forward; backward at the motion's end); a step whose two ends disagree holds a
-    cusp, located by bisection."""
+    cusp, located by bisection. Where the steps before and after a sample go the same way as
+    its own step, no cusp is near it and its direction is that step's (a chord of a curve of
+    turning radius rho turns from the tangent by at most step / (2 rho), far below a right
+    angle): the 1e-7 displacement is sampled only next to a change of direction."""
     poses = [(states[0].getX(), states[0].getY(), states[0].getYaw())]
     signs: list[int] = []
     for a, b in zip(states[:-1], states[1:], strict=True):
@@ -203,7 +206,14 @@ def _dense(sp, states: list, step: float) -> tuple[list, list]:
         eta = 1e-7 / length
         ts = np.linspace(0.0, 1.0, max(2, math.ceil(length / step) + 1))
         seg = [f(t) for t in ts]
-        local = [_motion_sign(p, f(t + eta)) for p, t in zip(seg[:-1], ts[:-1], strict=True)]
+        chord = [_motion_sign(p, q) for p, q in zip(seg[:-1], seg[1:], strict=True)]
+        last = len(chord) - 1
+        local = [
+            c
+            if (j == 0 or chord[j - 1] == c) and (j == last or chord[j + 1] == c)
+            else _motion_sign(seg[j], f(ts[j] + eta))
+            for j, c in enumerate(chord)
+        ]
         local.append(_motion_sign(f(1.0 - eta), seg[-1]))
         for j in range(len(ts) - 1):
             if local[j] != local[j + 1]:
