@@ -17,19 +17,23 @@ The arcs are sampled (points at most ``ARC_STEP`` turning radii apart) and each 
 clearance is exact, so "blocked" is never a guess; an arc that slips between samples past an
 obstacle only makes the test say "free", which leaves the plain attempts first, as before.
 
-A pose whose arcs run free may still face away from where its route goes. Once the first
-route is planned, :func:`route_connections` asks for a forward connection between each pose
-and its route: the shortest forward path of turning radius ``CONNECT_RADIUS`` times the
+A pose whose arcs run free may still face away from where its route goes.
+:func:`route_connections` asks for a forward connection between each pose and a route (the
+pipeline asks it of the graph route over the cells before any other route is planned, then of
+the first route): the shortest forward path of turning radius ``CONNECT_RADIUS`` times the
 robot's (a Dubins curve, OMPL's ``DubinsStateSpace``) from the start to a point of the route
 ``CONNECT_AT`` such radii along it, heading along the route (and from such a point before the
 goal into the goal), free when every sample keeps the clearance. When no such connection is
-free, the query goes to the gear route before any plain attempt. Measured on random-heading
-worlds (seeds 0 to 79, the plain attempts run on every query to know the answer): 40 queries
+free to the graph route, the query goes to the gear route before any plain attempt; when only
+the first route has none, the graph route's cells are smoothed first. Measured on
+random-heading worlds (seeds 0 to 79, the plain attempts run on every query to know the
+answer): 40 queries
 had a plain path, 40 did not; with the robot's own radius the test found 25 of the 40 and
 never a plain one; with 1.25 times it 33 of 40, never a plain one; 1.5 times 37 of 40 but 2
 plain ones; twice 38 but 10 plain ones. (The plain attempts bound the curvature by
 restricting the control points, which is conservative: a connection at exactly the robot's
-radius overstates what they can follow.) The arcs' test alone found 15 of the 40.
+radius overstates what they can follow.) The arcs' test alone found 15 of the 40. On seeds
+80 to 199 the factor 1.25 found 57 of 75 and sent 1 of 45 plain queries to gears.
 """
 
 from __future__ import annotations
