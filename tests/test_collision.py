@@ -264,3 +264,31 @@ def test_footprint_validity_bounds_give_the_exact_answers():
     assert 0.2 < np.mean(answers) < 0.95
     settled = sum(fast._cover_clear(x, y, t) for x, y, t in poses.tolist())
     assert settled > 0
+
+
+def test_validity_bounds_of_a_world_of_many_vertices_give_the_exact_answers():
+    """With more than BLOCK_VERTICES vertices the bounds are filled a square at a time (one
+    scalar distance each); the answers stay those of the exact test."""
+    import factory
+    import numpy as np
+
+    from hybridplan.routing.collision import BLOCK_VERTICES, FootprintChecker
+
+    rng = np.random.default_rng(8)
+    obstacles = []
+    for x, y in rng.uniform([0.5, 0.5], [9.0, 5.0], size=(90, 2)):
+        obstacles.append(factory.square(float(x), float(y), 0.3))
+    data = factory.base(obstacles=obstacles, start=[0.2, 0.2], goal=[9.8, 5.8])
+    data["robot"] = {"radius": 0.1}
+    data["safety_margin"] = 0.05
+    world = factory.build(data)
+    fast = FootprintChecker(world, inflate=world.safety_margin)
+    assert fast._vertices > BLOCK_VERTICES and fast._block_side == 1
+    exact = FootprintChecker(world, inflate=world.safety_margin)
+    exact._centre = None
+    xmin, ymin, xmax, ymax = world.bounds
+    pts = rng.uniform([xmin, ymin], [xmax, ymax], size=(4000, 2))
+    answers = [fast.is_valid(x, y) for x, y in pts.tolist()]
+    assert answers == [exact.is_valid(x, y) for x, y in pts.tolist()]
+    assert 0.05 < np.mean(answers) < 0.95
+    assert len(fast._centre) > 100

@@ -57,6 +57,8 @@ FOOTPRINT_CELL = 0.25
 LOWER_SLACK = 1e-6
 #: Squares a side of a block of validity bounds computed at once.
 BOUND_BLOCK = 8
+#: Vertices of the obstacle union up to which the bounds are filled a block at a time.
+BLOCK_VERTICES = 300
 #: Vertices of the obstacle union up to which a point's distance is computed to the union
 #: directly (a vectorised GEOS query whose cost grows with the vertices) instead of through
 #: its index (whose nearest-neighbour search costs about 6 us a point: 0.4 ms a block).
@@ -376,13 +378,18 @@ class FootprintChecker:
         ``(kx, ky)``. One distance, at the block's centre, bounds every square's centre from
         below (distance is 1-Lipschitz); where that settles every square of the block, it is
         kept, else the squares' own distances are computed, in one vectorised query."""
-        x0, y0 = kx - kx % BOUND_BLOCK, ky - ky % BOUND_BLOCK
-        ks = np.arange(BOUND_BLOCK)
+        block = self._block_side
+        if block == 1:  # one square: one scalar query
+            d = self._point_distance((kx + 0.5) * self._cell, (ky + 0.5) * self._cell)
+            self._centre[(kx, ky)] = d if d > 0 and math.isfinite(d) else -math.inf
+            return
+        x0, y0 = kx - kx % block, ky - ky % block
+        ks = np.arange(block)
         gx, gy = np.meshgrid(x0 + ks, y0 + ks, indexing="ij")
         gx, gy = gx.ravel(), gy.ravel()
         cell = self._cell
         cx, cy = (gx + 0.5) * cell, (gy + 0.5) * cell
-        bx, by = (x0 + 0.5 * BOUND_BLOCK) * cell, (y0 + 0.5 * BOUND_BLOCK) * cell
+        bx, by = (x0 + 0.5 * block) * cell, (y0 + 0.5 * block) * cell
         d = self._point_distances(np.array([bx]), np.array([by]))[0]
         lower = d - np.hypot(cx - bx, cy - by)
         need = self._reach + self._half_diagonal + self.inflate + LOWER_SLACK
@@ -401,15 +408,35 @@ class FootprintChecker:
             return shapely.distance(pts, self.world.obstacle_region)
         return self.world.obstacle_distance(pts)
 
+    def _point_distance(self, x: float, y: float) -> float:
+        """:meth:`_point_distances` of one point (a scalar GEOS query: about 20 us on a
+        512 x 512 street map's 1 625 vertices, against 60 us through the index)."""
+        if self._few_vertices:
+            from shapely.geometry import Point
+
+            return float(self.world.obstacle_region.distance(Point(x, y)))
+        return float(self._point_distances(np.array([x]), np.array([y]))[0])
+
     @property
-    def _few_vertices(self) -> bool:
-        few = self.__dict__.get("_few")
-        if few is None:
+    def _vertices(self) -> int:
+        """Vertices of the obstacle union (counted once)."""
+        n = self.__dict__.get("_n_vertices")
+        if n is None:
             import shapely
 
-            few = shapely.get_num_coordinates(self.world.obstacle_region) <= DIRECT_VERTICES
-            self.__dict__["_few"] = few
-        return few
+            n = int(shapely.get_num_coordinates(self.world.obstacle_region))
+            self.__dict__["_n_vertices"] = n
+        return n
+
+    @property
+    def _few_vertices(self) -> bool:
+        return self._vertices <= DIRECT_VERTICES
+
+    @property
+    def _block_side(self) -> int:
+        """Squares a side filled at once: :data:`BOUND_BLOCK` where a point's distance is cheap
+        (few vertices), else one (a planner sampling a large map touches squares far apart)."""
+        return BOUND_BLOCK if self._vertices <= BLOCK_VERTICES else 1
 
     def _surely_clear(self, x: float, y: float) -> bool:
         """Whether the footprint with its reference point anywhere in the square of
