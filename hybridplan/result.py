@@ -17,7 +17,14 @@ import numpy as np
 from .curves import BezierCurve, Polyline
 from .errors import HybridPlanError
 
-__all__ = ["Result", "ResultError", "STATUSES", "FORMAT_VERSION", "GEOMETRY"]
+__all__ = [
+    "Result",
+    "ResultError",
+    "STATUSES",
+    "FORMAT_VERSION",
+    "GEOMETRY",
+    "WALL_CLOCK_KEYS",
+]
 
 #: ``ok``: a verified path; ``infeasible``: no path keeps the margin (message names where);
 #: ``no_route``: the route planner found none; ``error``: a stage failed (see message);
@@ -27,6 +34,16 @@ STATUSES = ("ok", "infeasible", "no_route", "error", "timeout")
 #: Keys that hold wall-clock times (``metrics.timings``, each attempt's ``seconds``, the
 #: ``seconds`` of the trajectory and drive summaries):
 TIMING_KEYS = ("timings", "seconds")
+#: Every key of ``result.json`` whose value is a wall-clock time and changes between runs of
+#: the same solve: :data:`TIMING_KEYS` and the QP and nonlinear solver times in ``metrics``.
+WALL_CLOCK_KEYS = (
+    *TIMING_KEYS,
+    "qp_build_time",
+    "qp_solve_time",
+    "curvature_time",
+    "nl_time",
+    "nl_build_time",
+)
 
 #: Version of the layout of ``result.json``: 3 keeps summaries of the trajectory, of the
 #: drive and of the geometry (the cells, the route and the safe regions: their coordinates,

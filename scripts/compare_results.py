@@ -31,15 +31,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-WALL_CLOCK = (
-    "timings",
-    "qp_build_time",
-    "qp_solve_time",
-    "curvature_time",
-    "nl_time",
-    "nl_build_time",
-    "seconds",
-)
 #: keys added to result.json after the snapshot format was fixed (not compared)
 NEW_KEYS = ("attempts",)
 
@@ -148,7 +139,9 @@ def _canonical(path: Path) -> dict:
 
 def _strip(d):
     if isinstance(d, dict):
-        return {k: _strip(v) for k, v in d.items() if k not in WALL_CLOCK + NEW_KEYS}
+        from hybridplan.result import WALL_CLOCK_KEYS
+
+        return {k: _strip(v) for k, v in d.items() if k not in WALL_CLOCK_KEYS + NEW_KEYS}
     if isinstance(d, list):
         return [_strip(v) for v in d]
     return d

@@ -13,17 +13,10 @@ import hybridplan.routing.ompl_route as ompl_route
 from hybridplan import load_world, solve
 from hybridplan.cli import main
 from hybridplan.errors import RoutingError
+from hybridplan.result import WALL_CLOCK_KEYS
 
 SPARSE = WORLDS_DIR / "sparse.yaml"
-TIMING_KEYS = {
-    "timings",
-    "qp_build_time",
-    "qp_solve_time",
-    "curvature_time",
-    "nl_time",
-    "nl_build_time",
-    "seconds",
-}
+TIMING_KEYS = set(WALL_CLOCK_KEYS)
 
 
 def _no_route(*args, **kwargs):

@@ -13,25 +13,14 @@ from factory import BUNDLED, ROOT
 from oracle import assert_safe
 
 from hybridplan import load_world, smooth, solve
+from hybridplan.result import WALL_CLOCK_KEYS
 from hybridplan.resultfile import read_arrays
 
 
 def _drop_timings(d):
     if isinstance(d, dict):
         return {
-            k: _drop_timings(v)
-            for k, v in d.items()
-            if k
-            not in (
-                "timings",
-                "qp_build_time",
-                "qp_solve_time",
-                "curvature_time",
-                "nl_time",
-                "nl_build_time",
-                "plan_time",
-                "seconds",
-            )
+            k: _drop_timings(v) for k, v in d.items() if k not in (*WALL_CLOCK_KEYS, "plan_time")
         }
     if isinstance(d, list):
         return [_drop_timings(v) for v in d]

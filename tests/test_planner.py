@@ -12,16 +12,14 @@ from oracle import assert_safe
 
 import hybridplan as hp
 from hybridplan.errors import WorldError
-from hybridplan.result import TIMING_KEYS
+from hybridplan.result import WALL_CLOCK_KEYS
 from hybridplan.world.model import world_from_dict
-
-WALL = ("qp_build_time", "qp_solve_time", "curvature_time", "nl_time")
 
 
 def _strip(d):
     """result.json without wall-clock fields."""
     if isinstance(d, dict):
-        return {k: _strip(v) for k, v in d.items() if k not in TIMING_KEYS + WALL}
+        return {k: _strip(v) for k, v in d.items() if k not in WALL_CLOCK_KEYS}
     if isinstance(d, list):
         return [_strip(v) for v in d]
     return d

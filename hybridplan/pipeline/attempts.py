@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import RoutingError
 from ..evaluation.evaluate import Checked, check
 from ..options import Options
 from ..smoothing.smoother import Smoothing, SmoothSettings, smooth_in_cells
 from ..world.model import World
-from .stages import Prepared, RouteStage
+from .stages import Prepared, RouteStage, graph_cells
 
 __all__ = [
     "Attempt",
@@ -155,9 +156,6 @@ def gear_corridor(world: World, prep: Prepared) -> list | None:
     attempts), PRM sampling these cells one in about 0.6 s."""
     if world.grid is None:
         return None
-    from ..errors import RoutingError
-    from .stages import graph_cells
-
     try:
         cells = graph_cells(world, prep).cells
     except RoutingError:

@@ -188,24 +188,29 @@ def decide_route(world: World, options: Options) -> RouteDecision:
     return RouteDecision(bool(boxed), reason, free, time.perf_counter() - t)
 
 
-def _along(points: np.ndarray, d: float) -> tuple[tuple[float, float, float], float]:
-    """The pose ``d`` [m] along the polyline ``points`` (heading along its segment there) and
-    the polyline's length."""
+def _polyline_poses(points: np.ndarray):
+    """A function of ``d`` [m] giving the pose ``d`` along the polyline ``points`` (heading
+    along its segment there, ``d`` clipped to the length), and the polyline's length."""
     seg = np.diff(points, axis=0)
     lengths = np.linalg.norm(seg, axis=1)
     keep = lengths > 1e-12
     seg, lengths, starts = seg[keep], lengths[keep], points[:-1][keep]
     cum = np.concatenate([[0.0], np.cumsum(lengths)])
-    d = min(d, float(cum[-1]))
-    i = int(min(np.searchsorted(cum, d, side="right") - 1, len(lengths) - 1))
-    p = starts[i] + seg[i] * (d - cum[i]) / lengths[i]
-    return (float(p[0]), float(p[1]), math.atan2(seg[i, 1], seg[i, 0])), float(cum[-1])
+    total = float(cum[-1])
+
+    def at(d: float) -> tuple[float, float, float]:
+        d = min(d, total)
+        i = int(min(np.searchsorted(cum, d, side="right") - 1, len(lengths) - 1))
+        p = starts[i] + seg[i] * (d - cum[i]) / lengths[i]
+        return float(p[0]), float(p[1]), math.atan2(seg[i, 1], seg[i, 0])
+
+    return at, total
 
 
-def _connection_free(world: World, space, a: tuple, b: tuple, step: float) -> bool:
+def _connection_free(world: World, space, states, a: tuple, b: tuple, step: float) -> bool:
     """Whether the forward Dubins curve from pose ``a`` to pose ``b`` keeps the clearance at
-    samples at most ``step`` [m] apart."""
-    s0, s1, s = space.allocState(), space.allocState(), space.allocState()
+    samples at most ``step`` [m] apart (``states``: three states of ``space`` to work in)."""
+    s0, s1, s = states
     for st, (x, y, yaw) in ((s0, a), (s1, b)):
         st.setX(x)
         st.setY(y)
@@ -248,18 +253,20 @@ def route_connections(world: World, points: np.ndarray, options: Options) -> Rou
 
     rho = CONNECT_RADIUS / world.robot.kappa_max
     space = ob.DubinsStateSpace(rho)
+    states = (space.allocState(), space.allocState(), space.allocState())
     joined, blocked = {}, []
     for key, pose, line in (("start", world.start, pts), ("goal", world.goal, pts[::-1])):
         if pose.yaw is None:
             continue
         joined[key] = math.inf
+        along, total = _polyline_poses(line)
         for k in CONNECT_AT:
-            (x, y, yaw), total = _along(line, k * rho)
+            x, y, yaw = along(k * rho)
             if key == "start":
                 a, b = (pose.x, pose.y, pose.yaw), (x, y, yaw)
             else:  # from the route point, heading to the goal, into the goal
                 a, b = (x, y, yaw + math.pi), (pose.x, pose.y, pose.yaw)
-            if _connection_free(world, space, a, b, ARC_STEP * rho):
+            if _connection_free(world, space, states, a, b, ARC_STEP * rho):
                 joined[key] = min(k * rho, total)
                 break
             if k * rho >= total:

@@ -108,7 +108,7 @@ def _map_route(ledger: Ledger, world: World, prep: Prepared) -> RouteStage | Non
     if isinstance(guided, RouteStage):
         ledger.attempts.append(Attempt("route", "ompl-guided", "ok", why, guided.seconds))
         ledger.notes["route_guided"] = why
-        return replace(guided, seconds=0.0)
+        return guided
     ledger.attempts.append(
         Attempt("route", "ompl-guided", "no_route", guided.message, guided.seconds)
     )

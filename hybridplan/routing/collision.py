@@ -9,6 +9,7 @@ ones. The world bounds are handled exactly and analytically (see :class:`Footpri
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 
@@ -360,16 +361,11 @@ class FootprintChecker:
         """Whether every disc of the footprint's cover, at the pose, keeps ``inflate`` from
         every obstacle by the squares' bounds (a sufficient test, for a polygon footprint)."""
         c, s = math.cos(yaw), math.sin(yaw)
-        need = self.inflate + LOWER_SLACK
-        cell, inv, centre = self._cell, self._inv_cell, self._centre
+        need = self.inflate + LOWER_SLACK - self._reach  # the squares' bounds are less reach
         for bx, by, r in self._cover:
             wx, wy = x + c * bx - s * by, y + s * bx + c * by
-            kx, ky = math.floor(wx * inv), math.floor(wy * inv)
-            d = centre.get((kx, ky))
-            if d is None:
-                self._fill_block(kx, ky)
-                d = centre[(kx, ky)]
-            if d - r - math.hypot(wx - (kx + 0.5) * cell, wy - (ky + 0.5) * cell) < need:
+            cx, cy, d = self._square(wx, wy)
+            if d - r - math.hypot(wx - cx, wy - cy) < need:
                 return False
         return True
 
@@ -417,16 +413,12 @@ class FootprintChecker:
             return float(self.world.obstacle_region.distance(Point(x, y)))
         return float(self._point_distances(np.array([x]), np.array([y]))[0])
 
-    @property
+    @cached_property
     def _vertices(self) -> int:
-        """Vertices of the obstacle union (counted once)."""
-        n = self.__dict__.get("_n_vertices")
-        if n is None:
-            import shapely
+        """Vertices of the obstacle union (the union is made on the first use)."""
+        import shapely
 
-            n = int(shapely.get_num_coordinates(self.world.obstacle_region))
-            self.__dict__["_n_vertices"] = n
-        return n
+        return int(shapely.get_num_coordinates(self.world.obstacle_region))
 
     @property
     def _few_vertices(self) -> bool:

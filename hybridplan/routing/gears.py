@@ -483,6 +483,7 @@ def plan_gear_route(
         reverse = bool(getattr(world.robot, "reverse", True))
     space = "reedsshepp" if reverse else "dubins"
     rho = RHO_FACTOR / world.robot.kappa_max
+    in_cells = corridor is not None and space == "reedsshepp"
     level = ompl_log_level(verbose)
     tried: list[str] = []
     found: list[GearRoute] = []
@@ -495,7 +496,7 @@ def plan_gear_route(
                 tried.append("the deadline ran out")
                 break
         buf, dw, checker, start, goal = _end_poses(world, buf, tried, body)
-        if corridor is not None and space == "reedsshepp":
+        if in_cells:
             out = _solve_in_cells(dw, checker, corridor, rho, limit, seed + k, verbose)
         else:
             with ompl_call(f"RRTConnect ({space})"):
@@ -514,7 +515,7 @@ def plan_gear_route(
         tried.append(f"seed {seed + k}: {why}")
         if route is None:
             continue
-        if corridor is not None and space == "reedsshepp":
+        if in_cells:
             route = dataclasses.replace(route, planner="prm-corridor")
         found.append(dataclasses.replace(route, total_time=time.perf_counter() - t_all))
         if len(found) >= candidates:
