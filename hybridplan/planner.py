@@ -14,11 +14,14 @@ this object.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from os import PathLike
 from typing import Any
 
+from .errors import WorldError
 from .options import Options
 from .result import Result
-from .world.model import Pose, World, parse_pose, validate_poses
+from .world.model import Pose, World, load_world, parse_pose, validate_poses, world_from_dict
 
 __all__ = ["Planner"]
 
@@ -28,9 +31,11 @@ class Planner:
 
     Parameters
     ----------
-    world : World
-        The map, the robot, the margin and the smoother's weights. Its start and goal are the
-        defaults of :meth:`plan`.
+    world : World, mapping or path
+        The map, the robot, the margin and the smoother's weights: a
+        :class:`~hybridplan.world.model.World`, a world description (the mapping a world file
+        holds) or the path of a world file. Its start and goal are the defaults of
+        :meth:`plan`.
     options : Options or dict, optional
         Default options of every query (:class:`~hybridplan.options.Options`).
     **kw
@@ -40,6 +45,8 @@ class Planner:
     ------
     OptionsError
         For an unknown or invalid option.
+    WorldError
+        For an invalid world description or file, or a ``world`` of another type.
 
     Examples
     --------
@@ -49,8 +56,13 @@ class Planner:
     >>> again = planner.plan((1.0, 7.0, 0.0), (11.0, 0.8))  # another query, same cells
     """
 
-    def __init__(self, world: World, options: Options | dict | None = None, **kw: Any):
-        self._world = world
+    def __init__(
+        self,
+        world: World | Mapping | str | PathLike,
+        options: Options | dict | None = None,
+        **kw: Any,
+    ):
+        self._world = as_world(world)
         self._options = Options.build(options, **kw)
 
     @property
@@ -167,3 +179,25 @@ class Planner:
 
         world = self.query_world(start, goal)
         return run_smooth(path, world, self._options_for(options, kw))
+
+
+def as_world(world: World | Mapping | str | PathLike) -> World:
+    """``world`` as a :class:`~hybridplan.world.model.World`: itself, built from a world
+    description (:func:`~hybridplan.world.model.world_from_dict`) or loaded from a world file
+    (:func:`~hybridplan.world.model.load_world`).
+
+    Raises
+    ------
+    WorldError
+        For an invalid description or file, or a value of another type.
+    """
+    if isinstance(world, World):
+        return world
+    if isinstance(world, Mapping):
+        return world_from_dict(dict(world))
+    if isinstance(world, (str, PathLike)):
+        return load_world(world)
+    raise WorldError(
+        f"world: expected a World, a world description (mapping) or a world file path, "
+        f"got {type(world).__name__}"
+    )

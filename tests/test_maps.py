@@ -265,6 +265,24 @@ def test_grid_distance_against_brute_force(seed):
         assert near == pytest.approx(r, abs=1e-12) if r <= 0.3 else near == math.inf
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_windowed_distance_of_dense_path_points(seed):
+    """Points of a path (many to a pixel, the checks' samples): the windowed search, which
+    skips the pixel pairs that cannot hold the minimum, gives the brute-force minimum and a
+    point that holds it."""
+    rng = np.random.default_rng(seed)
+    B = rng.random((40, 60)) < 0.05
+    grid = OccupancyGrid(B, 0.1, (0.5, 0.25))
+    t = np.linspace(0.0, 1.0, 800)[:, None]
+    pts = np.array([0.8, 0.6]) + t * np.array([5.0, 3.0]) + 0.3 * np.sin(7 * t)
+    free_pts = pts[~B[grid.pixel_of(pts)]]
+    ref = brute_distance(free_pts, B, grid.origin, 0.1)
+    for near in (0.15, 0.3, 0.6):
+        d, k = grid.min_distance(free_pts, near=near)
+        assert d == pytest.approx(ref.min(), abs=1e-12)
+        assert ref[k] == pytest.approx(ref.min(), abs=1e-12)
+
+
 # --------------------------------------------------------------------------- map worlds
 
 

@@ -123,3 +123,19 @@ def test_map_queries_equal_fresh_loads(tmp_path):
     assert tried > 0
     same = map_world_for_poses(world, world.start, world.goal)
     assert same.__dict__.get("_memo") is world.__dict__.get("_memo")
+
+
+def test_world_given_as_description_or_path():
+    """``solve`` and ``Planner`` take a world description or a world file path as well as a
+    World (the same result as the loaded world), and name the type of anything else."""
+    path = bundled("sparse")[0]
+    loaded = hp.solve(hp.load_world(path), route="graph", track=False)
+    from_path = hp.solve(path, route="graph", track=False)
+    from_dict = hp.solve(yaml.safe_load(path.read_text()), route="graph", track=False)
+    assert loaded.status == "ok"
+    assert np.array_equal(loaded.curve.control_points, from_path.curve.control_points)
+    assert np.array_equal(loaded.curve.control_points, from_dict.curve.control_points)
+    with pytest.raises(WorldError, match="got int"):
+        hp.Planner(3)
+    with pytest.raises(WorldError, match="'start' is missing"):
+        hp.solve({"bounds": [0, 0, 1, 1]})

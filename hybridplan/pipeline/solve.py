@@ -203,7 +203,9 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
 
     Parameters
     ----------
-    world : World
+    world : World, mapping or path
+        A :class:`~hybridplan.world.model.World`, a world description or a world file path
+        (as :class:`hybridplan.Planner`).
     options : Options or dict, optional
         How to plan (defaults: :class:`~hybridplan.options.Options`).
     **kw
@@ -344,7 +346,8 @@ def smooth(path, world: World, options: Options | dict | None = None, **kw: Any)
         SE2 or 2-D real-vector path, or ``(N, 2)`` / ``(N, 3)`` waypoints [m, rad]. Its first and
         last points should be the world's start and goal; the world's start/goal are used as the
         curve's end points.
-    world : World
+    world : World, mapping or path
+        As for :func:`solve`.
     options : Options or dict, optional
         As for :func:`solve` (the route options do not apply: the route is ``path``).
     **kw

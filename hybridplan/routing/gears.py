@@ -382,7 +382,10 @@ def _dense_clearance(world: World, P: np.ndarray, body: bool) -> tuple[float, fl
     """Smallest exact clearance [m] of the dense poses ``P`` (the reference point's, or the
     footprint polygon's at each pose with ``body``, by shapely) and the clearance required."""
     if not body:
-        return float(world.distance_to_obstacles(P[:, :2]).min()), world.clearance
+        from ..evaluation.verify import min_obstacle_distance
+
+        # world.distance_to_obstacles(P[:, :2]).min(), the same value, fewer queries
+        return min_obstacle_distance(world, P[:, :2]), world.clearance
     from ..evaluation.footprint import footprint_clearances
 
     return float(footprint_clearances(world, P).min()), world.safety_margin

@@ -106,6 +106,7 @@ def limit_curvature(
     worst = None
     history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
+    objective: dict = {}  # the same objective in every iteration: computed once
     for it in range(1, iterations + 1):  # noqa: B007
         if it > 1 and until is not None and time.perf_counter() > until:
             break
@@ -121,7 +122,7 @@ def limit_curvature(
             heading_min=heading_min,
             smoothness=smoothness,
             # the working set starts at the rows near the last iterate
-            assembly=Assembly(guess_points=P),
+            assembly=Assembly(guess_points=P, objective=objective),
         )
         sol, curve = solve_pwb(prob, **({"backend": "clarabel"} | solve_kw))
         if curve is None:

@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from ..curves import BezierCurve, quad_bezier_max_curvature
+from ..evaluation.verify import local_distances
 from ..world.model import World
 from .anchor import ARC_STEP, LINE_STEP, anchor_regions, fit_anchor
 from .body import Body, body_regions
@@ -255,7 +256,7 @@ def _dense_clearance(
     curve = BezierCurve(P)
     per = int(np.clip(np.ceil(curve.length / len(P) / spacing), 8, 400))
     pts = curve.sample(per)
-    d = world.distance_to_obstacles(pts)
+    d = local_distances(world, pts)  # world.distance_to_obstacles(pts), the same values
     k = int(np.argmin(d))
     return float(d[k]), min(k // per, len(P) - 1)
 

@@ -214,11 +214,17 @@ class Assembly:
     guess_points : numpy.ndarray, optional
         ``(S, 3, 2)`` control points to guess from (e.g. the last iterate of a sequence of
         QPs) instead of the corridor's guide.
+    objective : dict, optional
+        Where the objective's matrices are kept between builds (a sequence of QPs on one
+        corridor whose objective is the same, as the curvature restriction's): a build with
+        the same layout, end points, headings and weights takes them from here instead of
+        computing them again (the same arrays).
     """
 
     dense: bool | None = None
     screen: float | None = 0.5
     guess_points: np.ndarray | None = None
+    objective: dict | None = None
 
 
 def build_pwb(
@@ -274,9 +280,18 @@ def build_pwb(
     seg, n, n_cv = lay.seg, lay.n, lay.n_cv
     S = len(seg)
     maps = PointMaps(S, start, goal, hs, hg, start_yaw, goal_yaw)
-    T, P0, q, Pt = objective_terms(maps, S, n, int(hs) + int(hg) + 2 * n_cv, lam, lay.dense)
-    if smoothness:
-        P0, q = add_smoothness(T, maps.const.reshape(-1), P0, q, float(smoothness), lay.dense)
+    key = (seg.tobytes(), start.tobytes(), goal.tobytes(), start_yaw, goal_yaw, n, n_cv)
+    key += (float(lam), float(smoothness), lay.dense)
+    kept = None if asm.objective is None else asm.objective.get(key)
+    if kept is None:
+        T, P0, q, Pt = objective_terms(maps, S, n, int(hs) + int(hg) + 2 * n_cv, lam, lay.dense)
+        if smoothness:
+            P0, q = add_smoothness(T, maps.const.reshape(-1), P0, q, float(smoothness), lay.dense)
+        if asm.objective is not None:
+            asm.objective[key] = (T, P0, q.copy(), Pt)
+    else:
+        T, P0, q, Pt = kept
+        q = q.copy()  # its slack entries are set below
     if n_cv:
         q[lay.i_sl :] = float(curvature.get("penalty", 1e4))
     rows = Rows()

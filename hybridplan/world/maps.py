@@ -129,6 +129,15 @@ class OccupancyGrid:
         blk = np.zeros(rr.shape, dtype=bool)
         blk[on] = B[rr[on], cc[on]]
         ui, oi = np.nonzero(blk)  # blocked squares near each listed pixel, grouped by pixel
+        # a pixel's points are within res * hypot(|dr|, |dc|) of a square |dr|, |dc| pixels
+        # off and no closer than res * hypot(|dr| - 1, |dc| - 1) (clipped at 0): the pairs
+        # whose lower bound exceeds the smallest upper bound cannot hold the minimum (the
+        # kept pairs keep their order, so the same distance and point are found)
+        ar, ac = np.abs(dr[oi]), np.abs(dc[oi])
+        upper = float(np.hypot(ar, ac).min()) * self.resolution
+        lower = np.hypot(np.maximum(ar - 1, 0), np.maximum(ac - 1, 0)) * self.resolution
+        keep = lower <= upper * (1.0 + 1e-9) + 1e-9 * self.resolution
+        ui, oi = ui[keep], oi[keep]
         count = np.zeros(len(keys), dtype=np.int64)
         count[hu] = np.bincount(ui, minlength=len(hu))
         start = np.zeros(len(keys), dtype=np.int64)
