@@ -115,3 +115,37 @@ def test_screened_curvature_program_is_the_full_optimum(path):
     f, f_ref = sub.qp.objective(sol.x), sub.qp.objective(full.x)
     assert abs(f - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
     assert max(sub.qp.residuals(sol.x)) <= 1e-7
+
+
+def test_kept_curvature_outcome_equals_a_fresh_one():
+    """An outcome of the curvature restriction asked again with the same inputs is the kept
+    one, equal to what a fresh run computes; inputs that differ in one value are not served
+    from it."""
+    import hybridplan.smoothing.curvature as cv
+    from hybridplan.smoothing.pwb import build_pwb, solve_pwb
+
+    w, _, _, args, kw = _curvature_subproblems(bundled("parking")[0])
+    cor, start, goal, lam, per_cell, sy, gy = args
+    _, plain = solve_pwb(build_pwb(*args, heading_min=kw["heading_min"]))
+    P = plain.control_points
+    call = dict(heading_min=kw["heading_min"], smoothness=w.smoothness_weight)
+    cv._KEPT.clear()
+    first = cv.limit_curvature(
+        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
+    )
+    assert first.curve is not None and len(cv._KEPT) == 1
+    again = cv.limit_curvature(
+        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
+    )
+    assert again is first
+    cv._KEPT.clear()
+    fresh = cv.limit_curvature(
+        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
+    )
+    assert fresh is not first
+    assert np.array_equal(fresh.curve.control_points, first.curve.control_points)
+    assert fresh.iterations == first.iterations
+    other = cv.limit_curvature(
+        cor, start, goal, lam, per_cell, (sy, gy), 0.99 * w.robot.kappa_max, P, **call
+    )
+    assert other is not fresh and len(cv._KEPT) == 2

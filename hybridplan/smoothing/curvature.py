@@ -22,7 +22,9 @@ when every slack is zero *and* its exact peak curvature (closed form) is within 
 
 from __future__ import annotations
 
+import hashlib
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +39,13 @@ __all__ = ["CurvatureOutcome", "limit_curvature", "chord_terms", "PENALTY"]
 #: Weight of the slacks of the curvature rows (times the start-goal distance in metres, at
 #: least 1): large, so that an iterate with slack is never preferred to an admissible one.
 PENALTY = 1e3
+#: Outcomes of :func:`limit_curvature` kept by the digest of all their inputs: the pipeline's
+#: next attempt often smooths the same corridor from the same start point again (the graph
+#: route's cells are the OMPL route's ones; measured on random-heading worlds: in 19 of the
+#: 20 queries with a failed attempt out of 100), and the outcome is a function of its inputs.
+_KEPT: OrderedDict[bytes, CurvatureOutcome] = OrderedDict()
+#: Outcomes kept at most.
+KEPT_OUTCOMES = 8
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,7 +106,59 @@ def limit_curvature(
     :func:`~hybridplan.smoothing.pwb.build_pwb`; 0: the paper's objective), the same as the
     plain QP's so that the bounded path is smooth too. ``until`` (a ``time.perf_counter()``
     deadline) stops the iterations after the one running then.
+
+    An outcome reached without the deadline stopping it is kept (:data:`KEPT_OUTCOMES`, by a
+    digest of every input) and returned again for the same inputs.
     """
+    key = _digest(
+        corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations,
+        heading_min, smoothness, solve_kw,
+    )  # fmt: skip
+    if key in _KEPT:
+        _KEPT.move_to_end(key)
+        return _KEPT[key]
+    out, stopped = _limit_curvature(
+        corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations,
+        heading_min, smoothness, until, solve_kw,
+    )  # fmt: skip
+    if not stopped:
+        _KEPT[key] = out
+        while len(_KEPT) > KEPT_OUTCOMES:
+            _KEPT.popitem(last=False)
+    return out
+
+
+def _digest(corridor: Corridor, *values) -> bytes:
+    """A digest of the corridor's arrays and of ``values`` (arrays by their bytes, shape and
+    type; everything else by its repr)."""
+    h = hashlib.blake2b(digest_size=20)
+
+    def add(v) -> None:
+        if isinstance(v, np.ndarray):
+            h.update(f"{v.dtype}{v.shape}".encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        elif isinstance(v, (tuple, list)):
+            h.update(f"<{type(v).__name__}{len(v)}".encode())
+            for x in v:
+                add(x)
+            h.update(b">")
+        elif isinstance(v, dict):
+            add(sorted(v.items(), key=lambda kv: kv[0]))
+        else:
+            h.update(repr(v).encode())
+
+    add([corridor.cells, corridor.H, corridor.b_in, corridor.b_out, corridor.portals])
+    add([corridor.guide, corridor.cones])
+    for v in values:
+        add(np.asarray(v, dtype=float) if isinstance(v, (np.ndarray, list)) else v)
+    return h.digest()
+
+
+def _limit_curvature(
+    corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations, heading_min,
+    smoothness, until, solve_kw,
+) -> tuple[CurvatureOutcome, bool]:  # fmt: skip
+    """:func:`limit_curvature`'s iterations; also whether the deadline stopped them."""
     P = np.asarray(P_init, dtype=float)
     D = None
     best: tuple | None = None
@@ -107,8 +168,10 @@ def limit_curvature(
     history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     objective: dict = {}  # the same objective in every iteration: computed once
+    stopped = False
     for it in range(1, iterations + 1):  # noqa: B007
         if it > 1 and until is not None and time.perf_counter() > until:
+            stopped = True
             break
         D, ell0 = chord_terms(P, kappa_max, D)
         prob = build_pwb(
@@ -146,6 +209,6 @@ def limit_curvature(
         P = curve.control_points
     if best is None:
         where = None if worst is None else (float(worst[0]), float(worst[1]))
-        return CurvatureOutcome(None, None, None, it, 0, float("inf"), where)
+        return CurvatureOutcome(None, None, None, it, 0, float("inf"), where), stopped
     _, curve, sol, prob = best
-    return CurvatureOutcome(curve, sol, prob, it, n_ok, curve.max_curvature)
+    return CurvatureOutcome(curve, sol, prob, it, n_ok, curve.max_curvature), stopped
