@@ -148,13 +148,14 @@ def test_timing_limits_hold_per_gear_segment():
 
 
 def test_timing_forward_only_unchanged():
-    """Known answers of the forward-only timing, recorded before the gears were added."""
+    """Known answers of the forward-only timing, recorded before the gears were added (on
+    the uniform grid of 20 intervals per segment, then the default)."""
     for c, dur, vsum, n in (
         (wiggly_pwb(2), 25.837716922935137, 2037.1268673733211, 2585),
         (arc_pwb(3.0, 1.5 * math.pi, 12), 16.14558745948016, 1413.8584808838164, 1616),
         (Polyline(np.array([[0, 0], [4, 0], [4, 4], [8, 5.0]])), 16.382802147641335, None, 1640),
     ):
-        tr = time_parameterize(c, FULL)
+        tr = time_parameterize(c, FULL, n_per_segment=20)
         assert tr.duration == pytest.approx(dur, rel=1e-12) and len(tr.t) == n
         if vsum is not None:
             assert float(tr.v.sum()) == pytest.approx(vsum, rel=1e-12)
@@ -165,6 +166,28 @@ def test_timing_forward_only_unchanged():
     whole = time_parameterize(c, Robot())
     n = len(first.t)
     assert np.array_equal(whole.x[:n], first.x) and np.array_equal(whole.t[:n], first.t)
+
+
+def test_default_grid_follows_the_turning():
+    """The default grid puts its intervals where the segments turn: no more gridpoints than
+    20 per segment (fewer on a gentle curve, as many on a tight arc), the same duration within
+    0.05 %, every limit held on its grid."""
+    cases = ((wiggly_pwb(2), True), (arc_pwb(3.0, 1.5 * math.pi, 12), False))
+    for c, fewer in (*cases, (three_point_turn(), None)):
+        uniform = time_parameterize(c, FULL, n_per_segment=20)
+        tr = time_parameterize(c, FULL)
+        assert tr.n_gridpoints <= uniform.n_gridpoints
+        if fewer is not None:
+            assert (tr.n_gridpoints < uniform.n_gridpoints) == fewer
+        assert tr.duration == pytest.approx(uniform.duration, rel=5e-4)
+        assert tr.duration >= uniform.duration * (1 - 1e-6)
+        assert max(tr.limit_ratios.values()) <= 1 + 1e-6
+    # a straight segment turns not at all: the fewest intervals, but the first and last
+    # segments keep 20 (the robot leaves and comes to rest within their first interval)
+    from hybridplan.timing.trajectory import MIN_PER_SEGMENT, turn_intervals
+
+    counts = turn_intervals(straight_pwb(M=5), 20)
+    assert counts.tolist() == [20, MIN_PER_SEGMENT, MIN_PER_SEGMENT, MIN_PER_SEGMENT, 20]
 
 
 def test_all_reverse_and_no_reverse_robot():
@@ -298,7 +321,7 @@ def test_forward_paper_tracking_unchanged():
         tk = track(c, FULL, lookahead="paper")
         got = (tk.execution_time, tk.x[-1], tk.y[-1], float(tk.steer.sum()))
         assert got == pytest.approx((T, x, y, ssum), rel=1e-12, abs=1e-12)
-        tr = time_parameterize(c, FULL)
+        tr = time_parameterize(c, FULL, n_per_segment=20)  # the grid of the known answers
         tk = track(c, FULL, trajectory=tr, follow_speed_profile=True, lookahead="paper")
         assert (tk.execution_time, float(tk.steer.sum())) == pytest.approx((T2, ssum2), rel=1e-12)
 

@@ -202,7 +202,7 @@ def toppra_path(curve: BezierCurve | Polyline) -> BezierPath | PolylinePath:
     raise TimingError(f"cannot time a {type(curve).__name__}: expected BezierCurve or Polyline")
 
 
-def gridpoints(path: BezierPath | PolylinePath, n_per_segment: int = 20) -> np.ndarray:
+def gridpoints(path: BezierPath | PolylinePath, n_per_segment=20) -> np.ndarray:
     """TOPPRA gridpoints: ``n_per_segment`` equal intervals in every segment, joints included.
 
     Aligning the grid with the joints keeps every grid interval inside one segment, where the
@@ -211,20 +211,30 @@ def gridpoints(path: BezierPath | PolylinePath, n_per_segment: int = 20) -> np.n
     Parameters
     ----------
     path : BezierPath or PolylinePath
-    n_per_segment : int
-        Grid intervals per segment (>= 1).
+    n_per_segment : int or array of int
+        Grid intervals per segment (>= 1): one count for all, or one per segment.
 
     Returns
     -------
     numpy.ndarray
         Increasing path parameters, starting and ending exactly at ``path.path_interval``.
     """
-    if int(n_per_segment) < 1:
-        raise TimingError(f"n_per_segment must be >= 1, got {n_per_segment}")
     b = path.breakpoints
-    n = int(n_per_segment)
-    tau = np.arange(n) / n
-    g = (b[:-1, None] + np.diff(b)[:, None] * tau[None, :]).ravel()
+    counts = np.asarray(n_per_segment)
+    if counts.ndim == 0:
+        if int(counts) < 1:
+            raise TimingError(f"n_per_segment must be >= 1, got {n_per_segment}")
+        n = int(counts)
+        tau = np.arange(n) / n
+        g = (b[:-1, None] + np.diff(b)[:, None] * tau[None, :]).ravel()
+    else:
+        counts = counts.astype(int)
+        if counts.shape != (len(b) - 1,) or counts.min(initial=1) < 1:
+            raise TimingError(f"n_per_segment must be >= 1 for each of the {len(b) - 1} segments")
+        seg = np.repeat(np.arange(len(counts)), counts)
+        first = np.repeat(np.cumsum(counts) - counts, counts)
+        tau = (np.arange(len(seg)) - first) / counts[seg]
+        g = b[seg] + np.diff(b)[seg] * tau
     g = np.append(g, b[-1])
     g[0], g[-1] = path.path_interval
     return g

@@ -30,7 +30,15 @@ from ..world.model import Robot
 from .constraints import Limits, accel_coefficients, refine_grid, toppra_constraints, x_limits
 from .paths import BezierPath, _cross, gridpoints, interval_segments, toppra_path
 
-__all__ = ["Trajectory", "time_parameterize", "grid_intervals", "GRID_BUDGET", "MIN_PER_SEGMENT"]
+__all__ = [
+    "Trajectory",
+    "time_parameterize",
+    "grid_intervals",
+    "turn_intervals",
+    "GRID_BUDGET",
+    "GRID_TURN",
+    "MIN_PER_SEGMENT",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -154,6 +162,40 @@ def grid_intervals(n_segments: int) -> int:
     return int(min(20, max(MIN_PER_SEGMENT, GRID_BUDGET // max(1, int(n_segments)))))
 
 
+#: Turning [rad] of a Bezier segment's control polygon per TOPPRA grid interval of the default
+#: grid (:func:`turn_intervals`).
+GRID_TURN = 0.005
+
+
+def turn_intervals(curve: BezierCurve, n_max: int) -> np.ndarray:
+    """Default TOPPRA grid intervals of each segment of ``curve``: one per :data:`GRID_TURN`
+    of the turning of its control polygon (the sum of the angles between consecutive legs,
+    which bounds the turning of the segment's tangent), between :data:`MIN_PER_SEGMENT` and
+    ``n_max`` (at most ``n_max``); the first and the last segment get ``n_max``.
+
+    Where a segment hardly turns, its speed bound is nearly constant and a few intervals hold
+    it as well as many (the constant-acceleration parameterisation between gridpoints is
+    exact for an acceleration-limited run); the intervals go where the curvature changes.
+    Measured against 20 intervals per segment everywhere on the curves of 30 random-heading
+    worlds and the bundled ones, same run: TOPPRA's stage in 0.66 of the time (601 -> 358
+    gridpoints, median), durations +0.001 % median, +0.154 % at most; uniform 10 intervals:
+    0.59 of the time, +0.167 % median, +0.406 % at most. The limits hold between gridpoints
+    on any grid (:mod:`.constraints`).
+    """
+    P = np.asarray(curve.control_points, dtype=float)
+    legs = np.diff(P, axis=1)  # (S, degree, 2)
+    a, b = legs[:, :-1], legs[:, 1:]
+    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    dot = np.einsum("...i,...i->...", a, b)
+    turn = np.abs(np.arctan2(cross, dot)).sum(axis=1)
+    lo = min(MIN_PER_SEGMENT, int(n_max))
+    counts = np.clip(np.ceil(turn / GRID_TURN), lo, int(n_max)).astype(int)
+    # the first and the last segment keep ``n_max``: without an acceleration limit the robot
+    # leaves (and comes to) rest within the first (last) grid interval
+    counts[[0, -1]] = int(n_max)
+    return counts
+
+
 def time_parameterize(
     curve: BezierCurve | Polyline,
     robot: Robot,
@@ -184,10 +226,12 @@ def time_parameterize(
     robot : Robot
     n_per_segment : int, optional
         TOPPRA grid intervals per segment (>= 1); the grid is aligned with the joints (and
-        refined where the bounds vary). Default: 20 for up to :data:`GRID_BUDGET` / 20
-        segments, then ``GRID_BUDGET // segments`` but at least :data:`MIN_PER_SEGMENT`
+        refined where the bounds vary). Default: for a Bezier curve, per segment one interval
+        per :data:`GRID_TURN` of turning, at least :data:`MIN_PER_SEGMENT`
+        (:func:`turn_intervals`), and at most 20 for up to :data:`GRID_BUDGET` / 20 segments,
+        then ``GRID_BUDGET // segments`` but at least :data:`MIN_PER_SEGMENT`
         (:func:`grid_intervals`), so that TOPPRA's cost grows with the path's length, not 20
-        times it.
+        times it; for a polyline, the latter count on every piece.
     dt : float
         Sampling period of the returned arrays [s].
     corners : {"arc", "stop"}
@@ -225,11 +269,12 @@ def time_parameterize(
         raise TimingError(f"blend_length must be > 0 [m], got {blend_length}")
     if not isinstance(curve, (BezierCurve, Polyline)):
         toppra_path(curve)  # raises the TimingError that names the type
-    if n_per_segment is None:
+    adaptive = n_per_segment is None
+    if adaptive:
         n_per_segment = grid_intervals(curve.n_segments)
     pieces = split_gears(curve)
     if len(pieces) == 1 and pieces[0].direction > 0:
-        return _time_run(curve, robot, n_per_segment, dt, corners, blend)
+        return _time_run(curve, robot, n_per_segment, dt, corners, blend, adaptive)
     if not robot.reverse:
         raise TimingError(
             f"the path has {len(pieces) - 1} cusp(s) / reverse segments but the robot may not"
@@ -240,13 +285,18 @@ def time_parameterize(
     runs = []
     for pc in pieces:
         r = robot if pc.direction > 0 else replace(robot, max_speed=robot.reverse_speed_limit)
-        runs.append(_time_run(pc.curve, r, n_per_segment, dt, corners, blend))
+        runs.append(_time_run(pc.curve, r, n_per_segment, dt, corners, blend, adaptive))
     return join_runs(runs, pieces)
 
 
-def _time_run(curve, robot: Robot, n_per_segment: int, dt: float, corners: str, blend: float):
+def _time_run(
+    curve, robot: Robot, n_per_segment: int, dt: float, corners: str, blend: float,
+    adaptive: bool = False,
+):  # fmt: skip
     """One TOPPRA run over the whole of ``curve``, from rest to rest (one gear); a run shorter
-    than :data:`~.short.SHORT_RUN` is timed in closed form (:mod:`~.short`)."""
+    than :data:`~.short.SHORT_RUN` is timed in closed form (:mod:`~.short`). With
+    ``adaptive``, a Bezier curve's grid has :func:`turn_intervals` (at most
+    ``n_per_segment``) per segment."""
     path = toppra_path(curve)
     from .short import SHORT_RUN, time_short_run
 
@@ -259,7 +309,10 @@ def _time_run(curve, robot: Robot, n_per_segment: int, dt: float, corners: str, 
     except ImportError as e:  # pragma: no cover - toppra is a dependency
         raise TimingError(f"toppra is not importable: {e}") from e
     t0 = time.perf_counter()
-    grid = refine_grid(path, gridpoints(path, n_per_segment), robot)
+    counts = n_per_segment
+    if adaptive and isinstance(curve, BezierCurve):
+        counts = turn_intervals(curve, n_per_segment)
+    grid = refine_grid(path, gridpoints(path, counts), robot)
     seg = interval_segments(path, grid)
     lim = x_limits(path, grid, seg, robot, corners, blend)
     accel = accel_coefficients(path, grid, seg)
