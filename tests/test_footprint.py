@@ -505,3 +505,22 @@ def test_a_working_set_proxsuite_cannot_settle_does_not_eat_the_deadline():
         _oracle(w.bounds, obstacles, fp, C.control_points, C.directions, 60)
         >= w.safety_margin - 1e-6
     )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_smallest_clearance_is_that_of_every_pose(seed):
+    """The strided search gives the smallest clearance of every pose and the first pose that
+    holds it, on consecutive poses along a path and on poses in no order, with overlaps."""
+    from hybridplan.evaluation.footprint import footprint_clearances, smallest_clearance
+
+    w = _tugger_world((0, 0, 12, 8), [[[4, 2], [6, 2], [6, 4], [4, 4]], [[8, 5], [9, 5], [9, 7]]])
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, 3000)
+    path = np.column_stack([1 + 10 * t, 3 + 2.5 * np.sin(4 * t + seed), 0.8 * np.cos(5 * t)])
+    shuffled = np.column_stack(
+        [rng.uniform(0, 12, 800), rng.uniform(0, 8, 800), rng.uniform(-math.pi, math.pi, 800)]
+    )
+    for poses in (path, shuffled, np.repeat(path[:400:50], 40, axis=0)):  # ties: equal poses
+        ref = footprint_clearances(w, poses)
+        d, k = smallest_clearance(w, poses)
+        assert d == ref.min() and k == int(np.argmin(ref))

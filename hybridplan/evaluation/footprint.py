@@ -16,7 +16,13 @@ from shapely.geometry import box
 from ..curves import bezier_points
 from ..world.model import World
 
-__all__ = ["curve_poses", "footprint_polygons", "footprint_clearances", "body_clearance"]
+__all__ = [
+    "curve_poses",
+    "footprint_polygons",
+    "footprint_clearances",
+    "body_clearance",
+    "smallest_clearance",
+]
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -146,9 +152,29 @@ def footprint_clearances(world: World, poses: np.ndarray) -> np.ndarray:
 def body_clearance(world: World, curve, spacing: float = 0.01) -> tuple[float, np.ndarray]:
     """Smallest signed distance [m] of the body along ``curve`` and the pose where it is.
 
-    Returns ``(clearance, pose (3,))``; the robot must have a footprint.
+    Returns ``(clearance, pose (3,))``; the robot must have a footprint. The smallest of
+    :func:`footprint_clearances` at every pose of :func:`curve_poses` and the first pose
+    where it occurs (:func:`smallest_clearance`).
     """
     poses = curve_poses(curve, world.robot.footprint, spacing)
-    d = footprint_clearances(world, poses)
-    k = int(np.argmin(d))
-    return float(d[k]), poses[k]
+    d, k = smallest_clearance(world, poses)
+    return d, poses[k]
+
+
+def smallest_clearance(world: World, poses: np.ndarray) -> tuple[float, int]:
+    """The smallest of :func:`footprint_clearances` at consecutive ``poses`` ``(N, 3)`` and
+    the first pose that holds it (``numpy.argmin``'s), from far fewer distance queries: the
+    clearance moves by at most ``|dxy| + R |dyaw|`` between two poses (``R`` the footprint's
+    reach), which :func:`~hybridplan.evaluation.verify.strided_argmin` uses to skip the
+    poses that cannot hold the minimum (slack 1e-8 m, above the 1e-9 m floor of an
+    overlap's depth)."""
+    from .verify import strided_argmin
+
+    P = np.asarray(poses, dtype=float).reshape(-1, 3)
+    reach = float(np.max(np.linalg.norm(world.robot.footprint, axis=1)))
+
+    def gap(i, j):
+        turn = np.abs(np.remainder(P[i, 2] - P[j, 2] + np.pi, 2 * np.pi) - np.pi)
+        return np.linalg.norm(P[i, :2] - P[j, :2], axis=1) + reach * turn
+
+    return strided_argmin(lambda i: footprint_clearances(world, P[i]), gap, len(P), slack=1e-8)

@@ -21,6 +21,7 @@ __all__ = [
     "grid_clearance",
     "min_obstacle_distance",
     "strided_min",
+    "strided_argmin",
 ]
 
 
@@ -75,11 +76,28 @@ def strided_min(
     only the items whose bound does not exceed ``U + slack`` are measured, so the item that
     holds the minimum is always measured and every skipped item is larger.
     """
+    return strided_argmin(measure, gap, n, strides, slack)[0]
+
+
+def strided_argmin(
+    measure: Callable[[np.ndarray], np.ndarray],
+    gap: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    n: int,
+    strides: tuple[int, ...] = (64, 16, 4, 1),
+    slack: float = 1e-9,
+) -> tuple[float, int]:
+    """:func:`strided_min` and the first item that holds it (``numpy.argmin`` of all the
+    values): an item is skipped only when its lower bound exceeds the minimum by more than
+    ``slack``, so every item equal to the minimum is measured."""
     if n <= 4 * strides[0]:
-        return float(measure(np.arange(n)).min())
+        v = measure(np.arange(n))
+        k = int(np.argmin(v))
+        return float(v[k]), k
     L = np.full(n, -np.inf)  # lower bounds; exact where measured
+    measured = np.zeros(n, dtype=bool)
     first = np.unique(np.append(np.arange(0, n, strides[0]), n - 1))
     L[first] = measure(first)
+    measured[first] = True
     upper = float(L[first].min())
     for t, s in zip(strides[:-1], strides[1:], strict=True):
         idx = np.arange(0, n - 1, s)
@@ -90,8 +108,9 @@ def strided_min(
         m = idx[L[idx] <= upper + slack]
         if len(m):
             L[m] = measure(m)
+            measured[m] = True
             upper = min(upper, float(L[m].min()))
-    return upper
+    return upper, int(np.flatnonzero(measured & (L == upper))[0])
 
 
 #: Consecutive points that share one candidate query in :func:`local_distances`. Smaller

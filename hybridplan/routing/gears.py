@@ -386,9 +386,9 @@ def _dense_clearance(world: World, P: np.ndarray, body: bool) -> tuple[float, fl
 
         # world.distance_to_obstacles(P[:, :2]).min(), the same value, fewer queries
         return min_obstacle_distance(world, P[:, :2]), world.clearance
-    from ..evaluation.footprint import footprint_clearances
+    from ..evaluation.footprint import smallest_clearance
 
-    return float(footprint_clearances(world, P).min()), world.safety_margin
+    return smallest_clearance(world, P)[0], world.safety_margin  # footprint_clearances' min
 
 
 def _checked_route(world: World, out: tuple, body: bool, space: str, rho: float, seed: int, buf):

@@ -245,14 +245,13 @@ def _dense_clearance(
     """Smallest distance [m] of dense samples of ``P`` to the obstacles (of the body at the
     poses along it, with a footprint), and its segment."""
     if body is not None:
-        from ..evaluation.footprint import curve_poses, footprint_clearances
+        from ..evaluation.footprint import curve_poses, smallest_clearance
 
         curve = BezierCurve(P, directions=np.full(len(P), direction))
         poses = curve_poses(curve, body.footprint, spacing)
-        d = footprint_clearances(world, poses)
-        k = int(np.argmin(d))
+        d, k = smallest_clearance(world, poses)  # footprint_clearances' smallest, first
         near = np.linalg.norm(P[:, 1] - poses[k, :2], axis=1)
-        return float(d[k]), int(np.argmin(near))
+        return d, int(np.argmin(near))
     curve = BezierCurve(P)
     per = int(np.clip(np.ceil(curve.length / len(P) / spacing), 8, 400))
     pts = curve.sample(per)
