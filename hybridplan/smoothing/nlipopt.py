@@ -38,6 +38,7 @@ __all__ = [
     "leg_rows",
     "pwb_rows",
     "segment_functions",
+    "run_with_restart",
     "IPOPT_OPTIONS",
     "PWB_MAX_ITER",
     "LEG_FRACTION",
@@ -201,20 +202,34 @@ def ipopt_pwb(prob, x0: np.ndarray, lam: float, K2: float) -> NLSolution:
         ),
     }
     nlp = {"x": x, "p": par, "f": ca.sum2(seg_f.map(S)(Z)), "g": ca.densify(g)}
-    bounds = {"lbg": lo, "ubg": hi}
-    sol = _run(nlp, x0, bounds, PWB_MAX_ITER, t0, options=derivatives)
+
+    def objective(v: np.ndarray) -> float:
+        return nlo.pwb_objective_points(prob.control_points(v), lam, K2)
+
+    return run_with_restart(nlp, x0, {"lbg": lo, "ubg": hi}, t0, objective, derivatives)
+
+
+def run_with_restart(
+    nlp: dict, z0: np.ndarray, bounds: dict, t0: float, objective, options=None
+) -> NLSolution:
+    """IPOPT on ``nlp`` from ``z0`` (at most :data:`PWB_MAX_ITER` iterations), solved once more
+    from its last iterate with :data:`RESTART_OPTIONS` when it stops with a status of
+    :data:`RESTART_ON`; of the two, the converged one or the one of lower ``objective(z)``
+    (the paper's objective of a vector) is kept, with both solves' iterations and times."""
+    options = options or {}
+    sol = _run(nlp, z0, bounds, PWB_MAX_ITER, t0, options=options)
     if sol.converged or sol.status not in RESTART_ON or not np.all(np.isfinite(sol.x)):
         return sol
     again = _run(
         nlp, sol.x, bounds, RESTART_MAX_ITER, time.perf_counter(),
-        options={**derivatives, **RESTART_OPTIONS},
+        options={**options, **RESTART_OPTIONS},
     )  # fmt: skip
 
-    def objective(s: NLSolution) -> float:
-        f = nlo.pwb_objective_points(prob.control_points(s.x), lam, K2)
+    def finite(s: NLSolution) -> float:
+        f = objective(s.x)
         return f if np.isfinite(f) else np.inf
 
-    keep = again if again.converged or objective(again) <= objective(sol) else sol
+    keep = again if again.converged or finite(again) <= finite(sol) else sol
     return replace(
         keep,
         iterations=sol.iterations + again.iterations,

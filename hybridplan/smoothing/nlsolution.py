@@ -30,6 +30,9 @@ class NLSolution:
     restarts : int
         Solves started again from the last iterate (``iterations`` and the times add them up;
         ``status`` is the last solve's).
+    extra : numpy.ndarray, optional
+        The solver's variables beyond ``x`` (PWB-NL's certificate: ``r`` and ``c`` of each
+        segment, :mod:`.nlcertificate`).
     """
 
     x: np.ndarray
@@ -40,6 +43,7 @@ class NLSolution:
     build_time: float = 0.0
     solve_time: float = 0.0
     restarts: int = 0
+    extra: np.ndarray | None = None
 
     def with_x(self, x: np.ndarray) -> NLSolution:
         """The same outcome with another vector (e.g. the extra variables dropped)."""

@@ -35,10 +35,20 @@ from .corridor import Corridor
 from .nlsolution import NLSolution
 from .pwb import PWBProblem
 
-__all__ = ["solve_pwl_nl", "solve_pwb_nl", "NL_SOLVERS", "resolve_solver", "FEASIBILITY_TOL"]
+__all__ = [
+    "solve_pwl_nl",
+    "solve_pwb_nl",
+    "NL_SOLVERS",
+    "PWB_PEAKS",
+    "resolve_solver",
+    "FEASIBILITY_TOL",
+]
 
 #: Largest violation of the QP's rows [m] of an accepted nonlinear solution.
 FEASIBILITY_TOL = 1e-8
+#: Formulations of the peak curvature of PWB-NL with IPOPT: the minimum speed in closed form
+#: (:mod:`.nlipopt`, the default) or as a variable with a certificate (:mod:`.nlcertificate`).
+PWB_PEAKS = ("closed-form", "certificate")
 
 
 def resolve_solver(name: str = "ipopt") -> tuple[str, str | None]:
@@ -96,16 +106,25 @@ def solve_pwb_nl(
     lam: float = 10.0 / 11.0,
     kappa_ref: float = 2.0,
     solver: str = "ipopt",
+    peak: str = "closed-form",
 ) -> tuple[BezierCurve, dict]:
-    """The paper's ideal PWB objective under the QP's constraints, from the QP's ``warm``."""
+    """The paper's ideal PWB objective under the QP's constraints, from the QP's ``warm``;
+    ``peak`` (one of :data:`PWB_PEAKS`) chooses IPOPT's formulation of the peak curvature
+    (SLSQP has the closed form only)."""
+    from .nlcertificate import ipopt_pwb_certificate
     from .nlipopt import ipopt_pwb
     from .nlslsqp import slsqp_pwb
 
     t0 = time.perf_counter()
+    if peak not in PWB_PEAKS:
+        from ..errors import SmoothingError
+
+        raise SmoothingError(f"unknown peak formulation {peak!r}; valid: {', '.join(PWB_PEAKS)}")
     name, note = resolve_solver(solver)
     K2 = nlo.curvature_scale(kappa_ref)
     x0 = prob.vector(warm.control_points)
-    sol = (ipopt_pwb if name == "ipopt" else slsqp_pwb)(prob, x0, lam, K2)
+    ipopt = ipopt_pwb_certificate if peak == "certificate" else ipopt_pwb
+    sol = (ipopt if name == "ipopt" else slsqp_pwb)(prob, x0, lam, K2)
     eq, ineq = prob.qp.residuals(sol.x) if np.all(np.isfinite(sol.x)) else (np.inf, np.inf)
     f0 = nlo.pwb_objective_points(prob.control_points(x0), lam, K2)
     f1 = nlo.pwb_objective_points(prob.control_points(sol.x), lam, K2) if eq < np.inf else np.inf
