@@ -8,16 +8,20 @@ constraint: by the Markov-Lukacs theorem a quadratic ``p`` is non-negative on [0
 when ``p(t) = [1 t] M [1 t]' + c t (1 - t)`` with ``M`` positive semidefinite and ``c >= 0``.
 Matching the coefficients of ``q(t) - r = (aa - r) + 2 ad t + dd t^2`` gives ``M = [[aa - r,
 ad - c / 2], [ad - c / 2, dd + c]]``, so that with ``c`` a second variable per segment the
-constraint is two smooth rows, ``det M >= 0`` and ``trace M >= 0`` (with ``dd + c >= 0`` they
-make ``M`` semidefinite; a bound ``m11 >= 0`` would be parallel to ``det M``'s gradient where
-the minimum is at ``t = 0``). The curvature term decreases in ``r``, so at a solution ``r``
-is the minimum wherever the segment bends, and the objective is the paper's.
+constraint is two smooth rows, ``det M >= 0`` and ``trace M >= 0`` (for a 2 x 2 matrix, its
+semidefiniteness; ``m11 >= 0`` instead of the trace would be parallel to ``det M``'s gradient
+where the minimum is at ``t = 0``, and would be active there with it). The curvature term
+decreases in ``r``, so at a solution ``r`` is the minimum wherever the segment bends, and the
+objective is the paper's (where a segment is straight nothing depends on ``r``, and the
+barrier keeps it below the minimum by about ``mu`` over the row's multiplier).
 
 The rows of the closed-form solve are kept (the QP's and the legs', :func:`.nlipopt.pwb_rows`)
-and ``r`` is bounded below by ``(delta |c|)^2`` (``delta`` = :data:`.nlipopt.LEG_FRACTION`,
-``|c|`` the warm start's chord; never above the warm start's own minimum): the legs' rows
-imply it for the true minimum, and without it a straight segment's ``r``, on which nothing
-depends there, drifts towards 0 and its curvature's second derivatives (``r^-3``) with it.
+and ``r`` is bounded below by ``(delta L)^2`` (``delta`` = :data:`.nlipopt.LEG_FRACTION`,
+``L`` the length of the warm start's chord; never above the warm start's own minimum): the
+legs' rows imply it for the true minimum (``e . (a + t d) >= delta L`` along the chord
+direction ``e``) wherever they hold at ``delta``, and without it a straight segment's ``r``,
+on which nothing depends there, drifts towards 0 and its curvature's second derivatives
+(``r^-3``) with it.
 The start is the QP's optimum with ``r`` just below its minimum and the ``c`` that makes
 ``det M`` largest. Derivatives: CasADi's exact Hessian of the whole problem, built per
 problem (SX).

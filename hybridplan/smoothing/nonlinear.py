@@ -10,6 +10,9 @@
   start's chord long along that chord (:func:`.nlipopt.leg_rows`): without this the objective
   has no minimum (a straight segment's leg shrinks towards a 0/0 curvature). SLSQP solves
   the problem without these rows.
+  IPOPT's peak curvature is the closed form of :mod:`.nlobjective` (the default) or, with
+  ``peak="certificate"``, the minimum speed as a variable with a Markov-Lukacs certificate
+  (:mod:`.nlcertificate`: smooth and exact, lower local minima, more iterations).
 
 Solvers (``nl_solver``): ``ipopt`` (IPOPT through CasADi, exact sparse derivatives:
 :mod:`.nlipopt`; the default) or ``slsqp`` (scipy: :mod:`.nlslsqp`). Without CasADi,
