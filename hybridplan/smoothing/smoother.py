@@ -161,8 +161,6 @@ class _PWBSetup:
     used: object  # Corridor
     tries: list
     lam: float
-    #: Whether the last count of ``tries`` only serves the plain QP (not the curvature stage).
-    plain_last: bool = False
 
     def build(self, per_cell, hmin: float):
         """The plain PWB QP with segment counts ``per_cell`` and heading legs >= ``hmin``."""
@@ -190,7 +188,7 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     if kind == "regions":
         info["regions"] = [region_vertices(h, b) for h, b in zip(used.H, used.b_in, strict=True)]
         info["n_regions"] = len(used)
-    setup = _PWBSetup(world, used, tries, settings.lam, plain_last=kind == "regions")
+    setup = _PWBSetup(world, used, tries, settings.lam)
     if settings.degree != 2 and settings.method == "pwb":
         cubic, why = _smooth_cubic(setup, settings, info)
         if cubic is not None:
@@ -255,15 +253,8 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
     w = setup.world
     kmax = w.robot.kappa_max
     t1 = time.perf_counter()
-    # more segments give the chain more room to turn: try the later counts too; but not a
-    # regions corridor's doubled counts, which only serve a plain QP that the others leave
-    # infeasible: measured over random-heading seeds 0-299, random 0-99 and the bundled
-    # worlds, the curvature stage bounded 104 paths at the first count, 12 at the single
-    # heading segments' and none at the doubled, which cost 25 to 170 ms on every failing
-    # query (the plain QP's own count is always tried)
-    k = tries_index(setup.tries, per_cell)
-    stop = len(setup.tries) - 1 if setup.plain_last else len(setup.tries)
-    later = [np.asarray(pc) for pc in setup.tries[k : max(stop, k + 1)]]
+    # more segments give the chain more room to turn: try the later counts too
+    later = [np.asarray(pc) for pc in setup.tries[tries_index(setup.tries, per_cell) :]]
     if not settings.curvature_retries:
         later = later[:1]
     out = None
