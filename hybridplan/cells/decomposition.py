@@ -108,6 +108,31 @@ class Decomposition:
         }
         return sorted(pairs)
 
+    @cached_property
+    def neighbour_lists(self) -> list[list[int]]:
+        """Per cell, the cells adjacent to it (in the order of :attr:`adjacency`)."""
+        nbrs: list[list[int]] = [[] for _ in self.cells]
+        for i, j in self.adjacency:
+            nbrs[i].append(j)
+            nbrs[j].append(i)
+        return nbrs
+
+    @cached_property
+    def components(self) -> np.ndarray:
+        """Connected-component label of each cell in the adjacency graph (read-only)."""
+        import scipy.sparse as sp
+        from scipy.sparse.csgraph import connected_components
+
+        n = len(self.cells)
+        if not self.adjacency:
+            label = np.arange(n)
+        else:
+            a = np.array(self.adjacency)
+            g = sp.coo_matrix((np.ones(len(a)), (a[:, 0], a[:, 1])), shape=(n, n))
+            label = connected_components(g, directed=False)[1]
+        label.flags.writeable = False
+        return label
+
     def shared_edge(self, i: int, j: int) -> np.ndarray:
         """The segment ``(2, 2)`` shared by cells ``i`` and ``j``."""
         return self.cells[i].edge(self.cells[i].edge_to(j))

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections import deque
 
 import numpy as np
 
@@ -211,22 +210,6 @@ def _sample_gap(
     return max(budget - n, 1)
 
 
-def _components(n: int, nbrs: list[list[int]]) -> np.ndarray:
-    label = np.full(n, -1, dtype=int)
-    for s in range(n):
-        if label[s] >= 0:
-            continue
-        label[s] = s
-        queue = deque([s])
-        while queue:
-            u = queue.popleft()
-            for v in nbrs[u]:
-                if label[v] < 0:
-                    label[v] = s
-                    queue.append(v)
-    return label
-
-
 def _shortest_path(a: int, b: int, nbrs: list[list[int]], centroids: np.ndarray) -> list[int]:
     """Dijkstra on centroid distances: cells from ``a`` to ``b`` inclusive ([] if none)."""
     dist = {a: 0.0}
@@ -310,11 +293,8 @@ def route_to_cells(decomposition: Decomposition, points: np.ndarray) -> list[int
     n = len(dec.cells)
     if n == 0:
         raise RoutingError("the decomposition has no cells")
-    nbrs: list[list[int]] = [[] for _ in range(n)]
-    for i, j in dec.adjacency:
-        nbrs[i].append(j)
-        nbrs[j].append(i)
-    label = _components(n, nbrs)
+    nbrs = dec.neighbour_lists  # kept with the decomposition, as its component labels
+    label = dec.components
 
     start_cell = dec.locate(P[0], _LOCATE_TOL)
     start_cell = _nearest_cell(dec, P[0]) if start_cell is None else start_cell

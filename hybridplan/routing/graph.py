@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
 from ..cells.decomposition import Decomposition
 from ..errors import RoutingError
@@ -38,13 +38,9 @@ def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def cell_components(dec: Decomposition) -> np.ndarray:
-    """Connected-component label of each cell in the adjacency graph."""
-    n = len(dec.cells)
-    if not dec.adjacency:
-        return np.arange(n)
-    a = np.array(dec.adjacency)
-    g = sp.coo_matrix((np.ones(len(a)), (a[:, 0], a[:, 1])), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+    """Connected-component label of each cell in the adjacency graph (computed once per
+    decomposition: :attr:`~hybridplan.cells.decomposition.Decomposition.components`)."""
+    return dec.components
 
 
 def _shared_edges(dec: Decomposition) -> tuple[list[tuple[int, int]], np.ndarray]:
