@@ -118,9 +118,9 @@ def test_screened_curvature_program_is_the_full_optimum(path):
 
 
 def test_kept_curvature_outcome_equals_a_fresh_one():
-    """An outcome of the curvature restriction asked again with the same inputs is the kept
-    one, equal to what a fresh run computes; inputs that differ in one value are not served
-    from it."""
+    """Within one solve's context an outcome of the curvature restriction asked again with the
+    same inputs is the kept one, equal to what a fresh run computes; inputs that differ in one
+    value are not served from it, and outside the context nothing is kept."""
     import hybridplan.smoothing.curvature as cv
     from hybridplan.smoothing.pwb import build_pwb, solve_pwb
 
@@ -129,23 +129,17 @@ def test_kept_curvature_outcome_equals_a_fresh_one():
     _, plain = solve_pwb(build_pwb(*args, heading_min=kw["heading_min"]))
     P = plain.control_points
     call = dict(heading_min=kw["heading_min"], smoothness=w.smoothness_weight)
-    cv._KEPT.clear()
-    first = cv.limit_curvature(
-        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
-    )
-    assert first.curve is not None and len(cv._KEPT) == 1
-    again = cv.limit_curvature(
-        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
-    )
-    assert again is first
-    cv._KEPT.clear()
-    fresh = cv.limit_curvature(
-        cor, start, goal, lam, per_cell, (sy, gy), w.robot.kappa_max, P, **call
-    )
-    assert fresh is not first
+
+    def run(kappa=w.robot.kappa_max):
+        return cv.limit_curvature(cor, start, goal, lam, per_cell, (sy, gy), kappa, P, **call)
+
+    with cv.kept_outcomes() as kept:
+        first = run()
+        assert first.curve is not None and len(kept) == 1
+        assert run() is first
+        other = run(0.99 * w.robot.kappa_max)
+        assert other is not first and len(kept) == 2
+    fresh = run()  # outside: computed again, the same
+    assert fresh is not first and run() is not fresh
     assert np.array_equal(fresh.curve.control_points, first.curve.control_points)
     assert fresh.iterations == first.iterations
-    other = cv.limit_curvature(
-        cor, start, goal, lam, per_cell, (sy, gy), 0.99 * w.robot.kappa_max, P, **call
-    )
-    assert other is not fresh and len(cv._KEPT) == 2

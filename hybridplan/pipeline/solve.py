@@ -239,6 +239,14 @@ def solve(world: World, options: Options | dict | None = None, **kw: Any) -> Res
 def run_solve(world: World, opts: Options) -> Result:
     """:func:`solve` of one query with its options built (what
     :meth:`hybridplan.Planner.plan` runs)."""
+    from ..smoothing.curvature import kept_outcomes
+
+    with kept_outcomes():  # the attempts of this query share their curvature outcomes
+        return _run_solve(world, opts)
+
+
+def _run_solve(world: World, opts: Options) -> Result:
+    """The body of :func:`run_solve`."""
     ledger = Ledger(world, opts)
     ledger.add("import", preload(opts))
     decision = decide_route(world, opts)
@@ -382,6 +390,14 @@ def smooth(path, world: World, options: Options | dict | None = None, **kw: Any)
 def run_smooth(path, world: World, opts: Options) -> Result:
     """:func:`smooth` of one route with its options built (what
     :meth:`hybridplan.Planner.smooth` runs)."""
+    from ..smoothing.curvature import kept_outcomes
+
+    with kept_outcomes():  # the attempts of this route share their curvature outcomes
+        return _run_smooth(path, world, opts)
+
+
+def _run_smooth(path, world: World, opts: Options) -> Result:
+    """The body of :func:`run_smooth`."""
     from ..routing.ompl_route import path_to_array
 
     ledger = Ledger(world, opts, user_route=True)

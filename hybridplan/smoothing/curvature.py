@@ -25,6 +25,9 @@ from __future__ import annotations
 import hashlib
 import time
 from collections import OrderedDict
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,18 +37,38 @@ from .corridor import Corridor
 from .pwb import Assembly, PWBProblem, build_pwb, solve_pwb
 from .qp import QSolution
 
-__all__ = ["CurvatureOutcome", "limit_curvature", "chord_terms", "PENALTY"]
+__all__ = [
+    "CurvatureOutcome",
+    "limit_curvature",
+    "kept_outcomes",
+    "chord_terms",
+    "PENALTY",
+    "KEPT_OUTCOMES",
+]
 
 #: Weight of the slacks of the curvature rows (times the start-goal distance in metres, at
 #: least 1): large, so that an iterate with slack is never preferred to an admissible one.
 PENALTY = 1e3
-#: Outcomes of :func:`limit_curvature` kept by the digest of all their inputs: the pipeline's
-#: next attempt often smooths the same corridor from the same start point again (the graph
-#: route's cells are the OMPL route's ones; measured on random-heading worlds: in 19 of the
-#: 20 queries with a failed attempt out of 100), and the outcome is a function of its inputs.
-_KEPT: OrderedDict[bytes, CurvatureOutcome] = OrderedDict()
+#: Outcomes of :func:`limit_curvature` kept within one solve (:func:`kept_outcomes`), by the
+#: digest of all their inputs: the pipeline's next attempt often smooths the same corridor
+#: from the same start point again (the graph route's cells are the OMPL route's ones;
+#: measured on random-heading worlds: in 19 of the 20 queries with a failed attempt out of
+#: 100), and the outcome is a function of its inputs. None outside a solve: nothing is kept.
+_KEPT: ContextVar[OrderedDict | None] = ContextVar("kept_curvature_outcomes", default=None)
 #: Outcomes kept at most.
 KEPT_OUTCOMES = 8
+
+
+@contextmanager
+def kept_outcomes() -> Iterator[OrderedDict]:
+    """Within this context (one solve, in this thread), :func:`limit_curvature` keeps its
+    outcomes and returns a kept one for the same inputs; nothing outlives the context."""
+    kept: OrderedDict = OrderedDict()
+    token = _KEPT.set(kept)
+    try:
+        yield kept
+    finally:
+        _KEPT.reset(token)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,24 +130,28 @@ def limit_curvature(
     plain QP's so that the bounded path is smooth too. ``until`` (a ``time.perf_counter()``
     deadline) stops the iterations after the one running then.
 
-    An outcome reached without the deadline stopping it is kept (:data:`KEPT_OUTCOMES`, by a
-    digest of every input) and returned again for the same inputs.
+    Within :func:`kept_outcomes` (every solve of the pipeline), an outcome reached without
+    the deadline stopping it is kept (:data:`KEPT_OUTCOMES`, by a digest of every input) and
+    returned again for the same inputs.
     """
-    key = _digest(
-        corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations,
-        heading_min, smoothness, solve_kw,
-    )  # fmt: skip
-    if key in _KEPT:
-        _KEPT.move_to_end(key)
-        return _KEPT[key]
+    kept = _KEPT.get()
+    key = None
+    if kept is not None:
+        key = _digest(
+            corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations,
+            heading_min, smoothness, solve_kw,
+        )  # fmt: skip
+        if key in kept:
+            kept.move_to_end(key)
+            return kept[key]
     out, stopped = _limit_curvature(
         corridor, start, goal, lam, per_cell, yaws, kappa_max, P_init, iterations,
         heading_min, smoothness, until, solve_kw,
     )  # fmt: skip
-    if not stopped:
-        _KEPT[key] = out
-        while len(_KEPT) > KEPT_OUTCOMES:
-            _KEPT.popitem(last=False)
+    if kept is not None and not stopped:
+        kept[key] = out
+        while len(kept) > KEPT_OUTCOMES:
+            kept.popitem(last=False)
     return out
 
 
