@@ -17,7 +17,10 @@ measures with shapely:
 * end points and, where the world gives a yaw, end headings (the tangent times the gear);
 * the largest sampled curvature ``|B' x B''| / |B'|^3``.
 
-Use :func:`assert_safe` wherever a test asserts a path safe.
+Use :func:`assert_safe` wherever a test asserts a path safe. For a robot with a footprint,
+:func:`footprint_clearance` places the polygon (from the description) at poses sampled the
+same way, heading the tangent times the gear, and measures it with shapely;
+:func:`tangents` gives the sampled tangents of each segment.
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ import yaml
 from shapely.geometry import Polygon, box
 from shapely.ops import unary_union
 
-__all__ = ["Report", "check", "assert_safe", "describe"]
+__all__ = ["Report", "check", "assert_safe", "describe", "tangents", "footprint_clearance"]
 
 
 @dataclass(frozen=True)
@@ -316,3 +319,45 @@ def assert_safe(world: Any, curve: Any, *, kappa_max: float | None = None, **kw:
     if kappa_max is not None:
         assert rep.max_curvature <= kappa_max * (1 + 1e-6), (rep.max_curvature, kappa_max)
     return rep
+
+
+def tangents(control_points: Any, samples: int = 33) -> np.ndarray:
+    """``(M, samples, 2)`` tangents ``dB/dt`` of each segment of any degree at ``samples``
+    parameters in [0, 1] (de Casteljau on the difference points)."""
+    P = _as_array(control_points)
+    t = np.linspace(0.0, 1.0, samples)
+    return np.stack([_casteljau(_derivative_points(S, 1), t) for S in P])
+
+
+def footprint_clearance(world: Any, curve: Any, *, spacing: float = 0.01) -> float:
+    """Smallest distance [m] of the footprint polygon (the description's ``robot.footprint``,
+    about the reference point, x forward) to the obstacles and the bounds' boundary, at poses
+    sampled at most ``spacing`` apart along ``curve`` (any degree) with heading the tangent
+    times the gear; negative when the body overlaps an obstacle or leaves the bounds."""
+    desc = describe(world)
+    F = _as_array(desc["robot"]["footprint"])
+    raw = _as_array(curve.control_points)
+    P = raw.reshape(-1, raw.shape[-2], 2)
+    gears = getattr(curve, "directions", None)
+    gears = np.ones(len(P)) if gears is None else np.asarray(gears, dtype=float)
+    bodies = []
+    for S, g in zip(P, gears, strict=True):
+        poly = float(np.sum(np.hypot(*np.diff(S, axis=0).T)))
+        t = np.linspace(0.0, 1.0, int(math.ceil(poly / spacing)) + 2)
+        pos = _casteljau(S, t)
+        d = g * _casteljau(_derivative_points(S, 1), t)
+        yaw = np.arctan2(d[:, 1], d[:, 0])
+        c, s_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        X = pos[:, None, 0] + c * F[None, :, 0] - s_ * F[None, :, 1]
+        Y = pos[:, None, 1] + s_ * F[None, :, 0] + c * F[None, :, 1]
+        bodies += [Polygon(np.column_stack([x, y])) for x, y in zip(X, Y, strict=True)]
+    xmin, ymin, xmax, ymax = (float(v) for v in _as_array(desc["bounds"]))
+    frame = box(xmin, ymin, xmax, ymax)
+    geo = np.array(bodies, dtype=object)
+    d = np.where(shapely.within(geo, frame), shapely.distance(geo, frame.exterior), -1.0)
+    polys = [Polygon(_as_array(o)) for o in (desc.get("obstacles") or [])]
+    if polys:
+        obst = unary_union([p if p.is_valid else p.buffer(0) for p in polys])
+        d_o = np.where(shapely.intersects(geo, obst), -1.0, shapely.distance(geo, obst))
+        d = np.minimum(d, d_o)
+    return float(d.min())

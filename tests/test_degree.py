@@ -172,20 +172,126 @@ def test_gear_route_in_degree_3_is_c2_within_each_gear_segment():
     assert_safe(random_heading_world(38), r.curve)
 
 
-def test_footprint_gear_route_in_degree_3_keeps_the_cones_or_falls_back():
-    """Aisle worlds (a footprint robot): the cubic chain's legs keep to each region's cone of
-    headings, so the footprint check passes; where no chain fits, the whole path is quadratic
-    and the fallback says which gear segment."""
+def _cone_excess(points: np.ndarray, region: np.ndarray, cones) -> float:
+    """Largest angle [rad] by which a sampled tangent (the oracle's de Casteljau) of segment
+    ``i`` leaves the cone ``(phi, alpha)`` of its region ``region[i]`` (<= 0: inside)."""
+    import oracle
+
+    phi, alpha = np.array([cones[k] for k in region]).T
+    T = oracle.tangents(points)
+    ang = np.arctan2(T[..., 1], T[..., 0]) - phi[:, None]
+    off = np.abs(np.remainder(ang + np.pi, 2 * np.pi) - np.pi)
+    return float((off - alpha[:, None]).max())
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_footprint_degree_3_keeps_each_region_cone_and_the_margin(seed, monkeypatch):
+    """Aisle worlds (a footprint robot, the footprint pass's gear route) in degree 3: every
+    gear segment is a C2 cubic chain (no fallback; both seeds fell back to quadratic segments
+    before the chain's segments were spread evenly, and seed 4's second gear segment takes
+    the second density), each segment's sampled tangent stays in its region's cone and the
+    footprint keeps the margin, measured by the oracle's own poses and shapely distances."""
+    import oracle
+
+    from hybridplan.smoothing import gear_cubic
     from hybridplan.world.generators import aisle_world
     from hybridplan.world.model import world_from_dict
 
-    r = hp.solve(world_from_dict(aisle_world(0)), degree=3, track=False)
+    chains = []
+    real = gear_cubic.cubic_gear_segment
+
+    def spy(corridor, *a, **k):
+        out = real(corridor, *a, **k)
+        chains.append((corridor.cones, out))
+        return out
+
+    monkeypatch.setattr(gear_cubic, "cubic_gear_segment", spy)
+    d = aisle_world(seed)
+    w = world_from_dict(d)
+    r = hp.solve(w, degree=3, track=False)
     assert r.status == "ok" and r.metrics["corridor"] == "footprint gear regions"
-    assert r.curve.degree == 3 and r.curve.c2_residual() <= 1e-7
+    assert r.curve.degree == 3 and r.metrics["degree"] == 3
+    assert "degree_fallback" not in r.metrics
+    assert np.array_equal(np.concatenate([c.points for _, c in chains]), r.curve.control_points)
+    for cones, c in chains:
+        region = np.repeat(np.arange(len(c.runs)), c.runs)
+        assert _cone_excess(c.points, region, cones) <= 1e-7
+    assert oracle.footprint_clearance(d, r.curve) >= d["safety_margin"] - 1e-6
+    rep = oracle.check(d, r.curve)  # C0, C1, C2 and the poses (its clearance is the disc's)
+    assert [p for p in rep.problems if not p.startswith("clearance")] == []
+    assert rep.c2 is not None and rep.c2 <= 1e-6
     assert _jump_where_the_gear_stays(r.curve) <= 0.05
+    assert r.metrics["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-9)
+
+
+def test_a_gear_segment_without_a_chain_makes_the_whole_path_quadratic(monkeypatch):
+    """Where one gear segment has no C2 chain, every gear segment is quadratic and the
+    fallback names that gear segment."""
+    from hybridplan.smoothing import gear_cubic
+    from hybridplan.world.generators import aisle_world
+    from hybridplan.world.model import world_from_dict
+
+    calls = []
+    real = gear_cubic.cubic_gear_segment
+
+    def second_fails(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            return gear_cubic.CubicGear(None, "no degree-3 path within the curvature limit")
+        return real(*a, **k)
+
+    monkeypatch.setattr(gear_cubic, "cubic_gear_segment", second_fails)
     r = hp.solve(world_from_dict(aisle_world(8)), degree=3, track=False)
-    assert r.status == "ok" and r.curve.degree == 2
-    assert r.metrics["degree"] == 2 and "gear segment" in r.metrics["degree_fallback"]
+    assert r.status == "ok" and r.curve.degree == 2 and len(calls) == 2
+    assert r.metrics["degree"] == 2
+    assert r.metrics["degree_fallback"].startswith("gear segment 1: no degree-3 path")
+
+
+def _cone_corridor(with_cones: bool):
+    """Three boxes turning left by 90 degrees, with cones of tangents (0 +- 15, 45 +- 50 and
+    90 +- 15 degrees) or without."""
+    import math
+
+    from hybridplan.geometry import halfspaces
+    from hybridplan.smoothing.corridor import Corridor
+
+    boxes = [factory.rect(0.5, 0.5, 7.0, 1.6), factory.rect(5.0, 0.5, 9.0, 9.0)]
+    boxes.append(factory.rect(7.4, 3.0, 8.6, 9.0))
+    H, b = zip(*[halfspaces(np.array(r)) for r in boxes], strict=True)
+    cones = ((0.0, math.radians(15)), (math.pi / 4, math.radians(50)))
+    cones += ((math.pi / 2, math.radians(15)),)
+    turns = [np.array([1.0, 1.0]), np.array([6.0, 1.0]), np.array([8.0, 4.0]), np.array([8.0, 8.0])]
+    guide = tuple(np.array([p, q]) for p, q in zip(turns[:-1], turns[1:], strict=True))
+    portals = tuple(np.array([p, p]) for p in turns[1:-1])
+    return Corridor((0, 1, 2), H, b, b, portals, guide, cones if with_cones else None), cones
+
+
+def test_plain_corridor_with_heading_cones_gives_the_c2_chain_in_the_cones():
+    """The smoother's degree-3 path in a corridor with heading cones (a footprint's): a cubic
+    chain, no fallback, each segment's sampled tangent in its region's cone; the same
+    corridor without cones turns out of them (so the rows are what holds it)."""
+    import math
+
+    from hybridplan.smoothing import smoother
+
+    w = factory.build(factory.base(bounds=[0.0, 0.0, 10.0, 10.0], start=[1.0, 1.0, 0.0],
+                                   goal=[8.0, 8.0, math.pi / 2]))  # fmt: skip
+    settings = smoother.SmoothSettings(method="pwb", lam=w.lam, curvature_limit=True, degree=3)
+    excess = {}
+    for with_cones in (True, False):
+        corridor, cones = _cone_corridor(with_cones)
+        setup = smoother._PWBSetup(w, corridor, [np.array([4, 4, 3])], w.lam)
+        info: dict = {}
+        curve, why = smoother._smooth_cubic(setup, settings, info)
+        assert curve is not None, why
+        assert curve.degree == 3 and curve.c2_residual() <= 1e-7
+        assert curve.curvature_bound <= w.robot.kappa_max * (1 + 1e-9)
+        region = np.repeat(np.arange(3), info["segments_per_cell"])
+        excess[with_cones] = _cone_excess(curve.control_points, region, cones)
+        for k, (H, b) in enumerate(zip(corridor.H, corridor.b_in, strict=True)):
+            pts = curve.control_points[region == k].reshape(-1, 2)
+            assert np.all(pts @ H.T <= b + 1e-7)  # the hull, hence the segment, in the box
+    assert excess[True] <= 1e-7 < math.radians(5) < excess[False]
 
 
 def test_plain_cubic_near_a_pose_comes_from_the_quadratic_path():

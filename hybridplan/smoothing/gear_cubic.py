@@ -3,9 +3,16 @@ safe regions of the gear segment's anchor (:mod:`.gears`).
 
 Within a gear segment the chain of :mod:`.cubic` (a clamped uniform B-spline, so every joint
 is C2 by construction) is found by the convex-concave sequence of :mod:`.cubic_curvature` in
-the anchor's regions, with the segment counts of the anchor's runs and the end tangents at
-the gear segment's headings, started from the anchor raised to degree n (the same curve,
-within the bound but only C1, so the first programs carry slack). The plain QP is not solved
+the anchor's regions, with the end tangents at the gear segment's headings. Its segments are
+spread evenly by length over the anchor's runs (:func:`even_segments`: as many in all as the
+anchor has, each run's region and cone for its own), and the sequence starts from the
+anchor's pieces between the new joints as cubic Hermite segments (within the bound but only
+C1, so the first programs carry slack). A uniform B-spline gives every segment one parameter
+length, and its speed cannot follow the anchor's segment lengths where they change between
+runs (an arc cut at small angle steps after a line: 2 cm segments after 55 cm ones): with the
+anchor's own counts the chain bent away from the anchor in the footprint's tight regions and
+kept slack on 5 of aisle worlds 0..8, with even lengths on one gear segment of one of them,
+which twice as many segments bound (:data:`DENSITIES`). The plain QP is not solved
 first: gear segments turn at the limit, and its optimum exceeded the bound on 42 of the 45
 gear segments of the 19 gear routes of random-heading worlds 0..39; the sequence does not
 need it. Unlike the
@@ -20,10 +27,22 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..curves import bezier_curvature_bound
+from ..curves import BezierCurve, bezier_curvature_bound, quad_bezier_length
 from .corridor import Corridor
 
-__all__ = ["CubicGear", "cubic_gear_segment", "chain_objective", "elevate"]
+__all__ = [
+    "CubicGear",
+    "cubic_gear_segment",
+    "chain_objective",
+    "elevate",
+    "even_segments",
+    "DENSITIES",
+]
+
+#: Segments of the chain per segment of the anchor (:func:`even_segments`), tried in order:
+#: the second attempt gives the chain more room to turn (measured on the 10 gear segments of
+#: aisle worlds 0..8 that reach the chain: 9 within the bound at 1, the tenth at 1.5 and 2).
+DENSITIES = (1.0, 2.0)
 
 
 class CubicGear(NamedTuple):
@@ -41,6 +60,8 @@ class CubicGear(NamedTuple):
         :func:`chain_objective` of the chain [m^2].
     curvature_bound : float
         Rigorous bound [1/m] of the chain's peak curvature (inf without one).
+    runs : numpy.ndarray or None
+        The chain's segments per region (:func:`even_segments`; None without a chain).
     """
 
     points: np.ndarray | None
@@ -48,6 +69,7 @@ class CubicGear(NamedTuple):
     iterations: int = 0
     objective: float = float("nan")
     curvature_bound: float = float("inf")
+    runs: np.ndarray | None = None
 
 
 def cubic_gear_segment(
@@ -70,7 +92,8 @@ def cubic_gear_segment(
     corridor : Corridor
         The anchor's safe regions (:func:`~.anchor.anchor_regions`).
     runs : numpy.ndarray
-        Segments per region (the anchor's runs).
+        The anchor's segments per region (its runs); the chain has its own counts
+        (:func:`even_segments`).
     ends : (numpy.ndarray, numpy.ndarray)
         Start and end point [m] of the gear segment.
     yaws : (float, float)
@@ -86,7 +109,7 @@ def cubic_gear_segment(
     degree : int
         Degree of the segments (3: cubic).
     iterations : int
-        Most convex programs.
+        Most convex programs per attempt (:data:`DENSITIES`).
 
     Returns
     -------
@@ -96,18 +119,23 @@ def cubic_gear_segment(
     """
     from .cubic_curvature import limit_curvature_cubic
 
-    P0 = elevate(np.asarray(P_init, dtype=float), degree)
-    out = limit_curvature_cubic(
-        corridor, ends, lam, runs, yaws, kappa, P0,
-        iterations=iterations, heading_min=heading_min, smoothness=smoothness,
-    )  # fmt: skip
+    its = 0
+    for density in DENSITIES:
+        P0, counts = even_segments(np.asarray(P_init, dtype=float), runs, degree, density)
+        out = limit_curvature_cubic(
+            corridor, ends, lam, counts, yaws, kappa, P0,
+            iterations=iterations, heading_min=heading_min, smoothness=smoothness,
+        )  # fmt: skip
+        its += out.iterations
+        if out.curve is not None:
+            break
     if out.curve is None:
         where = "" if out.where is None else f" (slack left near {_xy(out.where)})"
         why = f"no degree-{degree} path within the curvature limit{where}"
-        return CubicGear(None, why, out.iterations)
+        return CubicGear(None, why, its)
     P = out.curve.control_points
     bound = float(np.max(bezier_curvature_bound(P, 256)))
-    return CubicGear(P, "", out.iterations, chain_objective(P, lam), bound)
+    return CubicGear(P, "", its, chain_objective(P, lam), bound, counts)
 
 
 def _xy(p) -> str:
@@ -131,3 +159,35 @@ def elevate(P: np.ndarray, degree: int) -> np.ndarray:
         inner = k * P[:, :-1][:, :n] + (1 - k) * P[:, 1:][:, :n]
         P = np.concatenate([P[:, :1], inner, P[:, -1:]], axis=1)
     return P
+
+
+def even_segments(
+    P: np.ndarray, runs, degree: int = 3, density: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The quadratic chain ``P`` ``(S, 3, 2)`` cut again into segments of about one length:
+    ``max(1, round(L_k / h))`` in run ``k`` of length ``L_k`` [m] (``runs[k]`` segments of
+    ``P``), ``h`` the mean segment length of ``P`` divided by ``density``, at equal arc
+    lengths within each run.
+    Each piece becomes the cubic Hermite segment of its end points and end tangents (raised
+    to ``degree``): the C1 curve through the same joints with the same tangents, close to
+    ``P`` where the pieces are short against the turning radius.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``(S', degree + 1, 2)`` control points [m] and the segments per run ``(K,)``."""
+    runs = np.asarray(runs, dtype=int)
+    L = quad_bezier_length(P)
+    last = np.cumsum(runs)
+    first = last - runs
+    run_len = np.array([L[i:j].sum() for i, j in zip(first, last, strict=True)])
+    counts = np.maximum(1, np.round(density * run_len / L.mean())).astype(int)
+    curve = BezierCurve(P)
+    pieces = []
+    for i, j, c in zip(first, last, counts, strict=True):
+        arc = np.concatenate([[0.0], np.cumsum(L[i:j])])
+        u = i + np.interp(np.linspace(0.0, arc[-1], c + 1), arc, np.arange(j - i + 1.0))
+        X, V = curve(u, 0), curve(u, 1)
+        du = np.diff(u)[:, None] / 3.0
+        pieces.append(np.stack([X[:-1], X[:-1] + du * V[:-1], X[1:] - du * V[1:], X[1:]], 1))
+    return elevate(np.concatenate(pieces), degree), counts

@@ -295,14 +295,15 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
 def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict):
     """The degree-``settings.degree`` (C2 for cubics) path in the corridor of ``setup``, or
     ``(None, why)`` when the plain QP has no solution or no curvature-bounded path is found
-    (the caller then smooths with quadratic segments). Fills ``info`` on success only."""
+    (the caller then smooths with quadratic segments). Fills ``info`` on success only. A
+    corridor with heading cones (a footprint's) keeps every leg of every segment in its
+    region's cone, in the plain QP and in the curvature restriction alike
+    (:func:`~hybridplan.smoothing.cubic.build_cubic`)."""
     from .cubic import build_cubic, curvature_bound_ok, solve_cubic
     from .cubic_curvature import limit_curvature_cubic
 
     w = setup.world
     kmax = w.robot.kappa_max
-    if setup.used.cones is not None:
-        return None, "degree 3 takes no heading cones (a footprint's corridor)"
     n = int(settings.degree)
     ends, yaws = (w.start.xy, w.goal.xy), (w.start.yaw, w.goal.yaw)
     t0 = time.perf_counter()
@@ -381,8 +382,6 @@ def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settin
     from .gear_cubic import elevate
 
     w = setup.world
-    if setup.used.cones is not None:
-        return None
     n = int(settings.degree)
     out = limit_curvature_cubic(
         setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
