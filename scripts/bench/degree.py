@@ -7,9 +7,11 @@ For the bundled worlds (maps included when they load) and a few random worlds, s
 where boxed-in poses take the gear route. One Markdown row per world: the route's corridor,
 the largest curvature jump at a joint where the gear stays [1/m] (measured on the returned
 curve), the length ratio, the smoothing stage's time ratio (best of ``--repeat``), the degree
-returned, and whether both are verified (status ok, the peak curvature within the limit and,
-for disc robots, the independent oracle's clearance/C0/C1/C2/end checks; a footprint robot's
-path is checked by the pipeline's own footprint check, which the status includes).
+returned, and whether both are verified (:func:`verified`: status ok, and the library's
+independent check and the test oracle, both run here: clearance, or the footprint's for a
+footprint robot, C2 joints, the curvature limit, the poses). Then one line per world kind:
+degree-3 fallbacks, and how many worlds meet the targets (jump <= 0.05 1/m, length ratio
+<= 1.02, time ratio <= 2).
 
 Usage::
 
@@ -24,6 +26,7 @@ import os
 import statistics
 import sys
 import time
+from importlib import import_module
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -53,12 +56,16 @@ def worlds(seeds, heading, aisles):
 
 
 def run(world, degree: int, repeat: int, route):
-    """The result of the fastest of ``repeat`` solves and that solve's smoothing time [s]."""
+    """The result of the fastest of ``repeat`` solves and that solve's smoothing time [s],
+    each solve without the curvature outcomes kept by the ones before (the quadratic
+    restriction keeps its last outcomes: a repeated solve would time none of its work)."""
     import hybridplan as hp
 
+    kept = getattr(import_module("hybridplan.smoothing.curvature"), "_KEPT", {})
     kw = {} if route is None else {"route": route}
     best = None
     for _ in range(repeat):
+        kept.clear()  # no curvature outcome kept from an earlier solve: each does its work
         r = hp.solve(world, degree=degree, track=False, **kw)
         t = r.metrics["timings"]["smooth"]
         if best is None or t < best[1]:
@@ -74,16 +81,56 @@ def gear_jump(curve) -> float:
 
 
 def verified(world, desc, r) -> bool:
-    """Status ok, the curvature limit (the rigorous bound for cubics) and, for a disc robot,
-    the oracle's checks."""
-    from oracle import check
+    """Status ok and, measured here on the returned curve, both independent checks: the
+    library's (:func:`hybridplan.check_path`: the disc's clearance, or with a footprint the
+    body's at poses along the curve; a cubic's C2 joints and rigorous curvature bound, a
+    quadratic's exact peak curvature) and the test oracle's (C0, C1, C2, the poses; its own
+    clearance for a disc, its own footprint distances for a footprint)."""
+    from oracle import check, footprint_clearance
+
+    import hybridplan as hp
 
     if r.status != "ok" or r.curve is None:
         return False
-    k = r.metrics.get("curvature_bound", r.metrics["max_curvature"])
-    if k > world.robot.kappa_max * (1 + 1e-6):
+    c = r.curve
+    chk = hp.check_path(world, c)
+    if chk.get("curvature_bound", c.max_curvature) > world.robot.kappa_max * (1 + 1e-6):
         return False
-    return world.robot.footprint is not None or check(desc, r.curve).ok
+    if chk.get("c2", 0.0) > 1e-6 * (1.0 + c.length):
+        return False
+    rep = check(desc, c)
+    if world.robot.footprint is None:
+        return bool(chk["clearance_ok"]) and rep.ok
+    others = [p for p in rep.problems if not p.startswith("clearance")]  # the disc's
+    body = footprint_clearance(desc, c) >= world.safety_margin - 1e-6
+    return bool(chk["footprint_ok"]) and body and not others
+
+
+def kind_of(name: str) -> str:
+    """The world kind of a row: random, heading, aisle or bundled."""
+    for k in ("random", "heading", "aisle"):
+        if name.startswith(k) and name[len(k) :].isdigit():
+            return k
+    return "bundled"
+
+
+def summary(rows: list) -> None:
+    """One line per world kind (and all): fallbacks, jumps, lengths, times, verification."""
+    print(
+        "\n| kind | worlds | degree-3 fallbacks | jump d3 <= 0.05 | length d3/d2 <= 1.02 "
+        "| time d3/d2 <= 2 | time ratio median | verified d2 | verified d3 |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    kinds = sorted({r["kind"] for r in rows}) + ["all"]
+    for k in kinds:
+        rs = [r for r in rows if k in ("all", r["kind"])]
+        n = len(rs)
+        print(
+            f"| {k} | {n} | {sum(r['fallback'] for r in rs)} | {sum(r['j3'] <= 0.05 for r in rs)} "
+            f"| {sum(r['length'] <= 1.02 for r in rs)} | {sum(r['time'] <= 2 for r in rs)} "
+            f"| {statistics.median(r['time'] for r in rs):.2f} | {sum(r['v2'] for r in rs)} "
+            f"| {sum(r['v3'] for r in rs)} |"
+        )
 
 
 def main(argv=None) -> int:
@@ -103,7 +150,7 @@ def main(argv=None) -> int:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     t0 = time.perf_counter()
-    ratios, lengths, jumps = [], [], []
+    rows = []
     for name, w, desc, route in worlds(a.seeds, a.heading, a.aisles):
         r2, t2 = run(w, 2, a.repeat, route)
         r3, t3 = run(w, 3, a.repeat, route)
@@ -114,22 +161,20 @@ def main(argv=None) -> int:
         ratio = r3.curve.length / r2.curve.length
         fb = r3.metrics.get("degree_fallback")
         deg = f"{r3.curve.degree}" + (" (fallback)" if fb else "")
-        v = f"{'yes' if verified(w, desc, r2) else 'NO'}/{'yes' if verified(w, desc, r3) else 'NO'}"
+        v2, v3 = verified(w, desc, r2), verified(w, desc, r3)
+        v = f"{'yes' if v2 else 'NO'}/{'yes' if v3 else 'NO'}"
         corr = r3.metrics.get("corridor", "")
         print(
             f"| {name} | {corr} | {j2:.3f} | {j3:.2g} | {ratio:.4f} | {1e3 * t2:.1f} "
             f"| {1e3 * t3:.1f} | {t3 / t2:.2f} | {deg} | {v} |",
             flush=True,
         )
-        ratios.append(t3 / t2)
-        lengths.append(ratio)
-        jumps.append(j3)
-    if ratios:
-        print(
-            f"\n{len(ratios)} worlds: time ratio median {statistics.median(ratios):.2f}, "
-            f"<= 2 on {sum(x <= 2 for x in ratios)}; length ratio <= 1.02 on "
-            f"{sum(x <= 1.02 for x in lengths)}; jump <= 0.05 on {sum(x <= 0.05 for x in jumps)}"
-        )
+        rows.append(
+            {"kind": kind_of(name), "fallback": bool(fb), "j3": j3, "length": ratio,
+             "time": t3 / t2, "v2": v2, "v3": v3}
+        )  # fmt: skip
+    if rows:
+        summary(rows)
     print(f"\n{time.perf_counter() - t0:.0f} s in all")
     return 0
 
