@@ -23,6 +23,9 @@ Objective (the paper's, generalised): per segment ``(n / 2) sum_k ||P(k+1) - Pk|
 lam ||Pn - P0||^2`` (the leg term scaled so that a straight segment weighs as a quadratic
 one), plus ``smoothness`` times the squared jumps of the third derivative across the joints
 (the jumps of the curvature's rate; the curvature itself is continuous).
+
+The blocks (objective, rows) are in :mod:`.cubic_rows`; a sequence of programs on one corridor
+(the curvature restriction's) assembles the parts they share once (``kept``).
 """
 
 from __future__ import annotations
@@ -31,12 +34,15 @@ import functools
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
-from ..curves import BezierCurve
-from .assembly import guess_middle_points, unit
+from ..curves import BezierCurve, bezier_points
+from .assembly import guess_middle_points
 from .corridor import Corridor
+from .cubic_rows import cone_rows, curvature_rows, deboor_maps, objective_terms, region_rows
 from .pwb import segment_cells
 from .qp import QProblem, QSolution, solve_qp
 
@@ -109,136 +115,63 @@ class CubicProblem:
         return (self.T @ x + self.t0).reshape(len(self.seg), self.degree + 1, 2)
 
 
-def _deboor_maps(S: int, n: int, start, goal, start_yaw, goal_yaw):
-    """De Boor points as ``D = G x + g`` (``(S + n, 2, n_x)``, ``(S + n, 2)``), the number of
-    point variables and the heading lengths' columns (or None)."""
-    N = S + n
-    free = np.ones(N, dtype=bool)
-    free[[0, N - 1]] = False
-    hs, hg = start_yaw is not None, goal_yaw is not None
-    free[1] &= not hs
-    free[N - 2] &= not hg
-    n_pts = 2 * int(free.sum())
-    n_x = n_pts + int(hs) + int(hg)
-    G = np.zeros((N, 2, n_x))
-    g = np.zeros((N, 2))
-    idx = np.flatnonzero(free)
-    G[idx, 0, 2 * np.arange(len(idx))] = 1.0
-    G[idx, 1, 2 * np.arange(len(idx)) + 1] = 1.0
-    g[0], g[N - 1] = start, goal
-    i_sa = i_sb = None
-    if hs:
-        i_sa = n_pts
-        G[1, :, i_sa] = unit(start_yaw)
-        g[1] = start
-    if hg:
-        i_sb = n_pts + int(hs)
-        G[N - 2, :, i_sb] = -unit(goal_yaw)
-        g[N - 2] = goal
-    return G, g, idx, i_sa, i_sb
+class _Fixed(NamedTuple):
+    """What a build keeps between the iterations of the curvature restriction: every part
+    that does not depend on its directions, lengths and guess."""
+
+    seg: np.ndarray
+    maps: tuple  # deboor_maps
+    Tp: np.ndarray
+    t0p: np.ndarray
+    T: np.ndarray
+    t0: np.ndarray
+    P: np.ndarray | sp.csc_matrix  # the objective (sparse for the curvature variant)
+    q: np.ndarray
+    region: tuple  # (C, u, kind) of :func:`region_rows`
+    C: np.ndarray  # the region, cone and heading rows over all variables
+    lo: np.ndarray
+    hi: np.ndarray
 
 
-def _objective(T, t0, S: int, n: int, lam: float, smoothness: float):
-    """``P``, ``q`` of the objective (see the module doc) over ``p = T x + t0``."""
-    m = n + 1
-    L = np.diff(np.eye(m), axis=0)  # legs
-    W = 0.5 * n * L.T @ L
-    W[0, 0] += lam
-    W[-1, -1] += lam
-    W[0, -1] -= lam
-    W[-1, 0] -= lam
-    Tp = T.reshape(S, m, 2, -1)
-    t0p = t0.reshape(S, m, 2)
-    WT = np.einsum("jk,skdx->sjdx", W, Tp)
-    P = 2.0 * np.einsum("sjdx,sjdy->xy", Tp, WT)
-    q = 2.0 * np.einsum("sjdx,sjd->x", WT, t0p)
-    if smoothness and S > 1:
-        # third derivative of each segment: n!/(n-3)! times the third difference
-        D3 = math.perm(n, 3) * np.diff(np.eye(m), n=3, axis=0)[0] if n >= 3 else np.zeros(m)
-        d3x = np.einsum("k,skdx->sdx", D3, Tp)
-        d3c = np.einsum("k,skd->sd", D3, t0p)
-        J, j = d3x[1:] - d3x[:-1], d3c[1:] - d3c[:-1]  # (S - 1, 2, n_x), (S - 1, 2)
-        # scaled by 1/n^2 so that the weight means for a third derivative what it means for
-        # the quadratic chain's second (one segment of parameter length 1 either way)
-        w = float(smoothness) / n**2
-        P += 2.0 * w * np.einsum("jdx,jdy->xy", J, J)
-        q += 2.0 * w * np.einsum("jdx,jd->x", J, j)
-    return P, q
-
-
-def _region_rows(corridor: Corridor, seg: np.ndarray, Tp, t0p):
-    """Rows ``h . point <= b`` of every control point that needs them (see the module doc):
-    ``(C, u, kind)`` with ``kind`` 1 for an inner point, 0/2 for a joint between regions."""
-    S, m = Tp.shape[:2]
-    blocks = []  # (segment, point, bound array)
-    for i in range(S):
-        c = seg[i]
-        bmin = np.minimum(corridor.b_in[c], corridor.b_out[c])
-        for k in range(1, m - 1):
-            blocks.append((i, k, c, bmin, 1))
-        if i + 1 < S and seg[i + 1] != c:  # a joint between two regions: both regions' rows
-            blocks.append((i, m - 1, c, corridor.b_out[c], 2))
-            blocks.append((i + 1, 0, seg[i + 1], corridor.b_in[seg[i + 1]], 0))
-    H = np.concatenate([corridor.H[c] for _, _, c, _, _ in blocks])
-    b = np.concatenate([bb for *_, bb, _ in blocks])
-    bi = np.concatenate([np.full(len(corridor.H[c]), i) for i, _, c, _, _ in blocks])
-    bk = np.concatenate([np.full(len(corridor.H[c]), k) for _, k, c, _, _ in blocks])
-    kind = np.concatenate([np.full(len(corridor.H[c]), kd) for _, _, c, _, kd in blocks])
-    C = np.einsum("rd,rdx->rx", H, Tp[bi, bk])
-    u = b - np.einsum("rd,rd->r", H, t0p[bi, bk])
-    return C, u, kind
-
-
-def _cone_rows(corridor: Corridor, seg: np.ndarray, Tp, t0p):
-    """``m . leg >= 0`` for the two edge normals ``m`` of the heading cone of each segment's
-    region (a footprint's corridor, :func:`~hybridplan.smoothing.body.cone_normals`) and every
-    leg of the segment: the tangent, a non-negative combination of the legs, then stays in the
-    cone. ``(C, lo)`` over the point variables, or None without cones."""
-    from .body import cone_normals
-
-    cones = corridor.cones
-    iS = [i for i in range(len(seg)) if cones is not None and cones[seg[i]] is not None]
-    if not iS:
-        return None
-    M = np.array([cone_normals(*cones[seg[i]]) for i in iS])  # (s, 2 normals, 2)
-    legs_x = Tp[iS, 1:] - Tp[iS, :-1]  # (s, n, 2, n_x)
-    legs_c = t0p[iS, 1:] - t0p[iS, :-1]
-    C = np.einsum("sjd,skdx->sjkx", M, legs_x).reshape(-1, Tp.shape[-1])
-    lo = -np.einsum("sjd,skd->sjk", M, legs_c).reshape(-1)
-    return C, lo
-
-
-def _curvature_rows(Tp, t0p, n_x: int, curvature: dict, S: int, n: int):
-    """Leg rows ``d . leg - l >= 0`` and the cones ``|second difference| <= ...`` of the
-    curvature restriction (:mod:`.cubic_curvature`): ``(C, lo, K, k)`` over the extended
-    variables ``(x, l, slack)``."""
-    D = np.asarray(curvature["dir"], dtype=float)
-    ell0 = np.asarray(curvature["ell0"], dtype=float)
-    kap = float(curvature["kappa"])
-    nv = n_x + 2 * S
-    legs_x = Tp[:, 1:] - Tp[:, :-1]  # (S, n, 2, n_x)
-    legs_c = t0p[:, 1:] - t0p[:, :-1]
-    C = np.zeros((S * n, nv))
-    C[:, :n_x] = np.einsum("sd,skdx->skx", D, legs_x).reshape(S * n, n_x)
-    C[np.arange(S * n), n_x + np.repeat(np.arange(S), n)] = -1.0
-    lo = -np.einsum("sd,skd->sk", D, legs_c).reshape(-1)
-    # cones: |Delta^2 P_j| <= coef (2 l0 l - l0^2) + slack, j = 0 .. n - 2
-    coef = kap * n / (n - 1)  # |second differences| <= n / (n - 1) kappa l^2 suffices
-    dd_x = Tp[:, 2:] - 2 * Tp[:, 1:-1] + Tp[:, :-2]  # (S, n - 1, 2, n_x)
-    dd_c = t0p[:, 2:] - 2 * t0p[:, 1:-1] + t0p[:, :-2]
-    nc = S * (n - 1)
-    K = np.zeros((3 * nc, nv))
-    k = np.zeros(3 * nc)
-    si = np.repeat(np.arange(S), n - 1)
-    r = 3 * np.arange(nc)
-    K[r, n_x + si] = 2.0 * coef * ell0[si]
-    K[r, n_x + S + si] = 1.0
-    k[r] = -coef * ell0[si] ** 2
-    K[r + 1, :n_x] = dd_x[..., 0, :].reshape(nc, n_x)
-    K[r + 2, :n_x] = dd_x[..., 1, :].reshape(nc, n_x)
-    k[r + 1] = dd_c[..., 0].reshape(-1)
-    k[r + 2] = dd_c[..., 1].reshape(-1)
-    return C, lo, K, k
+def _fixed(corridor, start, goal, lam, per_cell, yaws, heading_min, smoothness, n, curved):
+    """The parts of :func:`build_cubic` that the curvature restriction's iterations share."""
+    seg = segment_cells(corridor, per_cell)
+    S = len(seg)
+    maps = deboor_maps(S, n, start, goal, *yaws)
+    G, g, _, i_sa, i_sb = maps
+    n_x = G.shape[2]
+    E = extraction(S, n)
+    Tp = np.einsum("skj,jdx->skdx", E, G)  # (S, n + 1, 2, n_x)
+    t0p = np.einsum("skj,jd->skd", E, g)
+    nv = n_x + 2 * S * curved
+    T = np.zeros((S * (n + 1) * 2, nv))
+    T[:, :n_x] = Tp.reshape(-1, n_x)
+    t0 = t0p.reshape(-1)
+    P, q = objective_terms(T[:, :n_x], t0, S, n, lam, smoothness)
+    Pf = np.zeros((nv, nv))
+    Pf[:n_x, :n_x] = P
+    qf = np.zeros(nv)
+    qf[:n_x] = q
+    aux = [i for i in (i_sa, i_sb) if i is not None] + list(range(n_x, nv))
+    Pf[aux, aux] += 1e-9  # keeps the heading lengths and leg bounds determined
+    Cr, ur, kind = region_rows(corridor, seg, Tp, t0p)
+    C_blocks = [np.pad(Cr, ((0, 0), (0, nv - n_x)))]
+    lo_b, hi_b = [np.full(len(ur), -np.inf)], [ur]
+    cone = cone_rows(corridor, seg, Tp, t0p)
+    if cone is not None:  # after the region rows: the screened working set counts on that
+        C_blocks.append(np.pad(cone[0], ((0, 0), (0, nv - n_x))))
+        lo_b.append(cone[1])
+        hi_b.append(np.full(len(cone[1]), np.inf))
+    heads = [i for i in (i_sa, i_sb) if i is not None]
+    if heads:
+        Ch = np.zeros((len(heads), nv))
+        Ch[np.arange(len(heads)), heads] = 1.0
+        C_blocks.append(Ch)
+        lo_b.append(np.full(len(heads), float(heading_min)))
+        hi_b.append(np.full(len(heads), np.inf))
+    C, lo, hi = np.vstack(C_blocks), np.concatenate(lo_b), np.concatenate(hi_b)
+    Pk = sp.csc_matrix(Pf) if curved else Pf
+    return _Fixed(seg, maps, Tp, t0p, T, t0, Pk, qf, (Cr, ur, kind), C, lo, hi)
 
 
 def build_cubic(
@@ -255,6 +188,7 @@ def build_cubic(
     guess_points: np.ndarray | None = None,
     screen: float | None = 0.5,
     degree: int = DEGREE,
+    kept: dict | None = None,
 ) -> CubicProblem:
     """Assemble the degree-n C^(n-1) PWB QP for ``corridor`` (see the module doc).
 
@@ -272,80 +206,66 @@ def build_cubic(
         Distance [m] within which a row starts in the working set (None: every row).
     degree : int
         Degree n of the segments (3: cubic; the joints are C^(n-1)).
+    kept : dict, optional
+        Where the parts that do not depend on ``curvature`` and ``guess_points`` (the
+        objective, the control points' maps, the region, cone and heading rows) are kept
+        between builds of one corridor, as the curvature restriction's iterations are: a
+        build with the same counts, poses, weights and degree takes them from here (the
+        same arrays) instead of computing them again.
     """
     t_start = time.perf_counter()
     n = int(degree)
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
-    seg = segment_cells(corridor, per_cell)
-    S = len(seg)
-    G, g, free_idx, i_sa, i_sb = _deboor_maps(S, n, start, goal, start_yaw, goal_yaw)
-    n_x = G.shape[2]
-    E = extraction(S, n)
-    Tp = np.einsum("skj,jdx->skdx", E, G)  # (S, n + 1, 2, n_x)
-    t0p = np.einsum("skj,jd->skd", E, g)
-    n_cv = S if curvature is not None else 0
+    curved = curvature is not None
+    key = (np.asarray(per_cell).tobytes(), start.tobytes(), goal.tobytes(), start_yaw, goal_yaw)
+    key += (float(heading_min), float(lam), float(smoothness), n, curved)
+    fx = None if kept is None else kept.get(key)
+    if fx is None:
+        fx = _fixed(
+            corridor, start, goal, lam, per_cell, (start_yaw, goal_yaw), heading_min,
+            smoothness, n, curved,
+        )  # fmt: skip
+        if kept is not None:
+            kept[key] = fx
+    seg, (G, g, free_idx, i_sa, i_sb) = fx.seg, fx.maps
+    S, n_x = len(seg), G.shape[2]
+    n_cv = S if curved else 0
     nv = n_x + 2 * n_cv
-    T = np.zeros((S * (n + 1) * 2, nv))
-    T[:, :n_x] = Tp.reshape(-1, n_x)
-    t0 = t0p.reshape(-1)
-    P, q = _objective(T[:, :n_x], t0, S, n, lam, smoothness)
-    Pf = np.zeros((nv, nv))
-    Pf[:n_x, :n_x] = P
-    qf = np.zeros(nv)
-    qf[:n_x] = q
-    aux = [i for i in (i_sa, i_sb) if i is not None] + list(range(n_x, nv))
-    Pf[aux, aux] += 1e-9  # keeps the heading lengths and leg bounds determined
-    Cr, ur, kind = _region_rows(corridor, seg, Tp, t0p)
-    C_blocks = [np.pad(Cr, ((0, 0), (0, nv - n_x)))]
-    lo_b, hi_b = [np.full(len(ur), -np.inf)], [ur]
-    cone = _cone_rows(corridor, seg, Tp, t0p)
-    if cone is not None:  # after the region rows: the screened working set counts on that
-        C_blocks.append(np.pad(cone[0], ((0, 0), (0, nv - n_x))))
-        lo_b.append(cone[1])
-        hi_b.append(np.full(len(cone[1]), np.inf))
-    heads = [i for i in (i_sa, i_sb) if i is not None]
-    if heads:
-        Ch = np.zeros((len(heads), nv))
-        Ch[np.arange(len(heads)), heads] = 1.0
-        C_blocks.append(Ch)
-        lo_b.append(np.full(len(heads), float(heading_min)))
-        hi_b.append(np.full(len(heads), np.inf))
+    qf = fx.q.copy()
+    C, lo, hi = fx.C, fx.lo, fx.hi
     K = k = None
-    if curvature is not None:
-        Cc, lc, K, k = _curvature_rows(Tp, t0p, n_x, curvature, S, n)
+    if curved:
+        Cc, lc, K, k = curvature_rows(fx.Tp, fx.t0p, n_x, curvature, S, n)
         qf[n_x + S :] = float(curvature.get("penalty", 1e4))
         Cs = np.zeros((S, nv))
         Cs[np.arange(S), n_x + S + np.arange(S)] = 1.0
-        C_blocks += [Cc, Cs]
-        lo_b += [lc, np.zeros(S)]
-        hi_b += [np.full(len(lc), np.inf), np.full(S, np.inf)]
-    C = np.vstack(C_blocks)
-    lo, hi = np.concatenate(lo_b), np.concatenate(hi_b)
+        C = np.vstack([C, Cc, Cs])
+        lo = np.concatenate([lo, lc, np.zeros(S)])
+        hi = np.concatenate([hi, np.full(len(lc), np.inf), np.full(S, np.inf)])
     guess = _guess(corridor, seg, S, n, G, g, free_idx, (i_sa, i_sb), start, goal, heading_min,
                    guess_points, nv)  # fmt: skip
-    if curvature is not None:
+    if curved:
         guess[n_x : n_x + S] = curvature["ell0"]
     working = None
     if screen is not None:
+        Cr, ur, kind = fx.region
         slack = ur - Cr @ guess[:n_x]
         near = slack < np.where(kind == 1, screen, 2.0 * screen)
         working = np.concatenate([np.flatnonzero(near), np.arange(len(ur), len(lo))])
-    import scipy.sparse as sp
-
     qp = QProblem(
-        P=Pf if curvature is None else sp.csc_matrix(Pf),
+        P=fx.P,
         q=qf,
         A=sp.csc_matrix((0, nv)),
         b=np.zeros(0),
-        C=C if curvature is None else sp.csc_matrix(C),
+        C=sp.csc_matrix(C) if curved else C,
         l=lo,
         u=hi,
         K=None if K is None else sp.csr_matrix(K),
         k=k,
         build_time=time.perf_counter() - t_start,
     )
-    return CubicProblem(qp, seg, T, t0, n_cv, guess, working, n)
+    return CubicProblem(qp, seg, fx.T, fx.t0, n_cv, guess, working, n)
 
 
 def _guess(corridor, seg, S, n, G, g, free_idx, heads, start, goal, hmin, guess_points, nv):
@@ -383,7 +303,25 @@ def solve_cubic(prob: CubicProblem, **kw) -> tuple[QSolution, BezierCurve | None
     return sol, BezierCurve(prob.control_points(sol.x))
 
 
+#: Parameters of each segment at which :func:`curvature_bound_ok` first samples the curvature.
+_SAMPLES = np.linspace(0.0, 1.0, 9)
+
+
 def curvature_bound_ok(curve: BezierCurve, kappa: float, tol: float = 1e-9) -> bool:
     """The rigorous peak-curvature bound of ``curve`` (:attr:`BezierCurve.curvature_bound`,
-    the one the pipeline's check uses) within ``kappa`` [1/m]."""
-    return bool(curve.curvature_bound <= kappa * (1 + tol))
+    the one the pipeline's check uses) within ``kappa`` [1/m].
+
+    The curvature at a few samples of each segment is tried first: the bound is above every
+    value of the curvature, so a sample above the limit gives the same answer (no) without the
+    bound's 256 parts per segment (the curvature restriction asks about iterates far above
+    it, one per iteration)."""
+    limit = kappa * (1 + tol)
+    P = curve.control_points
+    t = _SAMPLES[None, :]
+    d1, d2 = bezier_points(P[:, None], t, 1), bezier_points(P[:, None], t, 2)  # (M, 9, 2)
+    cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(cross <= 1e-300, 0.0, cross / np.linalg.norm(d1, axis=-1) ** 3)
+    if np.any(np.nan_to_num(k, nan=np.inf) > limit):
+        return False
+    return bool(curve.curvature_bound <= limit)

@@ -86,13 +86,14 @@ def limit_curvature_cubic(
     history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     it = 0
+    kept: dict = {}  # the parts of the program that every iteration shares: assembled once
     for it in range(1, iterations + 1):  # noqa: B007
         D, ell0 = cubic_chord_terms(P, kappa_max, D)
         prob = build_cubic(
             corridor, start, goal, lam, per_cell, *yaws,
             heading_min=heading_min, smoothness=smoothness,
             curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": PENALTY * scale},
-            guess_points=P, screen=None, degree=P.shape[1] - 1,
+            guess_points=P, screen=None, degree=P.shape[1] - 1, kept=kept,
         )  # fmt: skip
         sol, curve = solve_cubic(prob, backend="clarabel")
         if curve is None:

@@ -3,21 +3,20 @@ safe regions of the gear segment's anchor (:mod:`.gears`).
 
 Within a gear segment the chain of :mod:`.cubic` (a clamped uniform B-spline, so every joint
 is C2 by construction) is found by the convex-concave sequence of :mod:`.cubic_curvature` in
-the anchor's regions, with the end tangents at the gear segment's headings. Its segments are
-spread evenly by length over the anchor's runs (:func:`even_segments`: as many in all as the
-anchor has, each run's region and cone for its own), and the sequence starts from the
-anchor's pieces between the new joints as cubic Hermite segments (within the bound but only
-C1, so the first programs carry slack). A uniform B-spline gives every segment one parameter
-length, and its speed cannot follow the anchor's segment lengths where they change between
-runs (an arc cut at small angle steps after a line: 2 cm segments after 55 cm ones): with the
-anchor's own counts the chain bent away from the anchor in the footprint's tight regions and
-kept slack on 5 of aisle worlds 0..8, with even lengths on one gear segment of one of them,
-which twice as many segments bound (:data:`DENSITIES`). The plain QP is not solved
-first: gear segments turn at the limit, and its optimum exceeded the bound on 42 of the 45
-gear segments of the 19 gear routes of random-heading worlds 0..39; the sequence does not
-need it. Unlike the
-quadratic smoothing there is no feasible start point: when no iterate is within the bound,
-the caller keeps quadratic segments. Across a cusp nothing is joined: the gear changes
+the anchor's regions, with the end tangents at the gear segment's headings, started from the
+anchor raised to degree n with the anchor's segments per region (within the bound but only C1,
+so the first programs carry slack). A uniform B-spline gives every segment one parameter
+length, and its speed cannot follow the anchor's segment lengths where they change much
+between runs (an arc cut at small angle steps after a line: 2 cm segments after 55 cm ones):
+in a footprint's tight regions the chain then bent away from the anchor and kept slack on 5
+of aisle worlds 0..8. So the chain's segments are also tried spread evenly by length over the
+runs (:func:`even_segments`: about as many in all, each run's region and cone for its own,
+started from the anchor's pieces as cubic Hermite segments), first with a footprint's cones
+and after the anchor's counts in the disc's regions (:data:`ATTEMPTS`). The plain QP is not
+solved first: gear segments turn at the limit, and its optimum exceeded the bound on 42 of
+the 45 gear segments of the 19 gear routes of random-heading worlds 0..39; the sequence does
+not need it. Unlike the quadratic smoothing there is no feasible start point: when no
+iterate is within the bound, the caller keeps quadratic segments. Across a cusp nothing is joined: the gear changes
 there, and so may the curvature.
 """
 
@@ -36,13 +35,16 @@ __all__ = [
     "chain_objective",
     "elevate",
     "even_segments",
-    "DENSITIES",
+    "ATTEMPTS",
 ]
 
-#: Segments of the chain per segment of the anchor (:func:`even_segments`), tried in order:
-#: the second attempt gives the chain more room to turn (measured on the 10 gear segments of
-#: aisle worlds 0..8 that reach the chain: 9 within the bound at 1, the tenth at 1.5 and 2).
-DENSITIES = (1.0, 2.0)
+#: The chain's segments tried in order, in the disc's regions and in a footprint's (with
+#: heading cones): None, the anchor's own runs; a number, :func:`even_segments` at that density
+#: (2: more room to turn). Measured on the 84 gear segments of the gear routes of random-heading
+#: worlds 0..39 (disc): the anchor's runs bound 84, even lengths 79 (82 with the second
+#: density); on the 18 of aisle worlds 0..8 (footprint): the anchor's runs 11, even lengths
+#: 17 (18 with the second density).
+ATTEMPTS = {"disc": (None, 1.0, 2.0), "footprint": (1.0, 2.0, None)}
 
 
 class CubicGear(NamedTuple):
@@ -92,8 +94,8 @@ def cubic_gear_segment(
     corridor : Corridor
         The anchor's safe regions (:func:`~.anchor.anchor_regions`).
     runs : numpy.ndarray
-        The anchor's segments per region (its runs); the chain has its own counts
-        (:func:`even_segments`).
+        The anchor's segments per region (its runs; the chain's own counts may differ,
+        :func:`even_segments`).
     ends : (numpy.ndarray, numpy.ndarray)
         Start and end point [m] of the gear segment.
     yaws : (float, float)
@@ -109,7 +111,7 @@ def cubic_gear_segment(
     degree : int
         Degree of the segments (3: cubic).
     iterations : int
-        Most convex programs per attempt (:data:`DENSITIES`).
+        Most convex programs per attempt (:data:`ATTEMPTS`).
 
     Returns
     -------
@@ -120,8 +122,12 @@ def cubic_gear_segment(
     from .cubic_curvature import limit_curvature_cubic
 
     its = 0
-    for density in DENSITIES:
-        P0, counts = even_segments(np.asarray(P_init, dtype=float), runs, degree, density)
+    P_init = np.asarray(P_init, dtype=float)
+    for density in ATTEMPTS["disc" if corridor.cones is None else "footprint"]:
+        if density is None:
+            P0, counts = elevate(P_init, degree), np.asarray(runs, dtype=int)
+        else:
+            P0, counts = even_segments(P_init, runs, degree, density)
         out = limit_curvature_cubic(
             corridor, ends, lam, counts, yaws, kappa, P0,
             iterations=iterations, heading_min=heading_min, smoothness=smoothness,
