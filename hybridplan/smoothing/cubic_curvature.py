@@ -109,8 +109,9 @@ def limit_curvature_cubic(
                 best = (obj, curve, prob)
             if not improved:
                 break
-        elif best is None and len(history) > 3 and history[-1] > 0.98 * history[-3]:
-            break  # the slack has stopped shrinking: no admissible path in reach
+        elif len(history) > 3 and history[-1] > 0.98 * history[-3]:
+            # the slack has stopped shrinking: no (other) admissible path in reach
+            break
         P = curve.control_points
     if best is None:
         where = None if worst is None else (float(worst[0]), float(worst[1]))

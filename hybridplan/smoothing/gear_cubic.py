@@ -16,8 +16,8 @@ and after the anchor's counts in the disc's regions (:data:`ATTEMPTS`). The plai
 solved first: gear segments turn at the limit, and its optimum exceeded the bound on 42 of
 the 45 gear segments of the 19 gear routes of random-heading worlds 0..39; the sequence does
 not need it. Unlike the quadratic smoothing there is no feasible start point: when no
-iterate is within the bound, the caller keeps quadratic segments. Across a cusp nothing is joined: the gear changes
-there, and so may the curvature.
+iterate is within the bound, the caller keeps quadratic segments. Across a cusp nothing is
+joined: the gear changes there, and so may the curvature.
 """
 
 from __future__ import annotations
