@@ -172,6 +172,42 @@ def test_gear_route_in_degree_3_is_c2_within_each_gear_segment():
     assert_safe(random_heading_world(38), r.curve)
 
 
+def test_even_segments_follow_the_chain_at_even_lengths():
+    """A chain of 4 long segments on a line and 12 short ones on an arc (as a footprint's
+    anchor after a tight turn): the cubic pieces of even_segments meet C0 and C1, keep the
+    runs' joints and ends, stay on the chain and have lengths within a factor 2 of each other
+    (the chain's: 7.6)."""
+    import oracle
+    from scipy.spatial import cKDTree
+
+    from hybridplan.smoothing.gear_cubic import elevate, even_segments
+
+    line = np.linspace([0.0, 0.0], [4.0, 0.0], 9)  # 4 quadratic segments of 1 m
+    ang = np.linspace(-np.pi / 2, 0.0, 25)  # 12 of 0.13 m on the unit arc about (4, 1)
+    arc = np.column_stack([4.0 + np.cos(ang), 1.0 + np.sin(ang)])
+    pts = np.vstack([line, arc[1:]])
+    P = np.stack([pts[0:-2:2], pts[1:-1:2], pts[2::2]], axis=1)  # (16, 3, 2), C0
+    Q, counts = even_segments(P, [4, 12])
+    assert Q.shape == (counts.sum(), 4, 2) and counts.min() >= 1
+    assert abs(int(counts.sum()) - len(P)) <= 2
+    assert np.allclose(Q[1:, 0], Q[:-1, 3], atol=1e-12)  # C0
+    out, into = Q[:-1, 3] - Q[:-1, 2], Q[1:, 1] - Q[1:, 0]
+    cos = (
+        np.einsum("ij,ij->i", out, into)
+        / np.linalg.norm(out, axis=1)
+        / np.linalg.norm(into, axis=1)
+    )
+    assert cos.min() >= 1 - 1e-9  # the same tangent direction at every joint
+    assert np.allclose(Q[counts[0] - 1, 3], P[3, 2]) and np.allclose(Q[0, 0], P[0, 0])
+    assert np.allclose(Q[-1, 3], P[-1, 2])
+    t = np.linspace(0.0, 1.0, 41)
+    dense = np.vstack([oracle._casteljau(S, np.linspace(0, 1, 400)) for S in elevate(P, 3)])
+    near = cKDTree(dense).query(np.vstack([oracle._casteljau(S, t) for S in Q]))[0]
+    assert near.max() <= 5e-3
+    lengths = np.linalg.norm(np.diff(Q, axis=1), axis=2).sum(axis=1)
+    assert lengths.max() <= 2.0 * lengths.min()
+
+
 def _cone_excess(points: np.ndarray, region: np.ndarray, cones) -> float:
     """Largest angle [rad] by which a sampled tangent (the oracle's de Casteljau) of segment
     ``i`` leaves the cone ``(phi, alpha)`` of its region ``region[i]`` (<= 0: inside)."""
@@ -216,6 +252,8 @@ def test_footprint_degree_3_keeps_each_region_cone_and_the_margin(seed, monkeypa
     for cones, c in chains:
         region = np.repeat(np.arange(len(c.runs)), c.runs)
         assert _cone_excess(c.points, region, cones) <= 1e-7
+    widths = [round(float(np.degrees(2.0 * a)), 3) for cones, _ in chains for _, a in cones]
+    assert r.metrics["footprint_cones_deg"] == widths
     assert oracle.footprint_clearance(d, r.curve) >= d["safety_margin"] - 1e-6
     rep = oracle.check(d, r.curve)  # C0, C1, C2 and the poses (its clearance is the disc's)
     assert [p for p in rep.problems if not p.startswith("clearance")] == []

@@ -173,6 +173,7 @@ def _smooth_from(
                 anchor_max_curvature=k_anchor,
                 max_curvature=cub.curvature_bound,
                 time=0.0,
+                cones=_cone_widths(corridor),
                 arc_step=arc,
                 degree=degree,
             )
@@ -224,11 +225,16 @@ def _smooth_from(
         anchor_max_curvature=k_anchor,
         max_curvature=float(quad_bezier_max_curvature(P).max()),
         time=0.0,
-        cones=tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else (),
+        cones=_cone_widths(corridor),
         arc_step=arc,
         cubic=why,
     )
     return P, info, regions, ""
+
+
+def _cone_widths(corridor) -> tuple[float, ...]:
+    """Full width [rad] of each region's cone of headings (empty for the disc's regions)."""
+    return tuple(2.0 * c[1] for c in corridor.cones) if corridor.cones else ()
 
 
 def _vertices(H: np.ndarray, b: np.ndarray) -> list:
