@@ -26,7 +26,6 @@ import os
 import statistics
 import sys
 import time
-from importlib import import_module
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -56,16 +55,13 @@ def worlds(seeds, heading, aisles):
 
 
 def run(world, degree: int, repeat: int, route):
-    """The result of the fastest of ``repeat`` solves and that solve's smoothing time [s],
-    each solve without the curvature outcomes kept by the ones before (the quadratic
-    restriction keeps its last outcomes: a repeated solve would time none of its work)."""
+    """The result of the fastest of ``repeat`` solves and that solve's smoothing time [s]
+    (each solve does its own work: the curvature outcomes it keeps live for that solve)."""
     import hybridplan as hp
 
-    kept = getattr(import_module("hybridplan.smoothing.curvature"), "_KEPT", {})
     kw = {} if route is None else {"route": route}
     best = None
     for _ in range(repeat):
-        kept.clear()  # no curvature outcome kept from an earlier solve: each does its work
         r = hp.solve(world, degree=degree, track=False, **kw)
         t = r.metrics["timings"]["smooth"]
         if best is None or t < best[1]:
