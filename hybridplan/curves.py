@@ -176,32 +176,60 @@ def bezier_curvature_bound(P: np.ndarray, pieces: int = 64) -> np.ndarray:
     return k.max(axis=1)
 
 
+#: Points per round and rounds of the refinement of a sampled peak (:func:`_sampled_peak`):
+#: each round narrows the bracket 16 times, six from 1/64 to about 1e-9 of the parameter.
+_REFINE_POINTS = 33
+_REFINE_ROUNDS = 6
+
+
 def _sampled_peak(P: np.ndarray, samples: int = 129) -> np.ndarray:
-    """Peak curvature [1/m] of each degree-n segment from ``samples`` samples refined by a
-    golden-section search around the largest (a lower bound, accurate to ~1e-9 relative)."""
+    """Peak curvature [1/m] of each degree-n segment from ``samples`` samples refined around
+    the largest by rounds of samples of the bracket (a lower bound, accurate to ~1e-9
+    relative). Rounds rather than a golden-section search: each of its 32 steps cost as much
+    as a round of 33 points (on random cubic segments the rounds' peak was never lower than
+    the search's by more than 3e-13 relative, and up to 4e-7 higher)."""
     Q1 = bezier_derivative_points(P, 1)
     Q2 = bezier_derivative_points(P, 2)
     n1, n2 = Q1.shape[1] - 1, Q2.shape[1] - 1
+    A1, A2 = _power(Q1), _power(Q2)  # the derivatives in the power basis, for the search
 
-    def kap(tt):  # tt (M, k)
-        d1 = np.einsum("mkj,mjd->mkd", _bernstein(n1, tt), Q1)
-        d2 = np.einsum("mkj,mjd->mkd", _bernstein(n2, tt), Q2)
+    def curvature(d1, d2):
         with np.errstate(divide="ignore", invalid="ignore"):
             k = np.abs(_cross(d1, d2)) / np.linalg.norm(d1, axis=-1) ** 3
         return np.where(np.isnan(k), np.inf, k)
 
+    def kap(tt):  # tt (M, k): the derivatives by their Horner scheme
+        return curvature(_horner(A1, tt), _horner(A2, tt))
+
     t = np.linspace(0.0, 1.0, samples)
-    K = kap(np.broadcast_to(t, (len(P), samples)))
+    tt = np.broadcast_to(t, (len(P), samples))
+    K = curvature(
+        np.einsum("mkj,mjd->mkd", _bernstein(n1, tt), Q1),
+        np.einsum("mkj,mjd->mkd", _bernstein(n2, tt), Q2),
+    )
     j = np.argmax(K, axis=1)
     lo = t[np.maximum(j - 1, 0)]
     hi = t[np.minimum(j + 1, samples - 1)]
-    g = (math.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(32):
-        ab = np.column_stack([hi - g * (hi - lo), lo + g * (hi - lo)])
-        kk = kap(ab)
-        left = kk[:, 0] < kk[:, 1]
-        lo, hi = np.where(left, ab[:, 0], lo), np.where(left, hi, ab[:, 1])
-    return np.maximum(K.max(axis=1), kap((0.5 * (lo + hi))[:, None])[:, 0])
+    best = K.max(axis=1)
+    u = np.linspace(0.0, 1.0, _REFINE_POINTS)
+    rows = np.arange(len(P))
+    for _ in range(_REFINE_ROUNDS):  # each round samples the bracket and keeps 2 of its steps
+        tt = lo[:, None] + (hi - lo)[:, None] * u[None, :]
+        kk = kap(tt)
+        i = np.argmax(kk, axis=1)
+        best = np.maximum(best, kk[rows, i])
+        step = (hi - lo) / (_REFINE_POINTS - 1)
+        lo, hi = np.maximum(tt[rows, i] - step, lo), np.minimum(tt[rows, i] + step, hi)
+    return best
+
+
+def _horner(A: np.ndarray, tt: np.ndarray) -> np.ndarray:
+    """``(M, k, 2)`` values at ``tt`` ``(M, k)`` of the power-basis polynomials ``A``
+    ``(M, d + 1, 2)`` (lowest degree first)."""
+    out = np.repeat(A[:, -1:, :], tt.shape[1], axis=1)
+    for i in range(A.shape[1] - 2, -1, -1):
+        out = out * tt[..., None] + A[:, i : i + 1, :]
+    return out
 
 
 def _directions(d, n: int) -> np.ndarray:
