@@ -15,6 +15,7 @@ from .qproblem import QProblem
 __all__ = [
     "proxsuite_solve",
     "clarabel_solve",
+    "clarabel_data",
     "banded_solve",
     "screened_solve",
     "as_dense",
@@ -198,6 +199,67 @@ def banded_solve(prob: QProblem, tol: float):
     return solve_banded(prob.P, prob.q, prob.C, prob.l, prob.u, tol=min(tol, 1e-9))
 
 
+def _rows(M: sp.csr_matrix, rows: np.ndarray, sign: float):
+    """``(data, indices, counts)`` of the rows ``rows`` of the canonical CSR matrix ``M``, the
+    data times ``sign`` (what ``sign * M[rows]`` holds, in the same order)."""
+    start, end = M.indptr[rows], M.indptr[rows + 1]
+    counts = end - start
+    pos = np.repeat(start - (np.cumsum(counts) - counts), counts) + np.arange(counts.sum())
+    data = M.data[pos]
+    return (data if sign > 0 else -data), M.indices[pos], counts
+
+
+def clarabel_data(prob: QProblem):
+    """Clarabel's ``(P, A)`` of ``prob``: the upper triangle of ``P`` and the rows ``[A; C_u;
+    -C_l; -K]`` (``C_u``, ``C_l`` the rows of ``C`` with a finite upper, lower bound), both
+    CSC. Assembled from the blocks' arrays; the same arrays as
+    ``sp.triu(P).tocsc()`` and ``sp.vstack([A, C[fin_u], -C[fin_l], -K]).tocsc()`` (whose
+    scipy calls cost as much as Clarabel's solve on the curvature programs), which are used
+    when a block is not a canonical sparse matrix."""
+    fin_u, fin_l = np.isfinite(prob.u), np.isfinite(prob.l)
+    parts = [prob.A, prob.C] + ([prob.K] if prob.n_cones else [])
+    if not all(sp.issparse(m) and m.has_canonical_format for m in parts) or not (
+        sp.issparse(prob.P) and prob.P.format == "csc" and prob.P.has_canonical_format
+    ):
+        return _clarabel_data_reference(prob, fin_u, fin_l)
+    P = prob.P
+    n = P.shape[1]
+    col = np.repeat(np.arange(n), np.diff(P.indptr))
+    keep = P.indices <= col
+    Pu = sp.csc_matrix(
+        (
+            P.data[keep],
+            P.indices[keep],
+            np.concatenate([[0], np.cumsum(np.bincount(col[keep], minlength=n))]),
+        ),
+        shape=P.shape,
+    )
+    blocks = [(sp.csr_matrix(prob.A), None, 1.0), (sp.csr_matrix(prob.C), fin_u, 1.0)]
+    blocks.append((blocks[1][0], fin_l, -1.0))
+    if prob.n_cones:  # Clarabel's s = b - A x in the cone: A = -K, b = k
+        blocks.append((sp.csr_matrix(prob.K), None, -1.0))
+    data, indices, counts = [], [], []
+    for M, mask, sign in blocks:
+        rows = np.arange(M.shape[0]) if mask is None else np.flatnonzero(mask)
+        d, i, c = _rows(M, rows, sign)
+        data.append(d)
+        indices.append(i)
+        counts.append(c)
+    counts = np.concatenate(counts)
+    indptr = np.concatenate([[0], np.cumsum(counts)])
+    A = sp.csr_matrix((np.concatenate(data), np.concatenate(indices), indptr), (len(counts), n))
+    return Pu, A.tocsc()
+
+
+def _clarabel_data_reference(prob: QProblem, fin_u: np.ndarray, fin_l: np.ndarray):
+    """:func:`clarabel_data` by scipy's own calls (any block format)."""
+    C = sp.csr_matrix(prob.C)
+    blocks = [prob.A, C[fin_u], -C[fin_l]]
+    if prob.n_cones:
+        blocks.append(-prob.K)
+    return sp.triu(sp.csc_matrix(prob.P)).tocsc(), sp.vstack(blocks).tocsc()
+
+
 def clarabel_solve(prob: QProblem):
     """Clarabel on the whole problem (cones included), relative gap 1e-9, feasibility 1e-10;
     returns ``(ok, x, iterations, status)``."""
@@ -205,13 +267,10 @@ def clarabel_solve(prob: QProblem):
 
     fin_u = np.isfinite(prob.u)
     fin_l = np.isfinite(prob.l)
-    C = sp.csr_matrix(prob.C)
-    blocks = [prob.A, C[fin_u], -C[fin_l]]
     rhs = [prob.b, prob.u[fin_u], -prob.l[fin_l]]
     if prob.n_cones:  # Clarabel's s = b - A x in the cone: A = -K, b = k
-        blocks.append(-prob.K)
         rhs.append(prob.k)
-    Aall = sp.vstack(blocks).tocsc()
+    Pu, Aall = clarabel_data(prob)
     ball = np.concatenate(rhs)
     cones = []
     if prob.n_eq:
@@ -224,9 +283,7 @@ def clarabel_solve(prob: QProblem):
     s.verbose = False
     s.tol_gap_abs = s.tol_gap_rel = 1e-9  # a relative gap: the objective grows with the size
     s.tol_feas = 1e-10
-    solver = clarabel.DefaultSolver(
-        sp.triu(sp.csc_matrix(prob.P)).tocsc(), prob.q, Aall, ball, cones, s
-    )
+    solver = clarabel.DefaultSolver(Pu, prob.q, Aall, ball, cones, s)
     sol = solver.solve()
     ok = str(sol.status) in ("Solved", "AlmostSolved", "SolverStatus.Solved")
     return ok, np.array(sol.x) if ok else None, int(sol.iterations), str(sol.status)
