@@ -139,7 +139,7 @@ def test_a_failed_cubic_is_tried_again_from_the_bounded_quadratic_path(monkeypat
     assert_safe(factory.l_shape(), r.curve)
 
 
-def _always_unbounded(setup, settings, info):
+def _always_unbounded(setup, settings, info, restrict=True):
     return None, "no degree-3 path within the curvature limit"
 
 
@@ -343,3 +343,22 @@ def test_plain_cubic_near_a_pose_comes_from_the_quadratic_path():
     assert r.curve.degree == 3 and r.metrics.get("degree_from") == "quadratic"
     assert _jump_where_the_gear_stays(r.curve) <= 0.05
     assert_safe(random_heading_world(27), r.curve)
+
+
+def test_degree_three_from_the_bounded_quadratic_path_where_the_bound_is_needed():
+    """Where the plain quadratic optimum peaks above the curvature limit, the cubic chain is
+    made from the bounded quadratic path (``degree_from``) and keeps its length within 2 %;
+    where it does not, the plain cubic chain is kept. Both C2 within the bound."""
+    from hybridplan.evaluation.verify import check_path
+
+    for name, needed in (("field", False), ("narrow_passage", True), ("office", True)):
+        path = factory.bundled(name)[0]
+        w = hp.load_world(path)
+        quad = hp.solve(w, route="graph", track=False)
+        res = hp.solve(w, route="graph", track=False, degree=3)
+        assert res.status == "ok" and res.curve.degree == 3
+        assert (quad.metrics["plain_max_curvature"] > w.robot.kappa_max) == needed
+        assert (res.metrics.get("degree_from") == "quadratic") == needed
+        assert res.metrics["path_length"] <= 1.02 * quad.metrics["path_length"]
+        assert check_path(w, res.curve)["c2"] < 1e-6
+        assert_safe(path, res.curve, kappa_max=w.robot.kappa_max)  # the tests' own check

@@ -190,11 +190,14 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
         info["n_regions"] = len(used)
     setup = _PWBSetup(world, used, tries, settings.lam)
     if settings.degree != 2 and settings.method == "pwb":
-        cubic, why = _smooth_cubic(setup, settings, info)
+        # the plain chain when it is within the bound; else first the chain from the bounded
+        # quadratic path (QUADRATIC_FIRST), then the chain's own restriction
+        cubic, why = _smooth_cubic(setup, settings, info, restrict=False)
         if cubic is not None:
             info["corridor"] = kind
             return cubic, "ok"
-        info["degree"] = 2
+        if why != QUADRATIC_FIRST:
+            info["degree"] = 2
         info["degree_fallback"] = why
     curve = None
     for per_cell in tries:
@@ -233,6 +236,13 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
             info.update(degree=settings.degree, degree_from="quadratic")
             del info["degree_fallback"]
             return cubic, "ok"
+    if info.get("degree_fallback") == QUADRATIC_FIRST:  # not from it: the plain chain's turn
+        del info["degree_fallback"]
+        cubic, why = _smooth_cubic(setup, settings, sub := {})
+        if cubic is not None:
+            info.update(sub)
+            return cubic, "ok"
+        info.update(degree=2, degree_fallback=why)
     if settings.method == "pwb-nl":  # the paper's ideal objective, warm-started from the QP's
         from .nonlinear import solve_pwb_nl
 
@@ -241,6 +251,16 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
         )
         info.update(nl)
     return curve, "ok"
+
+
+#: ``degree_fallback`` while a higher degree waits for the bounded quadratic path: the plain
+#: chain peaks above the curvature limit, and the chain is first made from the bounded
+#: quadratic path, then by its own restriction from the plain chain. Measured with degree 3
+#: on 32 worlds (random, random-heading, bundled, aisle) against the chain's own restriction
+#: first: lengths within 1.02 times degree 2's on 31 of 32 worlds instead of 28 (office
+#: 1.056 -> 1.006, heading0 1.041 -> 0.998), the slowest smoothing 5.9 -> 2.5 times degree
+#: 2's (heading4; narrow_passage 3.7 -> 2.2).
+QUADRATIC_FIRST = "quadratic first"
 
 
 def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, info):
@@ -292,10 +312,12 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
     return curve, prob
 
 
-def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict):
+def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restrict=True):
     """The degree-``settings.degree`` (C2 for cubics) path in the corridor of ``setup``, or
     ``(None, why)`` when the plain QP has no solution or no curvature-bounded path is found
-    (the caller then smooths with quadratic segments). Fills ``info`` on success only. A
+    (the caller then smooths with quadratic segments); without ``restrict``, ``(None,``
+    :data:`QUADRATIC_FIRST` ``)`` where the plain chain needs the curvature restriction.
+    Fills ``info`` on success only. A
     corridor with heading cones (a footprint's) keeps every leg of every segment in its
     region's cone, in the plain QP and in the curvature restriction alike
     (:func:`~hybridplan.smoothing.cubic.build_cubic`)."""
@@ -335,6 +357,8 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict):
         "plain_time": plain_time,
     }
     if settings.curvature_limit and not curvature_bound_ok(curve, kmax):
+        if not restrict:
+            return None, QUADRATIC_FIRST
         t1 = time.perf_counter()
         later = setup.tries[k_first:] if settings.curvature_retries else setup.tries[k_first:][:1]
         out = None
