@@ -56,7 +56,14 @@ def test_curvature_bound_is_above_and_close_to_the_peak(P):
     # (hypothesis draws legs of 1e-45 m) lets the speed vanish to rounding, and the bound is
     # then infinite, as documented
     legs = np.linalg.norm(np.diff(P, axis=1), axis=2).min(axis=1)
-    tight = finite & (k > 1e-6) & (k < 1e2) & (legs > 1e-6)
+    # nor where the segment folds back on itself (a cusp inside it: the hodograph
+    # (1 - t) a + t b passes near zero although both legs are long)
+    a, d = P[:, 1] - P[:, 0], P[:, 2] - 2 * P[:, 1] + P[:, 0]
+    t = np.clip(
+        -np.einsum("ij,ij->i", a, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300), 0, 1
+    )
+    speed = np.linalg.norm(a + t[:, None] * d, axis=1)
+    tight = finite & (k > 1e-6) & (k < 1e2) & (legs > 1e-6) & (speed > 1e-6)
     assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
 
 
