@@ -94,7 +94,7 @@ def plot_profiles(
         f"{head}duration {trajectory.duration:.2f} s"
         + (f", {len(cusps)} cusp stop(s)" if cusps else "")
     )
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(**_LEGEND)
     ax = axes[1]
     kmax = robot.kappa_max
     ax.plot(t, trajectory.kappa, color="tab:green", label="curvature")
@@ -107,14 +107,14 @@ def plot_profiles(
     label = f"+-kappa_max = {kmax:.2f} 1/m" + (f" ({nv} violations)" if nv else "")
     ax.plot([], [], color="tab:red", ls="--", lw=1, label=label)
     ax.set_ylabel("kappa [1/m]")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(**_LEGEND)
     if n == 3:
         ax = axes[2]
         ax.plot(t, trajectory.v**2 * trajectory.kappa, color="tab:purple", label="v^2 kappa")
         for sgn in (1, -1):
             ax.axhline(sgn * robot.max_lat_accel, color="tab:red", ls="--", lw=1)
         ax.set_ylabel("a_lat [m/s^2]")
-        ax.legend(loc="lower right", fontsize=8)
+        ax.legend(**_LEGEND)
     axes[-1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
@@ -124,6 +124,10 @@ def plot_profiles(
     if path is not None:
         _save(fig, Path(path))
     return fig
+
+
+#: The profiles' legends: beside the axes, where no curve runs under them.
+_LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0, "fontsize": 8}
 
 
 def plot_tracking(ax: Any, curve: BezierCurve | Polyline, tracking: Tracking) -> None:
