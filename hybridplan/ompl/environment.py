@@ -21,7 +21,7 @@ from ..options import Options
 from ..planner import Planner
 from ..routing.collision import FootprintChecker
 from ..routing.ompl_route import SPACES, set_si_validity, state_space
-from ..world.model import World, load_world, world_from_dict
+from ..world.model import World, world_from_dict
 
 __all__ = ["Environment"]
 
@@ -149,22 +149,18 @@ class Environment:
 
 
 def _as_world(world: World | dict | str | Path) -> World:
-    """A world from a world, a description or a YAML path; placeholder poses when absent."""
-    if isinstance(world, World):
-        return world
+    """A world from a world, a description or a YAML path (:func:`hybridplan.planner.as_world`,
+    its checks and messages); placeholder poses when a description has none."""
+    from ..planner import as_world
+
     if isinstance(world, (str, Path)):
-        data = _read_description(Path(world))
-        if data is None or ("start" in data and "goal" in data):
-            return load_world(world)  # its own checks and messages
-        source = str(world)
+        data, source = _read_description(Path(world)), str(world)
     elif isinstance(world, dict):
-        source, data = "<dict>", world
+        data, source = world, "<dict>"
     else:
-        raise WorldError(
-            f"expected a World, a world description or a YAML path, got {type(world).__name__}"
-        )
-    if "start" in data and "goal" in data:
-        return world_from_dict(data, source)
+        data = None
+    if data is None or ("start" in data and "goal" in data):
+        return as_world(world)
     return world_from_dict({**data, **_placeholder_poses(data, source)}, source)
 
 

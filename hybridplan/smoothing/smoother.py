@@ -189,16 +189,16 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
         info["regions"] = [region_vertices(h, b) for h, b in zip(used.H, used.b_in, strict=True)]
         info["n_regions"] = len(used)
     setup = _PWBSetup(world, used, tries, settings.lam)
+    waiting = None  # why a higher degree waits for the quadratic path (None: it does not)
     if settings.degree != 2 and settings.method == "pwb":
         # the plain chain when it is within the bound; else first the chain from the bounded
         # quadratic path (QUADRATIC_FIRST), then the chain's own restriction
-        cubic, why = _smooth_cubic(setup, settings, info, restrict=False)
+        cubic, waiting = _smooth_cubic(setup, settings, info, restrict=False)
         if cubic is not None:
             info["corridor"] = kind
             return cubic, "ok"
-        if why != QUADRATIC_FIRST:
-            info["degree"] = 2
-        info["degree_fallback"] = why
+        if waiting != QUADRATIC_FIRST:
+            info.update(degree=2, degree_fallback=waiting)
     curve = None
     for per_cell in tries:
         # heading legs at least a turning radius long when the corridor allows it
@@ -230,14 +230,13 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     )
     if settings.curvature_limit and curve.max_curvature > kmax:
         curve, prob = _bound_curvature(setup, prob, curve, per_cell, hmin, settings, info)
-    if "degree_fallback" in info and curve.max_curvature <= kmax * (1 + 1e-9):
+    if waiting is not None and curve.max_curvature <= kmax * (1 + 1e-9):
         cubic = _cubic_from_quadratic(setup, curve, info["segments_per_cell"], hmin, settings)
         if cubic is not None:  # the C2 chain after all, from the bounded quadratic path
             info.update(degree=settings.degree, degree_from="quadratic")
-            del info["degree_fallback"]
+            info.pop("degree_fallback", None)
             return cubic, "ok"
-    if info.get("degree_fallback") == QUADRATIC_FIRST:  # not from it: the plain chain's turn
-        del info["degree_fallback"]
+    if waiting == QUADRATIC_FIRST:  # not from the quadratic path: the plain chain's turn
         cubic, why = _smooth_cubic(setup, settings, sub := {})
         if cubic is not None:
             info.update(sub)
@@ -253,8 +252,8 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
     return curve, "ok"
 
 
-#: ``degree_fallback`` while a higher degree waits for the bounded quadratic path: the plain
-#: chain peaks above the curvature limit, and the chain is first made from the bounded
+#: What :func:`_smooth_cubic` answers, without the restriction, when the plain chain peaks
+#: above the curvature limit: and the chain is first made from the bounded
 #: quadratic path, then by its own restriction from the plain chain. Measured with degree 3
 #: on 32 worlds (random, random-heading, bundled, aisle) against the chain's own restriction
 #: first: lengths within 1.02 times degree 2's on 31 of 32 worlds instead of 28 (office

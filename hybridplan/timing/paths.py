@@ -220,21 +220,15 @@ def gridpoints(path: BezierPath | PolylinePath, n_per_segment=20) -> np.ndarray:
         Increasing path parameters, starting and ending exactly at ``path.path_interval``.
     """
     b = path.breakpoints
-    counts = np.asarray(n_per_segment)
-    if counts.ndim == 0:
-        if int(counts) < 1:
-            raise TimingError(f"n_per_segment must be >= 1, got {n_per_segment}")
-        n = int(counts)
-        tau = np.arange(n) / n
-        g = (b[:-1, None] + np.diff(b)[:, None] * tau[None, :]).ravel()
-    else:
-        counts = counts.astype(int)
-        if counts.shape != (len(b) - 1,) or counts.min(initial=1) < 1:
-            raise TimingError(f"n_per_segment must be >= 1 for each of the {len(b) - 1} segments")
-        seg = np.repeat(np.arange(len(counts)), counts)
-        first = np.repeat(np.cumsum(counts) - counts, counts)
-        tau = (np.arange(len(seg)) - first) / counts[seg]
-        g = b[seg] + np.diff(b)[seg] * tau
+    given = np.asarray(n_per_segment)
+    if given.ndim > 1 or (given.ndim == 1 and given.shape != (len(b) - 1,)):
+        raise TimingError(f"n_per_segment must be one count or one per segment ({len(b) - 1})")
+    if given.min(initial=1) < 1:
+        raise TimingError(f"n_per_segment must be >= 1, got {n_per_segment}")
+    counts = np.broadcast_to(given.astype(int), (len(b) - 1,))
+    seg = np.repeat(np.arange(len(counts)), counts)
+    tau = (np.arange(len(seg)) - np.repeat(np.cumsum(counts) - counts, counts)) / counts[seg]
+    g = b[seg] + np.diff(b)[seg] * tau
     g = np.append(g, b[-1])
     g[0], g[-1] = path.path_interval
     return g
