@@ -143,3 +143,58 @@ def test_kept_curvature_outcome_equals_a_fresh_one():
     assert fresh is not first and run() is not fresh
     assert np.array_equal(fresh.curve.control_points, first.curve.control_points)
     assert fresh.iterations == first.iterations
+
+
+def test_held_heading_names_a_heading_leg_at_its_smallest_length():
+    """An outcome is held at a heading when its worst segment leaves the start (or reaches
+    the goal) with a given yaw along a leg no longer than the heading minimum."""
+    from hybridplan.smoothing.curvature import _held_heading
+
+    P = np.array([[[0, 0], [1, 0], [1, 1]], [[1, 1], [1, 2], [2, 3]], [[2, 3], [2.5, 3], [3, 3]]])
+    P = P.astype(float)
+    yaws = (0.0, 0.0)
+    assert _held_heading(P, 0, yaws, 1.0)  # first leg 1.0 = the minimum
+    assert not _held_heading(P, 0, yaws, 0.9)  # longer than the minimum
+    assert not _held_heading(P, 0, (None, 0.0), 1.0)  # a free start heading holds nothing
+    assert _held_heading(P, 2, yaws, 0.5) and not _held_heading(P, 2, (0.0, None), 0.5)
+    assert not _held_heading(P, 1, yaws, 10.0)  # an inner segment has no heading leg
+
+
+def test_counts_not_tried_after_a_held_heading_change_nothing():
+    """Where the first segment counts end held at a pose's heading, the later counts without
+    fewer segments at the ends are skipped; on such a world (random-heading seed 22, whose
+    plain corridors end on the gear route) the result equals the one with every count run."""
+    import hybridplan.smoothing.curvature as cv
+    import hybridplan.smoothing.smoother as sm
+    from hybridplan.result import WALL_CLOCK_KEYS
+    from hybridplan.world.generators import random_heading_world
+
+    assert sm._fewer_at_ends([1, 3, 2], [2, 3, 2]) and sm._fewer_at_ends([2, 3, 1], [2, 3, 2])
+    assert not sm._fewer_at_ends([4, 6, 4], [2, 3, 2]) and sm._fewer_at_ends(2, 1)
+    calls, held = [], []
+    real = cv.limit_curvature
+
+    def spy(*args, **kw):
+        out = real(*args, **kw)
+        calls.append(np.atleast_1d(args[4]).tolist())
+        held.append(out.held_heading)
+        return out
+
+    def strip(o):
+        if isinstance(o, dict):
+            return {k: strip(v) for k, v in o.items() if k not in {*WALL_CLOCK_KEYS, "attempts"}}
+        return [strip(v) for v in o] if isinstance(o, list) else o
+
+    world = random_heading_world(22)
+    mp = pytest.MonkeyPatch()
+    try:
+        mp.setattr(cv, "limit_curvature", spy)
+        skipped = solve(world, {"track": False})
+        n_skipped = len(calls)
+        assert any(held), "no count ended held at a heading: the case tests nothing"
+        mp.setattr(sm, "_fewer_at_ends", lambda pc, first: True)
+        every = solve(world, {"track": False})
+    finally:
+        mp.undo()
+    assert len(calls) - n_skipped > n_skipped  # every count run: more restrictions
+    assert strip(skipped.to_dict()) == strip(every.to_dict())

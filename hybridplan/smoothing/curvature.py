@@ -82,6 +82,10 @@ class CurvatureOutcome:
     feasible_iterations: int
     max_curvature: float
     where: tuple[float, float] | None = None
+    #: Without an admissible iterate: whether the last iterate's worst segment (largest
+    #: curvature slack) is a first or last segment leaving a given heading along a leg held
+    #: at its smallest length (``heading_min``): the pose's own room, not the route's, bounds it.
+    held_heading: bool = False
 
 
 def chord_terms(P: np.ndarray, kappa: float, D_prev: np.ndarray | None = None):
@@ -155,6 +159,18 @@ def limit_curvature(
     return out
 
 
+def _held_heading(P: np.ndarray, k: int, yaws, heading_min: float) -> bool:
+    """Whether segment ``k`` of ``P`` (M, 3, 2) leaves the start (``k = 0``) or reaches the
+    goal (``k = M - 1``) with a given yaw along a leg at most ``heading_min`` (relative
+    1e-9) long."""
+    legs = []
+    if k == 0 and yaws[0] is not None:
+        legs.append(P[0, 1] - P[0, 0])
+    if k == len(P) - 1 and yaws[1] is not None:
+        legs.append(P[-1, 2] - P[-1, 1])
+    return any(float(np.linalg.norm(v)) <= heading_min * (1 + 1e-6) for v in legs)
+
+
 def _digest(corridor: Corridor, *values) -> bytes:
     """A digest of the corridor's arrays and of ``values`` (arrays by their bytes, shape and
     type; everything else by its repr)."""
@@ -218,7 +234,9 @@ def _limit_curvature(
         if curve is None:
             break
         slack = sol.x[prob.qp.n - prob.n_slack :]
-        worst = curve.control_points[int(np.argmax(slack)), 1] if slack.size else None
+        k_worst = int(np.argmax(slack)) if slack.size else None
+        P_worst = curve.control_points
+        worst = P_worst[k_worst, 1] if slack.size else None
         history.append(float(slack.sum()))
         if best is None and len(history) > 3 and history[-1] > 0.98 * history[-3]:
             # the slack has stopped shrinking (under 2 % in two iterations): no admissible
@@ -236,6 +254,8 @@ def _limit_curvature(
         P = curve.control_points
     if best is None:
         where = None if worst is None else (float(worst[0]), float(worst[1]))
-        return CurvatureOutcome(None, None, None, it, 0, float("inf"), where), stopped
+        held = worst is not None and _held_heading(P_worst, k_worst, yaws, heading_min)
+        out = CurvatureOutcome(None, None, None, it, 0, float("inf"), where, held)
+        return out, stopped
     _, curve, sol, prob = best
     return CurvatureOutcome(curve, sol, prob, it, n_ok, curve.max_curvature), stopped

@@ -262,6 +262,23 @@ def _smooth_pwb(world: World, dec: Decomposition, corridor, settings: SmoothSett
 QUADRATIC_FIRST = "quadratic first"
 
 
+def _fewer_at_ends(pc, first) -> bool:
+    """Whether the regions' segment counts ``pc`` have fewer segments than ``first`` in the
+    first or in the last region (True for the cells' scalar counts: those are all tried).
+
+    Where the first count's restriction ends blocked at a heading segment held at its
+    smallest leg (:attr:`~hybridplan.smoothing.curvature.CurvatureOutcome.held_heading`: the
+    pose's room, not the route's), the later counts without fewer segments at the ends are
+    not tried: more segments give the chain room to turn along the route, not next to the
+    pose, where the leg stays held. Measured with every count run: see
+    ``docs/concepts.md``.
+    """
+    pc, first = np.atleast_1d(pc), np.atleast_1d(first)
+    if pc.size == 1 or first.size == 1:
+        return True
+    return bool(pc[0] < first[0] or pc[-1] < first[-1])
+
+
 def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, info):
     """The curvature restriction from the plain optimum ``curve`` (segment counts
     ``per_cell``), then (with ``settings.curvature_retries``) the later counts; returns the
@@ -277,9 +294,12 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
     if not settings.curvature_retries:
         later = later[:1]
     out = None
+    first = None  # the first count's outcome
     for pc in later:
         if out is not None and settings.until is not None and time.perf_counter() > settings.until:
             break  # the deadline: no later counts
+        if first is not None and first.held_heading and not _fewer_at_ends(pc, later[0]):
+            continue  # as many segments along the held heading (see _fewer_at_ends)
         plain = prob  # the plain QP with these counts; its optimum is the start point
         if out is not None:
             plain = setup.build(pc, hmin)
@@ -294,6 +314,7 @@ def _bound_curvature(setup: _PWBSetup, prob, curve, per_cell, hmin, settings, in
             kmax, P_start, heading_min=hmin, smoothness=w.smoothness_weight,
             until=settings.until,
         )  # fmt: skip
+        first = out if first is None else first
         if out.curve is not None:
             info["segments_per_cell"] = np.asarray(pc).tolist()
             if plain is not prob:  # sizes of the QP with these counts (already built)
