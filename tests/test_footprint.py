@@ -524,3 +524,20 @@ def test_smallest_clearance_is_that_of_every_pose(seed):
         ref = footprint_clearances(w, poses)
         d, k = smallest_clearance(w, poses)
         assert d == ref.min() and k == int(np.argmin(ref))
+
+
+def test_subdivide_is_linspace_per_interval():
+    """The footprint poses' parameter refinement gives, bit for bit, numpy's ``linspace`` on
+    every interval (zero-length intervals and single parts included)."""
+    from hybridplan.evaluation.footprint import subdivide
+
+    rng = np.random.default_rng(7)
+    for trial in range(300):
+        n = int(rng.integers(2, 70))
+        t = np.sort(rng.uniform(0.0, 1.0, n))
+        t[0], t[-1] = 0.0, 1.0
+        if trial % 5 == 0 and n > 3:
+            t[2] = t[1]  # an interval of zero length
+        k = rng.integers(1, 40, n - 1)
+        ref = [np.linspace(t[j], t[j + 1], k[j] + 1)[:-1] for j in range(n - 1)]
+        assert np.array_equal(subdivide(t, k), np.concatenate([*ref, t[-1:]]))

@@ -49,6 +49,17 @@ def _bezier_at(seg: np.ndarray, t: np.ndarray, direction: int) -> np.ndarray:
     return np.column_stack([xy, np.arctan2(heading[:, 1], heading[:, 0])])
 
 
+def subdivide(t: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """The parameters ``t`` (N,) with interval ``j`` cut into ``k[j]`` (N - 1,) equal parts:
+    the same floats as ``np.linspace(t[j], t[j + 1], k[j] + 1)[:-1]`` for each ``j``, then
+    ``t[-1]`` (the step ``(t[j + 1] - t[j]) / k[j]`` times the index, plus ``t[j]``)."""
+    k = np.asarray(k, dtype=int)
+    j = np.repeat(np.arange(len(k)), k)
+    i = np.arange(len(j)) - np.repeat(np.cumsum(k) - k, k)
+    step = (t[1:] - t[:-1]) / k
+    return np.concatenate([i * step[j] + t[j], t[-1:]])
+
+
 def _bezier_poses(curve, spacing: float, reach: float) -> np.ndarray:
     out = []
     for i, seg in enumerate(curve.control_points):
@@ -61,10 +72,7 @@ def _bezier_poses(curve, spacing: float, reach: float) -> np.ndarray:
             k = np.ceil(step / spacing).astype(int)
             if k.max() <= 1:
                 break
-            k = np.minimum(k, 2000)
-            t = np.concatenate(
-                [np.linspace(t[j], t[j + 1], k[j] + 1)[:-1] for j in range(len(k))] + [t[-1:]]
-            )
+            t = subdivide(t, np.minimum(k, 2000))
         out.append(_bezier_at(seg, t, d))
     return np.vstack(out)
 
