@@ -7,9 +7,13 @@ Random-heading worlds (:func:`hybridplan.world.generators.random_heading_world`)
 within its segments (exact for quadratic segments, a rigorous bound for cubic ones), its
 curvature jumps where the gear stays, who holds the limit (``path`` or ``time law``), the
 timed trajectory's steering-rate and steering-jump ratios (value / limit, checked on its
-grid) and the drive's peak steering rate against the limit. Run by hand::
+grid), the drive's peak steering rate against the limit, and the timed trajectory's duration
+and the drive's execution time. With ``--bundled`` the bundled worlds (``worlds/*.yaml``) are
+solved too, on their default route, and a table compares their execution times (degree 3
+against degree 2). Run by hand::
 
     OMP_NUM_THREADS=1 python scripts/bench/curvature_rate.py [--worlds 40] [--rate-deg 60]
+        [--bundled]
 """
 
 from __future__ import annotations
@@ -29,15 +33,20 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--worlds", type=int, default=40)
     ap.add_argument("--rate-deg", type=float, default=60.0, help="max_steering_rate_deg")
+    ap.add_argument("--bundled", action="store_true", help="also the bundled worlds")
     a = ap.parse_args(argv)
     import hybridplan as hp
     from hybridplan.world.generators import random_heading_world
-    from hybridplan.world.model import world_from_dict
+    from hybridplan.world.model import load_world, world_from_dict
 
     t0 = time.perf_counter()
     rows = []
-    for seed in range(a.worlds):
-        w = world_from_dict(random_heading_world(seed))
+    cases = [(seed, world_from_dict(random_heading_world(seed))) for seed in range(a.worlds)]
+    if a.bundled:
+        from common import bundled_worlds
+
+        cases += [(p.stem, load_world(p)) for p in bundled_worlds()]
+    for seed, w in cases:
         robot = dataclasses.replace(w.robot, max_steering_rate=math.radians(a.rate_deg))
         w = dataclasses.replace(w, robot=robot)
         for degree in (2, 3):
@@ -56,6 +65,8 @@ def main(argv=None) -> int:
                     traj_rate=lim.get("steering_rate", 0.0),
                     traj_jump=lim.get("steering_jump", 0.0),
                     drive=r.tracking.to_dict()["peak_steering_rate"] / robot.max_steering_rate,
+                    duration=r.trajectory.duration,
+                    execution=m.get("execution_time"),
                 )
             rows.append(row)
             print(row, flush=True)
@@ -65,17 +76,46 @@ def main(argv=None) -> int:
         "| drive peak steering rate / limit max |"
     )
     print("|---|---|---|---|---|---|---|---|")
+    n_cases = len(cases)
     for degree in (2, 3):
         ok = [r for r in rows if r["degree"] == degree and r["status"] == "ok" and "held" in r]
         ratio = [r["rate"] / r["sigma"] for r in ok if r["rate"] is not None]
         print(
-            f"| {degree} | {len(ok)}/{a.worlds} | {sum(r['held'] == 'path' for r in ok)} "
+            f"| {degree} | {len(ok)}/{n_cases} | {sum(r['held'] == 'path' for r in ok)} "
             f"| {sum(r['held'] == 'time law' for r in ok)} | {np.median(ratio):.2f} "
             f"| {max(r['traj_rate'] for r in ok):.3f} | {max(r['traj_jump'] for r in ok):.3f} "
             f"| {max(r['drive'] for r in ok):.3f} |"
         )
+    if a.bundled:
+        _execution_table(rows)
     print(f"\n{time.perf_counter() - t0:.0f} s in all")
     return 0
+
+
+def _execution_table(rows: list[dict]) -> None:
+    """The bundled worlds' execution times, degree 3 against degree 2."""
+    print(
+        "\n| world | trajectory d2 [s] | trajectory d3 [s] | drive d2 [s] | drive d3 [s] "
+        "| drive d3 / d2 | degree returned |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    named = {}
+    for r in rows:
+        if isinstance(r["seed"], str) and "duration" in r:
+            named.setdefault(r["seed"], {})[r["degree"]] = r
+    shorter = 0
+    for name, by in named.items():
+        if 2 not in by or 3 not in by:
+            print(f"| {name} | not ok with both degrees | | | | | |")
+            continue
+        d2, d3 = by[2], by[3]
+        shorter += d3["execution"] <= d2["execution"]
+        print(
+            f"| {name} | {d2['duration']:.2f} | {d3['duration']:.2f} | {d2['execution']:.2f} "
+            f"| {d3['execution']:.2f} | {d3['execution'] / d2['execution']:.3f} "
+            f"| {d3['returned']} |"
+        )
+    print(f"\ndegree 3 driven no longer than degree 2 on {shorter} of {len(named)} bundled worlds")
 
 
 if __name__ == "__main__":
