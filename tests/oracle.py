@@ -117,6 +117,21 @@ def _as_array(v: Any) -> np.ndarray:
     return np.asarray(v.tolist() if hasattr(v, "tolist") else v, dtype=float)
 
 
+def _pose(v: Any) -> np.ndarray:
+    """A pose as the world format writes it: ``[x, y]``, ``[x, y, yaw]`` or a mapping with
+    ``x``, ``y`` and ``yaw`` [rad] (a number or ``free``) or ``yaw_deg`` [deg]; ``(2,)`` when
+    the heading is free, else ``(3,)``."""
+    if isinstance(v, dict):
+        xy = [float(v["x"]), float(v["y"])]
+        if v.get("yaw_deg") is not None:
+            return np.array([*xy, math.radians(float(v["yaw_deg"]))])
+        yaw = v.get("yaw")
+        if yaw is None or (isinstance(yaw, str) and yaw.strip().lower() == "free"):
+            return np.array(xy)
+        return np.array([*xy, float(yaw)])
+    return _as_array(v)
+
+
 def _clearance_needed(desc: dict, margin: float | None) -> float:
     robot = desc.get("robot") or {}
     if robot.get("footprint") is not None:
@@ -239,7 +254,7 @@ def check(world: Any, curve: Any, *, spacing: float = 0.005, margin: float | Non
     """
     desc = describe(world)
     need = _clearance_needed(desc, margin)
-    start, goal = _as_array(desc["start"]), _as_array(desc["goal"])
+    start, goal = _pose(desc["start"]), _pose(desc["goal"])
     problems: list[str] = []
     if hasattr(curve, "control_points"):
         raw = np.asarray(curve.control_points, dtype=float)

@@ -113,3 +113,22 @@ def test_a_yaw_in_degrees_is_accepted_up_to_one_turn():
     for deg in (-360.001, 360.001):
         with pytest.raises(hp.WorldError, match=r"key 'goal.yaw_deg': .* outside the range"):
             hp.world_from_dict(base(goal={"x": 9, "y": 3, "yaw_deg": deg}))
+
+
+def test_a_path_between_mapping_poses_is_safe_by_the_oracle():
+    """A world whose start is written ``{x, y, yaw_deg}`` and whose goal has ``yaw: free``
+    is planned, and the independent oracle, reading those forms itself, finds the path
+    keeping the clearance, leaving the start along its heading and ending at the goal."""
+    from factory import square
+    from oracle import assert_safe
+
+    desc = base(
+        obstacles=[square(4.0, 2.0, 2.0)],
+        start={"x": 1.0, "y": 3.0, "yaw_deg": 90},
+        goal={"x": 9.0, "y": 3.0, "yaw": "free"},
+    )
+    res = hp.solve(desc, {"track": False})
+    assert res.status == "ok", res.message
+    rep = assert_safe(desc, res.curve)
+    assert rep.start_heading_error is not None and rep.start_heading_error <= 1e-5
+    assert rep.goal_heading_error is None  # free: nothing to hold
