@@ -179,9 +179,12 @@ def test_pose_with_yaw_is_checked_with_the_footprint():
     disc (1.144 m) would not."""
     w = world_from_dict(_tugger_dict([1.0, 5.0, 0.0], [15.0, 5.0, 0.0]))
     assert w.start.yaw == 0.0
-    # facing the wall, the front (1.0 m) touches it: refused, with the footprint's distance
-    with pytest.raises(WorldError, match=r"key 'start'.*footprint at this pose is 0\.000 m"):
+    # facing the wall, the front (1.0 m) touches it: refused, saying so; 5 cm further off,
+    # with the footprint's distance
+    with pytest.raises(WorldError, match=r"key 'start'.*footprint at this pose touches or"):
         world_from_dict(_tugger_dict([1.0, 5.0, math.pi], [15.0, 5.0, 0.0]))
+    with pytest.raises(WorldError, match=r"key 'start'.*footprint at this pose is 0\.050 m"):
+        world_from_dict(_tugger_dict([1.05, 5.0, math.pi], [15.0, 5.0, 0.0]))
 
 
 def test_goal_between_shelves_and_backed_into_a_bay():

@@ -139,3 +139,18 @@ def test_world_given_as_description_or_path():
         hp.Planner(3)
     with pytest.raises(WorldError, match="'start' is missing"):
         hp.solve({"bounds": [0, 0, 1, 1]})
+
+
+def test_a_footprint_over_a_wall_is_said_to_overlap_it():
+    """A start whose reference point is free but whose footprint reaches over the boundary
+    is refused as touching or overlapping it (never as "-0.000 m from" it), naming the
+    margin it needs."""
+    desc = two_squares_gap()
+    desc["robot"] = {
+        "footprint": [[-0.6, -0.2], [0.5, -0.2], [0.5, 0.2], [-0.6, 0.2]],
+        "wheelbase": 0.3,
+    }
+    planner = hp.Planner(build(desc), track=False)
+    with pytest.raises(WorldError, match=r"start.*footprint at this pose touches or") as info:
+        planner.plan((0.4, 3.0, 0.0))  # the rear reaches 0.2 m past the left wall
+    assert "-0.000" not in str(info.value) and "closer than safety_margin" in str(info.value)

@@ -69,8 +69,8 @@ def check_pose_clearance(world, key: str, raw: Any, fail) -> None:
             raise fail(
                 key,
                 raw,
-                f"the footprint at this pose is {d:.3f} m from an obstacle or the boundary, "
-                f"closer than safety_margin = {world.safety_margin:.3f} m",
+                f"the footprint at this pose {_how_far(d)}, closer than safety_margin = "
+                f"{world.safety_margin:.3f} m",
             )
         return
     r = world.clearance
@@ -85,6 +85,16 @@ def check_pose_clearance(world, key: str, raw: Any, fail) -> None:
         raise fail(
             key,
             raw,
-            f"is {d:.3f} m from an obstacle or the boundary, closer than "
-            f"safety_margin + robot size = {r:.3f} m{hint}",
+            f"{_how_far(d)}, closer than safety_margin + robot size = {r:.3f} m{hint}",
         )
+
+
+def _how_far(d: float) -> str:
+    """``d`` [m] (a distance, 0 or below where the robot meets an obstacle) in words: how far
+    from the obstacles a pose is (small values in scientific notation, not 0.000), or that it
+    touches or overlaps them."""
+    if d >= 0.001:
+        return f"is {d:.3f} m from an obstacle or the boundary"
+    if d > 0.0:
+        return f"is {d:.1e} m from an obstacle or the boundary"
+    return "touches or overlaps an obstacle, or leaves the bounds"
