@@ -383,7 +383,7 @@ def test_motion_checks_answer_as_the_discrete_check(robot, space):
     rng = np.random.default_rng(5)
     xmin, ymin, xmax, ymax = w.bounds
     corners = np.vstack(w.obstacles)
-    answers, expected = [], []
+    answers, expected, pairs = [], [], []
     for k in range(600):
         s1, s2 = sp.allocState(), sp.allocState()
         a = rng.uniform([xmin, ymin, -math.pi], [xmax, ymax, math.pi])
@@ -402,6 +402,16 @@ def test_motion_checks_answer_as_the_discrete_check(robot, space):
             continue  # OMPL checks motions from valid states only
         answers.append(validity.motions.checkMotion(s1, s2))
         expected.append(reference(s1, s2))
+        pairs.append((s1, s2))
     assert len(answers) > 150
     assert answers == expected
     assert 0 < sum(answers) < len(answers)  # both answers occur
+    # asked again (as OMPL's simplification does), each motion gets the answer it got,
+    # also from copies of its states
+    again = []
+    for s1, s2 in pairs:
+        c1, c2 = sp.allocState(), sp.allocState()
+        sp.copyState(c1, s1)
+        sp.copyState(c2, s2)
+        again.append(validity.motions.checkMotion(c1, c2))
+    assert again == expected

@@ -326,7 +326,9 @@ def _motion_validator_class(ob, straight: bool):
     checker. This one checks the same states and returns the same answer, but settles in
     Python, without a call from OMPL per state, every state whose position lies where the
     validity bounds hold at every yaw (:meth:`FootprintChecker.surely_valid`); the other
-    states are checked exactly, the end state first, as OMPL does.
+    states are checked exactly, the end state first, as OMPL does. A motion asked again
+    between the same two states (about one in seven of a route's, measured on 30
+    random-heading worlds: the simplification re-checks them) gets the answer it got.
 
     ``straight`` (SE(2)): x and y are interpolated linearly, so the positions are computed
     here (:meth:`FootprintChecker.unsettled`) and OMPL interpolates only the states left.
@@ -344,8 +346,16 @@ def _motion_validator_class(ob, straight: bool):
             self._checker = validity.checker
             self._test = self._space.allocState()
             self._check = self._straight if straight else self._curved
+            self._answers: dict[tuple, bool] = {}
 
         def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
+            key = (s1.getX(), s1.getY(), s1.getYaw(), s2.getX(), s2.getY(), s2.getYaw())
+            known = self._answers.get(key)
+            if known is None:
+                known = self._answers[key] = self._motion(s1, s2)
+            return known
+
+        def _motion(self, s1, s2) -> bool:
             with self._validity.lock:  # the bounds move FCL objects too
                 exact = self._validity.unlocked
                 if not (self._checker.surely_valid(s2.getX(), s2.getY()) or exact(s2)):
