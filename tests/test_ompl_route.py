@@ -346,6 +346,39 @@ def test_a_polygon_footprint_keeps_ompls_motion_validator():
     assert validity.motions is None
 
 
+def test_a_state_asked_again_gets_its_exact_answer():
+    """The validity checker answers a state asked again (also through a copy) as the exact
+    footprint test does, and counts every call."""
+    from ompl import base as ob
+
+    from hybridplan.routing.ompl_route import set_si_validity, state_space
+
+    w = factory.build(factory.footprint_robot())
+    sp = state_space(ob, "se2", 0.8, w.bounds)
+    si = ob.SpaceInformation(sp)
+    validity = set_si_validity(si, ob, w, FootprintChecker(w, inflate=w.safety_margin), "se2")
+    exact = FootprintChecker(w, inflate=w.safety_margin)
+    rng = np.random.default_rng(3)
+    xmin, ymin, xmax, ymax = w.bounds
+    states = []
+    for x, y, yaw in rng.uniform([xmin, ymin, -math.pi], [xmax, ymax, math.pi], (300, 3)):
+        st = sp.allocState()
+        st.setX(float(x))
+        st.setY(float(y))
+        st.setYaw(float(yaw))
+        states.append(st)
+    expected = [exact.is_valid(s.getX(), s.getY(), s.getYaw()) for s in states]
+    first = [validity.isValid(s) for s in states]
+    copies = []
+    for s in states:
+        c = sp.allocState()
+        sp.copyState(c, s)
+        copies.append(c)
+    again = [validity.isValid(c) for c in copies]
+    assert first == expected == again
+    assert 0 < sum(expected) < len(expected) and validity.calls == 2 * len(states)
+
+
 @pytest.mark.parametrize(
     "robot, space",
     [("disc", "se2"), ("point", "se2"), ("disc", "reedsshepp"), ("disc", "dubins")],

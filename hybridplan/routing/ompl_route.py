@@ -278,6 +278,12 @@ def set_start_goal(ss, sp, start: tuple, goal: tuple) -> None:
     ss.setStartAndGoalStates(s0, s1)
 
 
+#: States whose answers one validity checker keeps (then it starts again): a state asked
+#: again gets the answer it got (about one in eight of a footprint robot's, measured on 6
+#: aisle worlds: the simplification re-checks the motions' states).
+KEPT_STATE_ANSWERS = 200_000
+
+
 def _checker_class(ob):
     """An ``ob.StateValidityChecker`` subclass calling the FCL footprint checker.
 
@@ -295,16 +301,22 @@ def _checker_class(ob):
             self._lock = threading.Lock()
             self.calls = 0
             self.motions = None
+            self._answers: dict[tuple, bool] = {}
 
         def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
             with self._lock:
-                self.calls += 1
-                return self._is_valid(state.getX(), state.getY(), state.getYaw())
+                return self.unlocked(state)
 
         def unlocked(self, state) -> bool:
             """:meth:`isValid` for a caller that holds ``lock``."""
             self.calls += 1
-            return self._is_valid(state.getX(), state.getY(), state.getYaw())
+            key = (state.getX(), state.getY(), state.getYaw())
+            known = self._answers.get(key)
+            if known is None:
+                if len(self._answers) >= KEPT_STATE_ANSWERS:
+                    self._answers.clear()
+                known = self._answers[key] = self._is_valid(*key)
+            return known
 
         @property
         def lock(self) -> threading.Lock:
