@@ -7,8 +7,9 @@ Random-heading worlds (:func:`hybridplan.world.generators.random_heading_world`)
 within its segments (exact for quadratic segments, a rigorous bound for cubic ones), its
 curvature jumps where the gear stays, who holds the limit (``path`` or ``time law``), the
 timed trajectory's steering-rate and steering-jump ratios (value / limit, checked on its
-grid), the drive's peak steering rate against the limit, and the timed trajectory's duration
-and the drive's execution time. With ``--bundled`` the bundled worlds (``worlds/*.yaml``) are
+grid), the drive's peak steering rate against the limit, the timed trajectory's duration,
+the drive's execution time and largest deviation from the path, and the path's peak
+curvature. With ``--bundled`` the bundled worlds (``worlds/*.yaml``) are
 solved too, on their default route, and a table compares their execution times (degree 3
 against degree 2). Run by hand::
 
@@ -67,6 +68,8 @@ def main(argv=None) -> int:
                     drive=r.tracking.to_dict()["peak_steering_rate"] / robot.max_steering_rate,
                     duration=r.trajectory.duration,
                     execution=m.get("execution_time"),
+                    deviation=m.get("max_deviation"),
+                    peak=m.get("max_curvature"),
                 )
             rows.append(row)
             print(row, flush=True)
@@ -96,9 +99,10 @@ def _execution_table(rows: list[dict]) -> None:
     """The bundled worlds' execution times, degree 3 against degree 2."""
     print(
         "\n| world | trajectory d2 [s] | trajectory d3 [s] | drive d2 [s] | drive d3 [s] "
-        "| drive d3 / d2 | degree returned |"
+        "| drive d3 / d2 | max deviation d2 / d3 [m] | peak curvature d2 / d3 [1/m] "
+        "| degree returned |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     named = {}
     for r in rows:
         if isinstance(r["seed"], str) and "duration" in r:
@@ -106,13 +110,15 @@ def _execution_table(rows: list[dict]) -> None:
     shorter = 0
     for name, by in named.items():
         if 2 not in by or 3 not in by:
-            print(f"| {name} | not ok with both degrees | | | | | |")
+            print(f"| {name} | not ok with both degrees | | | | | | | |")
             continue
         d2, d3 = by[2], by[3]
         shorter += d3["execution"] <= d2["execution"]
         print(
             f"| {name} | {d2['duration']:.2f} | {d3['duration']:.2f} | {d2['execution']:.2f} "
             f"| {d3['execution']:.2f} | {d3['execution'] / d2['execution']:.3f} "
+            f"| {d2['deviation']:.3f} / {d3['deviation']:.3f} "
+            f"| {d2['peak']:.2f} / {d3['peak']:.2f} "
             f"| {d3['returned']} |"
         )
     print(f"\ndegree 3 driven no longer than degree 2 on {shorter} of {len(named)} bundled worlds")
