@@ -219,3 +219,63 @@ def test_a_stopped_ipopt_solve_is_started_again_from_its_last_iterate(monkeypatc
     assert sol.iterations == 13 and sol.status == "Solve_Succeeded"
     assert np.allclose(calls[1][0], captured["x0"] + 1.0)  # from the first solve's iterate
     assert calls[1][1]["ipopt.mu_init"] == nli.RESTART_OPTIONS["ipopt.mu_init"]
+
+
+def _vm_segment_functions(lam, K2):
+    from hybridplan.smoothing.nlipopt import segment_functions
+
+    return segment_functions(lam, K2, compiled=False)
+
+
+@pytest.mark.skipif(
+    __import__("hybridplan.smoothing.nlipopt", fromlist=["c_compiler"]).c_compiler() is None,
+    reason="no C compiler on the path",
+)
+def test_compiled_segment_functions_give_the_virtual_machines_values():
+    import hybridplan.smoothing.nlipopt as nli
+
+    vm = _vm_segment_functions(10.0 / 11.0, 400.0)
+    compiled = nli.compile_functions(vm)
+    assert compiled is not None
+    assert [fn.name() for fn in compiled] == [fn.name() for fn in vm]
+    rng = np.random.default_rng(5)
+    for z in rng.normal(size=(20, 6)):
+        for fn, v in zip(compiled, vm, strict=True):
+            for a, b in zip(fn.call([z]), v.call([z]), strict=True):
+                np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
+
+
+def test_without_a_c_compiler_the_virtual_machine_evaluates(monkeypatch):
+    import hybridplan.smoothing.nlipopt as nli
+
+    vm = _vm_segment_functions(10.0 / 11.0, 400.0)
+    monkeypatch.setattr(nli, "c_compiler", lambda: None)
+    assert nli.compile_functions(vm) is None
+    monkeypatch.setattr(nli, "c_compiler", lambda: "/nonexistent/cc")
+    assert nli.compile_functions(vm) is None  # a compiler that does not run: no library
+
+
+def test_ipopt_takes_the_same_iterates_with_either_evaluation(monkeypatch):
+    """PWB-NL on the paper's sparse world: the compiled segment functions (where a compiler
+    is on the path) and CasADi's virtual machine give the same iterations and result."""
+    import hybridplan.smoothing.nlipopt as nli
+    import hybridplan.smoothing.nonlinear as nl
+
+    captured = {}
+    orig = nl.solve_pwb_nl
+
+    def spy(prob, warm, **kw):
+        captured.update(prob=prob, x0=prob.vector(warm.control_points), kw=kw)
+        return orig(prob, warm, **kw)
+
+    monkeypatch.setattr(nl, "solve_pwb_nl", spy)
+    hp.solve(_paper_world(), method="pwb-nl", route="graph", track=False, curvature_limit=False)
+    prob, x0, kw = captured["prob"], captured["x0"], captured["kw"]
+    K2 = nlo.curvature_scale(kw["kappa_ref"])
+    default = nli.ipopt_pwb(prob, x0, kw["lam"], K2)
+    original = nli.segment_functions
+    monkeypatch.setattr(nli, "segment_functions", lambda lam, K2: original(lam, K2, compiled=False))
+    vm = nli.ipopt_pwb(prob, x0, kw["lam"], K2)
+    assert default.converged and vm.converged
+    assert default.iterations == vm.iterations and default.status == vm.status
+    np.testing.assert_allclose(default.x, vm.x, rtol=0, atol=1e-12)

@@ -6,8 +6,9 @@ derivatives of :mod:`.nlobjective`).
   gradient and Hessian CasADi functions built once per ``(lam, K^2)`` and mapped over the
   segments; a problem only assembles the linear maps around them and hands IPOPT the
   derivative functions (:func:`ipopt_pwb`), so that no symbolic differentiation runs per
-  problem. The QP's linear rows are kept as they are, plus two
-  per segment that keep its legs from shrinking to nothing: ``e . a >= delta |c|`` and
+  problem; where a C compiler is on the path, they are compiled once (:func:`compile_functions`:
+  the same values, faster). The QP's linear rows are kept as they are, plus two per segment
+  that keep its legs from shrinking to nothing: ``e . a >= delta |c|`` and
   ``e . b >= delta |c|``, with ``e`` and ``|c|`` the warm start's chord direction and length
   and ``delta =`` :data:`LEG_FRACTION`. Without them the objective lets a straight segment
   shrink a leg towards zero, where its curvature is 0/0, and no minimum is reached; with them
@@ -22,6 +23,10 @@ returns keeps the QP's rows; the caller checks them again.
 from __future__ import annotations
 
 import functools
+import os
+import shutil
+import subprocess
+import tempfile
 import time
 from dataclasses import replace
 
@@ -38,8 +43,12 @@ __all__ = [
     "leg_rows",
     "pwb_rows",
     "segment_functions",
+    "compile_functions",
+    "c_compiler",
     "run_with_restart",
     "IPOPT_OPTIONS",
+    "COMPILE",
+    "COMPILER_FLAGS",
     "PWB_MAX_ITER",
     "LEG_FRACTION",
     "RESTART_ON",
@@ -55,6 +64,13 @@ IPOPT_OPTIONS = {
     "ipopt.tol": 1e-8,
     "ipopt.bound_relax_factor": 0.0,
 }
+#: Whether :func:`segment_functions` compiles the segments' functions to C (when a C compiler
+#: is on the path). Measured (docs/paper.md): the same iterates, 0.4 s to compile once per
+#: ``(lam, K^2)`` and process, and each IPOPT iteration 1.3 to 1.6 times faster.
+COMPILE = True
+#: Flags of that compilation (``-O1``: the values of CasADi's virtual machine, bit for bit, at
+#: the points measured; ``-O2`` compiles 1.5 times longer and runs no faster).
+COMPILER_FLAGS = ("-O1", "-fPIC", "-shared")
 #: Iteration limit of PWB-NL.
 PWB_MAX_ITER = 1000
 #: Shortest leg of a PWB-NL segment along the warm start's chord, as a fraction of the chord.
@@ -140,20 +156,71 @@ def leg_rows(prob, P: np.ndarray, fraction: float) -> tuple[sp.csc_matrix, np.nd
 
 
 @functools.lru_cache(maxsize=8)
-def segment_functions(lam: float, K2: float):
+def segment_functions(lam: float, K2: float, compiled: bool | None = None):
     """The paper's term of one segment as CasADi functions of its control points
     ``z = (x0, y0, x1, y1, x2, y2)`` (see :func:`.nlobjective.pwb_objective`): ``(f, (f,
-    gradient), Hessian)``, built once per ``(lam, K^2)`` and shared by every problem."""
+    gradient), Hessian)``, built once per ``(lam, K^2)`` and shared by every problem.
+
+    ``compiled`` (default :data:`COMPILE`): the three as one C library
+    (:func:`compile_functions`) when a C compiler is on the path, else CasADi's virtual
+    machine evaluates them; both give the same values."""
     import casadi as ca
 
     z = ca.SX.sym("z", 6)
     f = nlo.pwb_objective(ca, *[(z[2 * j], z[2 * j + 1]) for j in range(3)], lam, K2)
     H, g = ca.hessian(f, z)
-    return (
+    functions = (
         ca.Function("segment_f", [z], [f]),
         ca.Function("segment_fg", [z], [f, g]),
         ca.Function("segment_h", [z], [ca.densify(H)]),
     )
+    if COMPILE if compiled is None else compiled:
+        return compile_functions(functions) or functions
+    return functions
+
+
+def c_compiler() -> str | None:
+    """The C compiler :func:`compile_functions` runs: ``$CC``, else ``cc`` or ``gcc`` on the
+    path; ``None`` when there is none."""
+    for name in (os.environ.get("CC"), "cc", "gcc"):
+        found = shutil.which(name) if name else None
+        if found:
+            return found
+    return None
+
+
+def compile_functions(functions: tuple) -> tuple | None:
+    """CasADi ``functions`` generated as C, compiled into one shared library (``-O1``) and
+    loaded back, in a temporary folder removed afterwards; ``None`` (the caller keeps
+    ``functions``) without a C compiler, when compiling or loading fails, or when a compiled
+    function's value at a test point differs from the original's."""
+    import casadi as ca
+
+    cc = c_compiler()
+    if cc is None:
+        return None
+    try:
+        with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as folder:
+            gen = ca.CodeGenerator("hybridplan_nl.c", {"with_header": False})
+            for fn in functions:
+                gen.add(fn)
+            gen.generate(folder + os.sep)
+            lib = os.path.join(folder, "hybridplan_nl.so")
+            subprocess.run(
+                [cc, *COMPILER_FLAGS, os.path.join(folder, "hybridplan_nl.c"), "-o", lib, "-lm"],
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
+            out = tuple(ca.external(fn.name(), lib) for fn in functions)
+        z = np.array([0.0, 0.0, 0.7, 0.2, 1.1, 0.9])
+        for fn, ext in zip(functions, out, strict=True):
+            for a, b in zip(fn.call([z]), ext.call([z]), strict=True):
+                if not np.array_equal(np.asarray(a), np.asarray(b)):
+                    return None
+    except (OSError, RuntimeError, subprocess.SubprocessError):
+        return None
+    return out
 
 
 def pwb_rows(prob, x0: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
@@ -195,6 +262,9 @@ def ipopt_pwb(prob, x0: np.ndarray, lam: float, K2: float) -> NLSolution:
     B = ca.diagcat(*ca.horzsplit(seg_h.map(S)(Z), 6))
     g = ca.mtimes(Md, x)
     derivatives = {
+        # no gradient function of CasADi's own for the multipliers of the bounds (there are
+        # none): it would differentiate the segments' functions again for every problem
+        "no_nlp_grad": True,
         "grad_f": ca.Function("grad_f", [x, par], [ca.sum2(fs), ca.mtimes(T.T, ca.vec(gs))]),
         "jac_g": ca.Function("jac_g", [x, par], [g, Md]),
         "hess_lag": ca.Function(
