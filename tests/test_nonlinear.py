@@ -231,12 +231,23 @@ def _vm_segment_functions(lam, K2):
     __import__("hybridplan.smoothing.nlipopt", fromlist=["c_compiler"]).c_compiler() is None,
     reason="no C compiler on the path",
 )
-def test_compiled_segment_functions_give_the_virtual_machines_values():
+def test_compiled_segment_functions_give_the_virtual_machines_values(monkeypatch, tmp_path):
     import hybridplan.smoothing.nlipopt as nli
 
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path))
     vm = _vm_segment_functions(10.0 / 11.0, 400.0)
     compiled = nli.compile_functions(vm)
     assert compiled is not None
+    assert len(list(tmp_path.glob("nl-*.so"))) == 1 and not list(tmp_path.glob("*.part"))
+
+    def no_compiler(*args, **kwargs):
+        raise nli.subprocess.CalledProcessError(1, "cc")
+
+    monkeypatch.setattr(nli.subprocess, "run", no_compiler)
+    again = nli.compile_functions(vm)  # from the cache, the compiler not run
+    assert again is not None and [fn.name() for fn in again] == [fn.name() for fn in vm]
+    other = _vm_segment_functions(0.5, 400.0)  # another source: compiled, and that fails
+    assert nli.compile_functions(other) is None
     assert [fn.name() for fn in compiled] == [fn.name() for fn in vm]
     rng = np.random.default_rng(5)
     for z in rng.normal(size=(20, 6)):
@@ -245,14 +256,28 @@ def test_compiled_segment_functions_give_the_virtual_machines_values():
                 np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
 
 
-def test_without_a_c_compiler_the_virtual_machine_evaluates(monkeypatch):
+def test_without_a_c_compiler_the_virtual_machine_evaluates(monkeypatch, tmp_path):
     import hybridplan.smoothing.nlipopt as nli
 
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path))
     vm = _vm_segment_functions(10.0 / 11.0, 400.0)
     monkeypatch.setattr(nli, "c_compiler", lambda: None)
     assert nli.compile_functions(vm) is None
     monkeypatch.setattr(nli, "c_compiler", lambda: "/nonexistent/cc")
     assert nli.compile_functions(vm) is None  # a compiler that does not run: no library
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_cache_folder_of_compiled_functions(monkeypatch, tmp_path):
+    import hybridplan.smoothing.nlipopt as nli
+
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path / "c"))
+    assert nli.cache_dir() == tmp_path / "c"
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", "")
+    assert nli.cache_dir() is None
+    monkeypatch.delenv("HYBRIDPLAN_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert nli.cache_dir() == tmp_path / "hybridplan"
 
 
 def test_ipopt_takes_the_same_iterates_with_either_evaluation(monkeypatch):

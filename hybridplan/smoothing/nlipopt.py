@@ -23,12 +23,14 @@ returns keeps the QP's rows; the caller checks them again.
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import shutil
 import subprocess
 import tempfile
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
@@ -45,6 +47,7 @@ __all__ = [
     "segment_functions",
     "compile_functions",
     "c_compiler",
+    "cache_dir",
     "run_with_restart",
     "IPOPT_OPTIONS",
     "COMPILE",
@@ -65,8 +68,8 @@ IPOPT_OPTIONS = {
     "ipopt.bound_relax_factor": 0.0,
 }
 #: Whether :func:`segment_functions` compiles the segments' functions to C (when a C compiler
-#: is on the path). Measured (docs/paper.md): the same iterates, 0.4 s to compile once per
-#: ``(lam, K^2)`` and process, and each IPOPT iteration 1.3 to 1.6 times faster.
+#: is on the path). Measured (docs/paper.md): the same iterates, each IPOPT iteration faster;
+#: 0.4 s to compile once per ``(lam, K^2)``, kept in :func:`cache_dir` for later processes.
 COMPILE = True
 #: Flags of that compilation (``-O1``: the values of CasADi's virtual machine, bit for bit, at
 #: the points measured; ``-O2`` compiles 1.5 times longer and runs no faster).
@@ -189,11 +192,23 @@ def c_compiler() -> str | None:
     return None
 
 
+def cache_dir() -> Path | None:
+    """Folder of the compiled libraries of :func:`compile_functions`: ``$HYBRIDPLAN_CACHE_DIR``
+    (empty: none, compiled in every process), else ``hybridplan`` in ``$XDG_CACHE_HOME`` or
+    ``~/.cache``."""
+    given = os.environ.get("HYBRIDPLAN_CACHE_DIR")
+    if given is not None:
+        return Path(given) if given else None
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "hybridplan"
+
+
 def compile_functions(functions: tuple) -> tuple | None:
     """CasADi ``functions`` generated as C, compiled into one shared library (``-O1``) and
-    loaded back, in a temporary folder removed afterwards; ``None`` (the caller keeps
-    ``functions``) without a C compiler, when compiling or loading fails, or when a compiled
-    function's value at a test point differs from the original's."""
+    loaded back; ``None`` (the caller keeps ``functions``) without a C compiler, when compiling
+    or loading fails, or when a compiled function's value at a test point differs from the
+    original's. The library is kept in :func:`cache_dir` under a hash of its source, the
+    compiler, its flags and CasADi's version, and loaded from there by later processes."""
     import casadi as ca
 
     cc = c_compiler()
@@ -205,14 +220,12 @@ def compile_functions(functions: tuple) -> tuple | None:
             for fn in functions:
                 gen.add(fn)
             gen.generate(folder + os.sep)
-            lib = os.path.join(folder, "hybridplan_nl.so")
-            subprocess.run(
-                [cc, *COMPILER_FLAGS, os.path.join(folder, "hybridplan_nl.c"), "-o", lib, "-lm"],
-                check=True,
-                capture_output=True,
-                timeout=120,
-            )
-            out = tuple(ca.external(fn.name(), lib) for fn in functions)
+            source = os.path.join(folder, "hybridplan_nl.c")
+            key = hashlib.sha256(
+                "\0".join([Path(source).read_text(), cc, *COMPILER_FLAGS, ca.__version__]).encode()
+            ).hexdigest()[:24]
+            lib = _cached_library(key) or _compiled_library(cc, source, key, folder)
+            out = tuple(ca.external(fn.name(), str(lib)) for fn in functions)
         z = np.array([0.0, 0.0, 0.7, 0.2, 1.1, 0.9])
         for fn, ext in zip(functions, out, strict=True):
             for a, b in zip(fn.call([z]), ext.call([z]), strict=True):
@@ -221,6 +234,36 @@ def compile_functions(functions: tuple) -> tuple | None:
     except (OSError, RuntimeError, subprocess.SubprocessError):
         return None
     return out
+
+
+def _cached_library(key: str) -> Path | None:
+    folder = cache_dir()
+    lib = folder / f"nl-{key}.so" if folder is not None else None
+    return lib if lib is not None and lib.is_file() else None
+
+
+def _compiled_library(cc: str, source: str, key: str, folder: str) -> Path:
+    """The library compiled from ``source`` in ``folder``, moved into :func:`cache_dir` (one
+    rename, so that processes compiling at once leave a whole file) where it can be."""
+    lib = Path(folder) / "hybridplan_nl.so"
+    subprocess.run(
+        [cc, *COMPILER_FLAGS, source, "-o", str(lib), "-lm"],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    cache = cache_dir()
+    if cache is None:
+        return lib
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        fd, part = tempfile.mkstemp(dir=cache, suffix=".part")
+        os.close(fd)
+        shutil.copyfile(lib, part)
+        os.replace(part, cache / f"nl-{key}.so")
+    except OSError:
+        return lib
+    return cache / f"nl-{key}.so"
 
 
 def pwb_rows(prob, x0: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
