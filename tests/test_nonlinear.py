@@ -236,9 +236,18 @@ def test_compiled_segment_functions_give_the_virtual_machines_values(monkeypatch
 
     monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path))
     vm = _vm_segment_functions(10.0 / 11.0, 400.0)
-    compiled = nli.compile_functions(vm)
-    assert compiled is not None
-    assert len(list(tmp_path.glob("nl-*.so"))) == 1 and not list(tmp_path.glob("*.part"))
+    other_vm = _vm_segment_functions(0.5, 100.0)  # another library, the same names inside
+    compiled, other = nli.compile_functions(vm), nli.compile_functions(other_vm)
+    assert compiled is not None and other is not None
+    assert len(list(tmp_path.glob("nl-*.so"))) == 2 and not list(tmp_path.glob("*.part"))
+    assert [fn.name() for fn in compiled] == [fn.name() for fn in vm]
+    rng = np.random.default_rng(5)
+    for z in rng.normal(size=(20, 6)):
+        for fns, vms in ((compiled, vm), (other, other_vm)):
+            for fn, v in zip(fns, vms, strict=True):
+                for a, b in zip(fn.call([z]), v.call([z]), strict=True):
+                    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
+        assert float(compiled[0](z)) != float(other[0](z))
 
     def no_compiler(*args, **kwargs):
         raise nli.subprocess.CalledProcessError(1, "cc")
@@ -246,14 +255,8 @@ def test_compiled_segment_functions_give_the_virtual_machines_values(monkeypatch
     monkeypatch.setattr(nli.subprocess, "run", no_compiler)
     again = nli.compile_functions(vm)  # from the cache, the compiler not run
     assert again is not None and [fn.name() for fn in again] == [fn.name() for fn in vm]
-    other = _vm_segment_functions(0.5, 400.0)  # another source: compiled, and that fails
-    assert nli.compile_functions(other) is None
-    assert [fn.name() for fn in compiled] == [fn.name() for fn in vm]
-    rng = np.random.default_rng(5)
-    for z in rng.normal(size=(20, 6)):
-        for fn, v in zip(compiled, vm, strict=True):
-            for a, b in zip(fn.call([z]), v.call([z]), strict=True):
-                np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
+    third = _vm_segment_functions(0.25, 400.0)  # another source: compiled, and that fails
+    assert nli.compile_functions(third) is None
 
 
 def test_without_a_c_compiler_the_virtual_machine_evaluates(monkeypatch, tmp_path):
