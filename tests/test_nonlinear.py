@@ -219,3 +219,91 @@ def test_a_stopped_ipopt_solve_is_started_again_from_its_last_iterate(monkeypatc
     assert sol.iterations == 13 and sol.status == "Solve_Succeeded"
     assert np.allclose(calls[1][0], captured["x0"] + 1.0)  # from the first solve's iterate
     assert calls[1][1]["ipopt.mu_init"] == nli.RESTART_OPTIONS["ipopt.mu_init"]
+
+
+def _vm_segment_functions(lam, K2):
+    from hybridplan.smoothing.nlipopt import segment_functions
+
+    return segment_functions(lam, K2, compiled=False)
+
+
+@pytest.mark.skipif(
+    __import__("hybridplan.smoothing.nlipopt", fromlist=["c_compiler"]).c_compiler() is None,
+    reason="no C compiler on the path",
+)
+def test_compiled_segment_functions_give_the_virtual_machines_values(monkeypatch, tmp_path):
+    import hybridplan.smoothing.nlipopt as nli
+
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path))
+    vm = _vm_segment_functions(10.0 / 11.0, 400.0)
+    other_vm = _vm_segment_functions(0.5, 100.0)  # another library, the same names inside
+    compiled, other = nli.compile_functions(vm), nli.compile_functions(other_vm)
+    assert compiled is not None and other is not None
+    assert len(list(tmp_path.glob("nl-*.so"))) == 2 and not list(tmp_path.glob("*.part"))
+    assert [fn.name() for fn in compiled] == [fn.name() for fn in vm]
+    rng = np.random.default_rng(5)
+    for z in rng.normal(size=(20, 6)):
+        for fns, vms in ((compiled, vm), (other, other_vm)):
+            for fn, v in zip(fns, vms, strict=True):
+                for a, b in zip(fn.call([z]), v.call([z]), strict=True):
+                    np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=0)
+        assert float(compiled[0](z)) != float(other[0](z))
+
+    def no_compiler(*args, **kwargs):
+        raise nli.subprocess.CalledProcessError(1, "cc")
+
+    monkeypatch.setattr(nli.subprocess, "run", no_compiler)
+    again = nli.compile_functions(vm)  # from the cache, the compiler not run
+    assert again is not None and [fn.name() for fn in again] == [fn.name() for fn in vm]
+    third = _vm_segment_functions(0.25, 400.0)  # another source: compiled, and that fails
+    assert nli.compile_functions(third) is None
+
+
+def test_without_a_c_compiler_the_virtual_machine_evaluates(monkeypatch, tmp_path):
+    import hybridplan.smoothing.nlipopt as nli
+
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path))
+    vm = _vm_segment_functions(10.0 / 11.0, 400.0)
+    monkeypatch.setattr(nli, "c_compiler", lambda: None)
+    assert nli.compile_functions(vm) is None
+    monkeypatch.setattr(nli, "c_compiler", lambda: "/nonexistent/cc")
+    assert nli.compile_functions(vm) is None  # a compiler that does not run: no library
+    assert not list(tmp_path.iterdir())
+
+
+def test_the_cache_folder_of_compiled_functions(monkeypatch, tmp_path):
+    import hybridplan.smoothing.nlipopt as nli
+
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", str(tmp_path / "c"))
+    assert nli.cache_dir() == tmp_path / "c"
+    monkeypatch.setenv("HYBRIDPLAN_CACHE_DIR", "")
+    assert nli.cache_dir() is None
+    monkeypatch.delenv("HYBRIDPLAN_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert nli.cache_dir() == tmp_path / "hybridplan"
+
+
+def test_ipopt_takes_the_same_iterates_with_either_evaluation(monkeypatch):
+    """PWB-NL on the paper's sparse world: the compiled segment functions (where a compiler
+    is on the path) and CasADi's virtual machine give the same iterations and result."""
+    import hybridplan.smoothing.nlipopt as nli
+    import hybridplan.smoothing.nonlinear as nl
+
+    captured = {}
+    orig = nl.solve_pwb_nl
+
+    def spy(prob, warm, **kw):
+        captured.update(prob=prob, x0=prob.vector(warm.control_points), kw=kw)
+        return orig(prob, warm, **kw)
+
+    monkeypatch.setattr(nl, "solve_pwb_nl", spy)
+    hp.solve(_paper_world(), method="pwb-nl", route="graph", track=False, curvature_limit=False)
+    prob, x0, kw = captured["prob"], captured["x0"], captured["kw"]
+    K2 = nlo.curvature_scale(kw["kappa_ref"])
+    default = nli.ipopt_pwb(prob, x0, kw["lam"], K2)
+    original = nli.segment_functions
+    monkeypatch.setattr(nli, "segment_functions", lambda lam, K2: original(lam, K2, compiled=False))
+    vm = nli.ipopt_pwb(prob, x0, kw["lam"], K2)
+    assert default.converged and vm.converged
+    assert default.iterations == vm.iterations and default.status == vm.status
+    np.testing.assert_allclose(default.x, vm.x, rtol=0, atol=1e-12)
