@@ -67,6 +67,61 @@ def test_curvature_bound_is_above_and_close_to_the_peak(P):
     assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
 
 
+cubic_points = st.lists(st.floats(-5, 5), min_size=16, max_size=16).map(
+    lambda v: np.array(v).reshape(2, 4, 2)
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cubic_points, st.sampled_from([0.5, 0.999, 1.0, 1.001, 2.0]))
+def test_coarse_curvature_bound_decides_as_the_fine_one(P, factor):
+    """The bound on 16 parts of a segment is at least the bound on 256 (each of those parts
+    lies in one of the 16), so :func:`curvature_bound_ok`, which asks the 16 parts first,
+    answers as the 256 parts' bound does, at limits around both bounds."""
+    from hybridplan.smoothing.cubic import _COARSE_PARTS, curvature_bound_ok
+
+    fine, coarse = bezier_curvature_bound(P, 256), bezier_curvature_bound(P, _COARSE_PARTS)
+    finite = np.isfinite(fine)
+    assert np.all(coarse[finite] >= fine[finite] * (1 - 1e-12))
+    curve = BezierCurve(P)
+    for ref in (fine.max(), coarse.max()):
+        if np.isfinite(ref) and ref > 0:
+            kappa = ref * factor
+            assert curvature_bound_ok(curve, kappa) == (curve.curvature_bound <= kappa * (1 + 1e-9))
+
+
+def test_kept_parts_give_the_same_programs_as_fresh_builds():
+    """A curvature program built after the plain problem of the same corridor, from the parts
+    that build kept, is the program a fresh build assembles, array for array."""
+    from hybridplan.cells.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.smoothing.corridor import make_corridor
+    from hybridplan.smoothing.cubic import build_cubic, solve_cubic
+    from hybridplan.smoothing.cubic_curvature import cubic_chord_terms
+    from hybridplan.smoothing.smoother import pwb_corridor
+
+    w = hp.load_world(factory.bundled("narrow_passage")[0])
+    dec = decompose(w, "merged", w.clearance)
+    cells, _ = graph_route(
+        dec, w.start.xy, w.goal.xy, dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    )
+    used, tries, _ = pwb_corridor(w, make_corridor(dec, cells))
+    ends, yaws = (w.start.xy, w.goal.xy), (w.start.yaw, w.goal.yaw)
+    kept: dict = {}
+    plain = build_cubic(used, *ends, 0.1, tries[0], *yaws, heading_min=0.5, kept=kept)
+    _, curve = solve_cubic(plain)
+    D, ell0 = cubic_chord_terms(curve.control_points, w.robot.kappa_max)
+    cv = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
+    kw = dict(heading_min=0.3, curvature=cv, guess_points=curve.control_points, screen=None)
+    a = build_cubic(used, *ends, 0.1, tries[0], *yaws, kept=kept, **kw)
+    b = build_cubic(used, *ends, 0.1, tries[0], *yaws, **kw)
+    for name in ("P", "C", "K"):
+        assert (getattr(a.qp, name) != getattr(b.qp, name)).nnz == 0
+    for name in ("q", "l", "u", "k"):
+        assert np.array_equal(getattr(a.qp, name), getattr(b.qp, name))
+    assert np.array_equal(a.T, b.T) and np.array_equal(a.guess, b.guess)
+
+
 def test_extraction_is_a_c2_chain_with_clamped_ends():
     rng = np.random.default_rng(3)
     for S in (1, 2, 5, 9):

@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from ..curves import BezierCurve, bezier_points
+from ..curves import BezierCurve, bezier_curvature_bound, bezier_points
 from .assembly import guess_middle_points
 from .corridor import Corridor
 from .cubic_rows import cone_rows, curvature_rows, deboor_maps, objective_terms, region_rows
@@ -115,6 +115,21 @@ class CubicProblem:
         return (self.T @ x + self.t0).reshape(len(self.seg), self.degree + 1, 2)
 
 
+class _Core(NamedTuple):
+    """What the builds of one corridor with the same counts, poses, weights and degree share,
+    the plain problem's and the curvature restriction's alike: the control points' maps, the
+    objective over the point variables, the region and cone rows."""
+
+    seg: np.ndarray
+    maps: tuple  # deboor_maps
+    Tp: np.ndarray
+    t0p: np.ndarray
+    P: np.ndarray  # (n_x, n_x)
+    q: np.ndarray
+    region: tuple  # (C, u, kind) of :func:`region_rows`
+    cone: tuple | None  # (C, lo) of :func:`cone_rows`
+
+
 class _Fixed(NamedTuple):
     """What a build keeps between the iterations of the curvature restriction: every part
     that does not depend on its directions, lengths and guess."""
@@ -133,31 +148,41 @@ class _Fixed(NamedTuple):
     hi: np.ndarray
 
 
-def _fixed(corridor, start, goal, lam, per_cell, yaws, heading_min, smoothness, n, curved):
-    """The parts of :func:`build_cubic` that the curvature restriction's iterations share."""
+def _core(corridor, start, goal, lam, per_cell, yaws, smoothness, n) -> _Core:
+    """The parts of :func:`build_cubic` that depend on neither the heading legs' least
+    length nor the curvature restriction."""
     seg = segment_cells(corridor, per_cell)
     S = len(seg)
     maps = deboor_maps(S, n, start, goal, *yaws)
-    G, g, _, i_sa, i_sb = maps
+    G, g = maps[:2]
     n_x = G.shape[2]
     E = extraction(S, n)
     Tp = np.einsum("skj,jdx->skdx", E, G)  # (S, n + 1, 2, n_x)
     t0p = np.einsum("skj,jd->skd", E, g)
+    P, q = objective_terms(Tp.reshape(-1, n_x), t0p.reshape(-1), S, n, lam, smoothness)
+    region = region_rows(corridor, seg, Tp, t0p)
+    return _Core(seg, maps, Tp, t0p, P, q, region, cone_rows(corridor, seg, Tp, t0p))
+
+
+def _fixed(core: _Core, heading_min: float, curved: bool) -> _Fixed:
+    """The parts of :func:`build_cubic` that the curvature restriction's iterations share."""
+    seg, maps, Tp, t0p = core.seg, core.maps, core.Tp, core.t0p
+    S, n_x = len(seg), maps[0].shape[2]
+    i_sa, i_sb = maps[3:]
     nv = n_x + 2 * S * curved
-    T = np.zeros((S * (n + 1) * 2, nv))
+    T = np.zeros((Tp[..., 0].size, nv))
     T[:, :n_x] = Tp.reshape(-1, n_x)
     t0 = t0p.reshape(-1)
-    P, q = objective_terms(T[:, :n_x], t0, S, n, lam, smoothness)
     Pf = np.zeros((nv, nv))
-    Pf[:n_x, :n_x] = P
+    Pf[:n_x, :n_x] = core.P
     qf = np.zeros(nv)
-    qf[:n_x] = q
+    qf[:n_x] = core.q
     aux = [i for i in (i_sa, i_sb) if i is not None] + list(range(n_x, nv))
     Pf[aux, aux] += 1e-9  # keeps the heading lengths and leg bounds determined
-    Cr, ur, kind = region_rows(corridor, seg, Tp, t0p)
+    Cr, ur, _ = core.region
     C_blocks = [np.pad(Cr, ((0, 0), (0, nv - n_x)))]
     lo_b, hi_b = [np.full(len(ur), -np.inf)], [ur]
-    cone = cone_rows(corridor, seg, Tp, t0p)
+    cone = core.cone
     if cone is not None:  # after the region rows: the screened working set counts on that
         C_blocks.append(np.pad(cone[0], ((0, 0), (0, nv - n_x))))
         lo_b.append(cone[1])
@@ -171,7 +196,7 @@ def _fixed(corridor, start, goal, lam, per_cell, yaws, heading_min, smoothness, 
         hi_b.append(np.full(len(heads), np.inf))
     C, lo, hi = np.vstack(C_blocks), np.concatenate(lo_b), np.concatenate(hi_b)
     Pk = sp.csc_matrix(Pf) if curved else Pf
-    return _Fixed(seg, maps, Tp, t0p, T, t0, Pk, qf, (Cr, ur, kind), C, lo, hi)
+    return _Fixed(seg, maps, Tp, t0p, T, t0, Pk, qf, core.region, C, lo, hi)
 
 
 def build_cubic(
@@ -209,25 +234,27 @@ def build_cubic(
     kept : dict, optional
         Where the parts that do not depend on ``curvature`` and ``guess_points`` (the
         objective, the control points' maps, the region, cone and heading rows) are kept
-        between builds of one corridor, as the curvature restriction's iterations are: a
-        build with the same counts, poses, weights and degree takes them from here (the
-        same arrays) instead of computing them again.
+        between builds of one corridor, as the curvature restriction's iterations and the
+        plain problem before them are: a build with the same counts, poses, weights and
+        degree takes them from here (the same arrays) instead of computing them again (the
+        maps, objective, region and cone rows whatever ``heading_min`` and ``curvature``).
     """
     t_start = time.perf_counter()
     n = int(degree)
     start = np.asarray(start, dtype=float)
     goal = np.asarray(goal, dtype=float)
     curved = curvature is not None
-    key = (np.asarray(per_cell).tobytes(), start.tobytes(), goal.tobytes(), start_yaw, goal_yaw)
-    key += (float(heading_min), float(lam), float(smoothness), n, curved)
-    fx = None if kept is None else kept.get(key)
+    kept = {} if kept is None else kept
+    key = (id(corridor), np.asarray(per_cell).tobytes(), start.tobytes(), goal.tobytes())
+    key += (start_yaw, goal_yaw, float(lam), float(smoothness), n)
+    core = kept.get(key)
+    if core is None:
+        core = kept[key] = _core(
+            corridor, start, goal, lam, per_cell, (start_yaw, goal_yaw), smoothness, n
+        )
+    fx = kept.get(key + (float(heading_min), curved))
     if fx is None:
-        fx = _fixed(
-            corridor, start, goal, lam, per_cell, (start_yaw, goal_yaw), heading_min,
-            smoothness, n, curved,
-        )  # fmt: skip
-        if kept is not None:
-            kept[key] = fx
+        fx = kept[key + (float(heading_min), curved)] = _fixed(core, heading_min, curved)
     seg, (G, g, free_idx, i_sa, i_sb) = fx.seg, fx.maps
     S, n_x = len(seg), G.shape[2]
     n_cv = S if curved else 0
@@ -305,6 +332,12 @@ def solve_cubic(prob: CubicProblem, **kw) -> tuple[QSolution, BezierCurve | None
 
 #: Parameters of each segment at which :func:`curvature_bound_ok` first samples the curvature.
 _SAMPLES = np.linspace(0.0, 1.0, 9)
+#: Parts of each segment of :func:`curvature_bound_ok`'s first bound: a divisor of the 256
+#: parts of :attr:`BezierCurve.curvature_bound`, so that each of its parts is a union of
+#: those parts (measured with degree 3 on the bundled worlds, random worlds 0..4,
+#: random-heading worlds 0..9 and 38 and aisle worlds 0..3: all 70 iterates that the 256
+#: parts accept are accepted by 8 parts already).
+_COARSE_PARTS = 16
 
 
 def curvature_bound_ok(curve: BezierCurve, kappa: float, tol: float = 1e-9) -> bool:
@@ -314,7 +347,11 @@ def curvature_bound_ok(curve: BezierCurve, kappa: float, tol: float = 1e-9) -> b
     The curvature at a few samples of each segment is tried first: the bound is above every
     value of the curvature, so a sample above the limit gives the same answer (no) without the
     bound's 256 parts per segment (the curvature restriction asks about iterates far above
-    it, one per iteration)."""
+    it, one per iteration). Then the same bound on :data:`_COARSE_PARTS` parts: on a part of
+    a part, the Bernstein coefficients are convex combinations of those on the part (de
+    Casteljau subdivision), so the 256 parts' bound is at most the coarse one, and a coarse
+    bound within the limit gives the same answer (yes); only above it are the 256 parts
+    computed."""
     limit = kappa * (1 + tol)
     P = curve.control_points
     t = _SAMPLES[None, :]
@@ -324,4 +361,6 @@ def curvature_bound_ok(curve: BezierCurve, kappa: float, tol: float = 1e-9) -> b
         k = np.where(cross <= 1e-300, 0.0, cross / np.linalg.norm(d1, axis=-1) ** 3)
     if np.any(np.nan_to_num(k, nan=np.inf) > limit):
         return False
+    if np.max(bezier_curvature_bound(P, _COARSE_PARTS)) <= limit:
+        return True
     return bool(curve.curvature_bound <= limit)

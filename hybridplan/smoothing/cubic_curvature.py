@@ -73,11 +73,14 @@ def limit_curvature_cubic(
     iterations: int = 12,
     heading_min: float = 0.0,
     smoothness: float = 0.0,
+    kept: dict | None = None,
 ) -> CubicCurvatureOutcome:
     """Convex-concave sequence bounding the curvature of every degree-n segment by
     ``kappa_max`` [1/m], started from the control points ``P_init`` (the plain optimum).
     ``ends`` is ``(start, goal)`` [m]. Returns the admissible iterate of lowest objective,
-    or ``curve=None`` when none was found within ``iterations``."""
+    or ``curve=None`` when none was found within ``iterations``. ``kept`` is where the
+    programs' shared parts are kept (:func:`~.cubic.build_cubic`; the same corridor's plain
+    problem may have left them there)."""
     start, goal = ends
     P = np.asarray(P_init, dtype=float)
     D = None
@@ -86,7 +89,7 @@ def limit_curvature_cubic(
     history: list[float] = []
     scale = max(1.0, float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
     it = 0
-    kept: dict = {}  # the parts of the program that every iteration shares: assembled once
+    kept = {} if kept is None else kept  # the parts every iteration shares: assembled once
     for it in range(1, iterations + 1):  # noqa: B007
         D, ell0 = cubic_chord_terms(P, kappa_max, D)
         prob = build_cubic(

@@ -4,7 +4,7 @@ restriction and the nonlinear baselines. Used by :mod:`hybridplan.pipeline`."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -155,12 +155,14 @@ def _smooth_pwl(world: World, corridor, settings: SmoothSettings, margin: float,
 @dataclass(frozen=True, eq=False)
 class _PWBSetup:
     """The PWB problem family of one corridor: the corridor used, the segment counts to try
-    and the fixed data of every build."""
+    and the fixed data of every build (``kept``: the parts that the degree-n builds share,
+    :func:`~hybridplan.smoothing.cubic.build_cubic`)."""
 
     world: World
     used: object  # Corridor
     tries: list
     lam: float
+    kept: dict = field(default_factory=dict, repr=False)
 
     def build(self, per_cell, hmin: float):
         """The plain PWB QP with segment counts ``per_cell`` and heading legs >= ``hmin``."""
@@ -334,7 +336,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
         for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
             prob = build_cubic(
                 setup.used, *ends, setup.lam, per_cell, *yaws,
-                heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+                heading_min=hmin, smoothness=w.smoothness_weight, degree=n, kept=setup.kept,
             )  # fmt: skip
             sol, curve = solve_cubic(prob)
             if curve is not None or (w.start.yaw is None and w.goal.yaw is None):
@@ -344,6 +346,9 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
     if curve is None:
         return None, f"the degree-{n} QP is {sol.status} in the corridor"
     plain_time = time.perf_counter() - t0
+    bounded = not settings.curvature_limit or curvature_bound_ok(curve, kmax)
+    if not bounded and not restrict:
+        return None, QUADRATIC_FIRST
     found = {
         **prob.qp.sizes(),
         "degree": n,
@@ -355,9 +360,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
         "plain_max_curvature": curve.max_curvature,
         "plain_time": plain_time,
     }
-    if settings.curvature_limit and not curvature_bound_ok(curve, kmax):
-        if not restrict:
-            return None, QUADRATIC_FIRST
+    if not bounded:
         t1 = time.perf_counter()
         later = setup.tries[k_first:] if settings.curvature_retries else setup.tries[k_first:][:1]
         out = None
@@ -367,6 +370,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
                 p2 = build_cubic(
                     setup.used, *ends, setup.lam, pc, *yaws,
                     heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+                    kept=setup.kept,
                 )  # fmt: skip
                 _, c2 = solve_cubic(p2)
                 if c2 is None:
@@ -374,7 +378,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
                 P_start = c2.control_points
             out = limit_curvature_cubic(
                 setup.used, ends, setup.lam, pc, yaws, kmax, P_start,
-                heading_min=hmin, smoothness=w.smoothness_weight,
+                heading_min=hmin, smoothness=w.smoothness_weight, kept=setup.kept,
             )  # fmt: skip
             if out.curve is not None:
                 found["segments_per_cell"] = np.asarray(pc).tolist()
@@ -409,7 +413,7 @@ def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settin
     out = limit_curvature_cubic(
         setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
         (w.start.yaw, w.goal.yaw), w.robot.kappa_max, elevate(curve.control_points, n),
-        heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight,
+        heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight, kept=setup.kept,
     )  # fmt: skip
     return out.curve
 
