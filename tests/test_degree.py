@@ -90,9 +90,9 @@ def test_coarse_curvature_bound_decides_as_the_fine_one(P, factor):
             assert curvature_bound_ok(curve, kappa) == (curve.curvature_bound <= kappa * (1 + 1e-9))
 
 
-def test_kept_parts_give_the_same_programs_as_fresh_builds():
-    """A curvature program built after the plain problem of the same corridor, from the parts
-    that build kept, is the program a fresh build assembles, array for array."""
+def _narrow_passage_cubic(kept: dict | None = None, screen: float | None = None):
+    """narrow_passage's plain cubic problem (first counts, ``kept``) and, from its optimum,
+    the first curvature program with ``screen``: ``(plain, program, args)``."""
     from hybridplan.cells.decomposition import decompose
     from hybridplan.routing.graph import graph_route
     from hybridplan.smoothing.corridor import make_corridor
@@ -106,20 +106,44 @@ def test_kept_parts_give_the_same_programs_as_fresh_builds():
         dec, w.start.xy, w.goal.xy, dec.locate(w.start.xy), dec.locate(w.goal.xy)
     )
     used, tries, _ = pwb_corridor(w, make_corridor(dec, cells))
-    ends, yaws = (w.start.xy, w.goal.xy), (w.start.yaw, w.goal.yaw)
-    kept: dict = {}
-    plain = build_cubic(used, *ends, 0.1, tries[0], *yaws, heading_min=0.5, kept=kept)
+    args = (used, w.start.xy, w.goal.xy, 0.1, tries[0], w.start.yaw, w.goal.yaw)
+    plain = build_cubic(*args, heading_min=0.5, kept=kept)
     _, curve = solve_cubic(plain)
     D, ell0 = cubic_chord_terms(curve.control_points, w.robot.kappa_max)
     cv = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
-    kw = dict(heading_min=0.3, curvature=cv, guess_points=curve.control_points, screen=None)
-    a = build_cubic(used, *ends, 0.1, tries[0], *yaws, kept=kept, **kw)
-    b = build_cubic(used, *ends, 0.1, tries[0], *yaws, **kw)
+    kw = dict(heading_min=0.3, curvature=cv, guess_points=curve.control_points, screen=screen)
+    return plain, build_cubic(*args, kept=kept, **kw), (args, kw)
+
+
+def test_kept_parts_give_the_same_programs_as_fresh_builds():
+    """A curvature program built after the plain problem of the same corridor, from the parts
+    that build kept, is the program a fresh build assembles, array for array."""
+    from hybridplan.smoothing.cubic import build_cubic
+
+    _, a, (args, kw) = _narrow_passage_cubic(kept={})
+    b = build_cubic(*args, **kw)
     for name in ("P", "C", "K"):
         assert (getattr(a.qp, name) != getattr(b.qp, name)).nnz == 0
     for name in ("q", "l", "u", "k"):
         assert np.array_equal(getattr(a.qp, name), getattr(b.qp, name))
     assert np.array_equal(a.T, b.T) and np.array_equal(a.guess, b.guess)
+
+
+def test_screened_cubic_curvature_program_is_the_full_optimum():
+    """The curvature program solved on the rows near its start point (the restriction's
+    screen) has the whole program's optimum: its objective, every row within tolerance."""
+    from hybridplan.smoothing.cubic import solve_cubic
+    from hybridplan.smoothing.cubic_curvature import SCREEN
+    from hybridplan.smoothing.qp import solve_qp
+
+    _, prob, _ = _narrow_passage_cubic(screen=SCREEN)
+    sol, curve = solve_cubic(prob, backend="clarabel")
+    full = solve_qp(prob.qp, backend="clarabel")  # every row from the start
+    assert sol.found and full.found and sol.solver == "clarabel-screened"
+    assert sol.info["working_rows"] < 0.6 * prob.qp.n_in
+    f, f_ref = prob.qp.objective(sol.x), prob.qp.objective(full.x)
+    assert abs(f - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+    assert max(prob.qp.residuals(sol.x)) <= 1e-7
 
 
 def test_extraction_is_a_c2_chain_with_clamped_ends():

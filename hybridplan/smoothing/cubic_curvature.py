@@ -31,7 +31,15 @@ from .corridor import Corridor
 from .cubic import CubicProblem, build_cubic, curvature_bound_ok, solve_cubic
 from .curvature import PENALTY
 
-__all__ = ["CubicCurvatureOutcome", "limit_curvature_cubic", "cubic_chord_terms"]
+__all__ = ["CubicCurvatureOutcome", "limit_curvature_cubic", "cubic_chord_terms", "SCREEN"]
+
+#: Each program is solved first on the safe-region rows within this distance [m] of the last
+#: iterate (twice that for a joint's rows) and every other row, adding the rows its answer
+#: violates (:func:`~hybridplan.smoothing.backends.screened_clarabel_solve`: the optimum of
+#: the whole program, else the whole program is solved). Measured on the 12 programs of
+#: narrow_passage, office, parking and random-heading worlds 0, 4 and 7: one round each
+#: with 153 to 205 of 402 to 641 rows, 36 % less Clarabel time than the whole programs.
+SCREEN = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,7 +104,7 @@ def limit_curvature_cubic(
             corridor, start, goal, lam, per_cell, *yaws,
             heading_min=heading_min, smoothness=smoothness,
             curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": PENALTY * scale},
-            guess_points=P, screen=None, degree=P.shape[1] - 1, kept=kept,
+            guess_points=P, screen=SCREEN, degree=P.shape[1] - 1, kept=kept,
         )  # fmt: skip
         sol, curve = solve_cubic(prob, backend="clarabel")
         if curve is None:
