@@ -143,7 +143,7 @@ class _Fixed(NamedTuple):
     P: np.ndarray | sp.csc_matrix  # the objective (sparse for the curvature variant)
     q: np.ndarray
     region: tuple  # (C, u, kind) of :func:`region_rows`
-    C: np.ndarray  # the region, cone and heading rows over all variables
+    C: np.ndarray | sp.csr_matrix  # the region, cone and heading rows over all variables
     lo: np.ndarray
     hi: np.ndarray
 
@@ -195,8 +195,9 @@ def _fixed(core: _Core, heading_min: float, curved: bool) -> _Fixed:
         lo_b.append(np.full(len(heads), float(heading_min)))
         hi_b.append(np.full(len(heads), np.inf))
     C, lo, hi = np.vstack(C_blocks), np.concatenate(lo_b), np.concatenate(hi_b)
-    Pk = sp.csc_matrix(Pf) if curved else Pf
-    return _Fixed(seg, maps, Tp, t0p, T, t0, Pk, qf, core.region, C, lo, hi)
+    if curved:  # sparse: each program adds its own rows below these
+        Pf, C = sp.csc_matrix(Pf), sp.csr_matrix(C)
+    return _Fixed(seg, maps, Tp, t0p, T, t0, Pf, qf, core.region, C, lo, hi)
 
 
 def build_cubic(
@@ -265,9 +266,8 @@ def build_cubic(
     if curved:
         Cc, lc, K, k = curvature_rows(fx.Tp, fx.t0p, n_x, curvature, S, n)
         qf[n_x + S :] = float(curvature.get("penalty", 1e4))
-        Cs = np.zeros((S, nv))
-        Cs[np.arange(S), n_x + S + np.arange(S)] = 1.0
-        C = np.vstack([C, Cc, Cs])
+        Cs = sp.csr_matrix((np.ones(S), (np.arange(S), n_x + S + np.arange(S))), (S, nv))
+        C = sp.vstack([C, sp.csr_matrix(Cc), Cs], format="csr")
         lo = np.concatenate([lo, lc, np.zeros(S)])
         hi = np.concatenate([hi, np.full(len(lc), np.inf), np.full(S, np.inf)])
     guess = _guess(corridor, seg, S, n, G, g, free_idx, (i_sa, i_sb), start, goal, heading_min,
@@ -285,7 +285,7 @@ def build_cubic(
         q=qf,
         A=sp.csc_matrix((0, nv)),
         b=np.zeros(0),
-        C=sp.csc_matrix(C) if curved else C,
+        C=C,
         l=lo,
         u=hi,
         K=None if K is None else sp.csr_matrix(K),
@@ -301,8 +301,9 @@ def _guess(corridor, seg, S, n, G, g, free_idx, heads, start, goal, hmin, guess_
     N = S + n
     x = np.zeros(nv)
     if guess_points is not None:
+        # the normal equations: E has full column rank and a condition number of about 3
         E = extraction(S, n).reshape(S * (n + 1), N)
-        D = np.linalg.lstsq(E, np.asarray(guess_points).reshape(S * (n + 1), 2), rcond=None)[0]
+        D = np.linalg.solve(E.T @ E, E.T @ np.asarray(guess_points).reshape(S * (n + 1), 2))
     else:
         # de Boor point j sits near parameter (knots j+1 .. j+n averaged): place it there
         knots = np.concatenate([np.zeros(n), np.arange(S + 1.0), np.full(n, float(S))])
