@@ -146,6 +146,32 @@ def test_screened_cubic_curvature_program_is_the_full_optimum():
     assert max(prob.qp.residuals(sol.x)) <= 1e-7
 
 
+def test_chain_from_the_quadratic_path_ends_at_its_first_exact_iterate(monkeypatch):
+    """office's chain from the bounded quadratic path: its first program's optimum has no
+    slack, so the sequence ends there (one program; the chain's own restriction goes on to
+    a second); the chain is C2 and within the bound."""
+    from hybridplan.smoothing import cubic_curvature
+
+    seen = []
+    real = cubic_curvature.limit_curvature_cubic
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        again = real(*a, **{**k, "stop_exact": False})
+        seen.append((k.get("stop_exact", False), out, again))
+        return out
+
+    monkeypatch.setattr(cubic_curvature, "limit_curvature_cubic", spy)
+    w = hp.load_world(factory.bundled("office")[0])
+    res = hp.solve(w, route="graph", track=False, degree=3)
+    assert res.metrics.get("degree_from") == "quadratic" and res.curve.degree == 3
+    [(exact, out, again)] = [s for s in seen if s[0]]
+    assert out.iterations == 1 and again.iterations >= 2
+    assert out.curve.curvature_bound <= w.robot.kappa_max * (1 + 1e-9)
+    assert np.array_equal(res.curve.control_points, out.curve.control_points)
+    assert res.curve.c2_residual() < 1e-9
+
+
 def test_extraction_is_a_c2_chain_with_clamped_ends():
     rng = np.random.default_rng(3)
     for S in (1, 2, 5, 9):

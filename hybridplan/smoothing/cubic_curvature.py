@@ -31,7 +31,13 @@ from .corridor import Corridor
 from .cubic import CubicProblem, build_cubic, curvature_bound_ok, solve_cubic
 from .curvature import PENALTY
 
-__all__ = ["CubicCurvatureOutcome", "limit_curvature_cubic", "cubic_chord_terms", "SCREEN"]
+__all__ = [
+    "CubicCurvatureOutcome",
+    "limit_curvature_cubic",
+    "cubic_chord_terms",
+    "SCREEN",
+    "EXACT_SLACK",
+]
 
 #: Each program is solved first on the safe-region rows within this distance [m] of the last
 #: iterate (twice that for a joint's rows) and every other row, adding the rows its answer
@@ -40,6 +46,9 @@ __all__ = ["CubicCurvatureOutcome", "limit_curvature_cubic", "cubic_chord_terms"
 #: narrow_passage, office, parking and random-heading worlds 0, 4 and 7: one round each
 #: with 153 to 205 of 402 to 641 rows, 36 % less Clarabel time than the whole programs.
 SCREEN = 0.25
+#: Largest slack [m] of an iterate that meets its program's sufficient condition (as for
+#: the quadratic restriction's admissible iterates).
+EXACT_SLACK = 1e-7
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,13 +91,16 @@ def limit_curvature_cubic(
     heading_min: float = 0.0,
     smoothness: float = 0.0,
     kept: dict | None = None,
+    stop_exact: bool = False,
 ) -> CubicCurvatureOutcome:
     """Convex-concave sequence bounding the curvature of every degree-n segment by
     ``kappa_max`` [1/m], started from the control points ``P_init`` (the plain optimum).
     ``ends`` is ``(start, goal)`` [m]. Returns the admissible iterate of lowest objective,
     or ``curve=None`` when none was found within ``iterations``. ``kept`` is where the
     programs' shared parts are kept (:func:`~.cubic.build_cubic`; the same corridor's plain
-    problem may have left them there)."""
+    problem may have left them there). With ``stop_exact`` the sequence also ends at an
+    admissible iterate without slack (:data:`EXACT_SLACK`): one that meets its program's
+    sufficient condition, not only the bound."""
     start, goal = ends
     P = np.asarray(P_init, dtype=float)
     D = None
@@ -118,7 +130,7 @@ def limit_curvature_cubic(
             improved = best is None or obj < best[0] - 1e-4 * max(1.0, abs(best[0]))
             if best is None or obj < best[0]:
                 best = (obj, curve, prob)
-            if not improved:
+            if not improved or (stop_exact and slack.max(initial=0.0) <= EXACT_SLACK):
                 break
         elif len(history) > 3 and history[-1] > 0.98 * history[-3]:
             # the slack has stopped shrinking: no (other) admissible path in reach

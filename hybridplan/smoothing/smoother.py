@@ -414,6 +414,7 @@ def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settin
         setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
         (w.start.yaw, w.goal.yaw), w.robot.kappa_max, elevate(curve.control_points, n),
         heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight, kept=setup.kept,
+        stop_exact=True,
     )  # fmt: skip
     return out.curve
 
