@@ -266,8 +266,9 @@ def build_cubic(
     if curved:
         Cc, lc, K, k = curvature_rows(fx.Tp, fx.t0p, n_x, curvature, S, n)
         qf[n_x + S :] = float(curvature.get("penalty", 1e4))
-        Cs = sp.csr_matrix((np.ones(S), (np.arange(S), n_x + S + np.arange(S))), (S, nv))
-        C = sp.vstack([C, sp.csr_matrix(Cc), Cs], format="csr")
+        Cs = np.zeros((S, nv))
+        Cs[np.arange(S), n_x + S + np.arange(S)] = 1.0
+        C = _csr_rows(C, np.vstack([Cc, Cs]))
         lo = np.concatenate([lo, lc, np.zeros(S)])
         hi = np.concatenate([hi, np.full(len(lc), np.inf), np.full(S, np.inf)])
     guess = _guess(corridor, seg, S, n, G, g, free_idx, (i_sa, i_sb), start, goal, heading_min,
@@ -288,11 +289,30 @@ def build_cubic(
         C=C,
         l=lo,
         u=hi,
-        K=None if K is None else sp.csr_matrix(K),
+        K=None if K is None else _csr_rows(None, K),
         k=k,
         build_time=time.perf_counter() - t_start,
     )
     return CubicProblem(qp, seg, fx.T, fx.t0, n_cv, guess, working, n)
+
+
+def _csr_rows(top: sp.csr_matrix | None, rows: np.ndarray) -> sp.csr_matrix:
+    """The canonical CSR matrix of the rows of ``top`` (canonical CSR, or None) above the
+    dense ``rows``: what ``sp.vstack([top, sp.csr_matrix(rows)], format="csr")`` holds, made
+    by one constructor (each of scipy's costs more than Clarabel's setup here)."""
+    r, c = np.nonzero(rows)
+    counts = np.bincount(r, minlength=rows.shape[0])
+    data, indices, base = [rows[r, c]], [c], 0
+    indptr = [np.zeros(1, dtype=np.int64)]
+    if top is not None:
+        data.insert(0, top.data)
+        indices.insert(0, top.indices)
+        indptr.append(top.indptr[1:].astype(np.int64))
+        base = int(top.indptr[-1])
+    indptr.append(base + np.cumsum(counts))
+    shape = (rows.shape[0] + (0 if top is None else top.shape[0]), rows.shape[1])
+    return sp.csr_matrix((np.concatenate(data), np.concatenate(indices), np.concatenate(indptr)),
+                         shape=shape)  # fmt: skip
 
 
 def _guess(corridor, seg, S, n, G, g, free_idx, heads, start, goal, hmin, guess_points, nv):
