@@ -34,9 +34,9 @@ def _programs(monkeypatch, paths, **kw):
     seen = []
     solve = backends.clarabel_solve
 
-    def keep(prob):
+    def keep(prob, *a, **k):
         seen.append(prob)
-        return solve(prob)
+        return solve(prob, *a, **k)
 
     monkeypatch.setattr(backends, "clarabel_solve", keep)
     monkeypatch.setattr(qp, "clarabel_solve", keep)  # its own name for the full solve

@@ -131,14 +131,16 @@ def test_kept_parts_give_the_same_programs_as_fresh_builds():
 
 def test_screened_cubic_curvature_program_is_the_full_optimum():
     """The curvature program solved on the rows near its start point (the restriction's
-    screen) has the whole program's optimum: its objective, every row within tolerance."""
+    screen) and without Clarabel's iterative refinement, as the restriction solves it, has
+    the optimum of the whole program solved with it: its objective, every row within
+    tolerance."""
     from hybridplan.smoothing.cubic import solve_cubic
     from hybridplan.smoothing.cubic_curvature import SCREEN
     from hybridplan.smoothing.qp import solve_qp
 
     _, prob, _ = _narrow_passage_cubic(screen=SCREEN)
-    sol, curve = solve_cubic(prob, backend="clarabel")
-    full = solve_qp(prob.qp, backend="clarabel")  # every row from the start
+    sol, curve = solve_cubic(prob, backend="clarabel", refine=False)
+    full = solve_qp(prob.qp, backend="clarabel")  # every row from the start, refined
     assert sol.found and full.found and sol.solver == "clarabel-screened"
     assert sol.info["working_rows"] < 0.6 * prob.qp.n_in
     f, f_ref = prob.qp.objective(sol.x), prob.qp.objective(full.x)

@@ -92,6 +92,7 @@ def screened_solve(
     working: np.ndarray,
     tol: float,
     solver: str = "proxsuite",
+    refine: bool = True,
 ):
     """Solve ``prob`` on a working set of rows that grows until no other row is violated.
 
@@ -102,10 +103,11 @@ def screened_solve(
     the whole problem, so the answer is the same as the full solve's; it is only faster, since
     a PWB optimum touches a few percent of its rows. Returns ``(status, x, iterations,
     rounds, rows)`` with status ``"solved"``, ``"infeasible"`` (a subset is: so is the whole)
-    or ``"failed"`` (the caller then solves the full problem).
+    or ``"failed"`` (the caller then solves the full problem). ``refine``: Clarabel's
+    iterative refinement (:func:`clarabel_solve`).
     """
     if solver == "clarabel":
-        return screened_clarabel_solve(prob, working, tol)
+        return screened_clarabel_solve(prob, working, tol, refine)
     import proxsuite
 
     Pd, Cd = as_dense(prob.P), as_dense(prob.C)
@@ -158,7 +160,7 @@ def screened_solve(
     return "failed", x, iters, SCREEN_MAX_ROUNDS, int(inW.sum())
 
 
-def screened_clarabel_solve(prob: QProblem, working: np.ndarray, tol: float):
+def screened_clarabel_solve(prob: QProblem, working: np.ndarray, tol: float, refine: bool = True):
     """:func:`screened_solve` with Clarabel rounds (every cone in each; no row limit). Measured on
     the curvature programs of the bundled worlds, started from the previous iterate: one
     round with 45 to 50 % of the rows, 20 to 35 % faster than the full solve."""
@@ -179,7 +181,7 @@ def screened_clarabel_solve(prob: QProblem, working: np.ndarray, tol: float):
             K=prob.K,
             k=prob.k,
         )
-        ok, x, it, st = clarabel_solve(sub)
+        ok, x, it, st = clarabel_solve(sub, refine)
         iters += it
         if not ok or x is None or not np.all(np.isfinite(x)):
             infeasible = "Infeasible" in st and "Dual" not in st
@@ -260,9 +262,12 @@ def _clarabel_data_reference(prob: QProblem, fin_u: np.ndarray, fin_l: np.ndarra
     return sp.triu(sp.csc_matrix(prob.P)).tocsc(), sp.vstack(blocks).tocsc()
 
 
-def clarabel_solve(prob: QProblem):
+def clarabel_solve(prob: QProblem, refine: bool = True):
     """Clarabel on the whole problem (cones included), relative gap 1e-9, feasibility 1e-10;
-    returns ``(ok, x, iterations, status)``."""
+    returns ``(ok, x, iterations, status)``. Without ``refine``, no iterative refinement of
+    the linear systems' solutions (measured on the screened cubic curvature programs of
+    narrow_passage, office, parking and random-heading worlds 0, 4 and 7: the same
+    iterations and optima to 1e-9 relative, a third less time)."""
     import clarabel
 
     fin_u = np.isfinite(prob.u)
@@ -283,6 +288,8 @@ def clarabel_solve(prob: QProblem):
     s.verbose = False
     s.tol_gap_abs = s.tol_gap_rel = 1e-9  # a relative gap: the objective grows with the size
     s.tol_feas = 1e-10
+    if not refine:
+        s.iterative_refinement_enable = False
     solver = clarabel.DefaultSolver(Pu, prob.q, Aall, ball, cones, s)
     sol = solver.solve()
     ok = str(sol.status) in ("Solved", "AlmostSolved", "SolverStatus.Solved")

@@ -118,7 +118,7 @@ def limit_curvature_cubic(
             curvature={"dir": D, "ell0": ell0, "kappa": kappa_max, "penalty": PENALTY * scale},
             guess_points=P, screen=SCREEN, degree=P.shape[1] - 1, kept=kept,
         )  # fmt: skip
-        sol, curve = solve_cubic(prob, backend="clarabel")
+        sol, curve = solve_cubic(prob, backend="clarabel", refine=False)
         if curve is None:
             break
         slack = sol.x[prob.qp.n - prob.n_slack :]

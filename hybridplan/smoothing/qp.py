@@ -124,6 +124,7 @@ def solve_qp(
     tol: float = 1e-7,
     backend: str = "auto",
     working: np.ndarray | None = None,
+    refine: bool = True,
 ) -> QSolution:
     """Solve ``prob`` and verify the answer (residuals checked here, never the solver's word).
 
@@ -148,6 +149,9 @@ def solve_qp(
         on these rows, adding every violated row until none is (see
         :func:`~.backends.screened_solve`); the optimum is the full problem's. If that does
         not succeed, the full problem is solved.
+    refine : bool
+        Clarabel's iterative refinement in the screened rounds (False: without it); the full
+        problem, solved when they do not succeed, keeps it.
 
     Returns
     -------
@@ -174,7 +178,7 @@ def solve_qp(
     else:
         via = None
     if via is not None:
-        st, x, it, rounds, rows = screened_solve(prob, eps, x0, working, tol, via)
+        st, x, it, rounds, rows = screened_solve(prob, eps, x0, working, tol, via, refine)
         tried[f"{via}-screened"] = f"{st} ({rounds} rounds, {rows} of {prob.n_in} rows)"
         if st == "solved":
             x = _snap(x)
