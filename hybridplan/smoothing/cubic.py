@@ -157,7 +157,8 @@ def _core(corridor, start, goal, lam, per_cell, yaws, smoothness, n) -> _Core:
     G, g = maps[:2]
     n_x = G.shape[2]
     E = extraction(S, n)
-    Tp = np.einsum("skj,jdx->skdx", E, G)  # (S, n + 1, 2, n_x)
+    # (S, n + 1, 2, n_x): each entry one product (a column of G has one non-zero row)
+    Tp = (E.reshape(S * (n + 1), -1) @ G.reshape(G.shape[0], -1)).reshape(S, n + 1, 2, n_x)
     t0p = np.einsum("skj,jd->skd", E, g)
     P, q = objective_terms(Tp.reshape(-1, n_x), t0p.reshape(-1), S, n, lam, smoothness)
     region = region_rows(corridor, seg, Tp, t0p)
@@ -180,23 +181,24 @@ def _fixed(core: _Core, heading_min: float, curved: bool) -> _Fixed:
     aux = [i for i in (i_sa, i_sb) if i is not None] + list(range(n_x, nv))
     Pf[aux, aux] += 1e-9  # keeps the heading lengths and leg bounds determined
     Cr, ur, _ = core.region
-    C_blocks = [np.pad(Cr, ((0, 0), (0, nv - n_x)))]
+    C_blocks = [Cr]  # over the point variables (and heading lengths): the first n_x columns
     lo_b, hi_b = [np.full(len(ur), -np.inf)], [ur]
     cone = core.cone
     if cone is not None:  # after the region rows: the screened working set counts on that
-        C_blocks.append(np.pad(cone[0], ((0, 0), (0, nv - n_x))))
+        C_blocks.append(cone[0])
         lo_b.append(cone[1])
         hi_b.append(np.full(len(cone[1]), np.inf))
     heads = [i for i in (i_sa, i_sb) if i is not None]
     if heads:
-        Ch = np.zeros((len(heads), nv))
+        Ch = np.zeros((len(heads), n_x))
         Ch[np.arange(len(heads)), heads] = 1.0
         C_blocks.append(Ch)
         lo_b.append(np.full(len(heads), float(heading_min)))
         hi_b.append(np.full(len(heads), np.inf))
     C, lo, hi = np.vstack(C_blocks), np.concatenate(lo_b), np.concatenate(hi_b)
-    if curved:  # sparse: each program adds its own rows below these
-        Pf, C = sp.csc_matrix(Pf), sp.csr_matrix(C)
+    if curved:  # sparse over all nv columns: each program adds its own rows below these
+        Cs = sp.csr_matrix(C)
+        Pf, C = sp.csc_matrix(Pf), sp.csr_matrix((Cs.data, Cs.indices, Cs.indptr), (len(C), nv))
     return _Fixed(seg, maps, Tp, t0p, T, t0, Pf, qf, core.region, C, lo, hi)
 
 

@@ -56,9 +56,11 @@ def objective_terms(T, t0, S: int, n: int, lam: float, smoothness: float):
     W[-1, 0] -= lam
     Tp = T.reshape(S, m, 2, -1)
     t0p = t0.reshape(S, m, 2)
+    n_x = Tp.shape[-1]
     WT = np.einsum("jk,skdx->sjdx", W, Tp)
-    P = 2.0 * np.einsum("sjdx,sjdy->xy", Tp, WT)
-    q = 2.0 * np.einsum("sjdx,sjd->x", WT, t0p)
+    # the sums over segments, points and coordinates as matrix products (BLAS)
+    P = 2.0 * (Tp.reshape(-1, n_x).T @ WT.reshape(-1, n_x))
+    q = 2.0 * (WT.reshape(-1, n_x).T @ t0p.reshape(-1))
     if smoothness and S > 1:
         # third derivative of each segment: n!/(n-3)! times the third difference
         D3 = math.perm(n, 3) * np.diff(np.eye(m), n=3, axis=0)[0] if n >= 3 else np.zeros(m)
@@ -68,8 +70,9 @@ def objective_terms(T, t0, S: int, n: int, lam: float, smoothness: float):
         # scaled by 1/n^2 so that the weight means for a third derivative what it means for
         # the quadratic chain's second (one segment of parameter length 1 either way)
         w = float(smoothness) / n**2
-        P += 2.0 * w * np.einsum("jdx,jdy->xy", J, J)
-        q += 2.0 * w * np.einsum("jdx,jd->x", J, j)
+        Jm = J.reshape(-1, n_x)
+        P += 2.0 * w * (Jm.T @ Jm)
+        q += 2.0 * w * (Jm.T @ j.reshape(-1))
     return P, q
 
 
