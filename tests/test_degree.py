@@ -174,6 +174,40 @@ def test_chain_from_the_quadratic_path_ends_at_its_first_exact_iterate(monkeypat
     assert res.curve.c2_residual() < 1e-9
 
 
+@settings(max_examples=30, deadline=None)
+@given(points)
+def test_halved_segments_are_the_same_curve(P):
+    from hybridplan.smoothing.gear_cubic import elevate, halve
+
+    for Q in (P, elevate(P, 3)):
+        H = halve(Q)
+        assert H.shape == (2 * len(Q), *Q.shape[1:])
+        scale = 1.0 + np.abs(Q).max()
+        s = np.linspace(0.0, len(Q), 17)
+        assert np.allclose(BezierCurve(H)(2 * s), BezierCurve(Q)(s), atol=1e-12 * scale)
+
+
+def test_a_long_chain_from_the_quadratic_path_is_made_again_halved():
+    """random2's chain from the bounded quadratic path with its counts is 2.5 % longer than
+    it; with every segment halved it is shorter: that one is returned, C2 and within the
+    bound (the tests' own check too)."""
+    from hybridplan.smoothing.smoother import HALVE_ABOVE
+    from hybridplan.world.generators import random_world
+    from hybridplan.world.model import world_from_dict
+
+    d = random_world(2)
+    w = world_from_dict(d)
+    quad = hp.solve(w, route="graph", track=False)
+    res = hp.solve(w, route="graph", track=False, degree=3)
+    assert res.status == "ok" and res.curve.degree == 3
+    assert res.metrics.get("degree_from") == "quadratic"
+    assert len(res.curve.control_points) == 2 * sum(quad.metrics["segments_per_cell"])
+    assert res.curve.length <= HALVE_ABOVE * quad.curve.length
+    assert res.curve.c2_residual() < 1e-9
+    assert res.metrics["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-6)
+    assert_safe(d, res.curve, kappa_max=w.robot.kappa_max)
+
+
 def test_extraction_is_a_c2_chain_with_clamped_ends():
     rng = np.random.default_rng(3)
     for S in (1, 2, 5, 9):

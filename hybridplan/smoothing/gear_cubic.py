@@ -34,6 +34,7 @@ __all__ = [
     "cubic_gear_segment",
     "chain_objective",
     "elevate",
+    "halve",
     "even_segments",
     "ATTEMPTS",
 ]
@@ -165,6 +166,18 @@ def elevate(P: np.ndarray, degree: int) -> np.ndarray:
         inner = k * P[:, :-1][:, :n] + (1 - k) * P[:, 1:][:, :n]
         P = np.concatenate([P[:, :1], inner, P[:, -1:]], axis=1)
     return P
+
+
+def halve(P: np.ndarray) -> np.ndarray:
+    """Each Bezier segment of ``P`` ``(S, n + 1, 2)`` cut at its middle (de Casteljau):
+    ``(2 S, n + 1, 2)``, the same curve."""
+    left, right, Q = [P[:, 0]], [P[:, -1]], np.asarray(P, dtype=float)
+    while Q.shape[1] > 1:
+        Q = 0.5 * (Q[:, :-1] + Q[:, 1:])
+        left.append(Q[:, 0])
+        right.append(Q[:, -1])
+    halves = np.stack([np.stack(left, 1), np.stack(right[::-1], 1)], 1)
+    return halves.reshape(-1, *P.shape[1:])
 
 
 def even_segments(

@@ -400,23 +400,41 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
     return curve, "ok"
 
 
+#: Length, in times the bounded quadratic path's, above which the chain made from it is
+#: also made with every segment halved (the shorter chain is kept). Measured on the
+#: quadratic-first worlds of the degree benchmark (narrow_passage, office, parking, random2,
+#: random-heading worlds 0, 1, 4, 6, 7, 8): with the quadratic path's counts 0.9991 to
+#: 1.0246 times its length, halved 0.9809 to 0.9970, and one program each; but 0.9 to 3.2
+#: times the time (7 to 17 ms against 4 to 11 ms).
+HALVE_ABOVE = 1.02
+
+
 def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settings):
     """The degree-``settings.degree`` chain found by the cubic curvature restriction started
     from the bounded quadratic path ``curve`` raised to that degree (the same curve: within
-    the bound, only C1), with its segment counts; None when no iterate is within the bound.
-    Its first and last legs are at least 2/3 of ``hmin`` (the raised curve's are)."""
+    the bound, only C1), with its segment counts; where that chain is longer than
+    :data:`HALVE_ABOVE` times ``curve``, also from ``curve`` with each segment halved, and
+    the shorter chain is returned; None when no iterate is within the bound. Its first and
+    last legs are at least 2/3 of ``hmin`` (the raised curve's are; 1/3 halved)."""
     from .cubic_curvature import limit_curvature_cubic
-    from .gear_cubic import elevate
+    from .gear_cubic import elevate, halve
 
     w = setup.world
     n = int(settings.degree)
-    out = limit_curvature_cubic(
-        setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
-        (w.start.yaw, w.goal.yaw), w.robot.kappa_max, elevate(curve.control_points, n),
-        heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight, kept=setup.kept,
-        stop_exact=True,
-    )  # fmt: skip
-    return out.curve
+    P, counts, legs = curve.control_points, np.asarray(per_cell), hmin * 2.0 / n
+    chains = []
+    for _ in range(2):
+        out = limit_curvature_cubic(
+            setup.used, (w.start.xy, w.goal.xy), setup.lam, counts, (w.start.yaw, w.goal.yaw),
+            w.robot.kappa_max, elevate(P, n), heading_min=legs,
+            smoothness=w.smoothness_weight, kept=setup.kept, stop_exact=True,
+        )  # fmt: skip
+        if out.curve is not None:
+            chains.append(out.curve)
+            if out.curve.length <= HALVE_ABOVE * curve.length:
+                break
+        P, counts, legs = halve(P), 2 * counts, legs / 2.0
+    return min(chains, key=lambda c: c.length, default=None)
 
 
 def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
