@@ -266,8 +266,8 @@ def clarabel_solve(prob: QProblem, refine: bool = True):
     """Clarabel on the whole problem (cones included), relative gap 1e-9, feasibility 1e-10;
     returns ``(ok, x, iterations, status)``. Without ``refine``, no iterative refinement of
     the linear systems' solutions (measured on the screened cubic curvature programs of
-    narrow_passage, office, parking and random-heading worlds 0, 4 and 7: the same
-    iterations and optima to 1e-9 relative, a third less time)."""
+    narrow_passage, office, parking and random-heading worlds 0, 4 and 7: at most one
+    iteration more, the same optima to 1e-9 relative, a third less time)."""
     import clarabel
 
     fin_u = np.isfinite(prob.u)

@@ -301,7 +301,7 @@ def build_cubic(
 def _csr_rows(top: sp.csr_matrix | None, rows: np.ndarray) -> sp.csr_matrix:
     """The canonical CSR matrix of the rows of ``top`` (canonical CSR, or None) above the
     dense ``rows``: what ``sp.vstack([top, sp.csr_matrix(rows)], format="csr")`` holds, made
-    by one constructor (each of scipy's costs more than Clarabel's setup here)."""
+    by one constructor (scipy's stacking makes and checks several matrices on the way)."""
     r, c = np.nonzero(rows)
     counts = np.bincount(r, minlength=rows.shape[0])
     data, indices, base = [rows[r, c]], [c], 0
