@@ -187,18 +187,33 @@ def test_halved_segments_are_the_same_curve(P):
         assert np.allclose(BezierCurve(H)(2 * s), BezierCurve(Q)(s), atol=1e-12 * scale)
 
 
-def test_a_long_chain_from_the_quadratic_path_is_made_again_halved():
-    """random2's chain from the bounded quadratic path with its counts is 2.5 % longer than
-    it; with every segment halved it is shorter: that one is returned, C2 and within the
-    bound (the tests' own check too)."""
+def test_a_long_chain_from_the_quadratic_path_is_made_again_halved(monkeypatch):
+    """random2's chain from the bounded quadratic path with its counts is more than 2 %
+    longer than it (its sequence ends at that first admissible iterate); with every segment
+    halved it is shorter: that one is returned, C2 and within the bound (the tests' own check
+    too)."""
+    from hybridplan.smoothing import cubic_curvature
     from hybridplan.smoothing.smoother import HALVE_ABOVE
     from hybridplan.world.generators import random_world
     from hybridplan.world.model import world_from_dict
 
+    seen = []
+    real = cubic_curvature.limit_curvature_cubic
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        seen.append((k.get("longer_than"), out))
+        return out
+
+    monkeypatch.setattr(cubic_curvature, "limit_curvature_cubic", spy)
     d = random_world(2)
     w = world_from_dict(d)
     quad = hp.solve(w, route="graph", track=False)
     res = hp.solve(w, route="graph", track=False, degree=3)
+    [(longest, first), (none, halved)] = seen  # the counts of the quadratic path, halved
+    assert longest == pytest.approx(HALVE_ABOVE * quad.curve.length) and none is None
+    assert first.iterations == 1 and first.curve.length > longest
+    assert np.array_equal(halved.curve.control_points, res.curve.control_points)
     assert res.status == "ok" and res.curve.degree == 3
     assert res.metrics.get("degree_from") == "quadratic"
     assert len(res.curve.control_points) == 2 * sum(quad.metrics["segments_per_cell"])

@@ -92,6 +92,7 @@ def limit_curvature_cubic(
     smoothness: float = 0.0,
     kept: dict | None = None,
     stop_exact: bool = False,
+    longer_than: float | None = None,
 ) -> CubicCurvatureOutcome:
     """Convex-concave sequence bounding the curvature of every degree-n segment by
     ``kappa_max`` [1/m], started from the control points ``P_init`` (the plain optimum).
@@ -100,7 +101,8 @@ def limit_curvature_cubic(
     programs' shared parts are kept (:func:`~.cubic.build_cubic`; the same corridor's plain
     problem may have left them there). With ``stop_exact`` the sequence also ends at an
     admissible iterate without slack (:data:`EXACT_SLACK`): one that meets its program's
-    sufficient condition, not only the bound."""
+    sufficient condition, not only the bound; with ``longer_than`` [m], at an admissible
+    iterate longer than that (the caller tries another start then)."""
     start, goal = ends
     P = np.asarray(P_init, dtype=float)
     D = None
@@ -131,6 +133,8 @@ def limit_curvature_cubic(
             if best is None or obj < best[0]:
                 best = (obj, curve, prob)
             if not improved or (stop_exact and slack.max(initial=0.0) <= EXACT_SLACK):
+                break
+            if longer_than is not None and curve.length > longer_than:
                 break
         elif len(history) > 3 and history[-1] > 0.98 * history[-3]:
             # the slack has stopped shrinking: no (other) admissible path in reach

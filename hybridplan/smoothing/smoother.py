@@ -413,25 +413,27 @@ def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settin
     """The degree-``settings.degree`` chain found by the cubic curvature restriction started
     from the bounded quadratic path ``curve`` raised to that degree (the same curve: within
     the bound, only C1), with its segment counts; where that chain is longer than
-    :data:`HALVE_ABOVE` times ``curve``, also from ``curve`` with each segment halved, and
-    the shorter chain is returned; None when no iterate is within the bound. Its first and
-    last legs are at least 2/3 of ``hmin`` (the raised curve's are; 1/3 halved)."""
+    :data:`HALVE_ABOVE` times ``curve`` (its sequence ends at the first admissible iterate
+    that is), also from ``curve`` with each segment halved, and the shorter chain is
+    returned; None when no iterate is within the bound. Its first and last legs are at least
+    2/3 of ``hmin`` (the raised curve's are; 1/3 halved)."""
     from .cubic_curvature import limit_curvature_cubic
     from .gear_cubic import elevate, halve
 
     w = setup.world
     n = int(settings.degree)
     P, counts, legs = curve.control_points, np.asarray(per_cell), hmin * 2.0 / n
-    chains = []
-    for _ in range(2):
+    chains, longest = [], HALVE_ABOVE * curve.length
+    for k in range(2):
         out = limit_curvature_cubic(
             setup.used, (w.start.xy, w.goal.xy), setup.lam, counts, (w.start.yaw, w.goal.yaw),
             w.robot.kappa_max, elevate(P, n), heading_min=legs,
             smoothness=w.smoothness_weight, kept=setup.kept, stop_exact=True,
+            longer_than=longest if k == 0 else None,
         )  # fmt: skip
         if out.curve is not None:
             chains.append(out.curve)
-            if out.curve.length <= HALVE_ABOVE * curve.length:
+            if out.curve.length <= longest:
                 break
         P, counts, legs = halve(P), 2 * counts, legs / 2.0
     return min(chains, key=lambda c: c.length, default=None)
