@@ -8,7 +8,6 @@ parametrised by ``s`` in ``[0, N - 1]`` in the same way.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -123,25 +122,17 @@ def bezier_length(P: np.ndarray, pieces: int = 8) -> np.ndarray:
     return speed @ w
 
 
-@functools.lru_cache(maxsize=16)
-def _pieces_map(d: int, pieces: int) -> np.ndarray:
-    """``(pieces * (d + 1), d + 1)``: power-basis coefficients of a degree-d polynomial to its
-    Bernstein coefficients on each of ``pieces`` equal parts of ``[0, 1]`` (the values at
-    ``d + 1`` nodes of the part, mapped by the inverse collocation matrix; cached, read-only)."""
-    u = np.linspace(0.0, 1.0, d + 1)
-    t = (np.arange(pieces)[:, None] + u[None, :]) / pieces  # (pieces, d + 1)
-    Binv = np.linalg.inv(_bernstein(d, u))
-    M = np.einsum("kj,pji->pki", Binv, t[..., None] ** np.arange(d + 1)).reshape(-1, d + 1)
-    M.flags.writeable = False
-    return M
-
-
 def _bernstein_on_pieces(coef: np.ndarray, pieces: int) -> np.ndarray:
     """Bernstein coefficients ``(M, pieces, d + 1)`` of the polynomials ``coef`` ``(M, d + 1)``
     (power basis, lowest degree first) on ``pieces`` equal parts of ``[0, 1]``, each part
-    mapped to ``[0, 1]`` (:func:`_pieces_map`)."""
+    mapped to ``[0, 1]``: the values at ``d + 1`` nodes, mapped by the inverse collocation
+    matrix."""
     d = coef.shape[1] - 1
-    return (coef @ _pieces_map(d, pieces).T).reshape(len(coef), pieces, d + 1)
+    u = np.linspace(0.0, 1.0, d + 1)
+    t = (np.arange(pieces)[:, None] + u[None, :]) / pieces  # (pieces, d + 1)
+    vals = np.einsum("mi,pji->mpj", coef, t[..., None] ** np.arange(d + 1))
+    Binv = np.linalg.inv(_bernstein(d, u))
+    return np.einsum("kj,mpj->mpk", Binv, vals)
 
 
 def _power(Q: np.ndarray) -> np.ndarray:
