@@ -50,7 +50,8 @@ def test_cubic_evaluation_matches_the_quadratic_it_elevates(P):
 def test_curvature_bound_is_above_and_close_to_the_peak(P):
     k = quad_bezier_max_curvature(P)
     b = bezier_curvature_bound(_elevate(P), 256)
-    finite = np.isfinite(k) & (k < 1e6)
+    # (below 1e-100 1/m the products are subnormal numbers, without relative precision)
+    finite = np.isfinite(k) & (k < 1e6) & (k > 1e-100)
     assert np.all(b[finite] >= k[finite] * (1 - 1e-9))
     # close to the peak where the speed keeps away from zero: a leg far below a micrometre
     # (hypothesis draws legs of 1e-45 m) lets the speed vanish to rounding, and the bound is
@@ -67,27 +68,41 @@ def test_curvature_bound_is_above_and_close_to_the_peak(P):
     assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
 
 
-cubic_points = st.lists(st.floats(-5, 5), min_size=16, max_size=16).map(
-    lambda v: np.array(v).reshape(2, 4, 2)
-)
+def _forward_segments(v) -> np.ndarray:
+    """Two cubic segments whose legs all point forward (x at least 0.1 m): the speed keeps
+    away from zero, as on the curvature restriction's iterates."""
+    a = np.array(v).reshape(2, 4, 2)
+    P = np.empty_like(a)
+    P[:, 0] = a[:, 0]
+    legs = np.stack([0.1 + np.abs(a[:, 1:, 0]), a[:, 1:, 1]], axis=-1)
+    P[:, 1:] = a[:, :1] + np.cumsum(legs, axis=1)
+    return P
+
+
+cubic_points = st.lists(st.floats(-5, 5), min_size=16, max_size=16).map(_forward_segments)
 
 
 @settings(max_examples=60, deadline=None)
 @given(cubic_points, st.sampled_from([0.5, 0.999, 1.0, 1.001, 2.0]))
 def test_coarse_curvature_bound_decides_as_the_fine_one(P, factor):
     """The bound on 16 parts of a segment is at least the bound on 256 (each of those parts
-    lies in one of the 16), so :func:`curvature_bound_ok`, which asks the 16 parts first,
-    answers as the 256 parts' bound does, at limits around both bounds."""
-    from hybridplan.smoothing.cubic import _COARSE_PARTS, curvature_bound_ok
+    lies in one of the 16), so :func:`curvature_bound_ok`, which asks the 16 parts before the
+    256, answers as it does with the 256 parts alone, at limits around both bounds."""
+    from hybridplan.smoothing import cubic
 
-    fine, coarse = bezier_curvature_bound(P, 256), bezier_curvature_bound(P, _COARSE_PARTS)
-    finite = np.isfinite(fine)
-    assert np.all(coarse[finite] >= fine[finite] * (1 - 1e-12))
+    fine, coarse = bezier_curvature_bound(P, 256), bezier_curvature_bound(P, cubic._COARSE_PARTS)
+    # (both computed to about 1e-10 relative: within the decision's tolerance of 1e-9)
+    assert np.all(np.isfinite(fine)) and np.all(coarse >= fine * (1 - 1e-9))
     curve = BezierCurve(P)
     for ref in (fine.max(), coarse.max()):
-        if np.isfinite(ref) and ref > 0:
+        if ref > 0:
             kappa = ref * factor
-            assert curvature_bound_ok(curve, kappa) == (curve.curvature_bound <= kappa * (1 + 1e-9))
+            answer = cubic.curvature_bound_ok(curve, kappa)
+            coarse_parts, cubic._COARSE_PARTS = cubic._COARSE_PARTS, 256  # the 256 parts only
+            try:
+                assert answer == cubic.curvature_bound_ok(curve, kappa)
+            finally:
+                cubic._COARSE_PARTS = coarse_parts
 
 
 def _narrow_passage_cubic(kept: dict | None = None, screen: float | None = None):
