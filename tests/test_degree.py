@@ -50,7 +50,8 @@ def test_cubic_evaluation_matches_the_quadratic_it_elevates(P):
 def test_curvature_bound_is_above_and_close_to_the_peak(P):
     k = quad_bezier_max_curvature(P)
     b = bezier_curvature_bound(_elevate(P), 256)
-    finite = np.isfinite(k) & (k < 1e6)
+    # (below 1e-100 1/m the products are subnormal numbers, without relative precision)
+    finite = np.isfinite(k) & (k < 1e6) & (k > 1e-100)
     assert np.all(b[finite] >= k[finite] * (1 - 1e-9))
     # close to the peak where the speed keeps away from zero: a leg far below a micrometre
     # (hypothesis draws legs of 1e-45 m) lets the speed vanish to rounding, and the bound is
@@ -65,6 +66,176 @@ def test_curvature_bound_is_above_and_close_to_the_peak(P):
     speed = np.linalg.norm(a + t[:, None] * d, axis=1)
     tight = finite & (k > 1e-6) & (k < 1e2) & (legs > 1e-6) & (speed > 1e-6)
     assert np.all(b[tight] <= k[tight] * 1.05 + 1e-9)
+
+
+def _forward_segments(v) -> np.ndarray:
+    """Two cubic segments whose legs all point forward (x at least 0.1 m): the speed keeps
+    away from zero, as on the curvature restriction's iterates."""
+    a = np.array(v).reshape(2, 4, 2)
+    P = np.empty_like(a)
+    P[:, 0] = a[:, 0]
+    legs = np.stack([0.1 + np.abs(a[:, 1:, 0]), a[:, 1:, 1]], axis=-1)
+    P[:, 1:] = a[:, :1] + np.cumsum(legs, axis=1)
+    return P
+
+
+cubic_points = st.lists(st.floats(-5, 5), min_size=16, max_size=16).map(_forward_segments)
+
+
+@settings(max_examples=60, deadline=None)
+@given(cubic_points, st.sampled_from([0.5, 0.999, 1.0, 1.001, 2.0]))
+def test_coarse_curvature_bound_decides_as_the_fine_one(P, factor):
+    """The bound on 16 parts of a segment is at least the bound on 256 (each of those parts
+    lies in one of the 16), so :func:`curvature_bound_ok`, which asks the 16 parts before the
+    256, answers as it does with the 256 parts alone, at limits around both bounds."""
+    from hybridplan.smoothing import cubic
+
+    fine, coarse = bezier_curvature_bound(P, 256), bezier_curvature_bound(P, cubic._COARSE_PARTS)
+    # (both computed to about 1e-10 relative: within the decision's tolerance of 1e-9)
+    assert np.all(np.isfinite(fine)) and np.all(coarse >= fine * (1 - 1e-9))
+    curve = BezierCurve(P)
+    for ref in (fine.max(), coarse.max()):
+        if ref > 0:
+            kappa = ref * factor
+            answer = cubic.curvature_bound_ok(curve, kappa)
+            coarse_parts, cubic._COARSE_PARTS = cubic._COARSE_PARTS, 256  # the 256 parts only
+            try:
+                assert answer == cubic.curvature_bound_ok(curve, kappa)
+            finally:
+                cubic._COARSE_PARTS = coarse_parts
+
+
+def _narrow_passage_cubic(kept: dict | None = None, screen: float | None = None):
+    """narrow_passage's plain cubic problem (first counts, ``kept``) and, from its optimum,
+    the first curvature program with ``screen``: ``(plain, program, args)``."""
+    from hybridplan.cells.decomposition import decompose
+    from hybridplan.routing.graph import graph_route
+    from hybridplan.smoothing.corridor import make_corridor
+    from hybridplan.smoothing.cubic import build_cubic, solve_cubic
+    from hybridplan.smoothing.cubic_curvature import cubic_chord_terms
+    from hybridplan.smoothing.smoother import pwb_corridor
+
+    w = hp.load_world(factory.bundled("narrow_passage")[0])
+    dec = decompose(w, "merged", w.clearance)
+    cells, _ = graph_route(
+        dec, w.start.xy, w.goal.xy, dec.locate(w.start.xy), dec.locate(w.goal.xy)
+    )
+    used, tries, _ = pwb_corridor(w, make_corridor(dec, cells))
+    args = (used, w.start.xy, w.goal.xy, 0.1, tries[0], w.start.yaw, w.goal.yaw)
+    plain = build_cubic(*args, heading_min=0.5, kept=kept)
+    _, curve = solve_cubic(plain)
+    D, ell0 = cubic_chord_terms(curve.control_points, w.robot.kappa_max)
+    cv = {"dir": D, "ell0": ell0, "kappa": w.robot.kappa_max, "penalty": 1e3}
+    kw = dict(heading_min=0.3, curvature=cv, guess_points=curve.control_points, screen=screen)
+    return plain, build_cubic(*args, kept=kept, **kw), (args, kw)
+
+
+def test_kept_parts_give_the_same_programs_as_fresh_builds():
+    """A curvature program built after the plain problem of the same corridor, from the parts
+    that build kept, is the program a fresh build assembles, array for array."""
+    from hybridplan.smoothing.cubic import build_cubic
+
+    _, a, (args, kw) = _narrow_passage_cubic(kept={})
+    b = build_cubic(*args, **kw)
+    for name in ("P", "C", "K"):
+        assert (getattr(a.qp, name) != getattr(b.qp, name)).nnz == 0
+    for name in ("q", "l", "u", "k"):
+        assert np.array_equal(getattr(a.qp, name), getattr(b.qp, name))
+    assert np.array_equal(a.T, b.T) and np.array_equal(a.guess, b.guess)
+
+
+def test_screened_cubic_curvature_program_is_the_full_optimum():
+    """The curvature program solved on the rows near its start point (the restriction's
+    screen) and without Clarabel's iterative refinement, as the restriction solves it, has
+    the optimum of the whole program solved with it: its objective, every row within
+    tolerance."""
+    from hybridplan.smoothing.cubic import solve_cubic
+    from hybridplan.smoothing.cubic_curvature import SCREEN
+    from hybridplan.smoothing.qp import solve_qp
+
+    _, prob, _ = _narrow_passage_cubic(screen=SCREEN)
+    sol, curve = solve_cubic(prob, backend="clarabel", refine=False)
+    full = solve_qp(prob.qp, backend="clarabel")  # every row from the start, refined
+    assert sol.found and full.found and sol.solver == "clarabel-screened"
+    assert sol.info["working_rows"] < 0.6 * prob.qp.n_in
+    f, f_ref = prob.qp.objective(sol.x), prob.qp.objective(full.x)
+    assert abs(f - f_ref) <= 1e-7 * max(1.0, abs(f_ref))
+    assert max(prob.qp.residuals(sol.x)) <= 1e-7
+
+
+def test_chain_from_the_quadratic_path_ends_at_its_first_exact_iterate(monkeypatch):
+    """office's chain from the bounded quadratic path: its first program's optimum has no
+    slack, so the sequence ends there (one program; the chain's own restriction goes on to
+    a second); the chain is C2 and within the bound."""
+    from hybridplan.smoothing import cubic_curvature
+
+    seen = []
+    real = cubic_curvature.limit_curvature_cubic
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        again = real(*a, **{**k, "stop_exact": False})
+        seen.append((k.get("stop_exact", False), out, again))
+        return out
+
+    monkeypatch.setattr(cubic_curvature, "limit_curvature_cubic", spy)
+    w = hp.load_world(factory.bundled("office")[0])
+    res = hp.solve(w, route="graph", track=False, degree=3)
+    assert res.metrics.get("degree_from") == "quadratic" and res.curve.degree == 3
+    [(exact, out, again)] = [s for s in seen if s[0]]
+    assert out.iterations == 1 and again.iterations >= 2
+    assert out.curve.curvature_bound <= w.robot.kappa_max * (1 + 1e-9)
+    assert np.array_equal(res.curve.control_points, out.curve.control_points)
+    assert res.curve.c2_residual() < 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(points)
+def test_halved_segments_are_the_same_curve(P):
+    from hybridplan.smoothing.gear_cubic import elevate, halve
+
+    for Q in (P, elevate(P, 3)):
+        H = halve(Q)
+        assert H.shape == (2 * len(Q), *Q.shape[1:])
+        scale = 1.0 + np.abs(Q).max()
+        s = np.linspace(0.0, len(Q), 17)
+        assert np.allclose(BezierCurve(H)(2 * s), BezierCurve(Q)(s), atol=1e-12 * scale)
+
+
+def test_a_long_chain_from_the_quadratic_path_is_made_again_halved(monkeypatch):
+    """random2's chain from the bounded quadratic path with its counts is more than 2 %
+    longer than it (its sequence ends at that first admissible iterate); with every segment
+    halved it is shorter: that one is returned, C2 and within the bound (the tests' own check
+    too)."""
+    from hybridplan.smoothing import cubic_curvature
+    from hybridplan.smoothing.smoother import HALVE_ABOVE
+    from hybridplan.world.generators import random_world
+    from hybridplan.world.model import world_from_dict
+
+    seen = []
+    real = cubic_curvature.limit_curvature_cubic
+
+    def spy(*a, **k):
+        out = real(*a, **k)
+        seen.append((k.get("longer_than"), out))
+        return out
+
+    monkeypatch.setattr(cubic_curvature, "limit_curvature_cubic", spy)
+    d = random_world(2)
+    w = world_from_dict(d)
+    quad = hp.solve(w, route="graph", track=False)
+    res = hp.solve(w, route="graph", track=False, degree=3)
+    [(longest, first), (none, halved)] = seen  # the counts of the quadratic path, halved
+    assert longest == pytest.approx(HALVE_ABOVE * quad.curve.length) and none is None
+    assert first.iterations == 1 and first.curve.length > longest
+    assert np.array_equal(halved.curve.control_points, res.curve.control_points)
+    assert res.status == "ok" and res.curve.degree == 3
+    assert res.metrics.get("degree_from") == "quadratic"
+    assert len(res.curve.control_points) == 2 * sum(quad.metrics["segments_per_cell"])
+    assert res.curve.length <= HALVE_ABOVE * quad.curve.length
+    assert res.curve.c2_residual() < 1e-9
+    assert res.metrics["curvature_bound"] <= w.robot.kappa_max * (1 + 1e-6)
+    assert_safe(d, res.curve, kappa_max=w.robot.kappa_max)
 
 
 def test_extraction_is_a_c2_chain_with_clamped_ends():

@@ -4,7 +4,7 @@ restriction and the nonlinear baselines. Used by :mod:`hybridplan.pipeline`."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -155,12 +155,14 @@ def _smooth_pwl(world: World, corridor, settings: SmoothSettings, margin: float,
 @dataclass(frozen=True, eq=False)
 class _PWBSetup:
     """The PWB problem family of one corridor: the corridor used, the segment counts to try
-    and the fixed data of every build."""
+    and the fixed data of every build (``kept``: the parts that the degree-n builds share,
+    :func:`~hybridplan.smoothing.cubic.build_cubic`)."""
 
     world: World
     used: object  # Corridor
     tries: list
     lam: float
+    kept: dict = field(default_factory=dict, repr=False)
 
     def build(self, per_cell, hmin: float):
         """The plain PWB QP with segment counts ``per_cell`` and heading legs >= ``hmin``."""
@@ -355,7 +357,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
         for hmin in (1.0 / kmax, 0.25 / kmax, 0.02 / kmax):
             prob = build_cubic(
                 setup.used, *ends, setup.lam, per_cell, *yaws,
-                heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+                heading_min=hmin, smoothness=w.smoothness_weight, degree=n, kept=setup.kept,
             )  # fmt: skip
             sol, curve = solve_cubic(prob)
             if curve is not None or (w.start.yaw is None and w.goal.yaw is None):
@@ -365,6 +367,9 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
     if curve is None:
         return None, f"the degree-{n} QP is {sol.status} in the corridor"
     plain_time = time.perf_counter() - t0
+    bounded = not settings.curvature_limit or curvature_bound_ok(curve, kmax)
+    if not bounded and not restrict:
+        return None, QUADRATIC_FIRST
     found = {
         **prob.qp.sizes(),
         "degree": n,
@@ -376,9 +381,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
         "plain_max_curvature": curve.max_curvature,
         "plain_time": plain_time,
     }
-    if settings.curvature_limit and not curvature_bound_ok(curve, kmax):
-        if not restrict:
-            return None, QUADRATIC_FIRST
+    if not bounded:
         t1 = time.perf_counter()
         later = setup.tries[k_first:] if settings.curvature_retries else setup.tries[k_first:][:1]
         out = None
@@ -388,6 +391,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
                 p2 = build_cubic(
                     setup.used, *ends, setup.lam, pc, *yaws,
                     heading_min=hmin, smoothness=w.smoothness_weight, degree=n,
+                    kept=setup.kept,
                 )  # fmt: skip
                 _, c2 = solve_cubic(p2)
                 if c2 is None:
@@ -395,7 +399,7 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
                 P_start = c2.control_points
             out = limit_curvature_cubic(
                 setup.used, ends, setup.lam, pc, yaws, kmax, P_start,
-                heading_min=hmin, smoothness=w.smoothness_weight,
+                heading_min=hmin, smoothness=w.smoothness_weight, kept=setup.kept,
             )  # fmt: skip
             if out.curve is not None:
                 found["segments_per_cell"] = np.asarray(pc).tolist()
@@ -417,22 +421,43 @@ def _smooth_cubic(setup: _PWBSetup, settings: SmoothSettings, info: dict, restri
     return curve, "ok"
 
 
+#: Length, in times the bounded quadratic path's, above which the chain made from it is
+#: also made with every segment halved (the shorter chain is kept). Measured on the
+#: quadratic-first worlds of the degree benchmark (narrow_passage, office, parking, random2,
+#: random-heading worlds 0, 1, 4, 6, 7, 8): with the quadratic path's counts 0.9991 to
+#: 1.0246 times its length, halved 0.9809 to 0.9970, and one program each; but 0.9 to 3.2
+#: times the time (7 to 17 ms against 4 to 11 ms).
+HALVE_ABOVE = 1.02
+
+
 def _cubic_from_quadratic(setup: _PWBSetup, curve, per_cell, hmin: float, settings):
     """The degree-``settings.degree`` chain found by the cubic curvature restriction started
     from the bounded quadratic path ``curve`` raised to that degree (the same curve: within
-    the bound, only C1), with its segment counts; None when no iterate is within the bound.
-    Its first and last legs are at least 2/3 of ``hmin`` (the raised curve's are)."""
+    the bound, only C1), with its segment counts; where that chain is longer than
+    :data:`HALVE_ABOVE` times ``curve`` (its sequence ends at the first admissible iterate
+    that is), also from ``curve`` with each segment halved, and the shorter chain is
+    returned; None when no iterate is within the bound. Its first and last legs are at least
+    2/3 of ``hmin`` (the raised curve's are; 1/3 halved)."""
     from .cubic_curvature import limit_curvature_cubic
-    from .gear_cubic import elevate
+    from .gear_cubic import elevate, halve
 
     w = setup.world
     n = int(settings.degree)
-    out = limit_curvature_cubic(
-        setup.used, (w.start.xy, w.goal.xy), setup.lam, np.asarray(per_cell),
-        (w.start.yaw, w.goal.yaw), w.robot.kappa_max, elevate(curve.control_points, n),
-        heading_min=hmin * 2.0 / n, smoothness=w.smoothness_weight,
-    )  # fmt: skip
-    return out.curve
+    P, counts, legs = curve.control_points, np.asarray(per_cell), hmin * 2.0 / n
+    chains, longest = [], HALVE_ABOVE * curve.length
+    for k in range(2):
+        out = limit_curvature_cubic(
+            setup.used, (w.start.xy, w.goal.xy), setup.lam, counts, (w.start.yaw, w.goal.yaw),
+            w.robot.kappa_max, elevate(P, n), heading_min=legs,
+            smoothness=w.smoothness_weight, kept=setup.kept, stop_exact=True,
+            longer_than=longest if k == 0 else None,
+        )  # fmt: skip
+        if out.curve is not None:
+            chains.append(out.curve)
+            if out.curve.length <= longest:
+                break
+        P, counts, legs = halve(P), 2 * counts, legs / 2.0
+    return min(chains, key=lambda c: c.length, default=None)
 
 
 def pwb_corridor(world: World, corridor, corridor_kind: str = "regions"):
