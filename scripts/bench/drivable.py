@@ -10,11 +10,12 @@ headings next to walls and corners), in the same run and process:
   as an OMPL user would write it), OMPL's default motion resolution, then
   ``simplifySolution``; its path interpolated by OMPL about every centimetre.
 
-Every path is checked here, sharing no code with the library: Bezier points, tangents and
-the exact peak curvature of each quadratic segment (closed form) are evaluated below;
-clearances are shapely distances of dense samples to the obstacles and the bounds; the
-driven footprint is the robot's disc (or polygon) placed at the tracker's poses,
-interpolated to 1 cm. Run standalone or as a section of the bench::
+Every world is timed after one uncounted solve of another (:data:`WARM_UP_SEED`), so that no
+timed solve pays for lazy imports. Every path is checked here, sharing no code with the
+library: Bezier points, tangents and the exact peak curvature of each quadratic segment
+(closed form) are evaluated below; clearances are shapely distances of dense samples to the
+obstacles and the bounds; the driven footprint is the robot's disc (or polygon) placed at the
+tracker's poses, interpolated to 1 cm. Run standalone or as a section of the bench::
 
     OMP_NUM_THREADS=1 python scripts/bench/drivable.py --worlds 200 [--out DIR]
     OMP_NUM_THREADS=1 python scripts/bench --only drivable --drivable-worlds 200
@@ -390,8 +391,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--drivable-first", type=int, default=0, help="first seed")
 
 
+#: Seed of the world measured once before the others and not counted: the libraries'
+#: lazily imported parts (OMPL's, TOPPRA's, the solvers') load there, so that the timed
+#: solves are "after import", as the speed targets are stated.
+WARM_UP_SEED = 1_000_003
+
+
 def measure(seeds, time_limit: float = 1.0, verbose: bool = True) -> list[dict]:
-    """One checked row per seed (see :func:`measure_world`)."""
+    """One checked row per seed (see :func:`measure_world`), after one uncounted solve of
+    :data:`WARM_UP_SEED`'s world."""
+    measure_world(WARM_UP_SEED, time_limit)
     rows = []
     for seed in seeds:
         r = measure_world(seed, time_limit)
