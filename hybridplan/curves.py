@@ -8,6 +8,7 @@ parametrised by ``s`` in ``[0, N - 1]`` in the same way.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -135,15 +136,38 @@ def _bernstein_on_pieces(coef: np.ndarray, pieces: int) -> np.ndarray:
     return np.einsum("kj,mpj->mpk", Binv, vals)
 
 
-def _power(Q: np.ndarray) -> np.ndarray:
+def _power(Q: np.ndarray, magnitude: bool = False) -> np.ndarray:
     """Power-basis coefficients ``(M, k + 1, 2)`` of the Bezier polynomials ``Q``
-    ``(M, k + 1, 2)`` (degree k)."""
+    ``(M, k + 1, 2)`` (degree k); with ``magnitude``, the same sums of the terms' magnitudes
+    (what bounds the rounding of each coefficient)."""
     k = Q.shape[1] - 1
     A = np.zeros((k + 1, k + 1))  # A[i, j]: coefficient of t^i in the j-th Bernstein polynomial
     for j in range(k + 1):
         for i in range(j, k + 1):
             A[i, j] = math.comb(k, j) * math.comb(k - j, i - j) * (-1) ** (i - j)
+    if magnitude:
+        return np.einsum("ij,mjd->mid", np.abs(A), np.abs(Q))
     return np.einsum("ij,mjd->mid", A, Q)
+
+
+@functools.lru_cache(maxsize=16)
+def _collocation_spread(degree: int) -> float:
+    """The largest row sum of magnitudes of the inverse collocation matrix of
+    :func:`_bernstein_on_pieces` for polynomials of ``degree``."""
+    u = np.linspace(0.0, 1.0, degree + 1)
+    return float(np.abs(np.linalg.inv(_bernstein(degree, u))).sum(axis=1).max())
+
+
+def _rounding(magnitudes: np.ndarray, degree: int) -> np.ndarray:
+    """A bound ``(M, 1)`` on the rounding error of the Bernstein coefficients that
+    :func:`_bernstein_on_pieces` computes for polynomials of ``degree`` whose coefficients'
+    terms have the sums of magnitudes ``magnitudes`` ``(M, degree + 1)`` (every value on
+    ``[0, 1]`` is at most their sum; the collocation inverse's row sums and a generous count
+    of the operations on the way, ``16 (degree + 2)^2``, scale the unit roundoff)."""
+    spread = _collocation_spread(degree)
+    ops = 16 * (degree + 2) ** 2
+    gamma = ops * np.finfo(float).eps / (1.0 - ops * np.finfo(float).eps)
+    return gamma * spread * magnitudes.sum(axis=1, keepdims=True)
 
 
 def _polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -162,17 +186,26 @@ def bezier_curvature_bound(P: np.ndarray, pieces: int = 64) -> np.ndarray:
     ``w = |B'|^2``. On each of ``pieces`` equal parts of ``[0, 1]`` both are written in the
     Bernstein basis of that part: ``|c|`` is at most its largest coefficient's magnitude and
     ``w`` at least its smallest coefficient (convex hull property), so the ratio bounds the
-    curvature there; the bound tends to the peak as the parts shrink (by ``pieces^-2``)."""
+    curvature there; the bound tends to the peak as the parts shrink (by ``pieces^-2``). The
+    coefficients are computed in floating point: each is moved by a bound on its rounding
+    (:func:`_rounding`, from the magnitudes of the terms that make it), ``|c|`` up and ``w``
+    down, so that a speed near zero, whose ``w`` is all cancellation, gives ``inf``."""
     P = np.asarray(P, dtype=float)
-    d1 = _power(bezier_derivative_points(P, 1))
-    d2 = _power(bezier_derivative_points(P, 2))
+    Q1, Q2 = bezier_derivative_points(P, 1), bezier_derivative_points(P, 2)
+    d1, d2 = _power(Q1), _power(Q2)
+    a1, a2 = _power(Q1, magnitude=True), _power(Q2, magnitude=True)
     c = _polymul(d1[..., 0], d2[..., 1]) - _polymul(d1[..., 1], d2[..., 0])
     w = _polymul(d1[..., 0], d1[..., 0]) + _polymul(d1[..., 1], d1[..., 1])
+    c_mag = _polymul(a1[..., 0], a2[..., 1]) + _polymul(a1[..., 1], a2[..., 0])
+    w_mag = _polymul(a1[..., 0], a1[..., 0]) + _polymul(a1[..., 1], a1[..., 1])
     cb = np.abs(_bernstein_on_pieces(c, pieces)).max(axis=2)
     wb = _bernstein_on_pieces(w, pieces).min(axis=2)
+    straight = cb <= 1e-300
+    cb = cb + _rounding(c_mag, c.shape[1] - 1)
+    wb = wb - _rounding(w_mag, w.shape[1] - 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         k = np.where(wb > 0.0, cb / np.maximum(wb, 1e-300) ** 1.5, np.inf)
-    k = np.where(cb <= 1e-300, 0.0, k)  # a straight part (or a stop on it) does not turn
+    k = np.where(straight, 0.0, k)  # a straight part (or a stop on it) does not turn
     return k.max(axis=1)
 
 

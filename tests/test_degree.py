@@ -540,3 +540,61 @@ def test_degree_three_from_the_bounded_quadratic_path_where_the_bound_is_needed(
         assert res.metrics["path_length"] <= 1.02 * quad.metrics["path_length"]
         assert check_path(w, res.curve)["c2"] < 1e-6
         assert_safe(path, res.curve, kappa_max=w.robot.kappa_max)  # the tests' own check
+
+
+def _exact_peak_squared(P, samples: int = 401):
+    """The largest squared curvature of the cubic segment ``P`` (4, 2) at ``samples`` parameters,
+    in exact rational arithmetic (``c^2 / w^3`` from the control points as fractions)."""
+    from fractions import Fraction
+
+    Q = [(Fraction(float(x)), Fraction(float(y))) for x, y in P]
+    d1 = [(3 * (Q[k + 1][0] - Q[k][0]), 3 * (Q[k + 1][1] - Q[k][1])) for k in range(3)]
+    d2 = [(2 * (d1[k + 1][0] - d1[k][0]), 2 * (d1[k + 1][1] - d1[k][1])) for k in range(2)]
+    best = Fraction(0)
+    for i in range(samples):
+        t = Fraction(i, samples - 1)
+        b = [(1 - t) ** 2, 2 * t * (1 - t), t**2]
+        v = [sum(b[k] * d1[k][j] for k in range(3)) for j in (0, 1)]
+        a = [(1 - t) * d2[0][j] + t * d2[1][j] for j in (0, 1)]
+        w = v[0] ** 2 + v[1] ** 2
+        if w == 0:
+            return None  # a stop: the curvature is unbounded there
+        best = max(best, (v[0] * a[1] - v[1] * a[0]) ** 2 / w**3)
+    return best
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-7, 1e-10, 1e-13])
+def test_curvature_bound_holds_where_the_speed_nearly_vanishes(delta):
+    """A cubic segment whose speed almost vanishes inside (a near cusp, ``delta`` from an
+    exact one): its bound is above the exact peak of the sampled curvature (rational
+    arithmetic) or infinite, never a finite value below it (the rounding of the hodograph's
+    polynomials is bounded and taken off their coefficients)."""
+    from fractions import Fraction
+
+    from hybridplan.curves import bezier_curvature_bound
+
+    P = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, -1.0 + delta]])
+    bound = float(bezier_curvature_bound(P[None], 256)[0])
+    peak2 = _exact_peak_squared(P)
+    assert peak2 is not None
+    assert bound == np.inf or Fraction(bound) ** 2 >= peak2
+
+
+def test_curvature_bound_rounding_margin_is_small_on_ordinary_segments(monkeypatch):
+    """On well-conditioned cubic segments the rounding margin moves the bound by less than
+    1e-6 relative (against the same bound without it), and the bound stays above the exact
+    sampled peak and close to it."""
+    from fractions import Fraction
+
+    import hybridplan.curves as cv
+
+    rng = np.random.default_rng(11)
+    P = np.cumsum(rng.uniform(0.5, 1.5, (20, 4, 2)) * [1.0, 0.3], axis=1)  # forward legs
+    bound = cv.bezier_curvature_bound(P, 256)
+    monkeypatch.setattr(cv, "_rounding", lambda mags, degree: np.zeros((len(mags), 1)))
+    plain = cv.bezier_curvature_bound(P, 256)
+    assert np.all(bound >= plain) and np.all(bound <= plain * (1 + 1e-6))
+    for seg, b in zip(P, bound, strict=True):
+        peak = float(np.sqrt(float(_exact_peak_squared(seg))))
+        assert Fraction(float(b)) ** 2 >= _exact_peak_squared(seg)
+        assert b <= peak * (1 + 1e-2)  # 256 parts: close to the peak
