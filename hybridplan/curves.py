@@ -140,14 +140,22 @@ def _power(Q: np.ndarray, magnitude: bool = False) -> np.ndarray:
     """Power-basis coefficients ``(M, k + 1, 2)`` of the Bezier polynomials ``Q``
     ``(M, k + 1, 2)`` (degree k); with ``magnitude``, the same sums of the terms' magnitudes
     (what bounds the rounding of each coefficient)."""
-    k = Q.shape[1] - 1
-    A = np.zeros((k + 1, k + 1))  # A[i, j]: coefficient of t^i in the j-th Bernstein polynomial
-    for j in range(k + 1):
-        for i in range(j, k + 1):
-            A[i, j] = math.comb(k, j) * math.comb(k - j, i - j) * (-1) ** (i - j)
+    A = _power_matrix(Q.shape[1] - 1)
     if magnitude:
         return np.einsum("ij,mjd->mid", np.abs(A), np.abs(Q))
     return np.einsum("ij,mjd->mid", A, Q)
+
+
+@functools.lru_cache(maxsize=16)
+def _power_matrix(k: int) -> np.ndarray:
+    """``A[i, j]``: the coefficient of ``t^i`` in the ``j``-th Bernstein polynomial of degree
+    ``k`` (integers; cached per degree, read-only)."""
+    A = np.zeros((k + 1, k + 1))
+    for j in range(k + 1):
+        for i in range(j, k + 1):
+            A[i, j] = math.comb(k, j) * math.comb(k - j, i - j) * (-1) ** (i - j)
+    A.flags.writeable = False
+    return A
 
 
 @functools.lru_cache(maxsize=16)

@@ -278,10 +278,29 @@ def set_start_goal(ss, sp, start: tuple, goal: tuple) -> None:
     ss.setStartAndGoalStates(s0, s1)
 
 
-#: States whose answers one validity checker keeps (then it starts again): a state asked
-#: again gets the answer it got (about one in eight of a footprint robot's, measured on 6
-#: aisle worlds: the simplification re-checks the motions' states).
-KEPT_STATE_ANSWERS = 200_000
+#: Answers one validity checker (states) or motion validator (motions) keeps, then it starts
+#: again: a state or motion asked again gets the answer it got (OMPL's simplification
+#: re-checks about one in eight of a footprint robot's states, measured on 6 aisle worlds,
+#: and one in seven of a route's motions, on 30 random-heading worlds).
+KEPT_ANSWERS = 200_000
+
+
+class _Answers:
+    """The answers of one exact test by key (a state's or a motion's coordinates), at most
+    :data:`KEPT_ANSWERS` of them."""
+
+    def __init__(self, test):
+        self._test = test
+        self._kept: dict[tuple, bool] = {}
+
+    def __call__(self, key: tuple, *args) -> bool:
+        """The answer for ``key``: kept, or ``test(*args)`` (``test(*key)`` without ``args``)."""
+        known = self._kept.get(key)
+        if known is None:
+            if len(self._kept) >= KEPT_ANSWERS:
+                self._kept.clear()
+            known = self._kept[key] = self._test(*(args or key))
+        return known
 
 
 def _checker_class(ob):
@@ -297,11 +316,10 @@ def _checker_class(ob):
         def __init__(self, si, checker: FootprintChecker):
             super().__init__(si)
             self.checker = checker
-            self._is_valid = checker.is_valid
             self._lock = threading.Lock()
             self.calls = 0
             self.motions = None
-            self._answers: dict[tuple, bool] = {}
+            self._answers = _Answers(checker.is_valid)
 
         def isValid(self, state) -> bool:  # noqa: N802 (OMPL's name)
             with self._lock:
@@ -310,13 +328,7 @@ def _checker_class(ob):
         def unlocked(self, state) -> bool:
             """:meth:`isValid` for a caller that holds ``lock``."""
             self.calls += 1
-            key = (state.getX(), state.getY(), state.getYaw())
-            known = self._answers.get(key)
-            if known is None:
-                if len(self._answers) >= KEPT_STATE_ANSWERS:
-                    self._answers.clear()
-                known = self._answers[key] = self._is_valid(*key)
-            return known
+            return self._answers((state.getX(), state.getY(), state.getYaw()))
 
         @property
         def lock(self) -> threading.Lock:
@@ -358,14 +370,11 @@ def _motion_validator_class(ob, straight: bool):
             self._checker = validity.checker
             self._test = self._space.allocState()
             self._check = self._straight if straight else self._curved
-            self._answers: dict[tuple, bool] = {}
+            self._answers = _Answers(self._motion)
 
         def checkMotion(self, s1, s2) -> bool:  # noqa: N802 (OMPL's name)
             key = (s1.getX(), s1.getY(), s1.getYaw(), s2.getX(), s2.getY(), s2.getYaw())
-            known = self._answers.get(key)
-            if known is None:
-                known = self._answers[key] = self._motion(s1, s2)
-            return known
+            return self._answers(key, s1, s2)
 
         def _motion(self, s1, s2) -> bool:
             with self._validity.lock:  # the bounds move FCL objects too

@@ -162,7 +162,7 @@ def limit_curvature(
 def _held_heading(P: np.ndarray, k: int, yaws, heading_min: float) -> bool:
     """Whether segment ``k`` of ``P`` (M, 3, 2) leaves the start (``k = 0``) or reaches the
     goal (``k = M - 1``) with a given yaw along a leg at most ``heading_min`` (relative
-    1e-9) long."""
+    1e-6: the solver's tolerance) long."""
     legs = []
     if k == 0 and yaws[0] is not None:
         legs.append(P[0, 1] - P[0, 0])
